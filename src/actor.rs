@@ -1,0 +1,198 @@
+//! The actor: joint centres in the standing posture (DESIGN.md `actor.json`), read from a file
+//! or built from the actor's height.
+
+use crate::error::{Error, Result};
+use crate::skeleton::{JOINT_COUNT, Joint, PerJoint};
+use glam::DVec3;
+use serde_json::{Value, json};
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actor {
+    pub name: String,
+    pub height_m: f64,
+    /// Every canonical joint, world frame of the standing posture (Y up, facing +Z, floor y=0).
+    pub standing: PerJoint<DVec3>,
+}
+
+/// Segment proportions of an adult as fractions of standing height, from Drillis & Contini
+/// (1966) as tabulated in D. A. Winter, *Biomechanics and Motor Control of Human Movement*,
+/// 4th ed., Fig. 4.1: shoulder (acromion) 0.818 H, elbow 0.630 H, wrist 0.485 H, hip
+/// (greater trochanter) 0.530 H, knee 0.285 H, ankle 0.039 H, shoulder width 0.259 H, hip
+/// width 0.191 H, foot length 0.152 H, chin 0.870 H. Joint centres sit inside those landmarks;
+/// the small corrections (hip-joint centres at ±0.05 H, gleno-humeral centres 0.02 H inside
+/// the acromion) follow the usual marker-set conventions.
+pub mod proportions {
+    pub const SHOULDER_Y: f64 = 0.818;
+    pub const SHOULDER_X: f64 = 0.259 / 2.0 - 0.02;
+    pub const ELBOW_Y: f64 = 0.630;
+    pub const WRIST_Y: f64 = 0.485;
+    pub const HIP_Y: f64 = 0.530;
+    pub const HIP_X: f64 = 0.05;
+    pub const PELVIS_Y: f64 = 0.555;
+    pub const KNEE_Y: f64 = 0.285;
+    pub const ANKLE_Y: f64 = 0.039;
+    pub const TOE_Z: f64 = 0.152 * 0.7;
+    pub const SPINE_Y: f64 = 0.64;
+    pub const CHEST_Y: f64 = 0.72;
+    pub const NECK_Y: f64 = 0.83;
+    pub const HEAD_Y: f64 = 0.895;
+    pub const CLAVICLE_X: f64 = 0.02;
+    pub const CLAVICLE_Y: f64 = 0.81;
+}
+
+impl Actor {
+    /// The standard adult of `height_m`, standing, from the proportions table.
+    pub fn from_height(height_m: f64) -> Actor {
+        use proportions::*;
+        let h = height_m;
+        let mut s = [DVec3::ZERO; JOINT_COUNT];
+        let mut put = |j: Joint, x: f64, y: f64, z: f64| s[j.index()] = DVec3::new(x, y, z) * h;
+        put(Joint::Pelvis, 0.0, PELVIS_Y, 0.0);
+        put(Joint::Spine, 0.0, SPINE_Y, -0.01);
+        put(Joint::Chest, 0.0, CHEST_Y, -0.01);
+        put(Joint::Neck, 0.0, NECK_Y, -0.01);
+        put(Joint::Head, 0.0, HEAD_Y, 0.0);
+        for (sign, clav, sh, el, wr, hip, knee, ankle, toe) in [
+            (1.0, Joint::LeftClavicle, Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist, Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle, Joint::LeftToe),
+            (-1.0, Joint::RightClavicle, Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist, Joint::RightHip, Joint::RightKnee, Joint::RightAnkle, Joint::RightToe),
+        ] {
+            put(clav, sign * CLAVICLE_X, CLAVICLE_Y, 0.0);
+            put(sh, sign * SHOULDER_X, SHOULDER_Y, -0.01);
+            put(el, sign * SHOULDER_X, ELBOW_Y, -0.01);
+            put(wr, sign * SHOULDER_X, WRIST_Y, -0.01);
+            put(hip, sign * HIP_X, HIP_Y, 0.0);
+            put(knee, sign * HIP_X, KNEE_Y, 0.0);
+            put(ankle, sign * HIP_X, ANKLE_Y, 0.0);
+            put(toe, sign * HIP_X, 0.012, TOE_Z);
+        }
+        Actor { name: format!("standard adult {height_m:.2} m"), height_m, standing: s }
+    }
+
+    pub fn joint(&self, j: Joint) -> DVec3 {
+        self.standing[j.index()]
+    }
+
+    pub fn read(path: &Path) -> Result<Actor> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let v: Value = serde_json::from_str(&text)
+            .map_err(|e| Error::line(path, e.line(), format!("not valid JSON: {e}")))?;
+        Actor::from_json(&v).map_err(|m| Error::file(path, m))
+    }
+
+    pub fn from_json(v: &Value) -> std::result::Result<Actor, String> {
+        if v.get("format").and_then(Value::as_str) != Some("septet-actor") {
+            return Err("not a septet-actor file (\"format\" must be \"septet-actor\")".into());
+        }
+        match v.get("version").and_then(Value::as_u64) {
+            Some(1) => {}
+            other => return Err(format!("septet-actor version {other:?} is not supported (1 is)")),
+        }
+        let joints = v.get("standing_joints").and_then(Value::as_object).ok_or("no \"standing_joints\" object")?;
+        let mut given: PerJoint<Option<DVec3>> = [None; JOINT_COUNT];
+        for (name, p) in joints {
+            let Some(j) = Joint::from_name(name) else { continue };
+            let arr = p.as_array().filter(|a| a.len() == 3).ok_or(format!("standing_joints.{name} must be [x, y, z]"))?;
+            let mut c = [0.0; 3];
+            for (k, x) in arr.iter().enumerate() {
+                c[k] = x.as_f64().filter(|x| x.is_finite()).ok_or(format!("standing_joints.{name} has a non-number"))?;
+            }
+            given[j.index()] = Some(DVec3::from_array(c));
+        }
+        let missing: Vec<&str> = Joint::REQUIRED_IN_ACTOR.iter().filter(|j| given[j.index()].is_none()).map(|j| j.name()).collect();
+        if !missing.is_empty() {
+            return Err(format!("standing_joints lacks {}", missing.join(", ")));
+        }
+        let head_y = given[Joint::Head.index()].unwrap().y;
+        let height_m = v.get("height_m").and_then(Value::as_f64).unwrap_or(head_y / proportions::HEAD_Y);
+        if !(0.5..=2.6).contains(&height_m) {
+            return Err(format!("height_m {height_m} is not a human height in metres"));
+        }
+        if !(0.5 * height_m..=1.5 * height_m).contains(&(head_y / proportions::HEAD_Y)) {
+            return Err(format!(
+                "the head stands {head_y} above the floor for a height of {height_m} m: are standing_joints in metres?"
+            ));
+        }
+        let name = v.get("name").and_then(Value::as_str).unwrap_or("actor").to_string();
+        Ok(Actor { name, height_m, standing: complete_standing(&given, height_m) })
+    }
+
+    pub fn to_json(&self) -> Value {
+        let joints: serde_json::Map<String, Value> =
+            Joint::ALL.iter().map(|j| (j.name().to_string(), json!(round_mm(self.joint(*j))))).collect();
+        json!({ "format": "septet-actor", "version": 1, "name": self.name, "height_m": self.height_m, "standing_joints": joints })
+    }
+
+    pub fn write(&self, path: &Path) -> Result<()> {
+        crate::atomic::write_json_atomic(path, &self.to_json())
+    }
+}
+
+fn round_mm(v: DVec3) -> [f64; 3] {
+    [v.x, v.y, v.z].map(|c| (c * 1e5).round() / 1e5)
+}
+
+/// Fills the optional joints (spine, chest, clavicles, toes) the way the proportions table
+/// places them relative to the required ones.
+pub fn complete_standing(given: &PerJoint<Option<DVec3>>, height_m: f64) -> PerJoint<DVec3> {
+    let g = |j: Joint| given[j.index()];
+    let mut s = [DVec3::ZERO; JOINT_COUNT];
+    for j in Joint::ALL {
+        s[j.index()] = g(j).unwrap_or(DVec3::ZERO);
+    }
+    let pelvis = s[Joint::Pelvis.index()];
+    let neck = s[Joint::Neck.index()];
+    let chest = g(Joint::Chest).unwrap_or_else(|| pelvis.lerp(neck, 0.6));
+    s[Joint::Chest.index()] = chest;
+    s[Joint::Spine.index()] = g(Joint::Spine).unwrap_or_else(|| pelvis.lerp(chest, 0.5));
+    for (clav, sh) in [(Joint::LeftClavicle, Joint::LeftShoulder), (Joint::RightClavicle, Joint::RightShoulder)] {
+        let shoulder = s[sh.index()];
+        s[clav.index()] = g(clav).unwrap_or_else(|| {
+            let mid = DVec3::new(neck.x, shoulder.y - 0.01 * height_m, neck.z);
+            mid.lerp(shoulder, 0.15)
+        });
+    }
+    for (toe, ankle) in [(Joint::LeftToe, Joint::LeftAnkle), (Joint::RightToe, Joint::RightAnkle)] {
+        let a = s[ankle.index()];
+        s[toe.index()] = g(toe).unwrap_or_else(|| DVec3::new(a.x, 0.012 * height_m, a.z + proportions::TOE_Z * height_m));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn height_actor_has_human_proportions() {
+        let a = Actor::from_height(1.75);
+        let arm = (a.joint(Joint::LeftShoulder) - a.joint(Joint::LeftWrist)).length();
+        assert!((0.5..0.65).contains(&arm), "arm {arm}");
+        assert!(a.joint(Joint::LeftShoulder).x > 0.0, "left is +X");
+        assert!(a.joint(Joint::Head).y > a.joint(Joint::Pelvis).y);
+    }
+
+    #[test]
+    fn json_round_trip_and_missing_joints() {
+        let a = Actor::from_height(1.6);
+        let back = Actor::from_json(&a.to_json()).unwrap();
+        for j in Joint::ALL {
+            assert!((back.joint(j) - a.joint(j)).length() < 1e-4);
+        }
+        let mut v = a.to_json();
+        v["standing_joints"].as_object_mut().unwrap().remove("left_knee");
+        assert!(Actor::from_json(&v).unwrap_err().contains("left_knee"));
+    }
+
+    #[test]
+    fn centimetres_are_caught() {
+        let mut v = Actor::from_height(1.7).to_json();
+        for (_, p) in v["standing_joints"].as_object_mut().unwrap() {
+            for c in p.as_array_mut().unwrap() {
+                *c = json!(c.as_f64().unwrap() * 100.0);
+            }
+        }
+        let e = Actor::from_json(&v).unwrap_err();
+        assert!(e.contains("metres"), "{e}");
+    }
+}

@@ -1,0 +1,73 @@
+//! One error type for the whole crate: a one-line message that names the file (and line) at
+//! fault, and whether it was bad usage (exit 2) or a failure (exit 1).
+
+use std::fmt;
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Error {
+    /// The command line was wrong: exit status 2.
+    Usage(String),
+    /// Anything else: exit status 1.
+    Failed(String),
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    pub fn usage(message: impl Into<String>) -> Error {
+        Error::Usage(message.into())
+    }
+
+    pub fn failed(message: impl Into<String>) -> Error {
+        Error::Failed(message.into())
+    }
+
+    /// A failure about a whole file.
+    pub fn file(path: &Path, message: impl fmt::Display) -> Error {
+        Error::Failed(format!("{}: {message}", path.display()))
+    }
+
+    /// A failure at one line of a file.
+    pub fn line(path: &Path, line: usize, message: impl fmt::Display) -> Error {
+        Error::Failed(format!("{}:{line}: {message}", path.display()))
+    }
+
+    /// Reading or writing `path` failed.
+    pub fn io(path: &Path, err: std::io::Error) -> Error {
+        Error::file(path, describe_io(&err))
+    }
+
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Usage(_) => 2,
+            Error::Failed(_) => 1,
+        }
+    }
+
+    pub fn message(&self) -> &str {
+        match self {
+            Error::Usage(m) | Error::Failed(m) => m,
+        }
+    }
+}
+
+/// Words an operator understands for the I/O errors that happen in practice.
+pub fn describe_io(err: &std::io::Error) -> String {
+    use std::io::ErrorKind::*;
+    match err.kind() {
+        NotFound => "no such file or directory".into(),
+        PermissionDenied => "permission denied".into(),
+        StorageFull => "the disk is full".into(),
+        _ if err.raw_os_error() == Some(28) => "the disk is full".into(),
+        _ => err.to_string(),
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.message())
+    }
+}
+
+impl std::error::Error for Error {}

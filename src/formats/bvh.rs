@@ -1,0 +1,388 @@
+//! BVH reader: hierarchy (ROOT/JOINT/End Site, OFFSET, CHANNELS in any order), motion data,
+//! and world joint poses per frame. Hand-written because the BVH crates on crates.io are alpha
+//! quality with 2019-era dependencies; the format is small and this parser is tested on every
+//! clip in ../shared/mocap and on malformed input.
+//!
+//! Semantics, as the common readers apply them: a joint's local transform is translate(t) ·
+//! rotate(r), where t is its OFFSET with any position channels *replacing* the matching
+//! components, and r is the product of its rotation channels in the order listed
+//! (`Zrotation Xrotation Yrotation` → Rz·Rx·Ry), in degrees.
+
+use crate::error::{Error, Result};
+use glam::{DQuat, DVec3};
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    Xposition,
+    Yposition,
+    Zposition,
+    Xrotation,
+    Yrotation,
+    Zrotation,
+}
+
+impl Channel {
+    fn parse(s: &str) -> Option<Channel> {
+        Some(match s.to_ascii_lowercase().as_str() {
+            "xposition" => Channel::Xposition,
+            "yposition" => Channel::Yposition,
+            "zposition" => Channel::Zposition,
+            "xrotation" => Channel::Xrotation,
+            "yrotation" => Channel::Yrotation,
+            "zrotation" => Channel::Zrotation,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Channel::Xposition => "Xposition",
+            Channel::Yposition => "Yposition",
+            Channel::Zposition => "Zposition",
+            Channel::Xrotation => "Xrotation",
+            Channel::Yrotation => "Yrotation",
+            Channel::Zrotation => "Zrotation",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhJoint {
+    pub name: String,
+    pub parent: Option<usize>,
+    pub offset: DVec3,
+    pub channels: Vec<Channel>,
+    /// Index of this joint's first channel in a frame's values.
+    pub first_channel: usize,
+    /// An `End Site`: no channels, no children.
+    pub is_end_site: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bvh {
+    /// Joints in file order (parents before children), end sites included.
+    pub joints: Vec<BvhJoint>,
+    pub frame_time: f64,
+    pub channel_count: usize,
+    /// `frames × channel_count` values.
+    pub values: Vec<f64>,
+    /// Problems that did not stop reading (a truncated motion section).
+    pub warnings: Vec<String>,
+}
+
+struct Tokens<'a> {
+    items: Vec<(usize, &'a str)>,
+    pos: usize,
+}
+
+impl<'a> Tokens<'a> {
+    fn new(text: &'a str) -> Self {
+        let mut items = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            for tok in line.split_whitespace() {
+                items.push((n + 1, tok));
+            }
+        }
+        Tokens { items, pos: 0 }
+    }
+
+    fn peek(&self) -> Option<&'a str> {
+        self.items.get(self.pos).map(|t| t.1)
+    }
+
+    fn line(&self) -> usize {
+        self.items.get(self.pos).or(self.items.last()).map_or(1, |t| t.0)
+    }
+
+    fn next(&mut self) -> Option<&'a str> {
+        let t = self.items.get(self.pos).map(|t| t.1);
+        self.pos += 1;
+        t
+    }
+}
+
+impl Bvh {
+    pub fn read(path: &Path) -> Result<Bvh> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let text = String::from_utf8_lossy(&bytes);
+        Bvh::parse(&text).map_err(|(line, msg)| Error::line(path, line, msg))
+    }
+
+    /// Parses BVH text; an error carries the line it was found on.
+    pub fn parse(text: &str) -> std::result::Result<Bvh, (usize, String)> {
+        let mut t = Tokens::new(text);
+        match t.next() {
+            Some(s) if s.eq_ignore_ascii_case("HIERARCHY") => {}
+            Some(s) => return Err((1, format!("expected HIERARCHY, found '{s}'"))),
+            None => return Err((1, "empty file: expected HIERARCHY".into())),
+        }
+        let mut joints = Vec::new();
+        let mut channel_count = 0usize;
+        match t.next() {
+            Some(s) if s.eq_ignore_ascii_case("ROOT") => {}
+            other => return Err((t.line(), format!("expected ROOT, found '{}'", other.unwrap_or("end of file")))),
+        }
+        parse_joint(&mut t, None, &mut joints, &mut channel_count, false)?;
+        while let Some(s) = t.peek() {
+            if s.eq_ignore_ascii_case("ROOT") {
+                return Err((t.line(), "more than one ROOT is not supported".into()));
+            }
+            break;
+        }
+        match t.next() {
+            Some(s) if s.eq_ignore_ascii_case("MOTION") => {}
+            other => return Err((t.line(), format!("expected MOTION, found '{}'", other.unwrap_or("end of file")))),
+        }
+        expect_word(&mut t, "Frames:")?;
+        let line = t.line();
+        let frames: usize = t
+            .next()
+            .and_then(|s| s.parse().ok())
+            .ok_or((line, "Frames: needs a whole number".to_string()))?;
+        expect_word(&mut t, "Frame")?;
+        expect_word(&mut t, "Time:")?;
+        let line = t.line();
+        let frame_time: f64 = t
+            .next()
+            .and_then(|s| s.parse().ok())
+            .filter(|v: &f64| v.is_finite() && *v > 0.0)
+            .ok_or((line, "Frame Time: needs a positive number of seconds".to_string()))?;
+        let mut values = Vec::with_capacity(frames * channel_count);
+        let mut warnings = Vec::new();
+        while values.len() < frames * channel_count {
+            let line = t.line();
+            match t.next() {
+                None => break,
+                Some(s) => match s.parse::<f64>() {
+                    Ok(v) if v.is_finite() => values.push(v),
+                    _ => return Err((line, format!("bad number '{s}' in the motion data"))),
+                },
+            }
+        }
+        let complete = if channel_count == 0 { frames } else { values.len() / channel_count };
+        if complete < frames {
+            warnings.push(format!(
+                "the motion section is truncated: {complete} of {frames} frames are complete; the rest is ignored"
+            ));
+            values.truncate(complete * channel_count);
+        }
+        Ok(Bvh { joints, frame_time, channel_count, values, warnings })
+    }
+
+    pub fn frame_count(&self) -> usize {
+        if self.channel_count == 0 { 0 } else { self.values.len() / self.channel_count }
+    }
+
+    pub fn fps(&self) -> f64 {
+        1.0 / self.frame_time
+    }
+
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    pub fn children(&self, j: usize) -> impl Iterator<Item = usize> + '_ {
+        self.joints.iter().enumerate().filter(move |(_, c)| c.parent == Some(j)).map(|(i, _)| i)
+    }
+
+    /// The local translation and rotation of joint `j` at `frame`.
+    pub fn local(&self, j: usize, frame: usize) -> (DVec3, DQuat) {
+        let joint = &self.joints[j];
+        let vals = &self.values[frame * self.channel_count..][..self.channel_count];
+        let mut t = joint.offset;
+        let mut r = DQuat::IDENTITY;
+        for (k, ch) in joint.channels.iter().enumerate() {
+            let v = vals[joint.first_channel + k];
+            match ch {
+                Channel::Xposition => t.x = v,
+                Channel::Yposition => t.y = v,
+                Channel::Zposition => t.z = v,
+                Channel::Xrotation => r *= DQuat::from_rotation_x(v.to_radians()),
+                Channel::Yrotation => r *= DQuat::from_rotation_y(v.to_radians()),
+                Channel::Zrotation => r *= DQuat::from_rotation_z(v.to_radians()),
+            }
+        }
+        (t, r)
+    }
+
+    /// World positions and rotations of every joint at `frame`, in file units.
+    pub fn world(&self, frame: usize) -> (Vec<DVec3>, Vec<DQuat>) {
+        self.world_with(|j| self.local(j, frame))
+    }
+
+    /// World poses from any local transform source (used for constructed poses too).
+    pub fn world_with(&self, mut local: impl FnMut(usize) -> (DVec3, DQuat)) -> (Vec<DVec3>, Vec<DQuat>) {
+        let n = self.joints.len();
+        let mut pos = vec![DVec3::ZERO; n];
+        let mut rot = vec![DQuat::IDENTITY; n];
+        for j in 0..n {
+            let (t, r) = local(j);
+            match self.joints[j].parent {
+                None => {
+                    pos[j] = t;
+                    rot[j] = r;
+                }
+                Some(p) => {
+                    pos[j] = pos[p] + rot[p] * t;
+                    rot[j] = rot[p] * r;
+                }
+            }
+        }
+        (pos, rot)
+    }
+}
+
+fn expect_word(t: &mut Tokens, word: &str) -> std::result::Result<(), (usize, String)> {
+    let line = t.line();
+    match t.next() {
+        Some(s) if s.eq_ignore_ascii_case(word) => Ok(()),
+        // "Frame Time:" is sometimes written "Frame Time:" with a tab; tokens cope. Some
+        // writers glue "Frames:N".
+        other => Err((line, format!("expected '{word}', found '{}'", other.unwrap_or("end of file")))),
+    }
+}
+
+fn parse_vec3(t: &mut Tokens) -> std::result::Result<DVec3, (usize, String)> {
+    let mut v = [0.0; 3];
+    for c in &mut v {
+        let line = t.line();
+        let s = t.next().ok_or((line, "OFFSET needs three numbers".to_string()))?;
+        *c = s
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or((line, format!("bad OFFSET number '{s}'")))?;
+    }
+    Ok(DVec3::from_array(v))
+}
+
+fn parse_joint(
+    t: &mut Tokens,
+    parent: Option<usize>,
+    joints: &mut Vec<BvhJoint>,
+    channel_count: &mut usize,
+    is_end_site: bool,
+) -> std::result::Result<(), (usize, String)> {
+    let line = t.line();
+    let name = if is_end_site {
+        let parent_name = parent.map(|p| joints[p].name.clone()).unwrap_or_default();
+        format!("{parent_name}_end")
+    } else {
+        t.next().ok_or((line, "a joint needs a name".to_string()))?.to_string()
+    };
+    if t.next() != Some("{") {
+        return Err((t.line(), format!("expected '{{' after joint {name}")));
+    }
+    let index = joints.len();
+    joints.push(BvhJoint {
+        name: name.clone(),
+        parent,
+        offset: DVec3::ZERO,
+        channels: vec![],
+        first_channel: *channel_count,
+        is_end_site,
+    });
+    let mut has_offset = false;
+    loop {
+        let line = t.line();
+        let Some(word) = t.next() else {
+            return Err((line, format!("joint {name} is not closed with '}}'")));
+        };
+        match word.to_ascii_uppercase().as_str() {
+            "OFFSET" => {
+                joints[index].offset = parse_vec3(t)?;
+                has_offset = true;
+            }
+            "CHANNELS" if !is_end_site => {
+                let line = t.line();
+                let n: usize = t
+                    .next()
+                    .and_then(|s| s.parse().ok())
+                    .filter(|n| *n <= 6)
+                    .ok_or((line, format!("joint {name}: CHANNELS needs a count from 0 to 6")))?;
+                let mut chans = Vec::with_capacity(n);
+                for _ in 0..n {
+                    let line = t.line();
+                    let s = t.next().unwrap_or("end of file");
+                    chans.push(Channel::parse(s).ok_or((line, format!("joint {name}: unknown channel '{s}'")))?);
+                }
+                joints[index].first_channel = *channel_count;
+                *channel_count += n;
+                joints[index].channels = chans;
+            }
+            "JOINT" if !is_end_site => parse_joint(t, Some(index), joints, channel_count, false)?,
+            "END" if !is_end_site => {
+                let line = t.line();
+                match t.next() {
+                    Some(s) if s.eq_ignore_ascii_case("Site") => {}
+                    _ => return Err((line, "expected 'End Site'".into())),
+                }
+                parse_joint(t, Some(index), joints, channel_count, true)?
+            }
+            "}" => break,
+            _ => return Err((line, format!("unexpected '{word}' in joint {name}"))),
+        }
+    }
+    if !has_offset {
+        return Err((line, format!("joint {name} has no OFFSET")));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SMALL: &str = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Leg\n {\n  OFFSET 0 -10 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.5\n1 2 3 0 0 0 0 0 0\n0 0 0 90 0 0 90 0 0\n";
+
+    #[test]
+    fn parses_hierarchy_and_motion() {
+        let b = Bvh::parse(SMALL).unwrap();
+        assert_eq!(b.joints.len(), 3);
+        assert_eq!(b.joints[2].name, "Leg_end");
+        assert!(b.joints[2].is_end_site);
+        assert_eq!(b.channel_count, 9);
+        assert_eq!(b.frame_count(), 2);
+        assert_eq!(b.fps(), 2.0);
+        let (p, _) = b.world(0);
+        assert!((p[0] - DVec3::new(1.0, 2.0, 3.0)).length() < 1e-12);
+        assert!((p[2] - DVec3::new(1.0, -18.0, 3.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn rotation_channels_compose_in_listed_order() {
+        // Frame 1: root Zrot 90, leg Xrot 90. Leg end = root + Rz(90)·(0,-10,0) + Rz(90)Rx(90)·(0,-10,0).
+        let b = Bvh::parse(SMALL).unwrap();
+        let (p, _) = b.world(1);
+        let rz = DQuat::from_rotation_z(90f64.to_radians());
+        let rx = DQuat::from_rotation_x(90f64.to_radians());
+        let expected = rz * DVec3::new(0.0, -10.0, 0.0) + rz * rx * DVec3::new(0.0, -10.0, 0.0);
+        assert!((p[2] - expected).length() < 1e-9);
+    }
+
+    #[test]
+    fn truncated_motion_keeps_complete_frames() {
+        let text = SMALL.trim_end().rsplit_once(' ').unwrap().0;
+        let b = Bvh::parse(text).unwrap();
+        assert_eq!(b.frame_count(), 1);
+        assert_eq!(b.warnings.len(), 1);
+    }
+
+    #[test]
+    fn malformed_input_names_the_line() {
+        let (line, msg) = Bvh::parse("HIERARCHY\nROOT a\n{\n OFFSET 0 x 0\n}\n").unwrap_err();
+        assert_eq!(line, 4);
+        assert!(msg.contains("OFFSET"), "{msg}");
+        assert!(Bvh::parse("").is_err());
+        assert!(Bvh::parse("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Wrotation\n}").is_err());
+        assert!(Bvh::parse("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n").is_err());
+    }
+
+    #[test]
+    fn never_panics_on_cut_files() {
+        for cut in 0..SMALL.len() {
+            let _ = Bvh::parse(&SMALL[..cut]);
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! File formats: parsers and writers with no maths beyond what the format needs.
+pub mod bvh;
+pub mod bvh_map;
+pub mod mocap_csv;
