@@ -11,3 +11,4 @@ pub mod math;
 pub mod skeleton;
 pub mod actor;
 pub mod sensors;
+pub mod sim;

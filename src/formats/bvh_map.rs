@@ -161,8 +161,8 @@ impl BvhMap {
         }
         let mut joints: PerJoint<Option<Mapped>> = [None; JOINT_COUNT];
         let mut set = |j: Joint, m: Mapped| joints[j.index()] = Some(m);
-        set(Joint::Pelvis, group(bvh, &left_leg, pelvis_at(&left_leg).unwrap()));
-        set(Joint::Chest, group(bvh, &left_arm, cc));
+        set(Joint::Pelvis, Mapped { position: pelvis, rotation: pelvis });
+        set(Joint::Chest, Mapped { position: chest, rotation: chest });
 
         // Spine: the joint between pelvis and chest nearest halfway along.
         let spine_path: Vec<usize> = left_arm[pc + 1..cc].to_vec();
@@ -175,7 +175,8 @@ impl BvhMap {
                     best = (d, k);
                 }
             }
-            set(Joint::Spine, group(bvh, &left_arm, best.1));
+            let j = left_arm[best.1];
+            set(Joint::Spine, Mapped { position: j, rotation: j });
         }
 
         // Neck and head along the head chain above the chest.
@@ -190,8 +191,11 @@ impl BvhMap {
         let neck_joint = above.iter().position(|&j| bvh.joints[j].offset.length() > 1e-9).unwrap_or(0);
         let neck_joint = neck_joint.min(head_joint);
         let head_path_start = hc + 1;
-        set(Joint::Neck, group(bvh, &head, head_path_start + index_in(&head[head_path_start..], above[neck_joint])));
-        set(Joint::Head, group(bvh, &head, head_path_start + index_in(&head[head_path_start..], above[head_joint])));
+        let head_k = head_path_start + index_in(&head[head_path_start..], above[head_joint]);
+        let neck_k = head_path_start + index_in(&head[head_path_start..], above[neck_joint]);
+        // The neck segment is moved by the parent of the head joint; the head by itself.
+        set(Joint::Neck, Mapped { position: head[neck_k], rotation: head[head_k - 1].max(head[neck_k]) });
+        set(Joint::Head, Mapped { position: head[head_k], rotation: head[head_k] });
         let neck_path = head[hc + 1..=head_path_start + index_in(&head[head_path_start..], above[head_joint])].to_vec();
 
         for (path, [clav, sh, el, wr]) in [
@@ -236,14 +240,13 @@ fn chain_length(bvh: &Bvh, path: &[usize]) -> f64 {
     path.iter().skip(1).map(|&j| bvh.joints[j].offset.length()).sum()
 }
 
-/// The joint at `path[k]` together with the last joint of the run of joints that sit at the
-/// same place (zero offsets), which is the one whose rotation moves the outgoing bone.
-fn group(bvh: &Bvh, path: &[usize], k: usize) -> Mapped {
-    let mut last = k;
-    while last + 1 < path.len() && bvh.joints[path[last + 1]].offset.length() < 1e-9 && !bvh.joints[path[last + 1]].is_end_site {
-        last += 1;
-    }
-    Mapped { position: path[k], rotation: path[last] }
+/// The joint at `path[places[i]]`, with the joint whose rotation moves the bone from that
+/// place to the next one: the parent of the next place's joint (zero-offset joints in between
+/// all sit at this place). The last place rotates as itself.
+fn place(path: &[usize], places: &[usize], i: usize) -> Mapped {
+    let position = path[places[i]];
+    let rotation = places.get(i + 1).map_or(position, |&next| path[next - 1]);
+    Mapped { position, rotation }
 }
 
 struct LimbMap {
@@ -288,14 +291,13 @@ fn map_limb(bvh: &Bvh, path: &[usize], start: usize) -> Option<LimbMap> {
         Some(m) => m - 1,
         None => (0..pairs).rev().find(|&a| len(a) + len(a + 1) >= 0.85 * longest && longest > 0.0)?,
     };
-    let at = |i: usize| group(bvh, path, places[i]);
-    let end_idx = places[a + 2];
+    let at = |i: usize| place(path, &places, i);
     Some(LimbMap {
-        before_root: (a >= 1).then(|| at(a - 1)).or(Some(at(0))).filter(|m| m.position != path[places[a]]),
+        before_root: (a >= 1).then(|| at(a - 1)),
         root: at(a),
         middle: at(a + 1),
         end: at(a + 2),
-        after_end: places.get(a + 3).map(|&k| group(bvh, path, k)).filter(|_| end_idx < path.len()),
+        after_end: (a + 3 < places.len()).then(|| at(a + 3)),
     })
 }
 
