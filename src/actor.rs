@@ -54,8 +54,28 @@ impl Actor {
         put(Joint::Neck, 0.0, NECK_Y, -0.01);
         put(Joint::Head, 0.0, HEAD_Y, 0.0);
         for (sign, clav, sh, el, wr, hip, knee, ankle, toe) in [
-            (1.0, Joint::LeftClavicle, Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist, Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle, Joint::LeftToe),
-            (-1.0, Joint::RightClavicle, Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist, Joint::RightHip, Joint::RightKnee, Joint::RightAnkle, Joint::RightToe),
+            (
+                1.0,
+                Joint::LeftClavicle,
+                Joint::LeftShoulder,
+                Joint::LeftElbow,
+                Joint::LeftWrist,
+                Joint::LeftHip,
+                Joint::LeftKnee,
+                Joint::LeftAnkle,
+                Joint::LeftToe,
+            ),
+            (
+                -1.0,
+                Joint::RightClavicle,
+                Joint::RightShoulder,
+                Joint::RightElbow,
+                Joint::RightWrist,
+                Joint::RightHip,
+                Joint::RightKnee,
+                Joint::RightAnkle,
+                Joint::RightToe,
+            ),
         ] {
             put(clav, sign * CLAVICLE_X, CLAVICLE_Y, 0.0);
             put(sh, sign * SHOULDER_X, SHOULDER_Y, -0.01);
@@ -66,7 +86,11 @@ impl Actor {
             put(ankle, sign * HIP_X, ANKLE_Y, 0.0);
             put(toe, sign * HIP_X, 0.012, TOE_Z);
         }
-        Actor { name: format!("standard adult {height_m:.2} m"), height_m, standing: s }
+        Actor {
+            name: format!("standard adult {height_m:.2} m"),
+            height_m,
+            standing: s,
+        }
     }
 
     pub fn joint(&self, j: Joint) -> DVec3 {
@@ -86,40 +110,74 @@ impl Actor {
         }
         match v.get("version").and_then(Value::as_u64) {
             Some(1) => {}
-            other => return Err(format!("septet-actor version {other:?} is not supported (1 is)")),
+            other => {
+                return Err(format!(
+                    "septet-actor version {other:?} is not supported (1 is)"
+                ));
+            }
         }
-        let joints = v.get("standing_joints").and_then(Value::as_object).ok_or("no \"standing_joints\" object")?;
+        let joints = v
+            .get("standing_joints")
+            .and_then(Value::as_object)
+            .ok_or("no \"standing_joints\" object")?;
         let mut given: PerJoint<Option<DVec3>> = [None; JOINT_COUNT];
         for (name, p) in joints {
-            let Some(j) = Joint::from_name(name) else { continue };
-            let arr = p.as_array().filter(|a| a.len() == 3).ok_or(format!("standing_joints.{name} must be [x, y, z]"))?;
+            let Some(j) = Joint::from_name(name) else {
+                continue;
+            };
+            let arr = p
+                .as_array()
+                .filter(|a| a.len() == 3)
+                .ok_or(format!("standing_joints.{name} must be [x, y, z]"))?;
             let mut c = [0.0; 3];
             for (k, x) in arr.iter().enumerate() {
-                c[k] = x.as_f64().filter(|x| x.is_finite()).ok_or(format!("standing_joints.{name} has a non-number"))?;
+                c[k] = x
+                    .as_f64()
+                    .filter(|x| x.is_finite())
+                    .ok_or(format!("standing_joints.{name} has a non-number"))?;
             }
             given[j.index()] = Some(DVec3::from_array(c));
         }
-        let missing: Vec<&str> = Joint::REQUIRED_IN_ACTOR.iter().filter(|j| given[j.index()].is_none()).map(|j| j.name()).collect();
+        let missing: Vec<&str> = Joint::REQUIRED_IN_ACTOR
+            .iter()
+            .filter(|j| given[j.index()].is_none())
+            .map(|j| j.name())
+            .collect();
         if !missing.is_empty() {
             return Err(format!("standing_joints lacks {}", missing.join(", ")));
         }
         let head_y = given[Joint::Head.index()].unwrap().y;
-        let height_m = v.get("height_m").and_then(Value::as_f64).unwrap_or(head_y / proportions::HEAD_Y);
+        let height_m = v
+            .get("height_m")
+            .and_then(Value::as_f64)
+            .unwrap_or(head_y / proportions::HEAD_Y);
         if !(0.5..=2.6).contains(&height_m) {
-            return Err(format!("height_m {height_m} is not a human height in metres"));
+            return Err(format!(
+                "height_m {height_m} is not a human height in metres"
+            ));
         }
         if !(0.5 * height_m..=1.5 * height_m).contains(&(head_y / proportions::HEAD_Y)) {
             return Err(format!(
                 "the head stands {head_y} above the floor for a height of {height_m} m: are standing_joints in metres?"
             ));
         }
-        let name = v.get("name").and_then(Value::as_str).unwrap_or("actor").to_string();
-        Ok(Actor { name, height_m, standing: complete_standing(&given, height_m) })
+        let name = v
+            .get("name")
+            .and_then(Value::as_str)
+            .unwrap_or("actor")
+            .to_string();
+        Ok(Actor {
+            name,
+            height_m,
+            standing: complete_standing(&given, height_m),
+        })
     }
 
     pub fn to_json(&self) -> Value {
-        let joints: serde_json::Map<String, Value> =
-            Joint::ALL.iter().map(|j| (j.name().to_string(), json!(round_mm(self.joint(*j))))).collect();
+        let joints: serde_json::Map<String, Value> = Joint::ALL
+            .iter()
+            .map(|j| (j.name().to_string(), json!(round_mm(self.joint(*j)))))
+            .collect();
         json!({ "format": "septet-actor", "version": 1, "name": self.name, "height_m": self.height_m, "standing_joints": joints })
     }
 
@@ -145,16 +203,24 @@ pub fn complete_standing(given: &PerJoint<Option<DVec3>>, height_m: f64) -> PerJ
     let chest = g(Joint::Chest).unwrap_or_else(|| pelvis.lerp(neck, 0.6));
     s[Joint::Chest.index()] = chest;
     s[Joint::Spine.index()] = g(Joint::Spine).unwrap_or_else(|| pelvis.lerp(chest, 0.5));
-    for (clav, sh) in [(Joint::LeftClavicle, Joint::LeftShoulder), (Joint::RightClavicle, Joint::RightShoulder)] {
+    for (clav, sh) in [
+        (Joint::LeftClavicle, Joint::LeftShoulder),
+        (Joint::RightClavicle, Joint::RightShoulder),
+    ] {
         let shoulder = s[sh.index()];
         s[clav.index()] = g(clav).unwrap_or_else(|| {
             let mid = DVec3::new(neck.x, shoulder.y - 0.01 * height_m, neck.z);
             mid.lerp(shoulder, 0.15)
         });
     }
-    for (toe, ankle) in [(Joint::LeftToe, Joint::LeftAnkle), (Joint::RightToe, Joint::RightAnkle)] {
+    for (toe, ankle) in [
+        (Joint::LeftToe, Joint::LeftAnkle),
+        (Joint::RightToe, Joint::RightAnkle),
+    ] {
         let a = s[ankle.index()];
-        s[toe.index()] = g(toe).unwrap_or_else(|| DVec3::new(a.x, 0.012 * height_m, a.z + proportions::TOE_Z * height_m));
+        s[toe.index()] = g(toe).unwrap_or_else(|| {
+            DVec3::new(a.x, 0.012 * height_m, a.z + proportions::TOE_Z * height_m)
+        });
     }
     s
 }
@@ -180,7 +246,10 @@ mod tests {
             assert!((back.joint(j) - a.joint(j)).length() < 1e-4);
         }
         let mut v = a.to_json();
-        v["standing_joints"].as_object_mut().unwrap().remove("left_knee");
+        v["standing_joints"]
+            .as_object_mut()
+            .unwrap()
+            .remove("left_knee");
         assert!(Actor::from_json(&v).unwrap_err().contains("left_knee"));
     }
 

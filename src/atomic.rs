@@ -6,13 +6,19 @@ use std::io::Write;
 use std::path::Path;
 
 /// Writes `path` atomically with whatever `fill` writes into the buffered temporary file.
-pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+pub fn write_atomic(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(Error::file(path, format!("cannot write: folder {} does not exist", dir.display())));
+        return Err(Error::file(
+            path,
+            format!("cannot write: folder {} does not exist", dir.display()),
+        ));
     }
     let tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| Error::io(path, e))?;
     {
@@ -47,7 +53,11 @@ mod tests {
         std::fs::write(&p, "old").unwrap();
         write_atomic(&p, |w| w.write_all(b"new")).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary left");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temporary left"
+        );
     }
 
     #[test]

@@ -4,11 +4,19 @@
 //! Each stage is a module with plain data in and out, so the TUI, the CLI and the tests all
 //! drive the same code.
 
+pub mod actor;
 pub mod atomic;
+pub mod bench;
+pub mod calibrate;
+pub mod cli;
+pub mod clip;
 pub mod error;
+pub mod filter;
 pub mod formats;
 pub mod math;
-pub mod skeleton;
-pub mod actor;
+pub mod pipeline;
 pub mod sensors;
 pub mod sim;
+pub mod skeleton;
+pub mod solve;
+pub mod tui;

@@ -30,8 +30,15 @@ pub enum Mount {
 }
 
 impl Site {
-    pub const ALL: [Site; SITE_COUNT] =
-        [Site::Hip, Site::Chest, Site::Head, Site::LeftWrist, Site::RightWrist, Site::LeftAnkle, Site::RightAnkle];
+    pub const ALL: [Site; SITE_COUNT] = [
+        Site::Hip,
+        Site::Chest,
+        Site::Head,
+        Site::LeftWrist,
+        Site::RightWrist,
+        Site::LeftAnkle,
+        Site::RightAnkle,
+    ];
 
     pub fn index(self) -> usize {
         self as usize
@@ -102,7 +109,10 @@ pub struct SensorMap {
 
 impl Default for SensorMap {
     fn default() -> Self {
-        SensorMap { ids: Site::ALL.map(Site::default_id), mounts: [Mount::Proximal; SITE_COUNT] }
+        SensorMap {
+            ids: Site::ALL.map(Site::default_id),
+            mounts: [Mount::Proximal; SITE_COUNT],
+        }
     }
 }
 

@@ -128,7 +128,11 @@ impl Skeleton {
 
     /// Length of the bone that ends at `j` (from its parent).
     pub fn bone_length(&self, j: Joint) -> f64 {
-        if j.parent().is_some() { self.offset(j).length() } else { 0.0 }
+        if j.parent().is_some() {
+            self.offset(j).length()
+        } else {
+            0.0
+        }
     }
 
     /// World positions of the rest pose with the pelvis at its rest place.
@@ -154,7 +158,10 @@ pub struct WorldPose {
 
 impl Pose {
     pub fn rest(skeleton: &Skeleton) -> Pose {
-        Pose { root: skeleton.offset(Joint::Pelvis), rotations: [DQuat::IDENTITY; JOINT_COUNT] }
+        Pose {
+            root: skeleton.offset(Joint::Pelvis),
+            rotations: [DQuat::IDENTITY; JOINT_COUNT],
+        }
     }
 
     /// Forward kinematics, exactly as the clip contract states it.
@@ -175,7 +182,10 @@ impl Pose {
                 }
             }
         }
-        WorldPose { positions, rotations }
+        WorldPose {
+            positions,
+            rotations,
+        }
     }
 
     /// The local rotations that give the world rotations `world` (inverse of forward's
@@ -212,7 +222,8 @@ mod tests {
     fn rest_pose_reproduces_standing_positions() {
         let mut standing = [DVec3::ZERO; JOINT_COUNT];
         for (k, j) in Joint::ALL.into_iter().enumerate() {
-            standing[j.index()] = DVec3::new(k as f64 * 0.1, 1.0 - k as f64 * 0.03, 0.01 * k as f64);
+            standing[j.index()] =
+                DVec3::new(k as f64 * 0.1, 1.0 - k as f64 * 0.03, 0.01 * k as f64);
         }
         let sk = Skeleton::from_standing(&standing);
         let rest = sk.rest_positions();
@@ -230,8 +241,8 @@ mod tests {
         }
         let pose = Pose::from_world_rotations(DVec3::ZERO, &world);
         let wp = pose.forward(&sk);
-        for k in 0..JOINT_COUNT {
-            assert!(crate::math::angle_between(wp.rotations[k], world[k]) < 1e-9);
+        for (got, want) in wp.rotations.iter().zip(&world) {
+            assert!(crate::math::angle_between(*got, *want) < 1e-9);
         }
     }
 }

@@ -92,7 +92,10 @@ impl<'a> Tokens<'a> {
     }
 
     fn line(&self) -> usize {
-        self.items.get(self.pos).or(self.items.last()).map_or(1, |t| t.0)
+        self.items
+            .get(self.pos)
+            .or(self.items.last())
+            .map_or(1, |t| t.0)
     }
 
     fn next(&mut self) -> Option<&'a str> {
@@ -121,18 +124,28 @@ impl Bvh {
         let mut channel_count = 0usize;
         match t.next() {
             Some(s) if s.eq_ignore_ascii_case("ROOT") => {}
-            other => return Err((t.line(), format!("expected ROOT, found '{}'", other.unwrap_or("end of file")))),
+            other => {
+                return Err((
+                    t.line(),
+                    format!("expected ROOT, found '{}'", other.unwrap_or("end of file")),
+                ));
+            }
         }
         parse_joint(&mut t, None, &mut joints, &mut channel_count, false)?;
-        while let Some(s) = t.peek() {
-            if s.eq_ignore_ascii_case("ROOT") {
-                return Err((t.line(), "more than one ROOT is not supported".into()));
-            }
-            break;
+        if t.peek().is_some_and(|s| s.eq_ignore_ascii_case("ROOT")) {
+            return Err((t.line(), "more than one ROOT is not supported".into()));
         }
         match t.next() {
             Some(s) if s.eq_ignore_ascii_case("MOTION") => {}
-            other => return Err((t.line(), format!("expected MOTION, found '{}'", other.unwrap_or("end of file")))),
+            other => {
+                return Err((
+                    t.line(),
+                    format!(
+                        "expected MOTION, found '{}'",
+                        other.unwrap_or("end of file")
+                    ),
+                ));
+            }
         }
         expect_word(&mut t, "Frames:")?;
         let line = t.line();
@@ -147,7 +160,10 @@ impl Bvh {
             .next()
             .and_then(|s| s.parse().ok())
             .filter(|v: &f64| v.is_finite() && *v > 0.0)
-            .ok_or((line, "Frame Time: needs a positive number of seconds".to_string()))?;
+            .ok_or((
+                line,
+                "Frame Time: needs a positive number of seconds".to_string(),
+            ))?;
         let mut values = Vec::with_capacity(frames * channel_count);
         let mut warnings = Vec::new();
         while values.len() < frames * channel_count {
@@ -160,18 +176,27 @@ impl Bvh {
                 },
             }
         }
-        let complete = if channel_count == 0 { frames } else { values.len() / channel_count };
+        let complete = values.len().checked_div(channel_count).unwrap_or(frames);
         if complete < frames {
             warnings.push(format!(
                 "the motion section is truncated: {complete} of {frames} frames are complete; the rest is ignored"
             ));
             values.truncate(complete * channel_count);
         }
-        Ok(Bvh { joints, frame_time, channel_count, values, warnings })
+        Ok(Bvh {
+            joints,
+            frame_time,
+            channel_count,
+            values,
+            warnings,
+        })
     }
 
     pub fn frame_count(&self) -> usize {
-        if self.channel_count == 0 { 0 } else { self.values.len() / self.channel_count }
+        self.values
+            .len()
+            .checked_div(self.channel_count)
+            .unwrap_or(0)
     }
 
     pub fn fps(&self) -> f64 {
@@ -183,7 +208,11 @@ impl Bvh {
     }
 
     pub fn children(&self, j: usize) -> impl Iterator<Item = usize> + '_ {
-        self.joints.iter().enumerate().filter(move |(_, c)| c.parent == Some(j)).map(|(i, _)| i)
+        self.joints
+            .iter()
+            .enumerate()
+            .filter(move |(_, c)| c.parent == Some(j))
+            .map(|(i, _)| i)
     }
 
     /// The local translation and rotation of joint `j` at `frame`.
@@ -212,7 +241,10 @@ impl Bvh {
     }
 
     /// World poses from any local transform source (used for constructed poses too).
-    pub fn world_with(&self, mut local: impl FnMut(usize) -> (DVec3, DQuat)) -> (Vec<DVec3>, Vec<DQuat>) {
+    pub fn world_with(
+        &self,
+        mut local: impl FnMut(usize) -> (DVec3, DQuat),
+    ) -> (Vec<DVec3>, Vec<DQuat>) {
         let n = self.joints.len();
         let mut pos = vec![DVec3::ZERO; n];
         let mut rot = vec![DQuat::IDENTITY; n];
@@ -239,7 +271,13 @@ fn expect_word(t: &mut Tokens, word: &str) -> std::result::Result<(), (usize, St
         Some(s) if s.eq_ignore_ascii_case(word) => Ok(()),
         // "Frame Time:" is sometimes written "Frame Time:" with a tab; tokens cope. Some
         // writers glue "Frames:N".
-        other => Err((line, format!("expected '{word}', found '{}'", other.unwrap_or("end of file")))),
+        other => Err((
+            line,
+            format!(
+                "expected '{word}', found '{}'",
+                other.unwrap_or("end of file")
+            ),
+        )),
     }
 }
 
@@ -247,7 +285,9 @@ fn parse_vec3(t: &mut Tokens) -> std::result::Result<DVec3, (usize, String)> {
     let mut v = [0.0; 3];
     for c in &mut v {
         let line = t.line();
-        let s = t.next().ok_or((line, "OFFSET needs three numbers".to_string()))?;
+        let s = t
+            .next()
+            .ok_or((line, "OFFSET needs three numbers".to_string()))?;
         *c = s
             .parse::<f64>()
             .ok()
@@ -269,7 +309,9 @@ fn parse_joint(
         let parent_name = parent.map(|p| joints[p].name.clone()).unwrap_or_default();
         format!("{parent_name}_end")
     } else {
-        t.next().ok_or((line, "a joint needs a name".to_string()))?.to_string()
+        t.next()
+            .ok_or((line, "a joint needs a name".to_string()))?
+            .to_string()
     };
     if t.next() != Some("{") {
         return Err((t.line(), format!("expected '{{' after joint {name}")));
@@ -300,12 +342,18 @@ fn parse_joint(
                     .next()
                     .and_then(|s| s.parse().ok())
                     .filter(|n| *n <= 6)
-                    .ok_or((line, format!("joint {name}: CHANNELS needs a count from 0 to 6")))?;
+                    .ok_or((
+                        line,
+                        format!("joint {name}: CHANNELS needs a count from 0 to 6"),
+                    ))?;
                 let mut chans = Vec::with_capacity(n);
                 for _ in 0..n {
                     let line = t.line();
                     let s = t.next().unwrap_or("end of file");
-                    chans.push(Channel::parse(s).ok_or((line, format!("joint {name}: unknown channel '{s}'")))?);
+                    chans.push(
+                        Channel::parse(s)
+                            .ok_or((line, format!("joint {name}: unknown channel '{s}'")))?,
+                    );
                 }
                 joints[index].first_channel = *channel_count;
                 *channel_count += n;
@@ -375,7 +423,9 @@ mod tests {
         assert_eq!(line, 4);
         assert!(msg.contains("OFFSET"), "{msg}");
         assert!(Bvh::parse("").is_err());
-        assert!(Bvh::parse("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Wrotation\n}").is_err());
+        assert!(
+            Bvh::parse("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Wrotation\n}").is_err()
+        );
         assert!(Bvh::parse("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n").is_err());
     }
 

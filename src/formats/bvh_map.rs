@@ -39,20 +39,34 @@ enum Limb {
 }
 
 const ARM_WORDS: [&str; 14] = [
-    "arm", "shoulder", "collar", "clavicle", "elbow", "hand", "wrist", "finger", "thumb", "index", "middle", "ring",
-    "pinky", "clav",
+    "arm", "shoulder", "collar", "clavicle", "elbow", "hand", "wrist", "finger", "thumb", "index",
+    "middle", "ring", "pinky", "clav",
 ];
-const LEG_WORDS: [&str; 11] = ["leg", "thigh", "knee", "foot", "ankle", "toe", "hip", "shin", "calf", "upleg", "ball"];
+const LEG_WORDS: [&str; 11] = [
+    "leg", "thigh", "knee", "foot", "ankle", "toe", "hip", "shin", "calf", "upleg", "ball",
+];
 const HEAD_WORDS: [&str; 3] = ["head", "neck", "skull"];
 
 fn side_of(name: &str) -> Option<Side> {
     let lower = name.to_ascii_lowercase();
-    let bare = lower.rsplit([':', '|']).next().unwrap_or(&lower).to_string();
+    let bare = lower
+        .rsplit([':', '|'])
+        .next()
+        .unwrap_or(&lower)
+        .to_string();
     let original = name.rsplit([':', '|']).next().unwrap_or(name);
-    let has_word_after = |rest: &str| ARM_WORDS.iter().chain(LEG_WORDS.iter()).any(|w| rest.starts_with(w));
+    let has_word_after = |rest: &str| {
+        ARM_WORDS
+            .iter()
+            .chain(LEG_WORDS.iter())
+            .any(|w| rest.starts_with(w))
+    };
     let starts_upper_after = |c: char| {
         let mut it = original.chars();
-        it.next() == Some(c) && it.next().is_some_and(|n| n.is_ascii_uppercase() || n == '_' || n == '.')
+        it.next() == Some(c)
+            && it
+                .next()
+                .is_some_and(|n| n.is_ascii_uppercase() || n == '_' || n == '.')
     };
     let check = |word: &str, letter: char| {
         let l = letter.to_ascii_lowercase();
@@ -100,14 +114,19 @@ fn path_to_root(bvh: &Bvh, mut j: usize) -> Vec<usize> {
 
 /// Deepest joint shared by two root paths.
 fn common_ancestor(a: &[usize], b: &[usize]) -> Option<usize> {
-    a.iter().zip(b).take_while(|(x, y)| x == y).last().map(|(x, _)| *x)
+    a.iter()
+        .zip(b)
+        .take_while(|(x, y)| x == y)
+        .last()
+        .map(|(x, _)| *x)
 }
 
 impl BvhMap {
     /// Maps `bvh`'s joints onto the canonical ones, or says why it cannot.
     pub fn build(bvh: &Bvh) -> Result<BvhMap, String> {
-        let leaves: Vec<usize> =
-            (0..bvh.joints.len()).filter(|&j| bvh.children(j).next().is_none()).collect();
+        let leaves: Vec<usize> = (0..bvh.joints.len())
+            .filter(|&j| bvh.children(j).next().is_none())
+            .collect();
         // Classify every leaf by the nearest joint on its path that names a limb.
         let mut chains: Vec<(Option<Side>, Limb, Vec<usize>)> = Vec::new();
         for &leaf in &leaves {
@@ -117,7 +136,14 @@ impl BvhMap {
                 let name = &bvh.joints[j].name;
                 let name = name.strip_suffix("_end").unwrap_or(name);
                 if let Some(limb) = limb_of(name) {
-                    class = Some((if limb == Limb::Head { None } else { side_of(name) }, limb));
+                    class = Some((
+                        if limb == Limb::Head {
+                            None
+                        } else {
+                            side_of(name)
+                        },
+                        limb,
+                    ));
                     break;
                 }
             }
@@ -161,46 +187,96 @@ impl BvhMap {
         }
         let mut joints: PerJoint<Option<Mapped>> = [None; JOINT_COUNT];
         let mut set = |j: Joint, m: Mapped| joints[j.index()] = Some(m);
-        set(Joint::Pelvis, Mapped { position: pelvis, rotation: pelvis });
-        set(Joint::Chest, Mapped { position: chest, rotation: chest });
+        set(
+            Joint::Pelvis,
+            Mapped {
+                position: pelvis,
+                rotation: pelvis,
+            },
+        );
+        set(
+            Joint::Chest,
+            Mapped {
+                position: chest,
+                rotation: chest,
+            },
+        );
 
-        // Spine: the joint between pelvis and chest nearest halfway along.
+        // Spine: the first joint of the chain from the pelvis to the chest. Like the neck, it
+        // may sit on the pelvis (CMU's LowerBack on Hips): then it is rigid with the pelvis, as
+        // in the canonical skeleton, and the joints above it bend the back.
         let spine_path: Vec<usize> = left_arm[pc + 1..cc].to_vec();
-        if !spine_path.is_empty() {
-            let total = chain_length(bvh, &left_arm[pc..=cc]);
-            let mut best = (f64::MAX, pc + 1);
-            for k in pc + 1..cc {
-                let d = (chain_length(bvh, &left_arm[pc..=k]) - total / 2.0).abs();
-                if d < best.0 {
-                    best = (d, k);
-                }
-            }
-            let j = left_arm[best.1];
-            set(Joint::Spine, Mapped { position: j, rotation: j });
+        if let Some(&j) = spine_path.first() {
+            set(
+                Joint::Spine,
+                Mapped {
+                    position: j,
+                    rotation: j,
+                },
+            );
         }
 
         // Neck and head along the head chain above the chest.
-        let hc = head.iter().position(|&j| j == chest).ok_or("the head does not hang from the chest")?;
-        let above: Vec<usize> = head[hc + 1..].iter().copied().filter(|&j| !bvh.joints[j].is_end_site).collect();
+        let hc = head
+            .iter()
+            .position(|&j| j == chest)
+            .ok_or("the head does not hang from the chest")?;
+        let above: Vec<usize> = head[hc + 1..]
+            .iter()
+            .copied()
+            .filter(|&j| !bvh.joints[j].is_end_site)
+            .collect();
         let head_end = head.last().copied().filter(|&j| bvh.joints[j].is_end_site);
         let head_joint = above
             .iter()
             .rposition(|&j| bvh.joints[j].name.to_ascii_lowercase().contains("head"))
             .or(above.len().checked_sub(1))
             .ok_or("no head joint above the chest")?;
-        let neck_joint = above.iter().position(|&j| bvh.joints[j].offset.length() > 1e-9).unwrap_or(0);
-        let neck_joint = neck_joint.min(head_joint);
+        // The neck is where the neck chain leaves the chest, even where that joint sits on the
+        // chest (CMU's Neck on Spine1): it is then rigid with the chest, as the canonical
+        // skeleton has it, and the joints above it turn the whole neck.
+        let neck_joint = 0;
         let head_path_start = hc + 1;
         let head_k = head_path_start + index_in(&head[head_path_start..], above[head_joint]);
         let neck_k = head_path_start + index_in(&head[head_path_start..], above[neck_joint]);
         // The neck segment is moved by the parent of the head joint; the head by itself.
-        set(Joint::Neck, Mapped { position: head[neck_k], rotation: head[head_k - 1].max(head[neck_k]) });
-        set(Joint::Head, Mapped { position: head[head_k], rotation: head[head_k] });
-        let neck_path = head[hc + 1..=head_path_start + index_in(&head[head_path_start..], above[head_joint])].to_vec();
+        set(
+            Joint::Neck,
+            Mapped {
+                position: head[neck_k],
+                rotation: head[head_k - 1].max(head[neck_k]),
+            },
+        );
+        set(
+            Joint::Head,
+            Mapped {
+                position: head[head_k],
+                rotation: head[head_k],
+            },
+        );
+        let neck_path = head
+            [hc + 1..=head_path_start + index_in(&head[head_path_start..], above[head_joint])]
+            .to_vec();
 
         for (path, [clav, sh, el, wr]) in [
-            (&left_arm, [Joint::LeftClavicle, Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist]),
-            (&right_arm, [Joint::RightClavicle, Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist]),
+            (
+                &left_arm,
+                [
+                    Joint::LeftClavicle,
+                    Joint::LeftShoulder,
+                    Joint::LeftElbow,
+                    Joint::LeftWrist,
+                ],
+            ),
+            (
+                &right_arm,
+                [
+                    Joint::RightClavicle,
+                    Joint::RightShoulder,
+                    Joint::RightElbow,
+                    Joint::RightWrist,
+                ],
+            ),
         ] {
             let start = path.iter().position(|&j| j == chest).unwrap();
             let limb = map_limb(bvh, path, start).ok_or("an arm has fewer than two bones")?;
@@ -212,8 +288,24 @@ impl BvhMap {
             }
         }
         for (path, [hip, knee, ankle, toe]) in [
-            (&left_leg, [Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle, Joint::LeftToe]),
-            (&right_leg, [Joint::RightHip, Joint::RightKnee, Joint::RightAnkle, Joint::RightToe]),
+            (
+                &left_leg,
+                [
+                    Joint::LeftHip,
+                    Joint::LeftKnee,
+                    Joint::LeftAnkle,
+                    Joint::LeftToe,
+                ],
+            ),
+            (
+                &right_leg,
+                [
+                    Joint::RightHip,
+                    Joint::RightKnee,
+                    Joint::RightAnkle,
+                    Joint::RightToe,
+                ],
+            ),
         ] {
             let start = path.iter().position(|&j| j == pelvis).unwrap();
             let limb = map_limb(bvh, path, start).ok_or("a leg has fewer than two bones")?;
@@ -224,7 +316,12 @@ impl BvhMap {
                 set(toe, t);
             }
         }
-        Ok(BvhMap { joints, spine_path, neck_path, head_end })
+        Ok(BvhMap {
+            joints,
+            spine_path,
+            neck_path,
+            head_end,
+        })
     }
 
     pub fn get(&self, j: Joint) -> Option<Mapped> {
@@ -237,7 +334,10 @@ fn index_in(path: &[usize], j: usize) -> usize {
 }
 
 fn chain_length(bvh: &Bvh, path: &[usize]) -> f64 {
-    path.iter().skip(1).map(|&j| bvh.joints[j].offset.length()).sum()
+    path.iter()
+        .skip(1)
+        .map(|&j| bvh.joints[j].offset.length())
+        .sum()
 }
 
 /// The joint at `path[places[i]]`, with the joint whose rotation moves the bone from that
@@ -260,20 +360,33 @@ struct LimbMap {
 /// Within a limb path (from the trunk joint at `start` to a leaf), the upper and lower segments
 /// are the two longest consecutive bones.
 /// Names of middle joints (elbow, knee) in the skeletons people export.
-const MIDDLE_WORDS: [&str; 10] =
-    ["elbow", "forearm", "lowerarm", "lower_arm", "lowarm", "knee", "lowerleg", "lower_leg", "shin", "calf"];
+const MIDDLE_WORDS: [&str; 10] = [
+    "elbow",
+    "forearm",
+    "lowerarm",
+    "lower_arm",
+    "lowarm",
+    "knee",
+    "lowerleg",
+    "lower_leg",
+    "shin",
+    "calf",
+];
 
 fn is_middle_name(name: &str) -> bool {
     let lower = name.to_ascii_lowercase();
     MIDDLE_WORDS.iter().any(|w| lower.contains(w))
-        || (lower.ends_with("leg") && !lower.ends_with("upleg") && !lower.ends_with("upperleg") && !lower.ends_with("thighleg"))
+        || (lower.ends_with("leg")
+            && !lower.ends_with("upleg")
+            && !lower.ends_with("upperleg")
+            && !lower.ends_with("thighleg"))
 }
 
 fn map_limb(bvh: &Bvh, path: &[usize], start: usize) -> Option<LimbMap> {
     // Distinct places along the path: indices into `path` where a new position begins.
     let mut places = vec![start];
-    for k in start + 1..path.len() {
-        if bvh.joints[path[k]].offset.length() > 1e-9 {
+    for (k, &j) in path.iter().enumerate().skip(start + 1) {
+        if bvh.joints[j].offset.length() > 1e-9 {
             places.push(k);
         }
     }
@@ -282,14 +395,18 @@ fn map_limb(bvh: &Bvh, path: &[usize], start: usize) -> Option<LimbMap> {
     // First choice: a middle joint named as such, with a place before and after it.
     let named = (1..=pairs).find(|&m| {
         let k = places[m];
-        (k..path.len()).take_while(|&i| i == k || bvh.joints[path[i]].offset.length() < 1e-9).any(|i| is_middle_name(&bvh.joints[path[i]].name))
+        (k..path.len())
+            .take_while(|&i| i == k || bvh.joints[path[i]].offset.length() < 1e-9)
+            .any(|i| is_middle_name(&bvh.joints[path[i]].name))
     });
     // Otherwise: the last pair of consecutive bones nearly as long as the longest pair (a
     // clavicle plus upper arm can outdo the upper arm plus forearm by a little, never by much).
     let longest = (0..pairs).map(|a| len(a) + len(a + 1)).fold(0.0, f64::max);
     let a = match named {
         Some(m) => m - 1,
-        None => (0..pairs).rev().find(|&a| len(a) + len(a + 1) >= 0.85 * longest && longest > 0.0)?,
+        None => (0..pairs)
+            .rev()
+            .find(|&a| len(a) + len(a + 1) >= 0.85 * longest && longest > 0.0)?,
     };
     let at = |i: usize| place(path, &places, i);
     Some(LimbMap {
@@ -307,7 +424,15 @@ mod tests {
 
     #[test]
     fn sides_from_common_naming_schemes() {
-        for n in ["LeftArm", "LHipJoint", "Hand_L", "lhand", "mixamorig:LeftForeArm", "l_elbow", "UpperArm.L"] {
+        for n in [
+            "LeftArm",
+            "LHipJoint",
+            "Hand_L",
+            "lhand",
+            "mixamorig:LeftForeArm",
+            "l_elbow",
+            "UpperArm.L",
+        ] {
             assert_eq!(side_of(n), Some(Side::Left), "{n}");
         }
         for n in ["RightUpLeg", "RThumb", "Foot_R", "rhand", "r_knee"] {
@@ -319,7 +444,9 @@ mod tests {
     }
 
     fn map_of(file: &str) -> (Bvh, BvhMap) {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap").join(file);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap")
+            .join(file);
         let bvh = Bvh::read(&path).unwrap();
         let map = BvhMap::build(&bvh).unwrap();
         (bvh, map)
@@ -334,7 +461,10 @@ mod tests {
         let (b, m) = map_of("cmu_mb/02_01.bvh");
         assert_eq!(name(&b, &m, Joint::LeftShoulder), "LeftArm");
         // LeftShoulder sits on Spine1 (zero offset): same place, and it carries the clavicle.
-        assert_eq!(b.joints[m.get(Joint::LeftClavicle).unwrap().rotation].name, "LeftShoulder");
+        assert_eq!(
+            b.joints[m.get(Joint::LeftClavicle).unwrap().rotation].name,
+            "LeftShoulder"
+        );
         assert_eq!(name(&b, &m, Joint::RightWrist), "RightHand");
         assert_eq!(name(&b, &m, Joint::LeftHip), "LeftUpLeg");
         assert_eq!(name(&b, &m, Joint::RightAnkle), "RightFoot");
@@ -344,7 +474,7 @@ mod tests {
         assert_eq!(name(&b, &m, Joint::LeftShoulder), "LeftShoulder");
         assert_eq!(name(&b, &m, Joint::LeftElbow), "LeftElbow");
         assert_eq!(name(&b, &m, Joint::LeftHip), "LeftHip");
-        assert_eq!(name(&b, &m, Joint::Neck), "Neck"); // lowerneck sits on Chest2
+        assert_eq!(name(&b, &m, Joint::Neck), "lowerneck"); // sits on Chest2
 
         let (b, m) = map_of("bandai_namco/dataset-1_walk_normal_001.bvh");
         assert_eq!(name(&b, &m, Joint::Pelvis), "Hips");

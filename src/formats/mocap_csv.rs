@@ -84,7 +84,12 @@ pub struct Recording {
 
 impl Recording {
     pub fn new(frames: Vec<Frame>) -> Recording {
-        Recording { meta: BTreeMap::new(), units: Units::Metres, frames, problems: vec![] }
+        Recording {
+            meta: BTreeMap::new(),
+            units: Units::Metres,
+            frames,
+            problems: vec![],
+        }
     }
 
     /// Samples per sensor id (index = id).
@@ -99,7 +104,10 @@ impl Recording {
     }
 
     pub fn fps(&self) -> Option<f64> {
-        self.meta.get("fps").and_then(|s| s.parse().ok()).filter(|f: &f64| *f > 0.0)
+        self.meta
+            .get("fps")
+            .and_then(|s| s.parse().ok())
+            .filter(|f: &f64| *f > 0.0)
     }
 
     pub fn read(path: &Path) -> Result<Recording> {
@@ -144,7 +152,9 @@ pub struct Line {
 
 /// Checks and strips an NMEA-style `*HH` checksum. Ok(body) when absent or right.
 pub fn strip_checksum(line: &str) -> std::result::Result<&str, String> {
-    let Some(star) = line.rfind('*') else { return Ok(line) };
+    let Some(star) = line.rfind('*') else {
+        return Ok(line);
+    };
     let (body, tail) = (&line[..star], line[star + 1..].trim());
     let want = u8::from_str_radix(tail, 16).map_err(|_| format!("bad checksum '*{tail}'"))?;
     if tail.len() != 2 {
@@ -152,7 +162,9 @@ pub fn strip_checksum(line: &str) -> std::result::Result<&str, String> {
     }
     let got = body.bytes().fold(0u8, |a, b| a ^ b);
     if got != want {
-        return Err(format!("checksum mismatch: line says {want:02X}, bytes give {got:02X}"));
+        return Err(format!(
+            "checksum mismatch: line says {want:02X}, bytes give {got:02X}"
+        ));
     }
     Ok(body)
 }
@@ -167,9 +179,14 @@ pub fn parse_line(line: &str, scale: f64) -> std::result::Result<Line, String> {
     let body = strip_checksum(line.trim_end_matches(['\r', '\n']))?;
     let fields: Vec<&str> = body.split(',').map(str::trim).collect();
     if fields.len() != 9 {
-        return Err(format!("expected 9 fields (t_us,sensor,x,y,z,qw,qx,qy,qz), found {}", fields.len()));
+        return Err(format!(
+            "expected 9 fields (t_us,sensor,x,y,z,qw,qx,qy,qz), found {}",
+            fields.len()
+        ));
     }
-    let t_us: i64 = fields[0].parse().map_err(|_| format!("t_us '{}' is not a whole number of microseconds", fields[0]))?;
+    let t_us: i64 = fields[0]
+        .parse()
+        .map_err(|_| format!("t_us '{}' is not a whole number of microseconds", fields[0]))?;
     let sensor: u8 = fields[1]
         .parse()
         .ok()
@@ -192,7 +209,14 @@ pub fn parse_line(line: &str, scale: f64) -> std::result::Result<Line, String> {
     if !(0.9..=1.1).contains(&norm) {
         return Err(format!("quaternion is not unit (norm {norm:.3})"));
     }
-    Ok(Line { t_us, sample: Sample { sensor, pos: DVec3::new(v[0], v[1], v[2]) * scale, rot: q / norm } })
+    Ok(Line {
+        t_us,
+        sample: Sample {
+            sensor,
+            pos: DVec3::new(v[0], v[1], v[2]) * scale,
+            rot: q / norm,
+        },
+    })
 }
 
 /// Parses `key=value` words of the first comment line.
@@ -226,10 +250,16 @@ pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
                         message: format!("unknown units '{u}': expected m, cm, mm or in"),
                     })?;
                 }
-                if let Some(v) = comment.split_whitespace().nth(1).filter(|_| comment.contains("mocap-csv"))
+                if let Some(v) = comment
+                    .split_whitespace()
+                    .nth(1)
+                    .filter(|_| comment.contains("mocap-csv"))
                     && v != "v1"
                 {
-                    return Err(LineProblem { line: line_no, message: format!("mocap-csv {v} is not supported (v1 is)") });
+                    return Err(LineProblem {
+                        line: line_no,
+                        message: format!("mocap-csv {v} is not supported (v1 is)"),
+                    });
                 }
             }
             continue;
@@ -240,13 +270,19 @@ pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
         }
         seen_data = true;
         match parse_line(line, units.scale()) {
-            Err(message) => problems.push(LineProblem { line: line_no, message }),
+            Err(message) => problems.push(LineProblem {
+                line: line_no,
+                message,
+            }),
             Ok(l) => match frames.last_mut() {
                 Some(f) if f.t_us == l.t_us => {
                     if f.get(l.sample.sensor).is_some() {
                         problems.push(LineProblem {
                             line: line_no,
-                            message: format!("sensor {} appears twice at t_us {}", l.sample.sensor, l.t_us),
+                            message: format!(
+                                "sensor {} appears twice at t_us {}",
+                                l.sample.sensor, l.t_us
+                            ),
                         });
                     } else {
                         f.samples.push(l.sample);
@@ -256,11 +292,19 @@ pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
                     line: line_no,
                     message: format!("t_us {} goes back in time (after {})", l.t_us, f.t_us),
                 }),
-                _ => frames.push(Frame { t_us: l.t_us, samples: vec![l.sample] }),
+                _ => frames.push(Frame {
+                    t_us: l.t_us,
+                    samples: vec![l.sample],
+                }),
             },
         }
     }
-    Ok(Recording { meta, units, frames, problems })
+    Ok(Recording {
+        meta,
+        units,
+        frames,
+        problems,
+    })
 }
 
 #[cfg(test)]
@@ -270,7 +314,10 @@ mod tests {
     #[test]
     fn reads_design_example_with_units_and_checksum() {
         let body = "1000000,1,2.13,-41.20,-98.11,0.7071,0,0,0.7071";
-        let text = format!("# mocap-csv v1 units=cm fps=120 device=sim\nt_us,sensor,x,y,z,qw,qx,qy,qz\n{body}{}\r\n1000000,2,0,0,0,1,0,0,0\n", checksum(body));
+        let text = format!(
+            "# mocap-csv v1 units=cm fps=120 device=sim\nt_us,sensor,x,y,z,qw,qx,qy,qz\n{body}{}\r\n1000000,2,0,0,0,1,0,0,0\n",
+            checksum(body)
+        );
         let r = parse(&text).unwrap();
         assert!(r.problems.is_empty(), "{:?}", r.problems);
         assert_eq!(r.frames.len(), 1);
@@ -312,7 +359,14 @@ mod tests {
     #[test]
     fn write_then_read_round_trips() {
         let q = DQuat::from_rotation_y(0.3);
-        let rec = Recording::new(vec![Frame { t_us: 5, samples: vec![Sample { sensor: 3, pos: DVec3::new(0.1, -0.2, 0.3), rot: q }] }]);
+        let rec = Recording::new(vec![Frame {
+            t_us: 5,
+            samples: vec![Sample {
+                sensor: 3,
+                pos: DVec3::new(0.1, -0.2, 0.3),
+                rot: q,
+            }],
+        }]);
         for units in [Units::Metres, Units::Inches, Units::Millimetres] {
             let mut buf = Vec::new();
             rec.write_to(&mut buf, units).unwrap();

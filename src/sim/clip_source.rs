@@ -11,8 +11,13 @@ use std::path::Path;
 
 /// Metres per BVH unit for the units clips come in: m, cm, mm, inches, and the CMU
 /// database's own unit (1/0.45 inch).
-const UNIT_CANDIDATES: [(f64, &str); 5] =
-    [(1.0, "m"), (0.01, "cm"), (0.001, "mm"), (0.0254, "in"), (0.0254 / 0.45, "CMU units")];
+const UNIT_CANDIDATES: [(f64, &str); 5] = [
+    (1.0, "m"),
+    (0.01, "cm"),
+    (0.001, "mm"),
+    (0.0254, "in"),
+    (0.0254 / 0.45, "CMU units"),
+];
 
 pub struct ClipSource {
     pub bvh: Bvh,
@@ -39,8 +44,18 @@ impl BvhPose {
     /// Blend of two poses (positions linearly, rotations by slerp).
     pub fn lerp(&self, other: &BvhPose, a: f64) -> BvhPose {
         BvhPose {
-            pos: self.pos.iter().zip(&other.pos).map(|(p, q)| p.lerp(*q, a)).collect(),
-            rot: self.rot.iter().zip(&other.rot).map(|(p, q)| p.slerp(*q, a)).collect(),
+            pos: self
+                .pos
+                .iter()
+                .zip(&other.pos)
+                .map(|(p, q)| p.lerp(*q, a))
+                .collect(),
+            rot: self
+                .rot
+                .iter()
+                .zip(&other.rot)
+                .map(|(p, q)| p.slerp(*q, a))
+                .collect(),
         }
     }
 }
@@ -56,11 +71,22 @@ impl ClipSource {
             Some(s) => (s, "given"),
             None => guess_scale(&bvh, &map),
         };
-        let mut src = ClipSource { bvh, map, scale, unit_name, floor_y: 0.0 };
+        let mut src = ClipSource {
+            bvh,
+            map,
+            scale,
+            unit_name,
+            floor_y: 0.0,
+        };
         let mut floor = f64::MAX;
         for f in 0..src.frame_count() {
             let p = src.pose(f);
-            for j in [Joint::LeftAnkle, Joint::RightAnkle, Joint::LeftToe, Joint::RightToe] {
+            for j in [
+                Joint::LeftAnkle,
+                Joint::RightAnkle,
+                Joint::LeftToe,
+                Joint::RightToe,
+            ] {
                 if let Some(v) = p.joint(&src.map, j) {
                     floor = floor.min(v.y);
                 }
@@ -81,7 +107,10 @@ impl ClipSource {
 
     pub fn pose(&self, frame: usize) -> BvhPose {
         let (pos, rot) = self.bvh.world(frame);
-        BvhPose { pos: pos.into_iter().map(|p| p * self.scale).collect(), rot }
+        BvhPose {
+            pos: pos.into_iter().map(|p| p * self.scale).collect(),
+            rot,
+        }
     }
 
     /// The pose at time `t` seconds (linear between frames, held at the ends).
@@ -114,7 +143,8 @@ impl ClipSource {
     /// facing +Z, on the floor, above the frame's pelvis.
     pub fn standing_pose(&self, frame: usize) -> BvhPose {
         let bvh = &self.bvh;
-        let mut locals: Vec<(DVec3, DQuat)> = (0..bvh.joints.len()).map(|j| bvh.local(j, frame)).collect();
+        let mut locals: Vec<(DVec3, DQuat)> =
+            (0..bvh.joints.len()).map(|j| bvh.local(j, frame)).collect();
         for (t, _) in locals.iter_mut() {
             *t *= self.scale;
         }
@@ -126,18 +156,27 @@ impl ClipSource {
             let parent_rot = bvh.joints[joint].parent.map_or(DQuat::IDENTITY, |p| rot[p]);
             locals[joint].1 = (parent_rot.inverse() * new_world).normalize();
         };
-        let aim = |locals: &mut Vec<(DVec3, DQuat)>, joint: usize, from: usize, to: usize, dir: DVec3| {
-            let (pos, _) = world(locals);
-            apply(locals, joint, rotation_arc(pos[to] - pos[from], dir));
-        };
+        let aim =
+            |locals: &mut Vec<(DVec3, DQuat)>, joint: usize, from: usize, to: usize, dir: DVec3| {
+                let (pos, _) = world(locals);
+                apply(locals, joint, rotation_arc(pos[to] - pos[from], dir));
+            };
 
         // Pelvis: hips left-right along +X, spine up.
         let pelvis = m(Joint::Pelvis).unwrap().position;
         let chest = m(Joint::Chest).unwrap().position;
-        let (lh, rh) = (m(Joint::LeftHip).unwrap().position, m(Joint::RightHip).unwrap().position);
+        let (lh, rh) = (
+            m(Joint::LeftHip).unwrap().position,
+            m(Joint::RightHip).unwrap().position,
+        );
         {
             let (pos, _) = world(&locals);
-            let c = rotation_from_two_axes(pos[lh] - pos[rh], pos[chest] - pos[pelvis], DVec3::X, DVec3::Y);
+            let c = rotation_from_two_axes(
+                pos[lh] - pos[rh],
+                pos[chest] - pos[pelvis],
+                DVec3::X,
+                DVec3::Y,
+            );
             apply(&mut locals, pelvis, c);
         }
         // Spine joints: each points the chest straight up.
@@ -147,10 +186,17 @@ impl ClipSource {
         // Chest: neck straight up, shoulders left-right.
         let neck = m(Joint::Neck).unwrap().position;
         let head = m(Joint::Head).unwrap().position;
-        let (ls, rs) = (m(Joint::LeftShoulder).unwrap().position, m(Joint::RightShoulder).unwrap().position);
+        let (ls, rs) = (
+            m(Joint::LeftShoulder).unwrap().position,
+            m(Joint::RightShoulder).unwrap().position,
+        );
         {
             let (pos, _) = world(&locals);
-            let up = if (pos[neck] - pos[chest]).length() > 1e-6 { pos[neck] - pos[chest] } else { pos[head] - pos[chest] };
+            let up = if (pos[neck] - pos[chest]).length() > 1e-6 {
+                pos[neck] - pos[chest]
+            } else {
+                pos[head] - pos[chest]
+            };
             let c = rotation_from_two_axes(up, pos[ls] - pos[rs], DVec3::Y, DVec3::X);
             apply(&mut locals, chest, c);
         }
@@ -168,10 +214,34 @@ impl ClipSource {
         // Arms hang straight down; legs straight down; feet forward.
         let foot_dir = DVec3::new(0.0, -0.35, 1.0).normalize();
         for (upper, lower, end, next, dir_end) in [
-            (Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist, None, -DVec3::Y),
-            (Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist, None, -DVec3::Y),
-            (Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle, Some(Joint::LeftToe), foot_dir),
-            (Joint::RightHip, Joint::RightKnee, Joint::RightAnkle, Some(Joint::RightToe), foot_dir),
+            (
+                Joint::LeftShoulder,
+                Joint::LeftElbow,
+                Joint::LeftWrist,
+                None,
+                -DVec3::Y,
+            ),
+            (
+                Joint::RightShoulder,
+                Joint::RightElbow,
+                Joint::RightWrist,
+                None,
+                -DVec3::Y,
+            ),
+            (
+                Joint::LeftHip,
+                Joint::LeftKnee,
+                Joint::LeftAnkle,
+                Some(Joint::LeftToe),
+                foot_dir,
+            ),
+            (
+                Joint::RightHip,
+                Joint::RightKnee,
+                Joint::RightAnkle,
+                Some(Joint::RightToe),
+                foot_dir,
+            ),
         ] {
             let (u, l, e) = (m(upper).unwrap(), m(lower).unwrap(), m(end).unwrap());
             aim(&mut locals, u.rotation, u.position, l.position, -DVec3::Y);
@@ -183,12 +253,21 @@ impl ClipSource {
         // Place: pelvis above where it was in `frame`, lowest foot joint on the floor.
         let here = self.pose(frame).pos[pelvis];
         let (pos, _) = world(&locals);
-        let lowest = [Joint::LeftAnkle, Joint::RightAnkle, Joint::LeftToe, Joint::RightToe]
-            .iter()
-            .filter_map(|&j| m(j))
-            .map(|mm| pos[mm.position].y)
-            .fold(f64::MAX, f64::min);
-        let shift = DVec3::new(here.x - pos[pelvis].x, self.floor_y + 0.02 - lowest, here.z - pos[pelvis].z);
+        let lowest = [
+            Joint::LeftAnkle,
+            Joint::RightAnkle,
+            Joint::LeftToe,
+            Joint::RightToe,
+        ]
+        .iter()
+        .filter_map(|&j| m(j))
+        .map(|mm| pos[mm.position].y)
+        .fold(f64::MAX, f64::min);
+        let shift = DVec3::new(
+            here.x - pos[pelvis].x,
+            self.floor_y + 0.02 - lowest,
+            here.z - pos[pelvis].z,
+        );
         locals[0].0 += shift;
         let (pos, rot) = world(&locals);
         BvhPose { pos, rot }
@@ -212,7 +291,12 @@ fn guess_scale(bvh: &Bvh, map: &BvhMap) -> (f64, &'static str) {
     let height = body / 0.83;
     UNIT_CANDIDATES
         .iter()
-        .min_by(|a, b| ((height * a.0) / 1.7).ln().abs().total_cmp(&((height * b.0) / 1.7).ln().abs()))
+        .min_by(|a, b| {
+            ((height * a.0) / 1.7)
+                .ln()
+                .abs()
+                .total_cmp(&((height * b.0) / 1.7).ln().abs())
+        })
         .copied()
         .unwrap()
 }
@@ -222,7 +306,9 @@ mod tests {
     use super::*;
 
     fn open(file: &str) -> ClipSource {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap").join(file);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap")
+            .join(file);
         ClipSource::open(&path, None).unwrap()
     }
 
@@ -230,23 +316,47 @@ mod tests {
     fn units_are_recognised() {
         assert_eq!(open("cmu_mb/02_01.bvh").unit_name, "CMU units");
         assert_eq!(open("cmu_max/131_03.bvh").unit_name, "CMU units");
-        assert_eq!(open("bandai_namco/dataset-1_bow_normal_001.bvh").unit_name, "cm");
+        assert_eq!(
+            open("bandai_namco/dataset-1_bow_normal_001.bvh").unit_name,
+            "cm"
+        );
     }
 
     #[test]
     fn standing_pose_is_upright_and_faces_z() {
-        for file in ["cmu_mb/02_01.bvh", "cmu_max/131_01.bvh", "bandai_namco/dataset-1_walk_normal_001.bvh"] {
+        for file in [
+            "cmu_mb/02_01.bvh",
+            "cmu_max/131_01.bvh",
+            "bandai_namco/dataset-1_walk_normal_001.bvh",
+        ] {
             let src = open(file);
             let s = src.standing_pose(0);
             let c = src.canonical(&s);
             let at = |j: Joint| c[j.index()];
-            assert!(at(Joint::Head).y > at(Joint::Neck).y && at(Joint::Neck).y > at(Joint::Pelvis).y, "{file}");
-            for (a, b) in [(Joint::LeftShoulder, Joint::LeftWrist), (Joint::RightHip, Joint::RightAnkle)] {
+            assert!(
+                at(Joint::Head).y > at(Joint::Neck).y && at(Joint::Neck).y > at(Joint::Pelvis).y,
+                "{file}"
+            );
+            for (a, b) in [
+                (Joint::LeftShoulder, Joint::LeftWrist),
+                (Joint::RightHip, Joint::RightAnkle),
+            ] {
                 let d = (at(b) - at(a)).normalize();
-                assert!(d.y < -0.999, "{file}: {} to {} points {d}", a.name(), b.name());
+                assert!(
+                    d.y < -0.999,
+                    "{file}: {} to {} points {d}",
+                    a.name(),
+                    b.name()
+                );
             }
-            assert!(at(Joint::LeftHip).x > at(Joint::RightHip).x, "{file}: left is +X");
-            assert!(at(Joint::LeftToe).z > at(Joint::LeftAnkle).z, "{file}: feet point +Z");
+            assert!(
+                at(Joint::LeftHip).x > at(Joint::RightHip).x,
+                "{file}: left is +X"
+            );
+            assert!(
+                at(Joint::LeftToe).z > at(Joint::LeftAnkle).z,
+                "{file}: feet point +Z"
+            );
             let height = at(Joint::Head).y - src.floor_y;
             assert!((1.2..2.0).contains(&height), "{file}: head at {height} m");
         }

@@ -43,7 +43,12 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { rate: None, noise: Noise::None, seed: 1, standing_seconds: 3.0 }
+        SimOptions {
+            rate: None,
+            noise: Noise::None,
+            seed: 1,
+            standing_seconds: 3.0,
+        }
     }
 }
 
@@ -72,7 +77,10 @@ impl Transmitter {
         let y = z.cross(x);
         let tilt = DQuat::from_axis_angle(DVec3::new(1.0, 0.0, 1.0).normalize(), 2f64.to_radians());
         let rotation = tilt * DQuat::from_mat3(&DMat3::from_cols(x, y, z));
-        Transmitter { rotation, origin: DVec3::new(0.45, 1.1, -0.6) }
+        Transmitter {
+            rotation,
+            origin: DVec3::new(0.45, 1.1, -0.6),
+        }
     }
 
     pub fn to_device(&self, p_world: DVec3, q_world: DQuat) -> (DVec3, DQuat) {
@@ -103,7 +111,11 @@ pub struct Simulation {
 
 /// A uniformly random orientation (Shoemake): a strap can put a sensor any way round.
 fn random_rotation(rng: &mut Rng) -> DQuat {
-    let (u1, u2, u3) = (rng.uniform(), rng.uniform() * std::f64::consts::TAU, rng.uniform() * std::f64::consts::TAU);
+    let (u1, u2, u3) = (
+        rng.uniform(),
+        rng.uniform() * std::f64::consts::TAU,
+        rng.uniform() * std::f64::consts::TAU,
+    );
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
     DQuat::from_xyzw(a * u2.sin(), a * u2.cos(), b * u3.sin(), b * u3.cos()).normalize()
 }
@@ -122,7 +134,11 @@ impl Simulation {
         let straps = Site::ALL.map(|site| {
             let near = at(site.near_joint());
             // Where a strap puts each sensor on the skin, standing, facing +Z, left +X.
-            let lateral = if matches!(site, Site::LeftWrist | Site::LeftAnkle) { 1.0 } else { -1.0 };
+            let lateral = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
+                1.0
+            } else {
+                -1.0
+            };
             let nominal = match site {
                 Site::Hip => DVec3::new(0.0, -0.03, -0.11),
                 Site::Chest => DVec3::new(0.0, 0.0, 0.11),
@@ -135,9 +151,21 @@ impl Simulation {
             let seg = src.map.get(site.segment(Mount::Proximal)).unwrap();
             let w = standing.rot[seg.rotation];
             let origin = standing.pos[seg.rotation];
-            Strap { bvh_joint: seg.rotation, offset: w.inverse() * (place - origin), rotation: (w.inverse() * rot_world).normalize() }
+            Strap {
+                bvh_joint: seg.rotation,
+                offset: w.inverse() * (place - origin),
+                rotation: (w.inverse() * rot_world).normalize(),
+            }
         });
-        Simulation { src, options, transmitter: Transmitter::typical(), sensor_map, straps, standing, shift }
+        Simulation {
+            src,
+            options,
+            transmitter: Transmitter::typical(),
+            sensor_map,
+            straps,
+            standing,
+            shift,
+        }
     }
 
     /// A sensor's world pose (septet world) in a BVH pose.
@@ -159,12 +187,18 @@ impl Simulation {
             *p -= self.shift;
         }
         let head = standing[Joint::Head.index()].y;
-        Actor { name: "simulated actor".into(), height_m: head / crate::actor::proportions::HEAD_Y, standing }
+        Actor {
+            name: "simulated actor".into(),
+            height_m: head / crate::actor::proportions::HEAD_Y,
+            standing,
+        }
     }
 
     /// `seconds` of the actor standing still in the standing posture, from `t0_us`.
     pub fn standing_recording(&self, t0_us: i64) -> Recording {
-        let n = (self.options.standing_seconds / self.sample_time()).round().max(1.0) as usize;
+        let n = (self.options.standing_seconds / self.sample_time())
+            .round()
+            .max(1.0) as usize;
         let poses = vec![self.standing.clone(); n];
         self.record(&poses, t0_us, self.options.seed ^ 0x5151)
     }
@@ -184,8 +218,15 @@ impl Simulation {
                 c
             })
             .collect();
-        let mapped = Joint::ALL.into_iter().filter(|j| self.src.map.get(*j).is_some()).collect();
-        let truth = Truth { fps: 1.0 / dt, frames, mapped };
+        let mapped = Joint::ALL
+            .into_iter()
+            .filter(|j| self.src.map.get(*j).is_some())
+            .collect();
+        let truth = Truth {
+            fps: 1.0 / dt,
+            frames,
+            mapped,
+        };
         (self.record(&poses, t0_us, self.options.seed), truth)
     }
 
@@ -209,14 +250,24 @@ impl Simulation {
                         if self.options.noise == Noise::Spiky {
                             p = faults.apply(site, p, &mut rng)?;
                         }
-                        Some(Sample { sensor: self.sensor_map.id(site), pos: p, rot: q })
+                        Some(Sample {
+                            sensor: self.sensor_map.id(site),
+                            pos: p,
+                            rot: q,
+                        })
                     })
                     .collect();
-                Frame { t_us: t0_us + k as i64 * dt_us, samples }
+                Frame {
+                    t_us: t0_us + k as i64 * dt_us,
+                    samples,
+                }
             })
             .collect();
         let mut rec = Recording::new(frames);
-        rec.meta.insert("fps".into(), format!("{}", (1.0 / self.sample_time() * 1000.0).round() / 1000.0));
+        rec.meta.insert(
+            "fps".into(),
+            format!("{}", (1.0 / self.sample_time() * 1000.0).round() / 1000.0),
+        );
         rec.meta.insert("device".into(), "sim".into());
         rec
     }

@@ -1,0 +1,146 @@
+//! Accuracy measures of a solved take against ground truth joint positions.
+
+use crate::math::{angle_deg, perpendicular};
+use crate::skeleton::{Joint, PerJoint};
+use glam::DVec3;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Accuracy {
+    pub frames: usize,
+    /// Root-relative mean per-joint position error over `Joint::SCORED`, cm.
+    pub mpjpe_cm: f64,
+    /// Worst per-frame root-relative joint error, cm.
+    pub max_cm: f64,
+    /// Mean direction error of upper arms, forearms, thighs and shins, degrees.
+    pub bone_deg: f64,
+    /// Σ|third difference| of solved positions over the same for ground truth.
+    pub jitter_ratio: f64,
+    /// Limb-frames whose elbow/knee swivels more than 90° away from the truth.
+    pub flips: usize,
+}
+
+const BONES: [(Joint, Joint); 8] = [
+    (Joint::LeftShoulder, Joint::LeftElbow),
+    (Joint::RightShoulder, Joint::RightElbow),
+    (Joint::LeftElbow, Joint::LeftWrist),
+    (Joint::RightElbow, Joint::RightWrist),
+    (Joint::LeftHip, Joint::LeftKnee),
+    (Joint::RightHip, Joint::RightKnee),
+    (Joint::LeftKnee, Joint::LeftAnkle),
+    (Joint::RightKnee, Joint::RightAnkle),
+];
+
+const LIMBS: [[Joint; 3]; 4] = [
+    [Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist],
+    [Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist],
+    [Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle],
+    [Joint::RightHip, Joint::RightKnee, Joint::RightAnkle],
+];
+
+/// Compares solved and true positions frame by frame (same length, same times).
+pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accuracy {
+    let n = solved.len().min(truth.len());
+    let mut acc = Accuracy {
+        frames: n,
+        ..Default::default()
+    };
+    if n == 0 {
+        return acc;
+    }
+    let root = Joint::Pelvis.index();
+    let (mut err_sum, mut err_count) = (0.0, 0usize);
+    let (mut bone_sum, mut bone_count) = (0.0, 0usize);
+    for k in 0..n {
+        let (s, t) = (&solved[k], &truth[k]);
+        for j in Joint::SCORED {
+            let e = ((s[j.index()] - s[root]) - (t[j.index()] - t[root])).length() * 100.0;
+            err_sum += e;
+            err_count += 1;
+            acc.max_cm = acc.max_cm.max(e);
+        }
+        for (a, b) in BONES {
+            bone_sum += angle_deg(s[b.index()] - s[a.index()], t[b.index()] - t[a.index()]);
+            bone_count += 1;
+        }
+        for [r, m, e] in LIMBS {
+            let axis_t = (t[e.index()] - t[r.index()]).normalize_or_zero();
+            let bend_t = perpendicular(t[m.index()] - t[r.index()], axis_t);
+            // Only a bent limb has a side to bend to (about 20° of flexion or more).
+            let l = (t[m.index()] - t[r.index()]).length();
+            if bend_t.length() < 0.17 * l {
+                continue;
+            }
+            let axis_s = (s[e.index()] - s[r.index()]).normalize_or_zero();
+            let bend_s = perpendicular(s[m.index()] - s[r.index()], axis_s);
+            if angle_deg(bend_s, bend_t) > 90.0 {
+                acc.flips += 1;
+            }
+        }
+    }
+    acc.mpjpe_cm = err_sum / err_count as f64;
+    acc.bone_deg = bone_sum / bone_count as f64;
+    let jerk = |p: &[PerJoint<DVec3>]| -> f64 {
+        let mut sum = 0.0;
+        for k in 3..n {
+            for j in Joint::SCORED.iter().chain([Joint::Pelvis].iter()) {
+                let i = j.index();
+                sum += (p[k][i] - 3.0 * p[k - 1][i] + 3.0 * p[k - 2][i] - p[k - 3][i]).length();
+            }
+        }
+        sum
+    };
+    let jt = jerk(truth);
+    acc.jitter_ratio = if jt > 0.0 { jerk(solved) / jt } else { 1.0 };
+    acc
+}
+
+/// Frame-weighted mean of several measurements (flips summed, worst error maxed).
+pub fn combine(parts: &[Accuracy]) -> Accuracy {
+    let frames: usize = parts.iter().map(|a| a.frames).sum();
+    let w = |f: fn(&Accuracy) -> f64| {
+        parts.iter().map(|a| f(a) * a.frames as f64).sum::<f64>() / frames.max(1) as f64
+    };
+    Accuracy {
+        frames,
+        mpjpe_cm: w(|a| a.mpjpe_cm),
+        max_cm: parts.iter().map(|a| a.max_cm).fold(0.0, f64::max),
+        bone_deg: w(|a| a.bone_deg),
+        jitter_ratio: w(|a| a.jitter_ratio),
+        flips: parts.iter().map(|a| a.flips).sum(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::JOINT_COUNT;
+
+    fn pose(elbow_z: f64, shift: f64) -> PerJoint<DVec3> {
+        let mut p = [DVec3::ZERO; JOINT_COUNT];
+        p[Joint::Pelvis.index()] = DVec3::new(shift, 1.0, 0.0);
+        for j in Joint::ALL {
+            p[j.index()] = p[Joint::Pelvis.index()] + DVec3::new(j.index() as f64 * 0.01, 0.1, 0.0);
+        }
+        p[Joint::LeftShoulder.index()] = DVec3::new(shift, 1.5, 0.0);
+        p[Joint::LeftElbow.index()] = DVec3::new(shift, 1.2, elbow_z);
+        p[Joint::LeftWrist.index()] = DVec3::new(shift, 0.95, 0.0);
+        p
+    }
+
+    #[test]
+    fn identical_motion_scores_zero_and_root_offset_is_ignored() {
+        let a: Vec<_> = (0..10).map(|k| pose(-0.1, k as f64 * 0.01)).collect();
+        let b: Vec<_> = (0..10).map(|k| pose(-0.1, k as f64 * 0.01 + 0.5)).collect();
+        let m = measure(&a, &b);
+        assert!(m.mpjpe_cm < 1e-9 && m.bone_deg < 1e-6 && m.flips == 0);
+    }
+
+    #[test]
+    fn an_elbow_on_the_wrong_side_is_a_flip() {
+        let a: Vec<_> = (0..5).map(|_| pose(0.1, 0.0)).collect();
+        let b: Vec<_> = (0..5).map(|_| pose(-0.1, 0.0)).collect();
+        let m = measure(&a, &b);
+        assert_eq!(m.flips, 5);
+        assert!(m.mpjpe_cm > 0.5);
+    }
+}

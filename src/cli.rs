@@ -1,0 +1,272 @@
+//! Command-line parsing and wiring only: every job is a function in `pipeline` or a module.
+
+use crate::error::{Error, Result};
+use crate::filter::{FilterOptions, Smoothing};
+use crate::formats::mocap_csv::Units;
+use crate::pipeline;
+use crate::sim::{Noise, SimOptions};
+use crate::solve::plane::{LimbPlane, parse_plane_arg};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "septet",
+    version,
+    about = "Terminal motion editor for seven-sensor motion capture",
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    /// Session folder to open in the TUI (default: the bundled demo session).
+    pub session: Option<PathBuf>,
+    /// Colour theme for the TUI (a name in themes/ or a .toml path).
+    #[arg(long, global = false)]
+    pub theme: Option<String>,
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Turn a BVH clip into the seven sensors' device-frame samples.
+    Simulate {
+        #[arg(long)]
+        clip: PathBuf,
+        /// Encoding: csv writes files (standing.csv, take.csv, actor.json, truth.json).
+        #[arg(long, default_value = "csv")]
+        protocol: String,
+        /// Output folder.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Sample rate in Hz (default: the clip's).
+        #[arg(long)]
+        rate: Option<f64>,
+        /// none, fob (σ 1 mm, 0.3°) or spiky (fob plus spikes, hemisphere flips, drops).
+        #[arg(long, default_value = "none")]
+        noise: String,
+        /// Seed of the strap placement and noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Units of the written positions: m, cm, mm or in.
+        #[arg(long, default_value = "m")]
+        units: String,
+    },
+    /// Standing-posture calibration: device frame, sensor mounts, limb lengths.
+    Calibrate {
+        #[arg(long)]
+        raw: PathBuf,
+        #[arg(long, conflicts_with = "height")]
+        actor: Option<PathBuf>,
+        /// Actor's height in metres, when there is no actor file.
+        #[arg(long)]
+        height: Option<f64>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Solve a take into a septet clip.
+    Solve {
+        #[arg(long)]
+        raw: PathBuf,
+        #[arg(long)]
+        calibration: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write every joint's world position.
+        #[arg(long)]
+        positions: bool,
+        /// Elbow/knee plane per limb, e.g. left_arm=pole:15 (modes: sensor, pole, continuity).
+        #[arg(long = "plane")]
+        planes: Vec<String>,
+        /// Zero-phase smoothing cutoff in Hz, or "off".
+        #[arg(long, default_value = "auto")]
+        smooth: String,
+        /// Output frame rate (default: the take's).
+        #[arg(long)]
+        fps: Option<f64>,
+    },
+    /// Benchmarks: accuracy (simulate → calibrate → solve on real clips) or speed.
+    Bench {
+        /// accuracy or speed
+        what: String,
+        /// Folder of BVH clips (default ../shared/mocap).
+        #[arg(long)]
+        mocap: Option<PathBuf>,
+        /// Only these clips.
+        #[arg(long = "clip")]
+        clips: Vec<PathBuf>,
+        /// Zero-phase smoothing cutoff in Hz, or "off".
+        #[arg(long, default_value = "auto")]
+        smooth: String,
+    },
+}
+
+fn parse_smooth(s: &str) -> Result<Smoothing> {
+    match s {
+        "auto" => Ok(Smoothing::Auto),
+        "off" | "none" => Ok(Smoothing::Off),
+        _ => s
+            .parse::<f64>()
+            .ok()
+            .filter(|h| *h > 0.0 && h.is_finite())
+            .map(Smoothing::Fixed)
+            .ok_or_else(|| {
+                Error::usage(format!(
+                    "--smooth {s}: give a cutoff in Hz, 'auto' or 'off'"
+                ))
+            }),
+    }
+}
+
+fn default_mocap() -> PathBuf {
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap");
+    if here.is_dir() {
+        here
+    } else {
+        PathBuf::from("../shared/mocap")
+    }
+}
+
+/// Runs a parsed command line. Messages for the operator go to stderr, results to stdout.
+pub fn run(cli: Cli) -> Result<()> {
+    let Some(cmd) = cli.command else {
+        return crate::tui::run(cli.session, cli.theme);
+    };
+    match cmd {
+        Command::Simulate {
+            clip,
+            protocol,
+            out,
+            rate,
+            noise,
+            seed,
+            units,
+        } => {
+            let noise = Noise::parse(&noise).ok_or_else(|| {
+                Error::usage(format!("--noise {noise}: choose none, fob or spiky"))
+            })?;
+            let units = Units::parse(&units)
+                .ok_or_else(|| Error::usage(format!("--units {units}: choose m, cm, mm or in")))?;
+            if let Some(r) = rate
+                && !(r > 0.0 && r <= 1000.0)
+            {
+                return Err(Error::usage(format!(
+                    "--rate {r}: give a rate in Hz between 0 and 1000"
+                )));
+            }
+            if protocol != "csv" {
+                return Err(Error::usage(format!(
+                    "--protocol {protocol}: only csv files are written without --pty"
+                )));
+            }
+            let out = out
+                .ok_or_else(|| Error::usage("--out DIR is needed to write the simulated files"))?;
+            let msg = pipeline::simulate_to_dir(
+                &clip,
+                &out,
+                SimOptions {
+                    rate,
+                    noise,
+                    seed,
+                    ..SimOptions::default()
+                },
+                units,
+            )?;
+            eprintln!("{msg}");
+            Ok(())
+        }
+        Command::Calibrate {
+            raw,
+            actor,
+            height,
+            out,
+        } => {
+            let source = pipeline::read_actor_source(actor.as_deref(), height)?;
+            let (_, notes) = pipeline::calibrate_file(&raw, &source, &out)?;
+            for n in notes {
+                eprintln!("{n}");
+            }
+            Ok(())
+        }
+        Command::Solve {
+            raw,
+            calibration,
+            out,
+            positions,
+            planes,
+            smooth,
+            fps,
+        } => {
+            let mut plane_set = [LimbPlane::default(); 4];
+            for p in &planes {
+                let (limb, plane) =
+                    parse_plane_arg(p).map_err(|m| Error::usage(format!("--plane {m}")))?;
+                plane_set[limb.index()] = plane;
+            }
+            let filter = FilterOptions {
+                smooth: parse_smooth(&smooth)?,
+                fps,
+            };
+            let calib = crate::calibrate::Calibration::read(&calibration)?;
+            let rec = pipeline::read_raw(&raw)?;
+            if let Some(s) = pipeline::problems_summary(&raw, &rec) {
+                eprintln!("{s}");
+            }
+            let solved = pipeline::solve_recording(
+                &rec,
+                &raw.display().to_string(),
+                &calib,
+                plane_set,
+                &filter,
+            )?;
+            solved.clip.write(&out, positions)?;
+            eprintln!(
+                "{}",
+                pipeline::repairs_summary(&solved.tracks, &calib.sensor_map)
+            );
+            eprintln!(
+                "wrote {} ({} frames at {:.1} fps)",
+                out.display(),
+                solved.clip.frames.len(),
+                solved.clip.fps
+            );
+            Ok(())
+        }
+        Command::Bench {
+            what,
+            mocap,
+            clips,
+            smooth,
+        } => {
+            let filter = FilterOptions {
+                smooth: parse_smooth(&smooth)?,
+                fps: None,
+            };
+            let clips = if clips.is_empty() {
+                crate::bench::accuracy::clips_in(&mocap.unwrap_or_else(default_mocap))
+            } else {
+                clips
+            };
+            if clips.is_empty() {
+                return Err(Error::failed(
+                    "no .bvh clips found (give --mocap DIR or --clip FILE)",
+                ));
+            }
+            match what.as_str() {
+                "accuracy" => {
+                    let mut out = std::io::stdout();
+                    crate::bench::accuracy::run(
+                        &clips,
+                        &crate::bench::accuracy::SCENARIOS,
+                        &filter,
+                        &mut out,
+                    )?;
+                    Ok(())
+                }
+                "speed" => crate::bench::speed::run(&clips, &mut std::io::stdout()),
+                _ => Err(Error::usage(format!(
+                    "bench {what}: choose accuracy or speed"
+                ))),
+            }
+        }
+    }
+}

@@ -1,0 +1,556 @@
+//! From raw samples to clean, evenly spaced sensor tracks: magnetic hemisphere flips undone,
+//! position and orientation spikes removed (each judged against its neighbours), dropped
+//! samples filled in, and (offline) a zero-phase low-pass. Every repair is counted.
+//! Works in the device frame: a hemisphere flip mirrors through the transmitter.
+
+pub mod butterworth;
+pub mod one_euro;
+
+use crate::formats::mocap_csv::Recording;
+use crate::math::{angle_between, same_hemisphere};
+use crate::sensors::{SITE_COUNT, SensorMap, Site};
+use glam::{DQuat, DVec3};
+
+/// How the cleaned tracks are smoothed (offline, zero-phase).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Smoothing {
+    Off,
+    /// One Butterworth cutoff in Hz for everything.
+    Fixed(f64),
+    /// Only sensors whose samples are noisy, with a cutoff that follows the motion: slow
+    /// where the sensor moves slowly (noise shows most there), fast where it moves fast (so a
+    /// kick or a cartwheel keeps its shape).
+    Auto,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct FilterOptions {
+    pub smooth: Smoothing,
+    /// Output frame rate; None takes the recording's.
+    pub fps: Option<f64>,
+}
+
+impl Default for FilterOptions {
+    fn default() -> Self {
+        FilterOptions {
+            smooth: Smoothing::Auto,
+            fps: None,
+        }
+    }
+}
+
+/// Cutoffs of the adaptive smoother and the speed at which it is fully on the fast one.
+/// Chosen with `septet bench accuracy` (README).
+pub const SLOW_HZ: f64 = 2.0;
+pub const FAST_HZ: f64 = 10.0;
+const FAST_SPEED: f64 = 1.0;
+/// Below these, a sensor's samples are treated as clean and left alone.
+const NOISE_FLOOR_MM: f64 = 0.15;
+const NOISE_FLOOR_DEG: f64 = 0.05;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SensorRepairs {
+    pub samples: usize,
+    pub flips: usize,
+    pub spikes: usize,
+    pub turn_spikes: usize,
+    /// Output frames with no sample of this sensor near them (filled by interpolation).
+    pub filled: usize,
+    pub longest_gap_s: f64,
+    /// Whether the adaptive smoother found the sensor noisy and smoothed it.
+    pub smoothed: bool,
+}
+
+/// Evenly spaced tracks of the seven sensors, device frame, metres.
+#[derive(Clone, Debug)]
+pub struct Tracks {
+    pub fps: f64,
+    pub t0_us: i64,
+    pub pos: [Vec<DVec3>; SITE_COUNT],
+    pub rot: [Vec<DQuat>; SITE_COUNT],
+    /// Frames where at least one sensor was filled in.
+    pub filled: Vec<bool>,
+    pub repairs: [SensorRepairs; SITE_COUNT],
+    pub rejected_lines: usize,
+}
+
+impl Tracks {
+    pub fn len(&self) -> usize {
+        self.filled.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.filled.is_empty()
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Raw {
+    t: f64,
+    pos: DVec3,
+    rot: DQuat,
+    bad_pos: bool,
+    bad_rot: bool,
+}
+
+/// Median spacing of frame times in seconds.
+fn median_period(rec: &Recording) -> Option<f64> {
+    let mut d: Vec<i64> = rec
+        .frames
+        .windows(2)
+        .map(|w| w[1].t_us - w[0].t_us)
+        .filter(|d| *d > 0)
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_unstable();
+    Some(d[d.len() / 2] as f64 * 1e-6)
+}
+
+/// Cleans and resamples a recording. Err names the sensor that cannot be used.
+pub fn clean(rec: &Recording, map: &SensorMap, opts: &FilterOptions) -> Result<Tracks, String> {
+    if rec.frames.is_empty() {
+        return Err("no samples".into());
+    }
+    let period = opts
+        .fps
+        .map(|f| 1.0 / f)
+        .or_else(|| rec.fps().map(|f| 1.0 / f))
+        .or_else(|| median_period(rec))
+        .unwrap_or(1.0 / 120.0);
+    let t0_us = rec.frames[0].t_us;
+    let t_end = (rec.frames.last().unwrap().t_us - t0_us) as f64 * 1e-6;
+    let len = (t_end / period + 1e-6).floor() as usize + 1;
+    let mut tracks = Tracks {
+        fps: 1.0 / period,
+        t0_us,
+        pos: std::array::from_fn(|_| Vec::with_capacity(len)),
+        rot: std::array::from_fn(|_| Vec::with_capacity(len)),
+        filled: vec![false; len],
+        repairs: [SensorRepairs::default(); SITE_COUNT],
+        rejected_lines: rec.problems.len(),
+    };
+    for site in Site::ALL {
+        let id = map.id(site);
+        let mut raw: Vec<Raw> = rec
+            .frames
+            .iter()
+            .filter_map(|f| {
+                f.get(id).map(|s| Raw {
+                    t: (f.t_us - t0_us) as f64 * 1e-6,
+                    pos: s.pos,
+                    rot: s.rot,
+                    bad_pos: false,
+                    bad_rot: false,
+                })
+            })
+            .collect();
+        if raw.is_empty() {
+            return Err(format!("{} has no samples", map.describe(site)));
+        }
+        let rep = &mut tracks.repairs[site.index()];
+        rep.samples = raw.len();
+        undo_flips(&mut raw, rep);
+        for _ in 0..2 {
+            mark_spikes(&mut raw, period, rep);
+        }
+        let (p, q, filled, gap) = resample(&raw, len, period);
+        rep.filled = filled.iter().filter(|f| **f).count();
+        rep.longest_gap_s = gap;
+        for (k, f) in filled.iter().enumerate() {
+            tracks.filled[k] |= *f;
+        }
+        tracks.pos[site.index()] = p;
+        tracks.rot[site.index()] = q;
+    }
+    match opts.smooth {
+        Smoothing::Off => {}
+        Smoothing::Fixed(hz) => {
+            let f = butterworth::Biquad::low_pass(hz, tracks.fps);
+            for_each_segment(&mut tracks, period, |pos, rot| smooth(&f, pos, rot));
+        }
+        Smoothing::Auto => {
+            let fps = tracks.fps;
+            let slow = butterworth::Biquad::low_pass(SLOW_HZ, fps);
+            let fast = butterworth::Biquad::low_pass(FAST_HZ.min(0.3 * fps), fps);
+            let weight = butterworth::Biquad::low_pass(2.0, fps);
+            let mut noisy = [false; SITE_COUNT];
+            for site in Site::ALL {
+                let i = site.index();
+                noisy[i] = noise_mm(&tracks.pos[i]) > NOISE_FLOOR_MM
+                    || noise_deg(&tracks.rot[i]) > NOISE_FLOOR_DEG;
+                tracks.repairs[i].smoothed = noisy[i];
+            }
+            let cuts = teleports(&tracks, period);
+            for w in cuts.windows(2) {
+                for site in Site::ALL {
+                    let i = site.index();
+                    if noisy[i] {
+                        adaptive_smooth(
+                            &slow,
+                            &fast,
+                            &weight,
+                            fps,
+                            &mut tracks.pos[i][w[0]..w[1]],
+                            &mut tracks.rot[i][w[0]..w[1]],
+                        );
+                    }
+                }
+            }
+        }
+    }
+    Ok(tracks)
+}
+
+fn for_each_segment(
+    tracks: &mut Tracks,
+    period: f64,
+    mut f: impl FnMut(&mut [DVec3], &mut [DQuat]),
+) {
+    // Smooth within segments: a jump no body makes (a clip's first frame in T-pose, a take
+    // spliced together) is kept, not smeared over its neighbours.
+    let cuts = teleports(tracks, period);
+    for w in cuts.windows(2) {
+        for site in Site::ALL {
+            let i = site.index();
+            f(
+                &mut tracks.pos[i][w[0]..w[1]],
+                &mut tracks.rot[i][w[0]..w[1]],
+            );
+        }
+    }
+}
+
+/// White-noise level of a position track (mm per axis), from the median third difference:
+/// smooth motion has almost none at tracker rates, white noise has √20·σ.
+fn noise_mm(pos: &[DVec3]) -> f64 {
+    let mut d: Vec<f64> = pos
+        .windows(4)
+        .flat_map(|w| (w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]).abs().to_array())
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+    *m / (0.6745 * 20f64.sqrt()) * 1000.0
+}
+
+/// The same for orientation (degrees), from the third difference of the rotation angles.
+fn noise_deg(rot: &[DQuat]) -> f64 {
+    let mut d: Vec<f64> = rot
+        .windows(4)
+        .map(|w| {
+            let v = |a: DQuat, b: DQuat| {
+                (a.inverse() * crate::math::same_hemisphere(b, a)).to_scaled_axis()
+            };
+            let (v1, v2, v3) = (v(w[0], w[1]), v(w[1], w[2]), v(w[2], w[3]));
+            (v3 - 2.0 * v2 + v1).length()
+        })
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+    // Second difference of the angular steps ~ third difference of angle: √6·σ per axis, 3 axes.
+    (*m / (0.6745 * 18f64.sqrt())).to_degrees()
+}
+
+/// Blends a heavily and a lightly smoothed copy by the local speed.
+fn adaptive_smooth(
+    slow: &butterworth::Biquad,
+    fast: &butterworth::Biquad,
+    weight: &butterworth::Biquad,
+    fps: f64,
+    pos: &mut [DVec3],
+    rot: &mut [DQuat],
+) {
+    let n = pos.len();
+    if n < 4 {
+        return;
+    }
+    let (mut p_slow, mut r_slow) = (pos.to_vec(), rot.to_vec());
+    smooth(slow, &mut p_slow, &mut r_slow);
+    smooth(fast, pos, rot);
+    let mut w: Vec<f64> = (0..n)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            let v = (p_slow[b] - p_slow[a]).length() * fps / (b - a).max(1) as f64;
+            let turn =
+                crate::math::angle_between(r_slow[a], r_slow[b]) * fps / (b - a).max(1) as f64;
+            // A turn of 1 rad/s moves a point 0.3 m out by 0.3 m/s.
+            ((v + 0.3 * turn) / FAST_SPEED).min(1.0).powi(2)
+        })
+        .collect();
+    weight.filtfilt(&mut w);
+    for k in 0..n {
+        let a = w[k].clamp(0.0, 1.0);
+        pos[k] = p_slow[k].lerp(pos[k], a);
+        rot[k] = r_slow[k].slerp(rot[k], a).normalize();
+    }
+}
+
+/// Frame indices that start a segment: 0, every frame some sensor jumps to faster than any
+/// body part moves (15 m/s), and the end.
+fn teleports(tracks: &Tracks, period: f64) -> Vec<usize> {
+    let mut cuts = vec![0];
+    let limit = (15.0 * period).max(0.3);
+    for k in 1..tracks.len() {
+        if (0..SITE_COUNT).any(|s| (tracks.pos[s][k] - tracks.pos[s][k - 1]).length() > limit) {
+            cuts.push(k);
+        }
+    }
+    cuts.push(tracks.len());
+    cuts
+}
+
+/// A hemisphere flip reports the mirror image through the transmitter: the sample is much
+/// nearer to minus the previous one than to it.
+fn undo_flips(raw: &mut [Raw], rep: &mut SensorRepairs) {
+    let mut prev: Option<DVec3> = None;
+    let mut prev_q: Option<DQuat> = None;
+    for r in raw.iter_mut() {
+        if let Some(p) = prev {
+            let jump = (r.pos - p).length();
+            if jump > 0.15 && (r.pos + p).length() < 0.25 * jump {
+                r.pos = -r.pos;
+                rep.flips += 1;
+            }
+        }
+        if let Some(q) = prev_q {
+            r.rot = same_hemisphere(r.rot, q);
+        }
+        prev = Some(r.pos);
+        prev_q = Some(r.rot);
+    }
+}
+
+/// A spike is a sample far from the line between its good neighbours while those
+/// neighbours agree with each other. Thresholds grow with the sample spacing, because a
+/// real limb can turn sharply between two samples at 30 Hz.
+fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
+    let n = raw.len();
+    let good_pos: Vec<usize> = (0..n).filter(|&i| !raw[i].bad_pos).collect();
+    for w in good_pos.windows(3) {
+        let (a, i, b) = (raw[w[0]], raw[w[1]], raw[w[2]]);
+        let span = (b.t - a.t).max(1e-9);
+        let u = (i.t - a.t) / span;
+        let mid = a.pos.lerp(b.pos, u);
+        let gap = span.max(2.0 * period) / 2.0;
+        let thr = 0.03f64.max(40.0 * gap * gap);
+        let d = (i.pos - mid).length();
+        if d > thr
+            && (b.pos - a.pos).length() < (i.pos - a.pos).length().min((i.pos - b.pos).length())
+        {
+            raw[w[1]].bad_pos = true;
+            rep.spikes += 1;
+        }
+    }
+    let good_rot: Vec<usize> = (0..n).filter(|&i| !raw[i].bad_rot).collect();
+    for w in good_rot.windows(3) {
+        let (a, i, b) = (raw[w[0]], raw[w[1]], raw[w[2]]);
+        let u = ((i.t - a.t) / (b.t - a.t).max(1e-9)).clamp(0.0, 1.0);
+        let mid = a.rot.slerp(b.rot, u);
+        let d = angle_between(i.rot, mid).to_degrees();
+        let ab = angle_between(a.rot, b.rot);
+        if d > 25.0 && ab < angle_between(i.rot, a.rot).min(angle_between(i.rot, b.rot)) {
+            raw[w[1]].bad_rot = true;
+            rep.turn_spikes += 1;
+        }
+    }
+}
+
+type Resampled = (Vec<DVec3>, Vec<DQuat>, Vec<bool>, f64);
+
+/// Samples at `k·period`: linear in position, slerp in orientation, held past the ends.
+fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
+    let pos_keep: Vec<&Raw> = raw.iter().filter(|r| !r.bad_pos).collect();
+    let rot_keep: Vec<&Raw> = raw.iter().filter(|r| !r.bad_rot).collect();
+    let mut pos = Vec::with_capacity(len);
+    let mut rot = Vec::with_capacity(len);
+    let mut filled = Vec::with_capacity(len);
+    let (mut ip, mut iq) = (0usize, 0usize);
+    let mut longest: f64 = 0.0;
+    for k in 0..len {
+        let t = k as f64 * period;
+        let (p, np) = interpolate(&pos_keep, &mut ip, t, |r| r.pos, |a, b, u| a.lerp(b, u));
+        let (q, nq) = interpolate(
+            &rot_keep,
+            &mut iq,
+            t,
+            |r| r.rot,
+            |a, b, u| a.slerp(b, u).normalize(),
+        );
+        let near = np.min(nq);
+        filled.push(near > 0.5 * period);
+        if near > 0.5 * period {
+            longest = longest.max(near * 2.0);
+        }
+        pos.push(p);
+        rot.push(q);
+    }
+    (pos, rot, filled, longest)
+}
+
+/// Value at `t` and distance in time to the nearest real sample.
+fn interpolate<T: Copy>(
+    keep: &[&Raw],
+    cursor: &mut usize,
+    t: f64,
+    get: impl Fn(&Raw) -> T,
+    blend: impl Fn(T, T, f64) -> T,
+) -> (T, f64) {
+    if keep.len() == 1 || t <= keep[0].t {
+        return (get(keep[0]), (keep[0].t - t).abs());
+    }
+    while *cursor + 1 < keep.len() && keep[*cursor + 1].t < t {
+        *cursor += 1;
+    }
+    let a = keep[*cursor];
+    match keep.get(*cursor + 1) {
+        None => (get(a), (t - a.t).abs()),
+        Some(b) => {
+            let u = ((t - a.t) / (b.t - a.t).max(1e-12)).clamp(0.0, 1.0);
+            (
+                blend(get(a), get(b), u),
+                (t - a.t).abs().min((b.t - t).abs()),
+            )
+        }
+    }
+}
+
+fn smooth(f: &butterworth::Biquad, pos: &mut [DVec3], rot: &mut [DQuat]) {
+    let mut ch = vec![0.0; pos.len()];
+    for axis in 0..3 {
+        for (c, p) in ch.iter_mut().zip(pos.iter()) {
+            *c = p.to_array()[axis];
+        }
+        f.filtfilt(&mut ch);
+        for (c, p) in ch.iter().zip(pos.iter_mut()) {
+            match axis {
+                0 => p.x = *c,
+                1 => p.y = *c,
+                _ => p.z = *c,
+            }
+        }
+    }
+    for k in 1..rot.len() {
+        rot[k] = same_hemisphere(rot[k], rot[k - 1]);
+    }
+    let mut comps: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(rot.len()));
+    for q in rot.iter() {
+        comps[0].push(q.x);
+        comps[1].push(q.y);
+        comps[2].push(q.z);
+        comps[3].push(q.w);
+    }
+    for c in comps.iter_mut() {
+        f.filtfilt(c);
+    }
+    for (k, q) in rot.iter_mut().enumerate() {
+        let s = DQuat::from_xyzw(comps[0][k], comps[1][k], comps[2][k], comps[3][k]);
+        let n = s.length();
+        if n > 1e-9 && n.is_finite() {
+            *q = s / n;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::mocap_csv::{Frame, Sample};
+
+    fn recording(n: usize, f: impl Fn(usize, u8) -> Option<DVec3>) -> Recording {
+        let frames = (0..n)
+            .map(|k| Frame {
+                t_us: 1_000_000 + k as i64 * 10_000,
+                samples: (1..=7)
+                    .filter_map(|id| {
+                        f(k, id).map(|p| Sample {
+                            sensor: id,
+                            pos: p,
+                            rot: DQuat::IDENTITY,
+                        })
+                    })
+                    .collect(),
+            })
+            .collect();
+        let mut r = Recording::new(frames);
+        r.meta.insert("fps".into(), "100".into());
+        r
+    }
+
+    fn smooth_path(k: usize) -> DVec3 {
+        let t = k as f64 * 0.01;
+        DVec3::new(0.3 * (2.0 * t).sin(), 1.0 + 0.1 * t, -0.5)
+    }
+
+    #[test]
+    fn repairs_spikes_flips_and_gaps() {
+        let rec = recording(300, |k, id| {
+            let p = smooth_path(k);
+            match (id, k) {
+                (1, 50) => Some(p + DVec3::new(0.2, 0.0, 0.0)),
+                (2, 100..=105) => Some(-p),
+                (3, 150..=152) => None,
+                _ => Some(p),
+            }
+        });
+        let opts = FilterOptions {
+            smooth: Smoothing::Off,
+            fps: None,
+        };
+        let t = clean(&rec, &SensorMap::default(), &opts).unwrap();
+        assert_eq!(t.len(), 300);
+        assert_eq!(t.repairs[0].spikes, 1);
+        assert_eq!(t.repairs[1].flips, 6);
+        assert_eq!(t.repairs[2].filled, 3);
+        assert!(t.filled[151] && !t.filled[10]);
+        for s in 0..3 {
+            for k in 0..300 {
+                assert!(
+                    (t.pos[s][k] - smooth_path(k)).length() < 1e-3,
+                    "sensor {s} frame {k}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fast_smooth_motion_is_not_a_spike() {
+        // A wrist at 6 m/s turning sharply, sampled at 30 Hz.
+        let rec = recording(60, |k, _| {
+            let t = k as f64 / 30.0;
+            Some(DVec3::new(
+                0.4 * (12.0 * t).sin(),
+                0.4 * (12.0 * t).cos(),
+                0.0,
+            ))
+        });
+        let mut rec = rec;
+        rec.meta.insert("fps".into(), "30".into());
+        for (k, f) in rec.frames.iter_mut().enumerate() {
+            f.t_us = k as i64 * 33_333;
+        }
+        let t = clean(
+            &rec,
+            &SensorMap::default(),
+            &FilterOptions {
+                smooth: Smoothing::Off,
+                fps: None,
+            },
+        )
+        .unwrap();
+        assert_eq!(t.repairs[0].spikes, 0);
+    }
+
+    #[test]
+    fn a_sensor_missing_throughout_is_named() {
+        let rec = recording(10, |_, id| (id != 5).then_some(DVec3::ONE));
+        let e = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap_err();
+        assert!(e.contains("sensor 5 (right wrist)"), "{e}");
+    }
+}

@@ -1,0 +1,289 @@
+//! The headless jobs as functions over files, shared by the command line, the TUI and tests.
+
+use crate::actor::Actor;
+use crate::calibrate::{ActorSource, Calibration, calibrate};
+use crate::clip::Clip;
+use crate::error::{Error, Result};
+use crate::filter::{FilterOptions, Tracks, clean};
+use crate::formats::mocap_csv::{Recording, Units};
+use crate::sensors::{SITE_COUNT, SensorMap, Site};
+use crate::sim::clip_source::ClipSource;
+use crate::sim::{SimOptions, Simulation, Truth};
+use crate::skeleton::Joint;
+use crate::solve::plane::{Limb, LimbPlane};
+use crate::solve::solve_tracks;
+use serde_json::{Value, json};
+use std::path::Path;
+
+/// Writes the simulator's outputs into `dir`: standing.csv, take.csv, actor.json, truth.json.
+pub fn simulate_to_dir(
+    clip: &Path,
+    dir: &Path,
+    options: SimOptions,
+    units: Units,
+) -> Result<String> {
+    let src = ClipSource::open(clip, None)?;
+    let unit_name = src.unit_name;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let sim = Simulation::new(src, options);
+    sim.standing_recording(5_000_000)
+        .write(&dir.join("standing.csv"), units)?;
+    let (take, truth) = sim.take(20_000_000);
+    take.write(&dir.join("take.csv"), units)?;
+    sim.actor().write(&dir.join("actor.json"))?;
+    write_truth(&dir.join("truth.json"), &truth, clip)?;
+    Ok(format!(
+        "{}: {} frames at {:.1} Hz ({}), {} s standing; wrote standing.csv, take.csv, actor.json, truth.json to {}",
+        clip.display(),
+        take.frames.len(),
+        truth.fps,
+        unit_name,
+        sim.options.standing_seconds,
+        dir.display()
+    ))
+}
+
+fn write_truth(path: &Path, truth: &Truth, clip: &Path) -> Result<()> {
+    let frames: Vec<Value> = truth
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let pos: serde_json::Map<String, Value> = truth
+                .mapped
+                .iter()
+                .map(|j| {
+                    (
+                        j.name().to_string(),
+                        json!(p[j.index()].to_array().map(|c| (c * 1e6).round() / 1e6)),
+                    )
+                })
+                .collect();
+            json!({ "t": k as f64 / truth.fps, "positions": pos })
+        })
+        .collect();
+    let v = json!({
+        "format": "septet-truth", "version": 1, "source": clip.display().to_string(), "fps": truth.fps,
+        "joints": truth.mapped.iter().map(|j| j.name()).collect::<Vec<_>>(), "frames": frames,
+    });
+    crate::atomic::write_json_atomic(path, &v)
+}
+
+/// Reads a truth.json back into per-frame canonical positions (missing joints at zero).
+pub fn read_truth(path: &Path) -> Result<Truth> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let v: Value = serde_json::from_str(&text)
+        .map_err(|e| Error::line(path, e.line(), format!("not valid JSON: {e}")))?;
+    let fps = v
+        .get("fps")
+        .and_then(Value::as_f64)
+        .ok_or_else(|| Error::file(path, "no fps"))?;
+    let mapped: Vec<Joint> = v
+        .get("joints")
+        .and_then(Value::as_array)
+        .map(|a| {
+            a.iter()
+                .filter_map(|n| n.as_str().and_then(Joint::from_name))
+                .collect()
+        })
+        .unwrap_or_default();
+    let frames = v
+        .get("frames")
+        .and_then(Value::as_array)
+        .ok_or_else(|| Error::file(path, "no frames"))?
+        .iter()
+        .map(|f| {
+            let mut p = [glam::DVec3::ZERO; crate::skeleton::JOINT_COUNT];
+            for j in &mapped {
+                if let Some(a) = f
+                    .pointer(&format!("/positions/{}", j.name()))
+                    .and_then(Value::as_array)
+                {
+                    let c: Vec<f64> = a.iter().filter_map(Value::as_f64).collect();
+                    if c.len() == 3 {
+                        p[j.index()] = glam::DVec3::new(c[0], c[1], c[2]);
+                    }
+                }
+            }
+            p
+        })
+        .collect();
+    Ok(Truth {
+        fps,
+        frames,
+        mapped,
+    })
+}
+
+/// Reads raw samples from a mocap-csv file.
+pub fn read_raw(path: &Path) -> Result<Recording> {
+    let rec = Recording::read(path)?;
+    if rec.frames.is_empty() {
+        let why = if rec.problems.is_empty() {
+            "no samples (empty file)".to_string()
+        } else {
+            format!(
+                "no usable samples: {} bad lines, the first at line {}: {}",
+                rec.problems.len(),
+                rec.problems[0].line,
+                rec.problems[0].message
+            )
+        };
+        return Err(Error::file(path, why));
+    }
+    Ok(rec)
+}
+
+/// Summary of a recording's bad lines for stderr (at most a few, with line numbers).
+pub fn problems_summary(path: &Path, rec: &Recording) -> Option<String> {
+    if rec.problems.is_empty() {
+        return None;
+    }
+    let mut s = format!(
+        "{}: {} malformed line(s) skipped",
+        path.display(),
+        rec.problems.len()
+    );
+    for p in rec.problems.iter().take(5) {
+        s.push_str(&format!("\n  {}:{}: {}", path.display(), p.line, p.message));
+    }
+    if rec.problems.len() > 5 {
+        s.push_str(&format!("\n  … and {} more", rec.problems.len() - 5));
+    }
+    Some(s)
+}
+
+pub fn calibrate_file(
+    raw: &Path,
+    source: &ActorSource,
+    out: &Path,
+) -> Result<(Calibration, Vec<String>)> {
+    let rec = read_raw(raw)?;
+    let mut notes: Vec<String> = problems_summary(raw, &rec).into_iter().collect();
+    let calib = calibrate(
+        &rec,
+        source,
+        &SensorMap::default(),
+        &raw.display().to_string(),
+    )?;
+    calib.write(out)?;
+    notes.push(format!(
+        "calibrated from {} frames of {} with {}: device frame heading {:.1}°, tilt {:.1}°",
+        rec.frames.len(),
+        raw.display(),
+        calib.actor_source,
+        calib.device_heading_deg(),
+        calib.device_tilt_deg()
+    ));
+    notes.push(crate::calibrate::grade_text(&calib.quality));
+    notes.push(format!("wrote {}", out.display()));
+    Ok((calib, notes))
+}
+
+pub fn read_actor_source(actor: Option<&Path>, height: Option<f64>) -> Result<ActorSource> {
+    match (actor, height) {
+        (Some(p), None) => Ok(ActorSource::File(Box::new(Actor::read(p)?))),
+        (None, Some(h)) if (0.5..=2.6).contains(&h) => Ok(ActorSource::Height(h)),
+        (None, Some(h)) => Err(Error::usage(format!(
+            "--height {h}: give the actor's height in metres, e.g. 1.74"
+        ))),
+        _ => Err(Error::usage(
+            "give either --actor actor.json or --height METRES",
+        )),
+    }
+}
+
+/// The result of a solve, with what was repaired on the way.
+pub struct Solved {
+    pub clip: Clip,
+    pub tracks: Tracks,
+    pub report: Value,
+}
+
+pub fn solve_recording(
+    rec: &Recording,
+    raw_name: &str,
+    calib: &Calibration,
+    planes: [LimbPlane; 4],
+    filter: &FilterOptions,
+) -> Result<Solved> {
+    let tracks = clean(rec, &calib.sensor_map, filter)
+        .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
+    let (skeleton, poses, counts) = solve_tracks(calib, &tracks, planes);
+    let name = Path::new(raw_name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or("take".into());
+    let mut clip = Clip::new(&name, tracks.fps, skeleton, poses);
+    let sensors: Vec<Value> = Site::ALL
+        .iter()
+        .map(|s| {
+            let r = tracks.repairs[s.index()];
+            json!({ "site": s, "id": calib.sensor_map.id(*s), "samples": r.samples, "spikes": r.spikes, "flips": r.flips,
+                    "orientation_spikes": r.turn_spikes, "filled": r.filled, "longest_gap_s": r.longest_gap_s, "smoothed": r.smoothed })
+        })
+        .collect();
+    let flagged: Vec<usize> = tracks
+        .filled
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| **f)
+        .map(|(k, _)| k)
+        .collect();
+    let report = json!({
+        "source": raw_name, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
+        "smoothing": format!("{:?}", filter.smooth), "sensors": sensors,
+        "flagged_frames": flagged.len(),
+        "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),
+        "planes": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(planes[l.index()]))).collect::<serde_json::Map<_, _>>(),
+    });
+    clip.extra.insert("solve".into(), report.clone());
+    if !flagged.is_empty() {
+        clip.extra.insert("flagged_frames".into(), json!(flagged));
+    }
+    Ok(Solved {
+        clip,
+        tracks,
+        report,
+    })
+}
+
+/// Words for stderr about what the solve repaired.
+pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
+    let mut parts = Vec::new();
+    for s in Site::ALL {
+        let r = tracks.repairs[s.index()];
+        let mut bits = Vec::new();
+        if r.spikes > 0 {
+            bits.push(format!("{} position spike(s)", r.spikes));
+        }
+        if r.turn_spikes > 0 {
+            bits.push(format!("{} orientation spike(s)", r.turn_spikes));
+        }
+        if r.flips > 0 {
+            bits.push(format!("{} hemisphere-flipped sample(s)", r.flips));
+        }
+        if r.filled > 0 {
+            bits.push(format!(
+                "{} frame(s) filled in (longest gap {:.2} s)",
+                r.filled, r.longest_gap_s
+            ));
+        }
+        if !bits.is_empty() {
+            parts.push(format!("  {}: {}", map.describe(s), bits.join(", ")));
+        }
+    }
+    let flagged = tracks.filled.iter().filter(|f| **f).count();
+    if parts.is_empty() {
+        format!("{} frames, nothing to repair", tracks.len())
+    } else {
+        format!(
+            "{} frames, {} flagged (a sensor filled in); repaired:\n{}",
+            tracks.len(),
+            flagged,
+            parts.join("\n")
+        )
+    }
+}
+
+pub const SENSOR_COUNT: usize = SITE_COUNT;

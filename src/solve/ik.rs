@@ -1,0 +1,198 @@
+//! The paper's analytic two-bone inverse kinematics (§3.2.2–3.2.3).
+//!
+//! In the limb plane, with base axis e1 from the root (shoulder/hip) to the target
+//! (wrist/ankle) and e2 across it:
+//! - eq (1): the middle-joint angle ψ = acos((L1² + L2² − L3²) / (2·L1·L2));
+//! - eq (3): the lower segment's rotation φ = π − ψ (the flexion), kept within the joint's
+//!   anatomic range [0, φ_max] — no hyperextension;
+//! - eq (2): the upper segment's angle from the base axis,
+//!   θ = atan((λ(L2 cos φ + L1) − ω L2 sin φ) / (ω(L2 cos φ + L1) + λ L2 sin φ)),
+//!   with (ω, λ) the target's coordinates in the plane;
+//! - eq (4): the plane's normal n = e1 × b, a cross product with the bend direction b, which
+//!   the end effector's sensor orientation (or a pole, or the previous frame) supplies, so the
+//!   middle joint always bends to the chosen side.
+
+use crate::math::perpendicular;
+use glam::DVec3;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoBone {
+    pub l1: f64,
+    pub l2: f64,
+    /// Largest flexion the joint allows (radians).
+    pub max_flex: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSolution {
+    pub middle: DVec3,
+    pub end: DVec3,
+    /// Flexion φ (0 = straight).
+    pub flex: f64,
+    /// Unit direction, perpendicular to the base axis, that the middle joint moved toward.
+    pub bend: DVec3,
+    /// eq (4): unit normal of the limb plane.
+    pub normal: DVec3,
+    /// The target was farther than the limb reaches (or nearer than it folds).
+    pub clamped: bool,
+}
+
+/// eq (1): the interior angle at the middle joint for a root–target distance `l3`.
+pub fn middle_angle(l1: f64, l2: f64, l3: f64) -> f64 {
+    ((l1 * l1 + l2 * l2 - l3 * l3) / (2.0 * l1 * l2))
+        .clamp(-1.0, 1.0)
+        .acos()
+}
+
+/// eq (2): the upper segment's angle from the base axis for flexion `phi` and a target at
+/// (ω, λ) in the plane. Negative when the middle joint lies on the −e2 side.
+pub fn upper_angle(l1: f64, l2: f64, phi: f64, omega: f64, lambda: f64) -> f64 {
+    let a = l2 * phi.cos() + l1;
+    let b = l2 * phi.sin();
+    (lambda * a - omega * b).atan2(omega * a + lambda * b)
+}
+
+/// A unit vector perpendicular to `axis`, from `hint` if it has a usable perpendicular part,
+/// else from `fallback`, else any.
+pub fn perpendicular_direction(axis: DVec3, hint: DVec3, fallback: DVec3) -> DVec3 {
+    perpendicular(hint, axis)
+        .try_normalize()
+        .or_else(|| perpendicular(fallback, axis).try_normalize())
+        .unwrap_or_else(|| axis.any_orthonormal_vector())
+}
+
+impl TwoBone {
+    /// Solves the limb from `root` toward `target`, bending toward `bend_hint` (its part
+    /// perpendicular to the root–target line; `fallback` when that part vanishes).
+    pub fn solve(
+        &self,
+        root: DVec3,
+        target: DVec3,
+        bend_hint: DVec3,
+        fallback: DVec3,
+    ) -> IkSolution {
+        let (l1, l2) = (self.l1, self.l2);
+        let to_target = target - root;
+        let dist = to_target.length();
+        let e1 = to_target
+            .try_normalize()
+            .unwrap_or_else(|| perpendicular_direction(bend_hint, -DVec3::Y, DVec3::X));
+        let bend = perpendicular_direction(e1, bend_hint, fallback);
+        // The middle joint goes toward `bend`; in eq (2)'s convention that is −e2.
+        let e2 = -bend;
+        let reach_max = l1 + l2;
+        let reach_min = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * self.max_flex.cos())
+            .max(0.0)
+            .sqrt();
+        let l3 = dist.clamp(reach_min, reach_max);
+        let clamped = dist > reach_max + 1e-9 || dist < reach_min - 1e-9;
+        let psi = middle_angle(l1, l2, l3);
+        let phi = (std::f64::consts::PI - psi).clamp(0.0, self.max_flex);
+        let theta = upper_angle(l1, l2, phi, l3, 0.0);
+        let middle = root + l1 * (theta.cos() * e1 + theta.sin() * e2);
+        let end = middle + l2 * ((theta + phi).cos() * e1 + (theta + phi).sin() * e2);
+        IkSolution {
+            middle,
+            end,
+            flex: phi,
+            bend,
+            normal: e1.cross(bend),
+            clamped,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    const ARM: TwoBone = TwoBone {
+        l1: 0.3,
+        l2: 0.25,
+        max_flex: 150.0 * PI / 180.0,
+    };
+
+    #[test]
+    fn eq1_at_the_extremes() {
+        assert!(
+            (middle_angle(0.3, 0.25, 0.55) - PI).abs() < 1e-7,
+            "straight limb: ψ = π"
+        );
+        assert!(
+            middle_angle(0.3, 0.3, 0.0).abs() < 1e-7,
+            "fully folded: ψ = 0"
+        );
+        let right = (0.3f64.powi(2) + 0.25f64.powi(2)).sqrt();
+        assert!(
+            (middle_angle(0.3, 0.25, right) - PI / 2.0).abs() < 1e-12,
+            "right angle"
+        );
+        // Beyond reach the cosine is clamped, never NaN.
+        assert!(middle_angle(0.3, 0.25, 2.0).is_finite());
+    }
+
+    #[test]
+    fn reaches_reachable_targets_exactly_with_right_lengths() {
+        let root = DVec3::new(0.2, 1.4, 0.0);
+        for target in [
+            DVec3::new(0.3, 1.0, 0.2),
+            DVec3::new(0.6, 1.5, 0.1),
+            DVec3::new(0.25, 1.2, -0.1),
+        ] {
+            let s = ARM.solve(root, target, -DVec3::Z, DVec3::X);
+            assert!((s.end - target).length() < 1e-9, "{target}");
+            assert!(((s.middle - root).length() - ARM.l1).abs() < 1e-9);
+            assert!(((s.end - s.middle).length() - ARM.l2).abs() < 1e-9);
+            assert!(!s.clamped);
+        }
+    }
+
+    #[test]
+    fn bends_toward_the_hint_never_the_other_way() {
+        let root = DVec3::ZERO;
+        let target = DVec3::new(0.0, -0.4, 0.0);
+        for hint in [DVec3::Z, -DVec3::Z, DVec3::X, DVec3::new(0.3, 0.9, -0.2)] {
+            let s = ARM.solve(root, target, hint, DVec3::X);
+            let side = perpendicular(s.middle - root, DVec3::NEG_Y);
+            assert!(
+                side.dot(perpendicular(hint, DVec3::NEG_Y)) > 0.0,
+                "hint {hint}"
+            );
+            assert!(
+                s.normal.dot(DVec3::NEG_Y).abs() < 1e-9,
+                "normal lies across the base axis"
+            );
+        }
+    }
+
+    #[test]
+    fn out_of_reach_gives_a_straight_limb_pointing_at_the_target() {
+        let s = ARM.solve(DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0), DVec3::Y, DVec3::Z);
+        assert!(s.clamped);
+        assert!(s.flex.abs() < 1e-6);
+        assert!((s.end - DVec3::new(0.55, 0.0, 0.0)).length() < 1e-6);
+        assert!(s.middle.is_finite() && s.end.is_finite());
+        // Target on the root: folds to the anatomic limit, finite.
+        let s = ARM.solve(DVec3::ZERO, DVec3::ZERO, DVec3::Y, DVec3::Z);
+        assert!(s.middle.is_finite() && (s.flex - ARM.max_flex).abs() < 1e-9);
+    }
+
+    #[test]
+    fn plane_is_stable_through_the_straight_arm_singularity() {
+        // The hint becomes parallel to the arm: the fallback normal decides, smoothly.
+        let root = DVec3::ZERO;
+        let target = DVec3::new(0.0, -0.549, 0.0);
+        let s = ARM.solve(root, target, DVec3::NEG_Y, -DVec3::Z);
+        assert!(s.bend.dot(-DVec3::Z) > 0.999);
+        let s2 = ARM.solve(root, target, DVec3::new(0.0, -1.0, -1e-4), -DVec3::Z);
+        assert!(s2.bend.dot(s.bend) > 0.999);
+    }
+
+    #[test]
+    fn no_hyperextension() {
+        // Hint pointing the "wrong" way still bends forward of straight, never past it.
+        let s = ARM.solve(DVec3::ZERO, DVec3::new(0.0, -0.5, 0.0), DVec3::Z, DVec3::X);
+        assert!(s.flex >= 0.0);
+    }
+}

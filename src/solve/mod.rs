@@ -1,0 +1,413 @@
+//! The per-frame solver: world sensor poses → a pose of the canonical skeleton.
+//!
+//! Root translation and rotation from the hip sensor (paper §3.2.1); spine aimed at the chest
+//! sensor's chest, neck at the head sensor's head; arms and legs by the two-bone IK of
+//! `ik.rs`. A wrist (ankle) sensor rides the forearm (shin), so its orientation gives that
+//! segment's direction and, with the segment length, the elbow (knee): that is the plane hint
+//! of eq (4), and the shoulder is re-placed at upper-arm length from that elbow near its
+//! chest-rigid place (the clavicle moves). Everything allocated once; a frame costs a few
+//! dozen quaternion products.
+
+pub mod ik;
+pub mod plane;
+
+use crate::calibrate::Calibration;
+use crate::math::{perpendicular, rotation_arc, rotation_from_two_axes};
+use crate::sensors::{Mount, SITE_COUNT, Site};
+use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
+use glam::{DQuat, DVec3};
+use ik::{TwoBone, perpendicular_direction};
+use plane::{Limb, LimbPlane, PlaneMode};
+
+/// A sensor's pose in the world frame.
+pub type SensorPose = (DVec3, DQuat);
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameFlags {
+    /// Limbs whose target was out of reach (in `Limb::ALL` order).
+    pub clamped: [bool; 4],
+}
+
+struct LimbConsts {
+    limb: Limb,
+    site: Site,
+    root_parent: Joint,
+    root: Joint,
+    middle: Joint,
+    end: Joint,
+    ik: TwoBone,
+    /// Direction the middle joint moves when the limb bends, rest frame.
+    rest_bend: DVec3,
+}
+
+pub struct Solver {
+    pub skeleton: Skeleton,
+    mounts_inv: [DQuat; SITE_COUNT],
+    mount_offsets: [DVec3; SITE_COUNT],
+    mounts: [Mount; SITE_COUNT],
+    limbs: [LimbConsts; 4],
+    pub planes: [LimbPlane; 4],
+    previous_bend: [Option<DVec3>; 4],
+    device_rotation: DQuat,
+    device_translation: DVec3,
+}
+
+/// The smallest rotation that aims `rest_dir` (rotated by `base`) at `target_dir`, applied
+/// on top of `base`.
+fn aim(base: DQuat, rest_dir: DVec3, target_dir: DVec3) -> DQuat {
+    (rotation_arc(base * rest_dir, target_dir) * base).normalize()
+}
+
+/// The point of the sphere (c1, r1) that best lies at distance r2 from c2, nearest `near`:
+/// on the circle where the spheres meet, or, where they do not meet, the point of the first
+/// sphere nearest to (or farthest from) c2 — the limit of that circle, so the answer moves
+/// continuously as the spheres part.
+fn sphere_meet_nearest(c1: DVec3, r1: f64, c2: DVec3, r2: f64, near: DVec3) -> Option<DVec3> {
+    let d = (c2 - c1).length();
+    if d < 1e-9 {
+        return None;
+    }
+    let u = (c2 - c1) / d;
+    if d >= r1 + r2 {
+        return Some(c1 + u * r1);
+    }
+    if d <= (r1 - r2).abs() {
+        return Some(if r1 > r2 { c1 - u * r1 } else { c1 + u * r1 });
+    }
+    let a = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+    let h = (r1 * r1 - a * a).max(0.0).sqrt();
+    let centre = c1 + u * a;
+    let v = perpendicular(near - centre, u).try_normalize()?;
+    Some(centre + v * h)
+}
+
+impl Solver {
+    pub fn new(calib: &Calibration, planes: [LimbPlane; 4]) -> Solver {
+        let skeleton = Skeleton::from_standing(&calib.actor.standing);
+        let len = |j: Joint| skeleton.bone_length(j);
+        let limb =
+            |limb: Limb, site, root_parent, root, middle, end, max_flex_deg: f64, rest_bend| {
+                LimbConsts {
+                    limb,
+                    site,
+                    root_parent,
+                    root,
+                    middle,
+                    end,
+                    ik: TwoBone {
+                        l1: len(middle),
+                        l2: len(end),
+                        max_flex: max_flex_deg.to_radians(),
+                    },
+                    rest_bend,
+                }
+            };
+        use Joint::*;
+        let limbs = [
+            limb(
+                Limb::LeftArm,
+                Site::LeftWrist,
+                LeftClavicle,
+                LeftShoulder,
+                LeftElbow,
+                LeftWrist,
+                155.0,
+                -DVec3::Z,
+            ),
+            limb(
+                Limb::RightArm,
+                Site::RightWrist,
+                RightClavicle,
+                RightShoulder,
+                RightElbow,
+                RightWrist,
+                155.0,
+                -DVec3::Z,
+            ),
+            limb(
+                Limb::LeftLeg,
+                Site::LeftAnkle,
+                Pelvis,
+                LeftHip,
+                LeftKnee,
+                LeftAnkle,
+                160.0,
+                DVec3::Z,
+            ),
+            limb(
+                Limb::RightLeg,
+                Site::RightAnkle,
+                Pelvis,
+                RightHip,
+                RightKnee,
+                RightAnkle,
+                160.0,
+                DVec3::Z,
+            ),
+        ];
+        Solver {
+            skeleton,
+            mounts_inv: calib.mounts.map(|m| m.rotation.inverse()),
+            mount_offsets: calib.mounts.map(|m| m.offset),
+            mounts: Site::ALL.map(|s| calib.sensor_map.mount(s)),
+            limbs,
+            planes,
+            previous_bend: [None; 4],
+            device_rotation: calib.device_rotation,
+            device_translation: calib.device_translation,
+        }
+    }
+
+    /// Forget the previous frame (for continuity mode) — call when jumping in time.
+    pub fn reset(&mut self) {
+        self.previous_bend = [None; 4];
+    }
+
+    /// Device-frame sensor pose to world.
+    pub fn to_world(&self, p: DVec3, q: DQuat) -> SensorPose {
+        (
+            self.device_rotation * p + self.device_translation,
+            (self.device_rotation * q).normalize(),
+        )
+    }
+
+    /// The segment a sensor rides: its joint's world position and the segment's rotation.
+    fn segment(&self, site: Site, sensor: SensorPose) -> (DVec3, DQuat) {
+        let r = (sensor.1 * self.mounts_inv[site.index()]).normalize();
+        (sensor.0 - r * self.mount_offsets[site.index()], r)
+    }
+
+    fn pelvis_from_knees(
+        &self,
+        pelvis: DVec3,
+        r_pelvis: DQuat,
+        sensors: &[SensorPose; SITE_COUNT],
+    ) -> DQuat {
+        let sk = &self.skeleton;
+        let mut from = [pelvis; 3];
+        let mut to = [pelvis; 3];
+        for (k, (site, hip, knee)) in [
+            (Site::LeftAnkle, Joint::LeftHip, Joint::LeftKnee),
+            (Site::RightAnkle, Joint::RightHip, Joint::RightKnee),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if self.mounts[site.index()] != Mount::Proximal {
+                return r_pelvis;
+            }
+            let (knee_pos, _) = self.segment(site, sensors[site.index()]);
+            let rigid = pelvis + r_pelvis * sk.offset(hip);
+            let Some(dir) = (rigid - knee_pos).try_normalize() else {
+                return r_pelvis;
+            };
+            from[k + 1] = rigid;
+            to[k + 1] = knee_pos + dir * sk.bone_length(knee);
+        }
+        let Some((c, _)) = crate::calibrate::fit::rigid_fit(&from, &to, &[20.0, 1.0, 1.0]) else {
+            return r_pelvis;
+        };
+        // A pelvis does not turn more than this against its own sensor.
+        let limit = 12f64.to_radians();
+        let angle = crate::math::angle_of(c);
+        let c = if angle > limit {
+            DQuat::IDENTITY.slerp(c, limit / angle)
+        } else {
+            c
+        };
+        (c * r_pelvis).normalize()
+    }
+
+    /// Solves one frame from the seven sensors' world poses (in `Site::ALL` order).
+    pub fn solve(&mut self, sensors: &[SensorPose; SITE_COUNT]) -> (Pose, FrameFlags) {
+        let sk = &self.skeleton;
+        let off = |j: Joint| sk.offsets[j.index()];
+        let mut world = [DQuat::IDENTITY; JOINT_COUNT];
+        let mut flags = FrameFlags::default();
+
+        // Root from the hip sensor; the pelvis turned (a little) so the hip joints lie at thigh
+        // length from the knees the shin sensors give — the hips move on the pelvis, and a
+        // sacrum strap does not follow every turn.
+        let (pelvis, r_hip_sensor) = self.segment(Site::Hip, sensors[Site::Hip.index()]);
+        let r_pelvis = self.pelvis_from_knees(pelvis, r_hip_sensor, sensors);
+        world[Joint::Pelvis.index()] = r_pelvis;
+
+        // Spine: halfway between pelvis and chest in twist, aimed at the chest sensor's chest.
+        let (chest_target, r_chest) = self.segment(Site::Chest, sensors[Site::Chest.index()]);
+        let spine = pelvis + r_pelvis * off(Joint::Spine);
+        let r_spine = aim(
+            r_pelvis.slerp(r_chest, 0.5),
+            off(Joint::Chest),
+            chest_target - spine,
+        );
+        let chest = spine + r_spine * off(Joint::Chest);
+        world[Joint::Spine.index()] = r_spine;
+        world[Joint::Chest.index()] = r_chest;
+
+        // Neck aimed at the head sensor's head.
+        let (head_target, r_head) = self.segment(Site::Head, sensors[Site::Head.index()]);
+        let neck = chest + r_chest * off(Joint::Neck);
+        let r_neck = aim(
+            r_chest.slerp(r_head, 0.5),
+            off(Joint::Head),
+            head_target - neck,
+        );
+        world[Joint::Neck.index()] = r_neck;
+        world[Joint::Head.index()] = r_head;
+
+        for k in 0..4 {
+            let c = &self.limbs[k];
+            let plane = self.planes[k];
+            let sensor = sensors[c.site.index()];
+            let (seg_pos, r_seg) = self.segment(c.site, sensor);
+            let proximal = self.mounts[c.site.index()] == Mount::Proximal;
+            // Where the sensor puts the middle and end joints.
+            let (middle_s, end_s) = if proximal {
+                (Some(seg_pos), seg_pos + r_seg * off(c.end))
+            } else {
+                (None, seg_pos)
+            };
+            let rest_rot = |r: DQuat| (r * c.rest_bend).normalize();
+
+            // The limb's root: for arms, the clavicle turns so the shoulder lies at upper-arm
+            // length from the sensor's elbow, as near its chest-rigid place as can be.
+            let parent_pos = if c.limb.is_arm() {
+                chest + r_chest * off(c.root_parent)
+            } else {
+                pelvis
+            };
+            let parent_rot = if c.limb.is_arm() { r_chest } else { r_pelvis };
+            let rigid_root = parent_pos + parent_rot * off(c.root);
+            let mut root = rigid_root;
+            if c.limb.is_arm() {
+                let mut r_clav = r_chest;
+                if let (PlaneMode::Sensor, Some(mid)) = (plane.mode, middle_s)
+                    && let Some(p) = sphere_meet_nearest(
+                        parent_pos,
+                        off(c.root).length(),
+                        mid,
+                        c.ik.l1,
+                        rigid_root,
+                    )
+                {
+                    r_clav = aim(r_chest, off(c.root), p - parent_pos);
+                }
+                root = parent_pos + r_clav * off(c.root);
+                world[c.root_parent.index()] = r_clav;
+            }
+
+            // Bend direction by plane mode, then the swivel offset about the base axis.
+            let axis = (end_s - root).try_normalize().unwrap_or(-DVec3::Y);
+            let sensor_bend = {
+                let fallback = rest_rot(r_seg);
+                match middle_s {
+                    Some(mid) => {
+                        // Near the straight limb the sensor's own frame decides, blended in
+                        // smoothly so the plane never jumps.
+                        let perp = perpendicular(mid - root, axis);
+                        let w = (perp.length() / (0.05 * c.ik.l1)).clamp(0.0, 1.0);
+                        perp.normalize_or_zero() * w
+                            + perpendicular(fallback, axis).normalize_or_zero() * (1.0 - w)
+                    }
+                    None => fallback,
+                }
+            };
+            let hint = match plane.mode {
+                PlaneMode::Sensor => sensor_bend,
+                PlaneMode::Pole => {
+                    let side = if matches!(c.limb, Limb::LeftArm | Limb::LeftLeg) {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    let pole = if c.limb.is_arm() {
+                        DVec3::new(0.25 * side, -0.2, -1.0)
+                    } else {
+                        DVec3::new(0.15 * side, 0.0, 1.0)
+                    };
+                    parent_rot * pole
+                }
+                PlaneMode::Continuity => self.previous_bend[k].unwrap_or(sensor_bend),
+            };
+            let mut bend = perpendicular_direction(axis, hint, sensor_bend);
+            if plane.swivel_deg != 0.0 {
+                bend = DQuat::from_axis_angle(
+                    axis,
+                    (plane.swivel_deg * c.limb.swivel_sign()).to_radians(),
+                ) * bend;
+            }
+            let sol = c.ik.solve(root, end_s, bend, rest_rot(r_seg));
+            self.previous_bend[k] = Some(sol.bend);
+            flags.clamped[k] = sol.clamped;
+
+            // Upper segment: bone along root→middle, hinge matching the bend.
+            let r_upper =
+                rotation_from_two_axes(off(c.middle), c.rest_bend, sol.middle - root, sol.bend);
+            // Lower segment: the sensor's own frame, turned minimally onto the solved bone.
+            let r_lower = if proximal {
+                aim(r_seg, off(c.end), sol.end - sol.middle)
+            } else {
+                rotation_from_two_axes(off(c.end), c.rest_bend, sol.end - sol.middle, sol.bend)
+            };
+            world[c.root.index()] = r_upper;
+            world[c.middle.index()] = r_lower;
+            // The hand or foot: from its own sensor, else carried by the forearm; a foot with
+            // no sensor stays level, turned with the shin.
+            world[c.end.index()] = if !proximal {
+                r_seg
+            } else if c.limb.is_arm() {
+                r_lower
+            } else {
+                let fwd = r_lower * DVec3::Z;
+                let level = DVec3::new(fwd.x, 0.0, fwd.z);
+                if level.length() > 1e-3 {
+                    rotation_arc(DVec3::Z, level)
+                } else {
+                    r_lower
+                }
+            };
+        }
+        world[Joint::LeftToe.index()] = world[Joint::LeftAnkle.index()];
+        world[Joint::RightToe.index()] = world[Joint::RightAnkle.index()];
+        (Pose::from_world_rotations(pelvis, &world), flags)
+    }
+}
+
+/// Per-limb counts of a solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveCounts {
+    pub frames: usize,
+    pub clamped: [usize; 4],
+}
+
+/// Solves every frame of a set of cleaned tracks.
+pub fn solve_tracks(
+    calib: &Calibration,
+    tracks: &crate::filter::Tracks,
+    planes: [LimbPlane; 4],
+) -> (Skeleton, Vec<Pose>, SolveCounts) {
+    let mut solver = Solver::new(calib, planes);
+    let mut poses = Vec::with_capacity(tracks.len());
+    let mut counts = SolveCounts {
+        frames: tracks.len(),
+        ..Default::default()
+    };
+    for k in 0..tracks.len() {
+        let sensors: [SensorPose; SITE_COUNT] =
+            std::array::from_fn(|s| solver.to_world(tracks.pos[s][k], tracks.rot[s][k]));
+        let (pose, flags) = solver.solve(&sensors);
+        for (c, f) in counts.clamped.iter_mut().zip(flags.clamped) {
+            *c += f as usize;
+        }
+        poses.push(pose);
+    }
+    (solver.skeleton.clone(), poses, counts)
+}
+
+/// World positions of every joint for each pose.
+pub fn positions(skeleton: &Skeleton, poses: &[Pose]) -> Vec<PerJoint<DVec3>> {
+    poses
+        .iter()
+        .map(|p| p.forward(skeleton).positions)
+        .collect()
+}
