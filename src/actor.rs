@@ -15,30 +15,33 @@ pub struct Actor {
     pub standing: PerJoint<DVec3>,
 }
 
-/// Segment proportions of an adult as fractions of standing height, from Drillis & Contini
-/// (1966) as tabulated in D. A. Winter, *Biomechanics and Motor Control of Human Movement*,
-/// 4th ed., Fig. 4.1: shoulder (acromion) 0.818 H, elbow 0.630 H, wrist 0.485 H, hip
-/// (greater trochanter) 0.530 H, knee 0.285 H, ankle 0.039 H, shoulder width 0.259 H, hip
-/// width 0.191 H, foot length 0.152 H, chin 0.870 H. Joint centres sit inside those landmarks;
-/// the small corrections (hip-joint centres at ±0.05 H, gleno-humeral centres 0.02 H inside
-/// the acromion) follow the usual marker-set conventions.
+/// Joint-centre heights of an adult standing, as fractions of height H. Landmark heights are
+/// from Drillis & Contini (1966) as tabulated in D. A. Winter, *Biomechanics and Motor
+/// Control of Human Movement*, 4th ed., Fig. 4.1 (acromion 0.818 H, elbow 0.630 H, wrist
+/// 0.485 H, greater trochanter 0.530 H, knee 0.285 H, ankle 0.039 H, shoulder width 0.259 H,
+/// foot 0.152 H). Joint centres lie a little off those landmarks, and skeletons are scaled here
+/// by where their head joint is (H = head-joint height / 0.895), so the table is the landmark
+/// table moved to joint centres on that scale (about ×1.06 below the shoulders), as two
+/// independent motion-capture skeleton families (CMU, Bandai Namco) agree to ±1–2 % H. Where
+/// they disagree — the pelvis joint above the hip centres (1.4 % vs 6.4 % H) and the neck —
+/// the table takes the middle.
 pub mod proportions {
-    pub const SHOULDER_Y: f64 = 0.818;
+    pub const SHOULDER_Y: f64 = 0.825;
     pub const SHOULDER_X: f64 = 0.259 / 2.0 - 0.02;
-    pub const ELBOW_Y: f64 = 0.630;
-    pub const WRIST_Y: f64 = 0.485;
-    pub const HIP_Y: f64 = 0.530;
-    pub const HIP_X: f64 = 0.05;
-    pub const PELVIS_Y: f64 = 0.555;
-    pub const KNEE_Y: f64 = 0.285;
-    pub const ANKLE_Y: f64 = 0.039;
+    pub const ELBOW_Y: f64 = 0.665;
+    pub const WRIST_Y: f64 = 0.517;
+    pub const HIP_Y: f64 = 0.565;
+    pub const HIP_X: f64 = 0.045;
+    pub const PELVIS_Y: f64 = 0.600;
+    pub const KNEE_Y: f64 = 0.306;
+    pub const ANKLE_Y: f64 = 0.043;
     pub const TOE_Z: f64 = 0.152 * 0.7;
-    pub const SPINE_Y: f64 = 0.64;
-    pub const CHEST_Y: f64 = 0.72;
-    pub const NECK_Y: f64 = 0.83;
+    pub const SPINE_Y: f64 = 0.66;
+    pub const CHEST_Y: f64 = 0.755;
+    pub const NECK_Y: f64 = 0.81;
     pub const HEAD_Y: f64 = 0.895;
     pub const CLAVICLE_X: f64 = 0.02;
-    pub const CLAVICLE_Y: f64 = 0.81;
+    pub const CLAVICLE_Y: f64 = 0.79;
 }
 
 impl Actor {

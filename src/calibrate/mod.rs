@@ -268,13 +268,23 @@ pub fn calibrate(
 /// the lines the standing posture puts them on (AutoBone-style, in closed form).
 pub fn actor_from_sensors(h: f64, world: &[DVec3]) -> Actor {
     use proportions::*;
-    let table = Actor::from_height(h);
-    let at = |s: Site| world[s.index()] - strap_prior(s, h);
+    // Body size as the sensors see it (head over ankles) scales the table: the height an
+    // operator types is stature, and where a skeleton's joints sit within that varies more
+    // than the sensors do.
+    let ankles = (world[Site::LeftAnkle.index()] + world[Site::RightAnkle.index()]) / 2.0;
+    let seen = (world[Site::Head.index()] - strap_prior(Site::Head, h)).y
+        - (ankles - strap_prior(Site::LeftAnkle, h)).y;
+    let k = (seen / (HEAD_Y - ANKLE_Y)).clamp(0.85 * h, 1.15 * h);
+    let at = |s: Site| world[s.index()] - strap_prior(s, k);
     let mut given: PerJoint<Option<DVec3>> = [None; JOINT_COUNT];
     let pelvis = at(Site::Hip);
     let chest = at(Site::Chest);
     let head = at(Site::Head);
-    let neck = chest.lerp(head, (NECK_Y - CHEST_Y) / (HEAD_Y - CHEST_Y));
+    let neck = DVec3::new(
+        chest.x,
+        chest.y + (NECK_Y - CHEST_Y) * k,
+        (chest.z + head.z) / 2.0,
+    );
     given[Joint::Pelvis.index()] = Some(pelvis);
     given[Joint::Chest.index()] = Some(chest);
     given[Joint::Head.index()] = Some(head);
@@ -308,11 +318,14 @@ pub fn actor_from_sensors(h: f64, world: &[DVec3]) -> Actor {
     ] {
         let wrist = at(wrist_site);
         let ank = at(ankle_site);
-        let hip_pos = pelvis + lateral * sign * HIP_X * h + DVec3::Y * (HIP_Y - PELVIS_Y) * h;
-        // Arms hang straight: the shoulder is above the wrist, at the table's drop below the neck.
+        // The hip centre: beside the pelvis, at leg length above its ankle (the ankle sensors
+        // see the leg; nothing sees where a skeleton puts its pelvis joint).
+        let beside = pelvis + lateral * sign * HIP_X * k;
+        let hip_pos = DVec3::new(beside.x, ank.y + (HIP_Y - ANKLE_Y) * k, beside.z);
+        // Arms hang straight: the shoulder is above the wrist, at the table's drop below the head.
         let shoulder = DVec3::new(
             wrist.x,
-            neck.y - (NECK_Y - SHOULDER_Y) * h,
+            head.y - (HEAD_Y - SHOULDER_Y) * k,
             (wrist.z + neck.z) / 2.0,
         );
         given[sh.index()] = Some(shoulder);
@@ -323,8 +336,7 @@ pub fn actor_from_sensors(h: f64, world: &[DVec3]) -> Actor {
         given[knee.index()] = Some(hip_pos.lerp(ank, (HIP_Y - KNEE_Y) / (HIP_Y - ANKLE_Y)));
         given[ankle.index()] = Some(ank);
     }
-    let _ = table;
-    let standing = crate::actor::complete_standing(&given, h);
+    let standing = crate::actor::complete_standing(&given, k);
     Actor {
         name: format!("height {h:.2} m"),
         height_m: h,
