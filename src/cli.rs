@@ -129,6 +129,14 @@ fn default_mocap() -> PathBuf {
 /// Runs a parsed command line. Messages for the operator go to stderr, results to stdout.
 pub fn run(cli: Cli) -> Result<()> {
     let Some(cmd) = cli.command else {
+        if let Some(s) = &cli.session
+            && !s.is_dir()
+        {
+            return Err(Error::usage(format!(
+                "'{}' is neither a session folder nor a command (commands: simulate, calibrate, solve, bench; see --help)",
+                s.display()
+            )));
+        }
         return crate::tui::run(cli.session, cli.theme);
     };
     match cmd {

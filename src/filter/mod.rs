@@ -121,7 +121,8 @@ pub fn clean(rec: &Recording, map: &SensorMap, opts: &FilterOptions) -> Result<T
         .unwrap_or(1.0 / 120.0);
     let t0_us = rec.frames[0].t_us;
     let t_end = (rec.frames.last().unwrap().t_us - t0_us) as f64 * 1e-6;
-    let len = (t_end / period + 1e-6).floor() as usize + 1;
+    // Rounded: sample clocks tick in whole microseconds, so k·period drifts from them a little.
+    let len = (t_end / period).round() as usize + 1;
     let mut tracks = Tracks {
         fps: 1.0 / period,
         t0_us,

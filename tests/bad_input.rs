@@ -1,0 +1,236 @@
+//! Bad input gets a clear one-line message naming the file (and line or sensor), exit 1 (2 for
+//! bad usage), never a panic.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+
+/// A simulated session in a temporary folder: standing.csv, take.csv, actor.json, calib.json.
+fn session() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_path_buf();
+    ok(&septet(&[
+        "simulate",
+        "--clip",
+        p(&mocap("bandai_namco/dataset-1_walk-back_normal_001.bvh")),
+        "--out",
+        p(&d),
+    ]));
+    ok(&sh(&format!(
+        "calibrate --raw {} --actor {} --out {}",
+        p(&d.join("standing.csv")),
+        p(&d.join("actor.json")),
+        p(&d.join("calib.json"))
+    )));
+    (dir, d)
+}
+
+fn solve(d: &Path, raw: &Path) -> std::process::Output {
+    sh(&format!(
+        "solve --raw {} --calibration {} --out {}",
+        p(raw),
+        p(&d.join("calib.json")),
+        p(&d.join("out.json"))
+    ))
+}
+
+fn calibrate(d: &Path, raw: &Path) -> std::process::Output {
+    sh(&format!(
+        "calibrate --raw {} --actor {} --out {}",
+        p(raw),
+        p(&d.join("actor.json")),
+        p(&d.join("c2.json"))
+    ))
+}
+
+fn edit_lines(src: &Path, dst: &Path, f: impl Fn(usize, &str) -> Option<String>) {
+    let text = std::fs::read_to_string(src).unwrap();
+    let out: Vec<String> = text
+        .lines()
+        .enumerate()
+        .filter_map(|(i, l)| f(i + 1, l))
+        .collect();
+    std::fs::write(dst, out.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn unknown_units_name_the_file_and_line() {
+    let (_t, d) = session();
+    let bad = d.join("bad.csv");
+    edit_lines(&d.join("take.csv"), &bad, |n, l| {
+        Some(if n == 1 {
+            l.replace("units=m", "units=furlong")
+        } else {
+            l.into()
+        })
+    });
+    let e = fails(&solve(&d, &bad), 1);
+    assert!(e.contains("bad.csv:1:") && e.contains("furlong"), "{e}");
+}
+
+#[test]
+fn empty_file_says_so() {
+    let (_t, d) = session();
+    let bad = d.join("empty.csv");
+    std::fs::write(&bad, "").unwrap();
+    let e = fails(&solve(&d, &bad), 1);
+    assert!(e.contains("empty.csv") && e.contains("empty file"), "{e}");
+    assert_eq!(e.lines().count(), 1, "one line: {e}");
+}
+
+#[test]
+fn truncated_nan_and_non_unit_lines_are_reported_and_skipped() {
+    let (_t, d) = session();
+    let bad = d.join("damaged.csv");
+    let text = std::fs::read_to_string(d.join("take.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[10] = lines[10]
+        .replacen(",0.", ",NaN", 1)
+        .replacen(",-0.", ",NaN", 1);
+    let f: Vec<String> = lines[20].split(',').map(String::from).collect();
+    lines[20] = format!("{},{},{},{},{},0.5,0,0,0", f[0], f[1], f[2], f[3], f[4]);
+    let last = lines.pop().unwrap();
+    lines.push(last[..last.len() / 2].to_string());
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let e = ok(&solve(&d, &bad));
+    assert!(e.contains("3 malformed line(s) skipped"), "{e}");
+    assert!(
+        e.contains("damaged.csv:11:") && e.contains("damaged.csv:21:") && e.contains("not unit"),
+        "{e}"
+    );
+    assert!(d.join("out.json").exists(), "the clip is still written");
+}
+
+#[test]
+fn a_sensor_missing_throughout_is_named() {
+    let (_t, d) = session();
+    let bad = d.join("no5.csv");
+    edit_lines(&d.join("take.csv"), &bad, |_, l| {
+        (!l.split(',').nth(1).is_some_and(|s| s == "5")).then(|| l.to_string())
+    });
+    let e = fails(&solve(&d, &bad), 1);
+    assert!(
+        e.contains("no5.csv") && e.contains("sensor 5 (right wrist)"),
+        "{e}"
+    );
+    let e = fails(
+        &calibrate(&d, &{
+            let s = d.join("s_no5.csv");
+            edit_lines(&d.join("standing.csv"), &s, |_, l| {
+                (!l.split(',').nth(1).is_some_and(|s| s == "5")).then(|| l.to_string())
+            });
+            s
+        }),
+        1,
+    );
+    assert!(e.contains("sensor 5 (right wrist)"), "{e}");
+}
+
+#[test]
+fn a_standing_recording_that_is_not_standing_still_is_refused() {
+    let (_t, d) = session();
+    let e = fails(&calibrate(&d, &d.join("take.csv")), 1);
+    assert!(
+        e.contains("take.csv") && (e.contains("not standing still") || e.contains("from vertical")),
+        "{e}"
+    );
+    assert!(!d.join("c2.json").exists(), "no calibration is written");
+}
+
+#[test]
+fn centimetres_labelled_metres_are_caught() {
+    let (_t, d) = session();
+    let bad = d.join("cm.csv");
+    edit_lines(&d.join("standing.csv"), &bad, |_, l| {
+        let f: Vec<&str> = l.split(',').collect();
+        if f.len() != 9 || l.starts_with("t_us") {
+            return Some(l.into());
+        }
+        let scaled: Vec<String> = f[2..5]
+            .iter()
+            .map(|v| format!("{}", v.parse::<f64>().unwrap() * 100.0))
+            .collect();
+        Some(format!(
+            "{},{},{},{}",
+            f[0],
+            f[1],
+            scaled.join(","),
+            f[5..].join(",")
+        ))
+    });
+    let e = fails(&calibrate(&d, &bad), 1);
+    assert!(e.contains("centimetres"), "{e}");
+}
+
+#[test]
+fn swapped_wrist_sensors_are_caught() {
+    let (_t, d) = session();
+    let bad = d.join("swapped.csv");
+    edit_lines(&d.join("standing.csv"), &bad, |_, l| {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        if f.len() == 9 {
+            f[1] = match f[1].as_str() {
+                "4" => "5".into(),
+                "5" => "4".into(),
+                s => s.into(),
+            };
+        }
+        Some(f.join(","))
+    });
+    let e = fails(&calibrate(&d, &bad), 1);
+    assert!(e.contains("swapped"), "{e}");
+}
+
+#[test]
+fn missing_and_corrupt_files_are_named() {
+    let (_t, d) = session();
+    let e = fails(&solve(&d, &d.join("nope.csv")), 1);
+    assert!(e.contains("nope.csv") && e.contains("no such file"), "{e}");
+    std::fs::write(
+        d.join("calib.json"),
+        "{ \"format\": \"septet-calibration\",\n \"version\": 1, oops }",
+    )
+    .unwrap();
+    let e = fails(&solve(&d, &d.join("take.csv")), 1);
+    assert!(e.contains("calib.json:2:"), "{e}");
+    let e = fails(
+        &septet(&[
+            "simulate",
+            "--clip",
+            p(&d.join("take.csv")),
+            "--out",
+            p(&d.join("x")),
+        ]),
+        1,
+    );
+    assert!(e.contains("take.csv:1:") && e.contains("HIERARCHY"), "{e}");
+}
+
+#[test]
+fn bad_usage_exits_2() {
+    fails(
+        &septet(&["calibrate", "--raw", "x.csv", "--out", "c.json"]),
+        2,
+    );
+    fails(
+        &septet(&[
+            "simulate", "--clip", "a.bvh", "--out", "d", "--noise", "loud",
+        ]),
+        2,
+    );
+    fails(
+        &septet(&[
+            "solve",
+            "--raw",
+            "a",
+            "--calibration",
+            "b",
+            "--out",
+            "c",
+            "--plane",
+            "left_elbow=pole",
+        ]),
+        2,
+    );
+    fails(&septet(&["frobnicate"]), 2);
+}

@@ -1,0 +1,47 @@
+//! Helpers shared by the integration tests: the real binary, real clips, temporary folders.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn mocap(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/mocap")
+        .join(rel)
+}
+
+/// Runs the septet binary with `args`.
+pub fn septet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_septet"))
+        .args(args)
+        .output()
+        .expect("septet runs")
+}
+
+pub fn ok(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(
+        out.status.success(),
+        "septet failed ({:?}): {stderr}",
+        out.status.code()
+    );
+    stderr
+}
+
+/// Runs and expects failure with `code`; returns stderr.
+pub fn fails(out: &Output, code: i32) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(code), "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "panicked: {stderr}");
+    stderr
+}
+
+pub fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// Runs septet with a command line split on spaces (test paths have none).
+pub fn sh(cmdline: &str) -> Output {
+    let args: Vec<&str> = cmdline.split_whitespace().collect();
+    septet(&args)
+}
