@@ -20,3 +20,5 @@ pub mod sim;
 pub mod skeleton;
 pub mod solve;
 pub mod tui;
+pub mod render;
+pub mod session;

@@ -1,0 +1,96 @@
+//! A session folder: the actor, its calibration, raw takes and edited clips.
+//!
+//! ```text
+//! SESSION/session.json      {"format": "septet-session", "version": 1, "name": ...}
+//! SESSION/actor.json        optional (septet-actor)
+//! SESSION/calib.json        optional (septet-calibration)
+//! SESSION/takes/NAME.csv    raw takes (mocap-csv v1)
+//! SESSION/clips/NAME.json   clips (septet-clip v1)
+//! SESSION/exports/          what the Export screen writes
+//! ```
+
+use crate::calibrate::Calibration;
+use crate::error::{Error, Result};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug)]
+pub struct Session {
+    pub dir: PathBuf,
+    pub name: String,
+    pub calibration: Option<Calibration>,
+    pub takes: Vec<PathBuf>,
+    pub clips: Vec<PathBuf>,
+    /// Problems met while opening (a bad calibration file, …), for the status line.
+    pub warnings: Vec<String>,
+}
+
+fn list(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == ext)).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+impl Session {
+    pub fn open(dir: &Path) -> Result<Session> {
+        if !dir.is_dir() {
+            return Err(Error::file(dir, "no such session folder"));
+        }
+        let mut warnings = Vec::new();
+        let meta_path = dir.join("session.json");
+        let name = match std::fs::read_to_string(&meta_path) {
+            Ok(text) => match serde_json::from_str::<Value>(&text) {
+                Ok(v) => v.get("name").and_then(Value::as_str).unwrap_or("session").to_string(),
+                Err(e) => {
+                    warnings.push(format!("{}:{}: not valid JSON: {e}", meta_path.display(), e.line()));
+                    dir_name(dir)
+                }
+            },
+            Err(_) => dir_name(dir),
+        };
+        let calib_path = dir.join("calib.json");
+        let calibration = if calib_path.exists() {
+            match Calibration::read(&calib_path) {
+                Ok(c) => Some(c),
+                Err(e) => {
+                    warnings.push(e.to_string());
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        Ok(Session { dir: dir.to_path_buf(), name, calibration, takes: list(&dir.join("takes"), "csv"), clips: list(&dir.join("clips"), "json"), warnings })
+    }
+
+    /// Creates an empty session folder.
+    pub fn create(dir: &Path, name: &str) -> Result<Session> {
+        for sub in ["takes", "clips", "exports"] {
+            std::fs::create_dir_all(dir.join(sub)).map_err(|e| Error::io(dir, e))?;
+        }
+        crate::atomic::write_json_atomic(&dir.join("session.json"), &json!({ "format": "septet-session", "version": 1, "name": name }))?;
+        Session::open(dir)
+    }
+
+    /// The raw take a clip was solved from, if the session has it.
+    pub fn take_for(&self, clip_name: &str) -> Option<PathBuf> {
+        self.takes.iter().find(|t| t.file_stem().is_some_and(|s| s == clip_name)).cloned()
+    }
+
+    pub fn exports_dir(&self) -> PathBuf {
+        self.dir.join("exports")
+    }
+}
+
+fn dir_name(dir: &Path) -> String {
+    dir.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "session".into())
+}
+
+/// The bundled demo session: `sessions/demo` beside the binary's sources, or in the
+/// current folder.
+pub fn demo_dir() -> PathBuf {
+    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+    if built.is_dir() { built } else { PathBuf::from("sessions/demo") }
+}
