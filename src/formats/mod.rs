@@ -1,4 +1,5 @@
 //! File formats: parsers and writers with no maths beyond what the format needs.
 pub mod bvh;
 pub mod bvh_map;
+pub mod bvh_write;
 pub mod mocap_csv;

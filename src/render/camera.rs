@@ -64,14 +64,14 @@ impl Camera {
     /// Projects a world point to pixel coordinates in a `w × h` raster (y down), plus depth.
     pub fn project(&self, p: DVec3, w: f64, h: f64) -> (f64, f64, f64) {
         let c = self.rotation() * (p - self.target);
-        // 2.4 m of world fill the height at zoom 1.
-        let scale = h / 2.4 * self.zoom;
+        // 2.1 m of world fill the height at zoom 1.
+        let scale = self.scale(h);
         (w / 2.0 + c.x * scale, h / 2.0 - c.y * scale, c.z)
     }
 
     /// Pixels per metre at this size.
     pub fn scale(&self, h: f64) -> f64 {
-        h / 2.4 * self.zoom
+        h / 2.1 * self.zoom
     }
 }
 

@@ -76,14 +76,15 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
     let bone_w = (cam.scale(h) * 0.035).clamp(1.0, 6.0) as f32;
     let bone = Stroke { width: bone_w, line_cap: LineCap::Round, ..Stroke::default() };
 
-    // Floor grid: 0.5 m squares around the target.
+    // Floor grid: 0.5 m squares around the target (fixed to the floor, so it slides as the
+    // camera follows the actor).
     let mut grid = PathBuilder::new();
     let (cx, cz) = ((cam.target.x / 0.5).round() * 0.5, (cam.target.z / 0.5).round() * 0.5);
-    for k in -6..=6 {
+    for k in -4..=4 {
         let o = k as f64 * 0.5;
         for (a, b) in [
-            (DVec3::new(cx + o, 0.0, cz - 3.0), DVec3::new(cx + o, 0.0, cz + 3.0)),
-            (DVec3::new(cx - 3.0, 0.0, cz + o), DVec3::new(cx + 3.0, 0.0, cz + o)),
+            (DVec3::new(cx + o, 0.0, cz - 2.0), DVec3::new(cx + o, 0.0, cz + 2.0)),
+            (DVec3::new(cx - 2.0, 0.0, cz + o), DVec3::new(cx + 2.0, 0.0, cz + o)),
         ] {
             let (a, b) = (px(a), px(b));
             grid.move_to(a.0, a.1);

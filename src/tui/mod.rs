@@ -1,7 +1,160 @@
-//! The terminal user interface.
-use crate::error::Result;
-use std::path::PathBuf;
+//! The terminal user interface: `septet [SESSION_DIR]`.
+//!
+//! The terminal is always given back: a guard restores it on every return path, the panic
+//! hook restores it before the panic message prints, and SIGTERM/SIGHUP end the loop the same
+//! way a `q` does. Input is press-only (no key-release events), so it behaves the same in
+//! xterm, in tmux and over SSH.
 
-pub fn run(_session: Option<PathBuf>, _theme: Option<String>) -> Result<()> {
-    Err(crate::error::Error::failed("the TUI is not built yet"))
+pub mod action;
+pub mod app;
+pub mod keymap;
+pub mod theme;
+pub mod ui;
+
+use crate::error::{Error, Result};
+use crate::render::cells::ColorDepth;
+use crate::session::{Session, demo_dir};
+use app::App;
+use keymap::KeyMap;
+use ratatui::Terminal;
+use ratatui::backend::{Backend, CrosstermBackend};
+use ratatui::crossterm::event::{self, DisableMouseCapture, EnableMouseCapture, Event, KeyEventKind, MouseButton, MouseEventKind};
+use ratatui::crossterm::execute;
+use ratatui::crossterm::terminal::{EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use theme::Theme;
+
+/// The user's config file: $SEPTET_CONFIG, else $XDG_CONFIG_HOME/septet/config.toml, else
+/// ~/.config/septet/config.toml. Keys: `theme = "light"`, and a `[keys]` table.
+fn config_path() -> Option<PathBuf> {
+    if let Ok(p) = std::env::var("SEPTET_CONFIG") {
+        return Some(PathBuf::from(p));
+    }
+    let base = std::env::var_os("XDG_CONFIG_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".config")))?;
+    Some(base.join("septet/config.toml"))
+}
+
+/// Theme and key map from the config file and the command line; warnings for the status line.
+pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String>)> {
+    let mut warnings = Vec::new();
+    let mut keymap = KeyMap::default();
+    let mut theme_name = theme_arg.map(String::from);
+    if let Some(path) = config_path().filter(|p| p.exists()) {
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        match toml::from_str::<toml::Table>(&text) {
+            Ok(t) => {
+                if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {
+                    warnings.extend(keymap.apply(k).into_iter().map(|w| format!("{}: {w}", path.display())));
+                }
+                if theme_name.is_none() {
+                    theme_name = t.get("theme").and_then(|v| v.as_str()).map(String::from);
+                }
+            }
+            Err(e) => warnings.push(format!("{}: {e} (using defaults)", path.display())),
+        }
+    }
+    let theme = match theme_name {
+        Some(n) => Theme::load(&n)?,
+        None => Theme::dark(),
+    };
+    Ok((theme, keymap, warnings))
+}
+
+fn restore_terminal() {
+    let _ = disable_raw_mode();
+    let _ = execute!(std::io::stdout(), DisableMouseCapture, LeaveAlternateScreen, ratatui::crossterm::cursor::Show);
+}
+
+/// Restores the terminal when dropped, whatever way `run` leaves.
+struct TerminalGuard;
+
+impl Drop for TerminalGuard {
+    fn drop(&mut self) {
+        restore_terminal();
+    }
+}
+
+pub fn run(session: Option<PathBuf>, theme: Option<String>) -> Result<()> {
+    let dir = session.unwrap_or_else(demo_dir);
+    let session = Session::open(&dir)?;
+    let (theme, keymap, warnings) = load_config(theme.as_deref())?;
+    if !std::io::stdout().is_terminal() {
+        return Err(Error::failed("the TUI needs a terminal (stdout is not one); the headless jobs are subcommands, see --help"));
+    }
+    let mut app = App::new(session, keymap, theme, ColorDepth::detect());
+    if let Some(w) = warnings.first() {
+        app.status = w.clone();
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
+    }
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        restore_terminal();
+        previous(info);
+    }));
+
+    enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
+    let _guard = TerminalGuard;
+    execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture).map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
+    let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout())).map_err(|e| Error::failed(e.to_string()))?;
+    run_loop(&mut terminal, &mut app, &stop)
+}
+
+/// The event loop: draw, wait for input until the next frame is due, update.
+pub fn run_loop<B: Backend>(terminal: &mut Terminal<B>, app: &mut App, stop: &AtomicBool) -> Result<()> {
+    let mut pixmap = None;
+    let mut last = Instant::now();
+    let frame_time = Duration::from_micros(16_667);
+    while !app.quit {
+        if stop.load(Ordering::Relaxed) {
+            // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
+            if app.dirty {
+                app.update(action::Action::Save);
+            }
+            break;
+        }
+        terminal.draw(|f| ui::draw(f, app, &mut pixmap)).map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
+        let wait = if app.playing { frame_time.saturating_sub(last.elapsed()) } else { Duration::from_millis(250) };
+        if event::poll(wait).map_err(|e| Error::failed(e.to_string()))? {
+            match event::read().map_err(|e| Error::failed(e.to_string()))? {
+                Event::Key(k) if k.kind == KeyEventKind::Press => {
+                    if let Some(a) = app.keymap.action(&k) {
+                        app.update(a);
+                    } else if app.confirm_quit {
+                        app.update(action::Action::Cancel);
+                    }
+                }
+                Event::Mouse(m) => handle_mouse(app, m.kind, m.column, m.row),
+                _ => {}
+            }
+        }
+        let now = Instant::now();
+        app.tick(now.duration_since(last).as_secs_f64().min(0.25));
+        last = now;
+    }
+    Ok(())
+}
+
+pub fn handle_mouse(app: &mut App, kind: MouseEventKind, column: u16, row: u16) {
+    match kind {
+        MouseEventKind::Down(MouseButton::Left) | MouseEventKind::Drag(MouseButton::Left) => {
+            if row == 0 {
+                if let Some(i) = app.hit.tabs.iter().position(|(a, b)| column >= *a && column < *b) {
+                    app.screen = app::Screen::ALL[i];
+                }
+            } else if row == app.hit.timeline.y && app.hit.timeline.width > 0 {
+                app.scrub_to_column(column);
+            }
+        }
+        MouseEventKind::ScrollUp => app.update(action::Action::ZoomIn),
+        MouseEventKind::ScrollDown => app.update(action::Action::ZoomOut),
+        _ => {}
+    }
 }

@@ -1,0 +1,192 @@
+//! The TUI drawn into ratatui's TestBackend from the real app state and the bundled demo:
+//! what a user sees at 80×24 and larger, and what keys do.
+
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use ratatui::style::Color;
+use septet::render::cells::ColorDepth;
+use septet::session::{Session, demo_dir};
+use septet::tui::action::Action;
+use septet::tui::app::{App, Screen};
+use septet::tui::keymap::KeyMap;
+use septet::tui::theme::Theme;
+use septet::tui::ui;
+use std::path::Path;
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// The demo session copied somewhere writable.
+fn demo() -> (tempfile::TempDir, App) {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&demo_dir(), dir.path());
+    let app = App::new(Session::open(dir.path()).unwrap(), KeyMap::default(), Theme::dark(), ColorDepth::TrueColor);
+    (dir, app)
+}
+
+fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
+    let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
+    let mut pm = None;
+    term.draw(|f| ui::draw(f, app, &mut pm)).unwrap();
+    let buf = term.backend().buffer().clone();
+    let text = (0..h).map(|y| (0..w).map(|x| buf[(x, y)].symbol().to_string()).collect::<String>()).collect::<Vec<_>>().join("\n");
+    (text, buf)
+}
+
+#[test]
+fn demo_opens_on_the_edit_screen_with_a_figure() {
+    let (_d, mut app) = demo();
+    assert!(app.loaded.is_some(), "the demo has a clip");
+    assert!(app.playing, "the demo plays at once");
+    let (text, buf) = render(&mut app, 100, 30);
+    assert!(text.contains("1 Calibrate") && text.contains("3 Edit") && text.contains("4 Export"), "{text}");
+    assert!(text.contains("frame 0/342"), "{text}");
+    // The preview: half blocks with the figure's colours among the background.
+    let fig = Theme::dark().figure;
+    let bg = Color::Rgb(fig.background[0], fig.background[1], fig.background[2]);
+    let mut lit = 0;
+    for y in 1..27 {
+        for x in 0..60 {
+            let c = &buf[(x, y)];
+            if c.symbol() == "▀" && (c.fg != bg || c.bg != bg) {
+                lit += 1;
+            }
+        }
+    }
+    assert!(lit > 40, "the figure and floor light up {lit} cells");
+}
+
+#[test]
+fn fits_80_by_24() {
+    let (_d, mut app) = demo();
+    let (text, _) = render(&mut app, 80, 24);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].contains("4 Export"), "tab bar whole: {}", lines[0]);
+    assert!(text.contains("frame 0/342"), "frame counter: {text}");
+    assert!(lines[22].contains("space play") && lines[22].contains("? help"), "key hints: {}", lines[22]);
+    for s in [Screen::Calibrate, Screen::Record, Screen::Export] {
+        app.screen = s;
+        let (text, _) = render(&mut app, 80, 24);
+        assert!(text.lines().next().unwrap().contains("septet"), "{s:?}");
+    }
+    app.update(Action::Help);
+    let (text, _) = render(&mut app, 80, 24);
+    assert!(text.contains("keys (? or esc closes)") && text.contains("play / pause"), "{text}");
+}
+
+#[test]
+fn playback_advances_and_shuttles() {
+    let (_d, mut app) = demo();
+    app.tick(0.5);
+    assert_eq!(app.current(), 60, "half a second at 120 fps");
+    // Already playing forward: each L doubles.
+    app.update(Action::ShuttleForward);
+    assert_eq!(app.speed, 2.0);
+    app.update(Action::ShuttleForward);
+    assert_eq!(app.speed, 4.0);
+    app.update(Action::ShuttleReverse);
+    assert_eq!(app.speed, -1.0);
+    app.update(Action::Stop);
+    let k = app.current();
+    app.tick(1.0);
+    assert_eq!(app.current(), k, "stopped");
+    app.update(Action::StepForward);
+    assert_eq!(app.current(), k + 1);
+    app.update(Action::End);
+    assert_eq!(app.current(), 342);
+    app.update(Action::Start);
+    assert_eq!(app.current(), 0);
+}
+
+#[test]
+fn marks_trim_into_a_clip_and_export_writes_files() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.seek(10.0);
+    app.update(Action::MarkIn);
+    app.seek(130.0);
+    app.update(Action::MarkOut);
+    app.update(Action::Trim);
+    let trimmed = d.path().join("clips/walk_10-130.json");
+    assert!(trimmed.exists(), "{}", app.status);
+    let c = septet::clip::Clip::read(&trimmed).unwrap();
+    assert_eq!(c.frames.len(), 121);
+    app.update(Action::ScreenExport);
+    app.update(Action::Confirm);
+    assert!(d.path().join("exports/walk.json").exists(), "{}", app.status);
+    app.update(Action::CycleFormat);
+    app.update(Action::Confirm);
+    let bvh = std::fs::read_to_string(d.path().join("exports/walk.bvh")).unwrap();
+    assert!(bvh.starts_with("HIERARCHY") && bvh.contains("Frames: 121"), "{}", app.status);
+}
+
+#[test]
+fn undo_redo_and_the_quit_prompt() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.seek(50.0);
+    app.update(Action::AddKey);
+    app.update(Action::CycleInterp);
+    assert_eq!(app.edits.keys.len(), 1);
+    app.update(Action::Undo);
+    app.update(Action::Undo);
+    assert!(app.edits.keys.is_empty());
+    app.update(Action::Redo);
+    assert_eq!(app.edits.keys.len(), 1);
+    app.update(Action::Quit);
+    assert!(app.confirm_quit && !app.quit, "unsaved work asks first");
+    app.update(Action::Cancel);
+    assert!(!app.confirm_quit && !app.quit);
+    app.update(Action::Save);
+    app.update(Action::Quit);
+    assert!(app.quit, "saved work quits at once");
+}
+
+#[test]
+fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    let before = app.loaded.as_ref().unwrap().positions.clone();
+    app.seek(100.0);
+    app.update(Action::MarkIn);
+    app.seek(250.0);
+    app.update(Action::MarkOut);
+    for _ in 0..8 {
+        app.update(Action::SwivelPlus);
+    }
+    let after = &app.loaded.as_ref().unwrap().positions;
+    let e = septet::skeleton::Joint::LeftElbow.index();
+    let w = septet::skeleton::Joint::LeftWrist.index();
+    assert!((before[175][e] - after[175][e]).length() > 0.03, "elbow swivels inside the range");
+    assert!((before[175][w] - after[175][w]).length() < 0.01, "the wrist stays");
+    assert!((before[50][e] - after[50][e]).length() < 1e-9, "outside the range nothing changes");
+    for _ in 0..8 {
+        app.update(Action::Undo);
+    }
+    let undone = &app.loaded.as_ref().unwrap().positions;
+    assert!((before[175][e] - undone[175][e]).length() < 1e-9, "undo restores the solve");
+}
+
+#[test]
+fn mouse_clicks_tabs_and_scrubs_the_timeline() {
+    let (_d, mut app) = demo();
+    render(&mut app, 100, 30);
+    let (a, _) = app.hit.tabs[0];
+    septet::tui::handle_mouse(&mut app, ratatui::crossterm::event::MouseEventKind::Down(ratatui::crossterm::event::MouseButton::Left), a + 1, 0);
+    assert_eq!(app.screen, Screen::Calibrate);
+    app.screen = Screen::Edit;
+    render(&mut app, 100, 30);
+    let t = app.hit.timeline;
+    septet::tui::handle_mouse(&mut app, ratatui::crossterm::event::MouseEventKind::Down(ratatui::crossterm::event::MouseButton::Left), t.x + t.width / 2, t.y);
+    assert!(!app.playing);
+    assert!((app.current() as i64 - 171).abs() <= 2, "half way: {}", app.current());
+}
