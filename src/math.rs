@@ -1,7 +1,7 @@
 //! Small maths helpers on glam's f64 types: the `[w, x, y, z]` file convention,
 //! rotations built from direction pairs, and a seeded random source for the simulator.
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DQuat, DVec3};
 
 /// A quaternion as files write it: `[w, x, y, z]`.
 pub fn quat_from_wxyz(q: [f64; 4]) -> DQuat {
@@ -18,12 +18,23 @@ pub fn vec_from(a: [f64; 3]) -> DVec3 {
 }
 
 /// The smallest rotation that turns direction `from` into direction `to`.
-/// Both may have any non-zero length; a zero vector gives the identity.
+/// Both may have any non-zero length; a zero vector gives the identity. (Fused: one square
+/// root for both lengths and one to normalise, as this runs a dozen times a solved frame.)
 pub fn rotation_arc(from: DVec3, to: DVec3) -> DQuat {
-    let (Some(a), Some(b)) = (from.try_normalize(), to.try_normalize()) else {
+    let n = (from.length_squared() * to.length_squared()).sqrt();
+    if n < 1e-24 {
         return DQuat::IDENTITY;
-    };
-    DQuat::from_rotation_arc(a, b)
+    }
+    let w = n + from.dot(to);
+    if w < 1e-12 * n {
+        // Opposite directions: half a turn about any axis across them.
+        return DQuat::from_axis_angle(
+            from.normalize().any_orthonormal_vector(),
+            std::f64::consts::PI,
+        );
+    }
+    let c = from.cross(to);
+    DQuat::from_xyzw(c.x, c.y, c.z, w).normalize()
 }
 
 /// The rotation that carries the frame spanned by (`primary_from`, `secondary_from`) onto
@@ -35,21 +46,17 @@ pub fn rotation_from_two_axes(
     primary_to: DVec3,
     secondary_to: DVec3,
 ) -> DQuat {
-    let from = frame(primary_from, secondary_from);
-    let to = frame(primary_to, secondary_to);
-    match (from, to) {
-        (Some(f), Some(t)) => DQuat::from_mat3(&(t * f.transpose())).normalize(),
-        _ => rotation_arc(primary_from, primary_to),
+    let q1 = rotation_arc(primary_from, primary_to);
+    let Some(axis) = primary_to.try_normalize() else {
+        return q1;
+    };
+    // Then the twist about the primary that lines the secondaries up.
+    let a = perpendicular(q1 * secondary_from, axis);
+    let b = perpendicular(secondary_to, axis);
+    if a.length_squared() < 1e-24 || b.length_squared() < 1e-24 {
+        return q1;
     }
-}
-
-/// An orthonormal frame whose first column is `primary` and whose second lies in the plane of
-/// `primary` and `secondary`. None when either is zero or they are parallel.
-fn frame(primary: DVec3, secondary: DVec3) -> Option<DMat3> {
-    let x = primary.try_normalize()?;
-    let z = x.cross(secondary).try_normalize()?;
-    let y = z.cross(x);
-    Some(DMat3::from_cols(x, y, z))
+    (rotation_arc(a, b) * q1).normalize()
 }
 
 /// The component of `v` perpendicular to the unit vector `axis`.

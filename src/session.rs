@@ -27,7 +27,12 @@ pub struct Session {
 
 fn list(dir: &Path, ext: &str) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == ext)).collect())
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == ext))
+                .collect()
+        })
         .unwrap_or_default();
     v.sort();
     v
@@ -42,9 +47,17 @@ impl Session {
         let meta_path = dir.join("session.json");
         let name = match std::fs::read_to_string(&meta_path) {
             Ok(text) => match serde_json::from_str::<Value>(&text) {
-                Ok(v) => v.get("name").and_then(Value::as_str).unwrap_or("session").to_string(),
+                Ok(v) => v
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .unwrap_or("session")
+                    .to_string(),
                 Err(e) => {
-                    warnings.push(format!("{}:{}: not valid JSON: {e}", meta_path.display(), e.line()));
+                    warnings.push(format!(
+                        "{}:{}: not valid JSON: {e}",
+                        meta_path.display(),
+                        e.line()
+                    ));
                     dir_name(dir)
                 }
             },
@@ -62,7 +75,14 @@ impl Session {
         } else {
             None
         };
-        Ok(Session { dir: dir.to_path_buf(), name, calibration, takes: list(&dir.join("takes"), "csv"), clips: list(&dir.join("clips"), "json"), warnings })
+        Ok(Session {
+            dir: dir.to_path_buf(),
+            name,
+            calibration,
+            takes: list(&dir.join("takes"), "csv"),
+            clips: list(&dir.join("clips"), "json"),
+            warnings,
+        })
     }
 
     /// Creates an empty session folder.
@@ -70,13 +90,19 @@ impl Session {
         for sub in ["takes", "clips", "exports"] {
             std::fs::create_dir_all(dir.join(sub)).map_err(|e| Error::io(dir, e))?;
         }
-        crate::atomic::write_json_atomic(&dir.join("session.json"), &json!({ "format": "septet-session", "version": 1, "name": name }))?;
+        crate::atomic::write_json_atomic(
+            &dir.join("session.json"),
+            &json!({ "format": "septet-session", "version": 1, "name": name }),
+        )?;
         Session::open(dir)
     }
 
     /// The raw take a clip was solved from, if the session has it.
     pub fn take_for(&self, clip_name: &str) -> Option<PathBuf> {
-        self.takes.iter().find(|t| t.file_stem().is_some_and(|s| s == clip_name)).cloned()
+        self.takes
+            .iter()
+            .find(|t| t.file_stem().is_some_and(|s| s == clip_name))
+            .cloned()
     }
 
     pub fn exports_dir(&self) -> PathBuf {
@@ -85,12 +111,18 @@ impl Session {
 }
 
 fn dir_name(dir: &Path) -> String {
-    dir.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "session".into())
+    dir.file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "session".into())
 }
 
 /// The bundled demo session: `sessions/demo` beside the binary's sources, or in the
 /// current folder.
 pub fn demo_dir() -> PathBuf {
     let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
-    if built.is_dir() { built } else { PathBuf::from("sessions/demo") }
+    if built.is_dir() {
+        built
+    } else {
+        PathBuf::from("sessions/demo")
+    }
 }

@@ -195,8 +195,9 @@ impl Pose {
         for j in Joint::ALL {
             let i = j.index();
             rotations[i] = match j.parent() {
-                None => world[i].normalize(),
-                Some(p) => (world[p.index()].inverse() * world[i]).normalize(),
+                None => world[i],
+                // Unit in, unit out (to rounding); the conjugate is the inverse.
+                Some(p) => world[p.index()].conjugate() * world[i],
             };
         }
         Pose { root, rotations }

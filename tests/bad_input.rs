@@ -106,7 +106,10 @@ fn a_sensor_missing_throughout_is_named() {
     let (_t, d) = session();
     let bad = d.join("no5.csv");
     edit_lines(&d.join("take.csv"), &bad, |_, l| {
-        (!l.split(',').nth(1).is_some_and(|s| s == "5")).then(|| l.to_string())
+        l.split(',')
+            .nth(1)
+            .is_none_or(|s| s != "5")
+            .then(|| l.to_string())
     });
     let e = fails(&solve(&d, &bad), 1);
     assert!(
@@ -117,7 +120,10 @@ fn a_sensor_missing_throughout_is_named() {
         &calibrate(&d, &{
             let s = d.join("s_no5.csv");
             edit_lines(&d.join("standing.csv"), &s, |_, l| {
-                (!l.split(',').nth(1).is_some_and(|s| s == "5")).then(|| l.to_string())
+                l.split(',')
+                    .nth(1)
+                    .is_none_or(|s| s != "5")
+                    .then(|| l.to_string())
             });
             s
         }),

@@ -29,7 +29,12 @@ fn copy_dir(from: &Path, to: &Path) {
 fn demo() -> (tempfile::TempDir, App) {
     let dir = tempfile::tempdir().unwrap();
     copy_dir(&demo_dir(), dir.path());
-    let app = App::new(Session::open(dir.path()).unwrap(), KeyMap::default(), Theme::dark(), ColorDepth::TrueColor);
+    let app = App::new(
+        Session::open(dir.path()).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    );
     (dir, app)
 }
 
@@ -38,7 +43,14 @@ fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
     let mut pm = None;
     term.draw(|f| ui::draw(f, app, &mut pm)).unwrap();
     let buf = term.backend().buffer().clone();
-    let text = (0..h).map(|y| (0..w).map(|x| buf[(x, y)].symbol().to_string()).collect::<String>()).collect::<Vec<_>>().join("\n");
+    let text = (0..h)
+        .map(|y| {
+            (0..w)
+                .map(|x| buf[(x, y)].symbol().to_string())
+                .collect::<String>()
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
     (text, buf)
 }
 
@@ -48,7 +60,10 @@ fn demo_opens_on_the_edit_screen_with_a_figure() {
     assert!(app.loaded.is_some(), "the demo has a clip");
     assert!(app.playing, "the demo plays at once");
     let (text, buf) = render(&mut app, 100, 30);
-    assert!(text.contains("1 Calibrate") && text.contains("3 Edit") && text.contains("4 Export"), "{text}");
+    assert!(
+        text.contains("1 Calibrate") && text.contains("3 Edit") && text.contains("4 Export"),
+        "{text}"
+    );
     assert!(text.contains("frame 0/342"), "{text}");
     // The preview: half blocks with the figure's colours among the background.
     let fig = Theme::dark().figure;
@@ -72,7 +87,11 @@ fn fits_80_by_24() {
     let lines: Vec<&str> = text.lines().collect();
     assert!(lines[0].contains("4 Export"), "tab bar whole: {}", lines[0]);
     assert!(text.contains("frame 0/342"), "frame counter: {text}");
-    assert!(lines[22].contains("space play") && lines[22].contains("? help"), "key hints: {}", lines[22]);
+    assert!(
+        lines[22].contains("space play") && lines[22].contains("? help"),
+        "key hints: {}",
+        lines[22]
+    );
     for s in [Screen::Calibrate, Screen::Record, Screen::Export] {
         app.screen = s;
         let (text, _) = render(&mut app, 80, 24);
@@ -80,7 +99,10 @@ fn fits_80_by_24() {
     }
     app.update(Action::Help);
     let (text, _) = render(&mut app, 80, 24);
-    assert!(text.contains("keys (? or esc closes)") && text.contains("play / pause"), "{text}");
+    assert!(
+        text.contains("keys (? or esc closes)") && text.contains("play / pause"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -122,11 +144,19 @@ fn marks_trim_into_a_clip_and_export_writes_files() {
     assert_eq!(c.frames.len(), 121);
     app.update(Action::ScreenExport);
     app.update(Action::Confirm);
-    assert!(d.path().join("exports/walk.json").exists(), "{}", app.status);
+    assert!(
+        d.path().join("exports/walk.json").exists(),
+        "{}",
+        app.status
+    );
     app.update(Action::CycleFormat);
     app.update(Action::Confirm);
     let bvh = std::fs::read_to_string(d.path().join("exports/walk.bvh")).unwrap();
-    assert!(bvh.starts_with("HIERARCHY") && bvh.contains("Frames: 121"), "{}", app.status);
+    assert!(
+        bvh.starts_with("HIERARCHY") && bvh.contains("Frames: 121"),
+        "{}",
+        app.status
+    );
 }
 
 #[test]
@@ -166,14 +196,26 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     let after = &app.loaded.as_ref().unwrap().positions;
     let e = septet::skeleton::Joint::LeftElbow.index();
     let w = septet::skeleton::Joint::LeftWrist.index();
-    assert!((before[175][e] - after[175][e]).length() > 0.03, "elbow swivels inside the range");
-    assert!((before[175][w] - after[175][w]).length() < 0.01, "the wrist stays");
-    assert!((before[50][e] - after[50][e]).length() < 1e-9, "outside the range nothing changes");
+    assert!(
+        (before[175][e] - after[175][e]).length() > 0.03,
+        "elbow swivels inside the range"
+    );
+    assert!(
+        (before[175][w] - after[175][w]).length() < 0.01,
+        "the wrist stays"
+    );
+    assert!(
+        (before[50][e] - after[50][e]).length() < 1e-9,
+        "outside the range nothing changes"
+    );
     for _ in 0..8 {
         app.update(Action::Undo);
     }
     let undone = &app.loaded.as_ref().unwrap().positions;
-    assert!((before[175][e] - undone[175][e]).length() < 1e-9, "undo restores the solve");
+    assert!(
+        (before[175][e] - undone[175][e]).length() < 1e-9,
+        "undo restores the solve"
+    );
 }
 
 #[test]
@@ -181,12 +223,30 @@ fn mouse_clicks_tabs_and_scrubs_the_timeline() {
     let (_d, mut app) = demo();
     render(&mut app, 100, 30);
     let (a, _) = app.hit.tabs[0];
-    septet::tui::handle_mouse(&mut app, ratatui::crossterm::event::MouseEventKind::Down(ratatui::crossterm::event::MouseButton::Left), a + 1, 0);
+    septet::tui::handle_mouse(
+        &mut app,
+        ratatui::crossterm::event::MouseEventKind::Down(
+            ratatui::crossterm::event::MouseButton::Left,
+        ),
+        a + 1,
+        0,
+    );
     assert_eq!(app.screen, Screen::Calibrate);
     app.screen = Screen::Edit;
     render(&mut app, 100, 30);
     let t = app.hit.timeline;
-    septet::tui::handle_mouse(&mut app, ratatui::crossterm::event::MouseEventKind::Down(ratatui::crossterm::event::MouseButton::Left), t.x + t.width / 2, t.y);
+    septet::tui::handle_mouse(
+        &mut app,
+        ratatui::crossterm::event::MouseEventKind::Down(
+            ratatui::crossterm::event::MouseButton::Left,
+        ),
+        t.x + t.width / 2,
+        t.y,
+    );
     assert!(!app.playing);
-    assert!((app.current() as i64 - 171).abs() <= 2, "half way: {}", app.current());
+    assert!(
+        (app.current() as i64 - 171).abs() <= 2,
+        "half way: {}",
+        app.current()
+    );
 }

@@ -68,7 +68,11 @@ pub struct BvhOptions {
 
 impl Default for BvhOptions {
     fn default() -> Self {
-        BvhOptions { order: RotationOrder::Zxy, units_per_metre: 100.0, names: HashMap::new() }
+        BvhOptions {
+            order: RotationOrder::Zxy,
+            units_per_metre: 100.0,
+            names: HashMap::new(),
+        }
     }
 }
 
@@ -82,14 +86,27 @@ impl BvhOptions {
         if let Some(b) = t.get("bones").and_then(|v| v.as_table()) {
             for (k, v) in b {
                 if Joint::from_name(k).is_none() {
-                    return Err(Error::file(path, format!("[bones] {k}: not a canonical joint name")));
+                    return Err(Error::file(
+                        path,
+                        format!("[bones] {k}: not a canonical joint name"),
+                    ));
                 }
-                let name = v.as_str().filter(|s| !s.is_empty() && !s.contains(char::is_whitespace)).ok_or_else(|| Error::file(path, format!("[bones] {k}: the BVH name must be one word")))?;
+                let name = v
+                    .as_str()
+                    .filter(|s| !s.is_empty() && !s.contains(char::is_whitespace))
+                    .ok_or_else(|| {
+                        Error::file(path, format!("[bones] {k}: the BVH name must be one word"))
+                    })?;
                 opts.names.insert(k.clone(), name.to_string());
             }
         }
         if let Some(o) = t.get("order").and_then(|v| v.as_str()) {
-            opts.order = RotationOrder::parse(o).ok_or_else(|| Error::file(path, format!("order = \"{o}\": use ZXY, ZYX, XYZ, YXZ, XZY or YZX")))?;
+            opts.order = RotationOrder::parse(o).ok_or_else(|| {
+                Error::file(
+                    path,
+                    format!("order = \"{o}\": use ZXY, ZYX, XYZ, YXZ, XZY or YZX"),
+                )
+            })?;
         }
         if let Some(u) = t.get("units").and_then(|v| v.as_str()) {
             opts.units_per_metre = match u {
@@ -101,24 +118,38 @@ impl BvhOptions {
         let mut seen = std::collections::HashSet::new();
         for j in Joint::ALL {
             if !seen.insert(opts.name(j)) {
-                return Err(Error::file(path, format!("two joints are both called {}", opts.name(j))));
+                return Err(Error::file(
+                    path,
+                    format!("two joints are both called {}", opts.name(j)),
+                ));
             }
         }
         Ok(opts)
     }
 
     pub fn name(&self, j: Joint) -> String {
-        self.names.get(j.name()).cloned().unwrap_or_else(|| j.name().to_string())
+        self.names
+            .get(j.name())
+            .cloned()
+            .unwrap_or_else(|| j.name().to_string())
     }
 }
 
 fn num(x: f64) -> String {
     let s = format!("{x:.6}");
-    if s == "-0.000000" { "0.000000".into() } else { s }
+    if s == "-0.000000" {
+        "0.000000".into()
+    } else {
+        s
+    }
 }
 
 fn children(j: Joint) -> Vec<Joint> {
-    Joint::ALL.iter().copied().filter(|c| c.parent() == Some(j)).collect()
+    Joint::ALL
+        .iter()
+        .copied()
+        .filter(|c| c.parent() == Some(j))
+        .collect()
 }
 
 /// Writes the clip as BVH text.
@@ -126,21 +157,46 @@ pub fn write_bvh(clip: &Clip, w: &mut dyn Write, opt: &BvhOptions) -> std::io::R
     let k = opt.units_per_metre;
     let chans = opt.order.channels();
     writeln!(w, "HIERARCHY")?;
-    fn joint(w: &mut dyn Write, clip: &Clip, opt: &BvhOptions, j: Joint, depth: usize, chans: [&str; 3]) -> std::io::Result<()> {
+    fn joint(
+        w: &mut dyn Write,
+        clip: &Clip,
+        opt: &BvhOptions,
+        j: Joint,
+        depth: usize,
+        chans: [&str; 3],
+    ) -> std::io::Result<()> {
         let k = opt.units_per_metre;
         let pad = "\t".repeat(depth);
-        let off = if j.parent().is_none() { glam::DVec3::ZERO } else { clip.skeleton.offset(j) * k };
+        let off = if j.parent().is_none() {
+            glam::DVec3::ZERO
+        } else {
+            clip.skeleton.offset(j) * k
+        };
         if j.parent().is_none() {
             writeln!(w, "ROOT {}", opt.name(j))?;
         } else {
             writeln!(w, "{pad}JOINT {}", opt.name(j))?;
         }
         writeln!(w, "{pad}{{")?;
-        writeln!(w, "{pad}\tOFFSET {} {} {}", num(off.x), num(off.y), num(off.z))?;
+        writeln!(
+            w,
+            "{pad}\tOFFSET {} {} {}",
+            num(off.x),
+            num(off.y),
+            num(off.z)
+        )?;
         if j.parent().is_none() {
-            writeln!(w, "{pad}\tCHANNELS 6 Xposition Yposition Zposition {} {} {}", chans[0], chans[1], chans[2])?;
+            writeln!(
+                w,
+                "{pad}\tCHANNELS 6 Xposition Yposition Zposition {} {} {}",
+                chans[0], chans[1], chans[2]
+            )?;
         } else {
-            writeln!(w, "{pad}\tCHANNELS 3 {} {} {}", chans[0], chans[1], chans[2])?;
+            writeln!(
+                w,
+                "{pad}\tCHANNELS 3 {} {} {}",
+                chans[0], chans[1], chans[2]
+            )?;
         }
         let kids = children(j);
         if kids.is_empty() {
@@ -148,7 +204,13 @@ pub fn write_bvh(clip: &Clip, w: &mut dyn Write, opt: &BvhOptions) -> std::io::R
             let dir = clip.skeleton.offset(j).normalize_or(glam::DVec3::Y) * 0.05 * k;
             writeln!(w, "{pad}\tEnd Site")?;
             writeln!(w, "{pad}\t{{")?;
-            writeln!(w, "{pad}\t\tOFFSET {} {} {}", num(dir.x), num(dir.y), num(dir.z))?;
+            writeln!(
+                w,
+                "{pad}\t\tOFFSET {} {} {}",
+                num(dir.x),
+                num(dir.y),
+                num(dir.z)
+            )?;
             writeln!(w, "{pad}\t}}")?;
         }
         for c in kids {
@@ -208,7 +270,12 @@ mod tests {
                 let mut p = Pose::rest(&sk);
                 p.root.x = -0.25 + k as f64 * 0.1;
                 for (i, r) in p.rotations.iter_mut().enumerate() {
-                    *r = DQuat::from_euler(EulerRot::XYZ, 0.1 * i as f64 - 0.7, -0.05 * k as f64, 0.3 - 0.02 * i as f64);
+                    *r = DQuat::from_euler(
+                        EulerRot::XYZ,
+                        0.1 * i as f64 - 0.7,
+                        -0.05 * k as f64,
+                        0.3 - 0.02 * i as f64,
+                    );
                 }
                 p
             })
@@ -219,12 +286,25 @@ mod tests {
     #[test]
     fn every_order_reads_back_to_the_same_positions() {
         let c = clip();
-        for order in [RotationOrder::Zxy, RotationOrder::Zyx, RotationOrder::Xyz, RotationOrder::Yxz, RotationOrder::Xzy, RotationOrder::Yzx] {
-            let opt = BvhOptions { order, ..Default::default() };
+        for order in [
+            RotationOrder::Zxy,
+            RotationOrder::Zyx,
+            RotationOrder::Xyz,
+            RotationOrder::Yxz,
+            RotationOrder::Xzy,
+            RotationOrder::Yzx,
+        ] {
+            let opt = BvhOptions {
+                order,
+                ..Default::default()
+            };
             let mut buf = Vec::new();
             write_bvh(&c, &mut buf, &opt).unwrap();
             let text = String::from_utf8(buf).unwrap();
-            assert!(!text.contains("0-") && !text.contains("-0.000000"), "numbers are separated");
+            assert!(
+                !text.contains("0-") && !text.contains("-0.000000"),
+                "numbers are separated"
+            );
             let b = Bvh::parse(&text).unwrap();
             assert_eq!(b.frame_count(), 5);
             for (k, f) in c.frames.iter().enumerate() {
@@ -251,6 +331,11 @@ mod tests {
         std::fs::write(&p, "[bones]\nelbow = \"X\"\n").unwrap();
         assert!(BvhOptions::read_map(&p, BvhOptions::default()).is_err());
         std::fs::write(&p, "[bones]\npelvis = \"Same\"\nspine = \"Same\"\n").unwrap();
-        assert!(BvhOptions::read_map(&p, BvhOptions::default()).unwrap_err().to_string().contains("Same"));
+        assert!(
+            BvhOptions::read_map(&p, BvhOptions::default())
+                .unwrap_err()
+                .to_string()
+                .contains("Same")
+        );
     }
 }

@@ -43,7 +43,12 @@ pub struct Camera {
 
 impl Default for Camera {
     fn default() -> Self {
-        Camera { view: View::Front, orbit: 0.6, zoom: 1.0, target: DVec3::new(0.0, 0.9, 0.0) }
+        Camera {
+            view: View::Front,
+            orbit: 0.6,
+            zoom: 1.0,
+            target: DVec3::new(0.0, 0.9, 0.0),
+        }
     }
 }
 

@@ -39,14 +39,30 @@ impl ColorDepth {
 /// Nearest xterm-256 colour: the 6×6×6 cube or the 24-step grey ramp.
 pub fn ansi256(rgb: [u8; 3]) -> u8 {
     const LEVELS: [u8; 6] = [0, 95, 135, 175, 215, 255];
-    let level = |v: u8| -> usize { LEVELS.iter().enumerate().min_by_key(|(_, l)| (**l as i32 - v as i32).abs()).map(|(i, _)| i).unwrap() };
+    let level = |v: u8| -> usize {
+        LEVELS
+            .iter()
+            .enumerate()
+            .min_by_key(|(_, l)| (**l as i32 - v as i32).abs())
+            .map(|(i, _)| i)
+            .unwrap()
+    };
     let (r, g, b) = (level(rgb[0]), level(rgb[1]), level(rgb[2]));
     let cube = [LEVELS[r], LEVELS[g], LEVELS[b]];
-    let dist = |a: [u8; 3]| -> i32 { a.iter().zip(rgb).map(|(x, y)| (*x as i32 - y as i32).pow(2)).sum() };
+    let dist = |a: [u8; 3]| -> i32 {
+        a.iter()
+            .zip(rgb)
+            .map(|(x, y)| (*x as i32 - y as i32).pow(2))
+            .sum()
+    };
     let mean = (rgb[0] as u32 + rgb[1] as u32 + rgb[2] as u32) / 3;
     let grey_i = ((mean as i32 - 8) / 10).clamp(0, 23) as u8;
     let grey_v = 8 + 10 * grey_i;
-    if dist([grey_v; 3]) < dist(cube) { 232 + grey_i } else { 16 + 36 * r as u8 + 6 * g as u8 + b as u8 }
+    if dist([grey_v; 3]) < dist(cube) {
+        232 + grey_i
+    } else {
+        16 + 36 * r as u8 + 6 * g as u8 + b as u8
+    }
 }
 
 /// Copies `pixmap` (area.width × 2·area.height pixels) into `buf` at `area`.
@@ -66,7 +82,9 @@ pub fn blit(pixmap: &Pixmap, area: Rect, buf: &mut Buffer, depth: ColorDepth) {
             }
             let (top, bottom) = (px(cx, ty), px(cx, by));
             if let Some(cell) = buf.cell_mut((area.x + cx as u16, area.y + cy as u16)) {
-                cell.set_char('▀').set_fg(depth.colour(top)).set_bg(depth.colour(bottom));
+                cell.set_char('▀')
+                    .set_fg(depth.colour(top))
+                    .set_bg(depth.colour(bottom));
             }
         }
     }
@@ -90,7 +108,12 @@ mod tests {
         pm.fill(tiny_skia::Color::from_rgba8(0, 0, 255, 255));
         let mut paint = tiny_skia::Paint::default();
         paint.set_color_rgba8(255, 0, 0, 255);
-        pm.fill_rect(tiny_skia::Rect::from_xywh(0.0, 0.0, 2.0, 1.0).unwrap(), &paint, tiny_skia::Transform::identity(), None);
+        pm.fill_rect(
+            tiny_skia::Rect::from_xywh(0.0, 0.0, 2.0, 1.0).unwrap(),
+            &paint,
+            tiny_skia::Transform::identity(),
+            None,
+        );
         let area = Rect::new(0, 0, 2, 2);
         let mut buf = Buffer::empty(area);
         blit(&pm, area, &mut buf, ColorDepth::TrueColor);

@@ -67,24 +67,46 @@ fn side_of(j: Joint) -> u8 {
 /// Draws `scene` into `pixmap` (cleared first).
 pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours) {
     let (w, h) = (pixmap.width() as f64, pixmap.height() as f64);
-    pixmap.fill(Color::from_rgba8(c.background[0], c.background[1], c.background[2], 255));
+    pixmap.fill(Color::from_rgba8(
+        c.background[0],
+        c.background[1],
+        c.background[2],
+        255,
+    ));
     let px = |p: DVec3| {
         let (x, y, _) = cam.project(p, w, h);
         (x as f32, y as f32)
     };
-    let thin = Stroke { width: 1.0, line_cap: LineCap::Round, ..Stroke::default() };
+    let thin = Stroke {
+        width: 1.0,
+        line_cap: LineCap::Round,
+        ..Stroke::default()
+    };
     let bone_w = (cam.scale(h) * 0.035).clamp(1.0, 6.0) as f32;
-    let bone = Stroke { width: bone_w, line_cap: LineCap::Round, ..Stroke::default() };
+    let bone = Stroke {
+        width: bone_w,
+        line_cap: LineCap::Round,
+        ..Stroke::default()
+    };
 
     // Floor grid: 0.5 m squares around the target (fixed to the floor, so it slides as the
     // camera follows the actor).
     let mut grid = PathBuilder::new();
-    let (cx, cz) = ((cam.target.x / 0.5).round() * 0.5, (cam.target.z / 0.5).round() * 0.5);
+    let (cx, cz) = (
+        (cam.target.x / 0.5).round() * 0.5,
+        (cam.target.z / 0.5).round() * 0.5,
+    );
     for k in -4..=4 {
         let o = k as f64 * 0.5;
         for (a, b) in [
-            (DVec3::new(cx + o, 0.0, cz - 2.0), DVec3::new(cx + o, 0.0, cz + 2.0)),
-            (DVec3::new(cx - 2.0, 0.0, cz + o), DVec3::new(cx + 2.0, 0.0, cz + o)),
+            (
+                DVec3::new(cx + o, 0.0, cz - 2.0),
+                DVec3::new(cx + o, 0.0, cz + 2.0),
+            ),
+            (
+                DVec3::new(cx - 2.0, 0.0, cz + o),
+                DVec3::new(cx + 2.0, 0.0, cz + o),
+            ),
         ] {
             let (a, b) = (px(a), px(b));
             grid.move_to(a.0, a.1);
@@ -92,7 +114,13 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
         }
     }
     if let Some(path) = grid.finish() {
-        pixmap.stroke_path(&path, &paint(c.grid, 255), &thin, Transform::identity(), None);
+        pixmap.stroke_path(
+            &path,
+            &paint(c.grid, 255),
+            &thin,
+            Transform::identity(),
+            None,
+        );
     }
 
     // A joint's path.
@@ -105,7 +133,13 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
             pb.line_to(q.0, q.1);
         }
         if let Some(path) = pb.finish() {
-            pixmap.stroke_path(&path, &paint(c.path, 200), &thin, Transform::identity(), None);
+            pixmap.stroke_path(
+                &path,
+                &paint(c.path, 200),
+                &thin,
+                Transform::identity(),
+                None,
+            );
         }
     }
 
@@ -113,7 +147,13 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
     for g in scene.ghost {
         let (x, y) = px(*g);
         if let Some(path) = PathBuilder::from_circle(x, y, (bone_w * 0.9).max(1.0)) {
-            pixmap.fill_path(&path, &paint(c.ghost, 160), tiny_skia::FillRule::Winding, Transform::identity(), None);
+            pixmap.fill_path(
+                &path,
+                &paint(c.ghost, 160),
+                tiny_skia::FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
         }
     }
 
@@ -136,14 +176,30 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
             _ => c.centre,
         };
         if let Some(path) = pb.finish() {
-            pixmap.stroke_path(&path, &paint(colour, 255), &bone, Transform::identity(), None);
+            pixmap.stroke_path(
+                &path,
+                &paint(colour, 255),
+                &bone,
+                Transform::identity(),
+                None,
+            );
         }
     }
     for j in Joint::ALL {
         let (x, y) = px(scene.joints[j.index()]);
-        let r = if j == Joint::Head { bone_w * 2.2 } else { bone_w * 0.8 };
+        let r = if j == Joint::Head {
+            bone_w * 2.2
+        } else {
+            bone_w * 0.8
+        };
         if let Some(path) = PathBuilder::from_circle(x, y, r.max(0.8)) {
-            pixmap.fill_path(&path, &paint(c.joint, 255), tiny_skia::FillRule::Winding, Transform::identity(), None);
+            pixmap.fill_path(
+                &path,
+                &paint(c.joint, 255),
+                tiny_skia::FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
         }
     }
     for s in scene.sensors {
@@ -157,10 +213,13 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
 
 /// The colour of pixel (x, y), straight RGB.
 pub fn pixel(pixmap: &Pixmap, x: u32, y: u32) -> [u8; 3] {
-    pixmap.pixel(x, y).map(|p| {
-        let d = p.demultiply();
-        [d.red(), d.green(), d.blue()]
-    }).unwrap_or([0, 0, 0])
+    pixmap
+        .pixel(x, y)
+        .map(|p| {
+            let d = p.demultiply();
+            [d.red(), d.green(), d.blue()]
+        })
+        .unwrap_or([0, 0, 0])
 }
 
 /// An empty pose (all joints at zero) for callers that have nothing to show.
@@ -176,14 +235,30 @@ mod tests {
     fn render(w: u32, h: u32, joints: &PerJoint<DVec3>) -> Pixmap {
         let mut pm = Pixmap::new(w, h).unwrap();
         let cam = Camera::default();
-        draw(&mut pm, &cam, &Scene { joints, sensors: &[], ghost: &[], path: &[] }, &FigureColours::default());
+        draw(
+            &mut pm,
+            &cam,
+            &Scene {
+                joints,
+                sensors: &[],
+                ghost: &[],
+                path: &[],
+            },
+            &FigureColours::default(),
+        );
         pm
     }
 
     /// Rows with a pixel mostly of `colour` (anti-aliased lines blend at their edges).
     fn lit_rows(pm: &Pixmap, colour: [u8; 3]) -> Vec<u32> {
-        let near = |p: [u8; 3]| p.iter().zip(colour).all(|(a, b)| (*a as i32 - b as i32).abs() < 70);
-        (0..pm.height()).filter(|&y| (0..pm.width()).any(|x| near(pixel(pm, x, y)))).collect()
+        let near = |p: [u8; 3]| {
+            p.iter()
+                .zip(colour)
+                .all(|(a, b)| (*a as i32 - b as i32).abs() < 70)
+        };
+        (0..pm.height())
+            .filter(|&y| (0..pm.width()).any(|x| near(pixel(pm, x, y))))
+            .collect()
     }
 
     #[test]
@@ -209,6 +284,9 @@ mod tests {
         let mid = (a.joint(Joint::LeftElbow) + a.joint(Joint::LeftShoulder)) / 2.0;
         let (x, y, _) = cam.project(mid, 120.0, 80.0);
         assert!(x > 60.0);
-        assert_eq!(pixel(&pm, x.round() as u32, y.round() as u32), FigureColours::default().left);
+        assert_eq!(
+            pixel(&pm, x.round() as u32, y.round() as u32),
+            FigureColours::default().left
+        );
     }
 }

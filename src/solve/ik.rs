@@ -21,6 +21,8 @@ pub struct TwoBone {
     pub l2: f64,
     /// Largest flexion the joint allows (radians).
     pub max_flex: f64,
+    cos_max_flex: f64,
+    reach_min: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,6 +64,37 @@ pub fn perpendicular_direction(axis: DVec3, hint: DVec3, fallback: DVec3) -> DVe
 }
 
 impl TwoBone {
+    pub const fn new(l1: f64, l2: f64, max_flex: f64) -> TwoBone {
+        TwoBone {
+            l1,
+            l2,
+            max_flex,
+            cos_max_flex: f64::NAN,
+            reach_min: f64::NAN,
+        }
+    }
+
+    fn cos_max(&self) -> f64 {
+        if self.cos_max_flex.is_nan() {
+            self.max_flex.cos()
+        } else {
+            self.cos_max_flex
+        }
+    }
+
+    /// The same limb with its limit's cosine worked out once.
+    pub fn prepared(self) -> TwoBone {
+        let c = self.max_flex.cos();
+        let reach_min = (self.l1 * self.l1 + self.l2 * self.l2 + 2.0 * self.l1 * self.l2 * c)
+            .max(0.0)
+            .sqrt();
+        TwoBone {
+            cos_max_flex: c,
+            reach_min,
+            ..self
+        }
+    }
+
     /// Solves the limb from `root` toward `target`, bending toward `bend_hint` (its part
     /// perpendicular to the root–target line; `fallback` when that part vanishes).
     pub fn solve(
@@ -71,26 +104,48 @@ impl TwoBone {
         bend_hint: DVec3,
         fallback: DVec3,
     ) -> IkSolution {
-        let (l1, l2) = (self.l1, self.l2);
         let to_target = target - root;
-        let dist = to_target.length();
         let e1 = to_target
             .try_normalize()
             .unwrap_or_else(|| perpendicular_direction(bend_hint, -DVec3::Y, DVec3::X));
         let bend = perpendicular_direction(e1, bend_hint, fallback);
+        self.solve_in_plane(root, target, e1, bend)
+    }
+
+    /// `solve` for a caller that has the unit base axis `e1` (root → target) and a unit bend
+    /// direction across it already.
+    pub fn solve_in_plane(&self, root: DVec3, target: DVec3, e1: DVec3, bend: DVec3) -> IkSolution {
+        let (l1, l2) = (self.l1, self.l2);
+        let dist = (target - root).length();
         // The middle joint goes toward `bend`; in eq (2)'s convention that is −e2.
         let e2 = -bend;
         let reach_max = l1 + l2;
-        let reach_min = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * self.max_flex.cos())
-            .max(0.0)
-            .sqrt();
+        let reach_min = if !self.reach_min.is_nan() {
+            self.reach_min
+        } else {
+            (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * self.cos_max())
+                .max(0.0)
+                .sqrt()
+        };
         let l3 = dist.clamp(reach_min, reach_max);
         let clamped = dist > reach_max + 1e-9 || dist < reach_min - 1e-9;
-        let psi = middle_angle(l1, l2, l3);
-        let phi = (std::f64::consts::PI - psi).clamp(0.0, self.max_flex);
-        let theta = upper_angle(l1, l2, phi, l3, 0.0);
-        let middle = root + l1 * (theta.cos() * e1 + theta.sin() * e2);
-        let end = middle + l2 * ((theta + phi).cos() * e1 + (theta + phi).sin() * e2);
+        // eq (1), kept as its cosine: cos ψ = (L1² + L2² − L3²) / (2·L1·L2), and eq (3):
+        // φ = π − ψ within [0, φ_max] (cos φ = −cos ψ, and cos falls as φ grows).
+        let cos_phi = (-(l1 * l1 + l2 * l2 - l3 * l3) / (2.0 * l1 * l2)).clamp(self.cos_max(), 1.0);
+        let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
+        // eq (2) with the target on the base axis (ω = L3, λ = 0): tan θ = −L2 sin φ /
+        // (L2 cos φ + L1). Its cosine and sine are that denominator and numerator over their
+        // length, so no trigonometric call is needed (this runs four times a frame).
+        let (num, den) = (-l2 * sin_phi, l2 * cos_phi + l1);
+        let len = (num * num + den * den).sqrt().max(1e-12);
+        let (cos_t, sin_t) = (den / len, num / len);
+        let middle = root + l1 * (cos_t * e1 + sin_t * e2);
+        let (cos_tp, sin_tp) = (
+            cos_t * cos_phi - sin_t * sin_phi,
+            sin_t * cos_phi + cos_t * sin_phi,
+        );
+        let end = middle + l2 * (cos_tp * e1 + sin_tp * e2);
+        let phi = cos_phi.acos();
         IkSolution {
             middle,
             end,
@@ -107,11 +162,7 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    const ARM: TwoBone = TwoBone {
-        l1: 0.3,
-        l2: 0.25,
-        max_flex: 150.0 * PI / 180.0,
-    };
+    const ARM: TwoBone = TwoBone::new(0.3, 0.25, 150.0 * PI / 180.0);
 
     #[test]
     fn eq1_at_the_extremes() {
@@ -187,6 +238,20 @@ mod tests {
         assert!(s.bend.dot(-DVec3::Z) > 0.999);
         let s2 = ARM.solve(root, target, DVec3::new(0.0, -1.0, -1e-4), -DVec3::Z);
         assert!(s2.bend.dot(s.bend) > 0.999);
+    }
+
+    #[test]
+    fn closed_form_agrees_with_eq1_and_eq2() {
+        // The solver evaluates eq (1)–(2) without trigonometry; check it against the equations.
+        let root = DVec3::ZERO;
+        let target = DVec3::new(0.1, -0.35, 0.2);
+        let s = ARM.solve(root, target, -DVec3::Z, DVec3::X);
+        let l3 = target.length();
+        let phi = PI - middle_angle(ARM.l1, ARM.l2, l3);
+        assert!((s.flex - phi).abs() < 1e-9);
+        let theta = upper_angle(ARM.l1, ARM.l2, phi, l3, 0.0);
+        let angle = crate::math::angle_deg(s.middle - root, target).to_radians();
+        assert!((angle - theta.abs()).abs() < 1e-9);
     }
 
     #[test]

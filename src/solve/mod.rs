@@ -36,6 +36,8 @@ struct LimbConsts {
     middle: Joint,
     end: Joint,
     ik: TwoBone,
+    /// Length from the root's parent (clavicle, pelvis) to the root.
+    root_len: f64,
     /// Direction the middle joint moves when the limb bends, rest frame.
     rest_bend: DVec3,
 }
@@ -55,7 +57,13 @@ pub struct Solver {
 /// The smallest rotation that aims `rest_dir` (rotated by `base`) at `target_dir`, applied
 /// on top of `base`.
 fn aim(base: DQuat, rest_dir: DVec3, target_dir: DVec3) -> DQuat {
-    (rotation_arc(base * rest_dir, target_dir) * base).normalize()
+    // A product of unit quaternions stays unit to rounding: no renormalising on the hot path.
+    rotation_arc(base * rest_dir, target_dir) * base
+}
+
+/// The rotation halfway between two: slerp at ½ is exactly the normalised sum (same hemisphere).
+fn halfway(a: DQuat, b: DQuat) -> DQuat {
+    (a + crate::math::same_hemisphere(b, a)).normalize()
 }
 
 /// The point of the sphere (c1, r1) that best lies at distance r2 from c2, nearest `near`:
@@ -94,11 +102,8 @@ impl Solver {
                     root,
                     middle,
                     end,
-                    ik: TwoBone {
-                        l1: len(middle),
-                        l2: len(end),
-                        max_flex: max_flex_deg.to_radians(),
-                    },
+                    ik: TwoBone::new(len(middle), len(end), max_flex_deg.to_radians()).prepared(),
+                    root_len: len(root),
                     rest_bend,
                 }
             };
@@ -173,7 +178,7 @@ impl Solver {
 
     /// The segment a sensor rides: its joint's world position and the segment's rotation.
     fn segment(&self, site: Site, sensor: SensorPose) -> (DVec3, DQuat) {
-        let r = (sensor.1 * self.mounts_inv[site.index()]).normalize();
+        let r = sensor.1 * self.mounts_inv[site.index()];
         (sensor.0 - r * self.mount_offsets[site.index()], r)
     }
 
@@ -181,14 +186,14 @@ impl Solver {
         &self,
         pelvis: DVec3,
         r_pelvis: DQuat,
-        sensors: &[SensorPose; SITE_COUNT],
+        segments: &[(DVec3, DQuat); SITE_COUNT],
     ) -> DQuat {
         let sk = &self.skeleton;
         let mut from = [pelvis; 3];
         let mut to = [pelvis; 3];
-        for (k, (site, hip, knee)) in [
-            (Site::LeftAnkle, Joint::LeftHip, Joint::LeftKnee),
-            (Site::RightAnkle, Joint::RightHip, Joint::RightKnee),
+        for (k, (site, hip)) in [
+            (Site::LeftAnkle, Joint::LeftHip),
+            (Site::RightAnkle, Joint::RightHip),
         ]
         .into_iter()
         .enumerate()
@@ -196,19 +201,26 @@ impl Solver {
             if self.mounts[site.index()] != Mount::Proximal {
                 return r_pelvis;
             }
-            let (knee_pos, _) = self.segment(site, sensors[site.index()]);
+            let (knee_pos, _) = segments[site.index()];
             let rigid = pelvis + r_pelvis * sk.offset(hip);
             let Some(dir) = (rigid - knee_pos).try_normalize() else {
                 return r_pelvis;
             };
             from[k + 1] = rigid;
-            to[k + 1] = knee_pos + dir * sk.bone_length(knee);
+            to[k + 1] = knee_pos + dir * self.limbs[2 + k].ik.l1;
         }
-        let Some((c, _)) = crate::calibrate::fit::rigid_fit(&from, &to, &[20.0, 1.0, 1.0]) else {
-            return r_pelvis;
-        };
+        // The turn that carries the rigid hips onto their targets: hip-to-hip exactly, the
+        // pair's midpoint direction as near as that allows (closed form; a least-squares fit
+        // of two points about a fixed pivot agrees to first order and costs far more).
+        let (a1, a2) = (from[1] - pelvis, from[2] - pelvis);
+        let (b1, b2) = (to[1] - pelvis, to[2] - pelvis);
+        let c = rotation_from_two_axes(a1 - a2, a1 + a2, b1 - b2, b1 + b2);
         // A pelvis does not turn more than this against its own sensor.
         let limit = 12f64.to_radians();
+        let c = if c.w < 0.0 { -c } else { c };
+        if c.w >= (limit / 2.0).cos() {
+            return c * r_pelvis;
+        }
         let angle = crate::math::angle_of(c);
         let c = if angle > limit {
             DQuat::IDENTITY.slerp(c, limit / angle)
@@ -228,15 +240,17 @@ impl Solver {
         // Root from the hip sensor; the pelvis turned (a little) so the hip joints lie at thigh
         // length from the knees the shin sensors give — the hips move on the pelvis, and a
         // sacrum strap does not follow every turn.
-        let (pelvis, r_hip_sensor) = self.segment(Site::Hip, sensors[Site::Hip.index()]);
-        let r_pelvis = self.pelvis_from_knees(pelvis, r_hip_sensor, sensors);
+        let segments: [(DVec3, DQuat); SITE_COUNT] =
+            std::array::from_fn(|i| self.segment(Site::ALL[i], sensors[i]));
+        let (pelvis, r_hip_sensor) = segments[Site::Hip.index()];
+        let r_pelvis = self.pelvis_from_knees(pelvis, r_hip_sensor, &segments);
         world[Joint::Pelvis.index()] = r_pelvis;
 
         // Spine: halfway between pelvis and chest in twist, aimed at the chest sensor's chest.
-        let (chest_target, r_chest) = self.segment(Site::Chest, sensors[Site::Chest.index()]);
+        let (chest_target, r_chest) = segments[Site::Chest.index()];
         let spine = pelvis + r_pelvis * off(Joint::Spine);
         let r_spine = aim(
-            r_pelvis.slerp(r_chest, 0.5),
+            halfway(r_pelvis, r_chest),
             off(Joint::Chest),
             chest_target - spine,
         );
@@ -245,10 +259,10 @@ impl Solver {
         world[Joint::Chest.index()] = r_chest;
 
         // Neck aimed at the head sensor's head.
-        let (head_target, r_head) = self.segment(Site::Head, sensors[Site::Head.index()]);
+        let (head_target, r_head) = segments[Site::Head.index()];
         let neck = chest + r_chest * off(Joint::Neck);
         let r_neck = aim(
-            r_chest.slerp(r_head, 0.5),
+            halfway(r_chest, r_head),
             off(Joint::Head),
             head_target - neck,
         );
@@ -258,8 +272,7 @@ impl Solver {
         for k in 0..4 {
             let c = &self.limbs[k];
             let plane = self.planes[k];
-            let sensor = sensors[c.site.index()];
-            let (seg_pos, r_seg) = self.segment(c.site, sensor);
+            let (seg_pos, r_seg) = segments[c.site.index()];
             let proximal = self.mounts[c.site.index()] == Mount::Proximal;
             // Where the sensor puts the middle and end joints.
             let (middle_s, end_s) = if proximal {
@@ -267,7 +280,7 @@ impl Solver {
             } else {
                 (None, seg_pos)
             };
-            let rest_rot = |r: DQuat| (r * c.rest_bend).normalize();
+            let rest_rot = |r: DQuat| r * c.rest_bend;
 
             // The limb's root: for arms, the clavicle turns so the shoulder lies at upper-arm
             // length from the sensor's elbow, as near its chest-rigid place as can be.
@@ -282,13 +295,8 @@ impl Solver {
             if c.limb.is_arm() {
                 let mut r_clav = r_chest;
                 if let (PlaneMode::Sensor, Some(mid)) = (plane.mode, middle_s)
-                    && let Some(p) = sphere_meet_nearest(
-                        parent_pos,
-                        off(c.root).length(),
-                        mid,
-                        c.ik.l1,
-                        rigid_root,
-                    )
+                    && let Some(p) =
+                        sphere_meet_nearest(parent_pos, c.root_len, mid, c.ik.l1, rigid_root)
                 {
                     r_clav = aim(r_chest, off(c.root), p - parent_pos);
                 }
@@ -306,8 +314,12 @@ impl Solver {
                         // smoothly so the plane never jumps.
                         let perp = perpendicular(mid - root, axis);
                         let w = (perp.length() / (0.05 * c.ik.l1)).clamp(0.0, 1.0);
-                        perp.normalize_or_zero() * w
-                            + perpendicular(fallback, axis).normalize_or_zero() * (1.0 - w)
+                        if w >= 1.0 {
+                            perp
+                        } else {
+                            perp.normalize_or_zero() * w
+                                + perpendicular(fallback, axis).normalize_or_zero() * (1.0 - w)
+                        }
                     }
                     None => fallback,
                 }
@@ -336,7 +348,7 @@ impl Solver {
                     (plane.swivel_deg * c.limb.swivel_sign()).to_radians(),
                 ) * bend;
             }
-            let sol = c.ik.solve(root, end_s, bend, rest_rot(r_seg));
+            let sol = c.ik.solve_in_plane(root, end_s, axis, bend);
             self.previous_bend[k] = Some(sol.bend);
             flags.clamped[k] = sol.clamped;
 

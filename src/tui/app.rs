@@ -28,7 +28,12 @@ pub enum Screen {
 }
 
 impl Screen {
-    pub const ALL: [Screen; 4] = [Screen::Calibrate, Screen::Record, Screen::Edit, Screen::Export];
+    pub const ALL: [Screen; 4] = [
+        Screen::Calibrate,
+        Screen::Record,
+        Screen::Edit,
+        Screen::Export,
+    ];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -54,7 +59,13 @@ pub enum Interp {
 }
 
 impl Interp {
-    pub const ALL: [Interp; 5] = [Interp::Step, Interp::Linear, Interp::Slerp, Interp::Cubic, Interp::EaseInOut];
+    pub const ALL: [Interp; 5] = [
+        Interp::Step,
+        Interp::Linear,
+        Interp::Slerp,
+        Interp::Cubic,
+        Interp::EaseInOut,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -151,7 +162,11 @@ pub struct HitAreas {
 
 impl App {
     pub fn new(session: Session, keymap: KeyMap, theme: Theme, depth: ColorDepth) -> App {
-        let mut status = session.warnings.first().cloned().unwrap_or_else(|| "? for help · q to quit".into());
+        let mut status = session
+            .warnings
+            .first()
+            .cloned()
+            .unwrap_or_else(|| "? for help · q to quit".into());
         let mut app = App {
             session,
             screen: Screen::Edit,
@@ -184,7 +199,8 @@ impl App {
             status = e;
         }
         if app.loaded.is_none() && app.status.is_empty() {
-            status = "this session has no clips yet: record a take (2) or add clips/NAME.json".into();
+            status =
+                "this session has no clips yet: record a take (2) or add clips/NAME.json".into();
         }
         app.status = status;
         app
@@ -204,10 +220,24 @@ impl App {
 
     /// Opens the session's `k`-th clip.
     pub fn open_clip(&mut self, k: usize) -> Result<(), String> {
-        let Some(path) = self.session.clips.get(k).cloned() else { return Ok(()) };
+        let Some(path) = self.session.clips.get(k).cloned() else {
+            return Ok(());
+        };
         let clip = Clip::read(&path).map_err(|e| e.to_string())?;
-        let positions = clip.frames.iter().map(|f| f.forward(&clip.skeleton).positions).collect();
-        let mut loaded = Loaded { path, clip, positions, sensors: vec![], ghost: vec![], raw: vec![], health: vec![] };
+        let positions = clip
+            .frames
+            .iter()
+            .map(|f| f.forward(&clip.skeleton).positions)
+            .collect();
+        let mut loaded = Loaded {
+            path,
+            clip,
+            positions,
+            sensors: vec![],
+            ghost: vec![],
+            raw: vec![],
+            health: vec![],
+        };
         self.edits = read_edits(&loaded.clip);
         if let Some(cal) = &self.session.calibration {
             loaded.sensors = implied_sensors(&loaded.clip, cal);
@@ -316,11 +346,19 @@ impl App {
                 }
             }
             Action::ShuttleForward => {
-                self.speed = if self.playing && self.speed > 0.0 { (self.speed * 2.0).min(8.0) } else { 1.0 };
+                self.speed = if self.playing && self.speed > 0.0 {
+                    (self.speed * 2.0).min(8.0)
+                } else {
+                    1.0
+                };
                 self.playing = true;
             }
             Action::ShuttleReverse => {
-                self.speed = if self.playing && self.speed < 0.0 { (self.speed * 2.0).max(-8.0) } else { -1.0 };
+                self.speed = if self.playing && self.speed < 0.0 {
+                    (self.speed * 2.0).max(-8.0)
+                } else {
+                    -1.0
+                };
                 self.playing = true;
             }
             Action::Stop => {
@@ -399,7 +437,9 @@ impl App {
                 self.limb = Limb::ALL[(self.limb.index() + 1) % 4];
                 self.status = format!("selected {}", self.limb.name());
             }
-            Action::CyclePlane | Action::SwivelPlus | Action::SwivelMinus => self.edit_plane(action),
+            Action::CyclePlane | Action::SwivelPlus | Action::SwivelMinus => {
+                self.edit_plane(action)
+            }
             Action::Undo => {
                 if let Some(prev) = self.undo.pop() {
                     self.redo.push(std::mem::replace(&mut self.edits, prev));
@@ -442,7 +482,11 @@ impl App {
             Action::NextJoint | Action::PrevJoint => {
                 let i = self.plot_joint.index();
                 let n = Joint::ALL.len();
-                let j = if action == Action::NextJoint { (i + 1) % n } else { (i + n - 1) % n };
+                let j = if action == Action::NextJoint {
+                    (i + 1) % n
+                } else {
+                    (i + n - 1) % n
+                };
                 self.plot_joint = Joint::ALL[j];
             }
             Action::ToggleGhost => self.show_ghost = !self.show_ghost,
@@ -462,7 +506,11 @@ impl App {
                 }
             }
             Action::CycleFormat => {
-                self.format = if self.format == Format::Json { Format::Bvh } else { Format::Json };
+                self.format = if self.format == Format::Json {
+                    Format::Bvh
+                } else {
+                    Format::Json
+                };
             }
             Action::Confirm => match self.screen {
                 Screen::Export => self.export(),
@@ -494,7 +542,12 @@ impl App {
             _ => plane.swivel_deg -= 5.0,
         }
         self.push_undo();
-        self.edits.planes.push(PlaneEdit { limb: self.limb, plane, from, to });
+        self.edits.planes.push(PlaneEdit {
+            limb: self.limb,
+            plane,
+            from,
+            to,
+        });
         self.resolve_planes();
         let raw = self.loaded.as_ref().is_some_and(|l| !l.raw.is_empty());
         self.status = format!(
@@ -502,22 +555,36 @@ impl App {
             self.limb.name(),
             plane.mode.name(),
             plane.swivel_deg,
-            if raw { "" } else { " (no take in the session to re-solve from: saved as an edit only)" }
+            if raw {
+                ""
+            } else {
+                " (no take in the session to re-solve from: saved as an edit only)"
+            }
         );
     }
 
     /// The plane in force for `limb` at frame `k`: the last edit covering it.
     pub fn plane_at(&self, limb: Limb, k: usize) -> LimbPlane {
-        self.edits.planes.iter().rev().find(|e| e.limb == limb && (e.from..=e.to).contains(&k)).map(|e| e.plane).unwrap_or_default()
+        self.edits
+            .planes
+            .iter()
+            .rev()
+            .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
+            .map(|e| e.plane)
+            .unwrap_or_default()
     }
 
     /// Re-solves the frames plane edits touch (all of them: a solve is microseconds a frame),
     /// easing the swivel in and out over a fifth of a second so nothing pops.
     fn resolve_planes(&mut self) {
-        let Some(cal) = self.session.calibration.clone() else { return };
+        let Some(cal) = self.session.calibration.clone() else {
+            return;
+        };
         let edits = self.edits.planes.clone();
         let fps = self.fps();
-        let Some(l) = self.loaded.as_mut() else { return };
+        let Some(l) = self.loaded.as_mut() else {
+            return;
+        };
         if l.raw.is_empty() || l.raw.len() != l.positions.len() {
             return;
         }
@@ -527,11 +594,18 @@ impl App {
         for (k, sensors) in l.raw.iter().enumerate() {
             let mut planes = [LimbPlane::default(); 4];
             for limb in Limb::ALL {
-                if let Some(e) = edits.iter().rev().find(|e| e.limb == limb && (e.from..=e.to).contains(&k)) {
+                if let Some(e) = edits
+                    .iter()
+                    .rev()
+                    .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
+                {
                     let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
                     let w = (edge / ramp).min(1.0);
                     let w = w * w * (3.0 - 2.0 * w);
-                    planes[limb.index()] = LimbPlane { mode: e.plane.mode, swivel_deg: e.plane.swivel_deg * w };
+                    planes[limb.index()] = LimbPlane {
+                        mode: e.plane.mode,
+                        swivel_deg: e.plane.swivel_deg * w,
+                    };
                 }
             }
             solver.planes = planes;
@@ -550,11 +624,20 @@ impl App {
         };
         let mut clip = l.clip.clone();
         clip.frames = clip.frames[a..=b].to_vec();
-        clip.times = (0..clip.frames.len()).map(|k| k as f64 / clip.fps).collect();
+        clip.times = (0..clip.frames.len())
+            .map(|k| k as f64 / clip.fps)
+            .collect();
         clip.name = format!("{}_{a}-{b}", l.clip.name);
-        clip.extra.insert("trimmed_from".into(), json!({ "clip": l.clip.name, "frames": [a, b] }));
+        clip.extra.insert(
+            "trimmed_from".into(),
+            json!({ "clip": l.clip.name, "frames": [a, b] }),
+        );
         clip.extra.remove("edits");
-        let path = self.session.dir.join("clips").join(format!("{}.json", clip.name));
+        let path = self
+            .session
+            .dir
+            .join("clips")
+            .join(format!("{}.json", clip.name));
         match clip.write(&path, true) {
             Ok(()) => {
                 self.status = format!("trimmed frames {a}–{b} into {}", path.display());
@@ -567,7 +650,9 @@ impl App {
 
     fn save(&mut self) {
         let Some(l) = &mut self.loaded else { return };
-        l.clip.extra.insert("edits".into(), edits_json(&self.edits, l.clip.fps));
+        l.clip
+            .extra
+            .insert("edits".into(), edits_json(&self.edits, l.clip.fps));
         match l.clip.write(&l.path, true) {
             Ok(()) => {
                 self.dirty = false;
@@ -590,8 +675,11 @@ impl App {
         let (a, b) = self.play_range();
         let mut clip = l.clip.clone();
         clip.frames = clip.frames[a..=b].to_vec();
-        clip.times = (0..clip.frames.len()).map(|k| k as f64 / clip.fps).collect();
-        clip.extra.insert("edits".into(), edits_json(&self.edits, clip.fps));
+        clip.times = (0..clip.frames.len())
+            .map(|k| k as f64 / clip.fps)
+            .collect();
+        clip.extra
+            .insert("edits".into(), edits_json(&self.edits, clip.fps));
         let result = match self.format {
             Format::Json => {
                 let path = dir.join(format!("{}.json", clip.name));
@@ -599,7 +687,12 @@ impl App {
             }
             Format::Bvh => {
                 let path = dir.join(format!("{}.bvh", clip.name));
-                crate::formats::bvh_write::write_clip(&clip, &path, &crate::formats::bvh_write::BvhOptions::default()).map(|_| path)
+                crate::formats::bvh_write::write_clip(
+                    &clip,
+                    &path,
+                    &crate::formats::bvh_write::BvhOptions::default(),
+                )
+                .map(|_| path)
             }
         };
         self.status = match result {
@@ -610,7 +703,11 @@ impl App {
 
     fn recalibrate(&mut self) {
         let dir = &self.session.dir;
-        let (standing, actor, out) = (dir.join("standing.csv"), dir.join("actor.json"), dir.join("calib.json"));
+        let (standing, actor, out) = (
+            dir.join("standing.csv"),
+            dir.join("actor.json"),
+            dir.join("calib.json"),
+        );
         if !standing.exists() {
             self.status = format!("no standing recording at {}", standing.display());
             return;
@@ -622,7 +719,11 @@ impl App {
         };
         match source.and_then(|s| crate::pipeline::calibrate_file(&standing, &s, &out)) {
             Ok((cal, _)) => {
-                self.status = format!("calibrated: {} (saved {})", cal.quality.grade, out.display());
+                self.status = format!(
+                    "calibrated: {} (saved {})",
+                    cal.quality.grade,
+                    out.display()
+                );
                 self.session.calibration = Some(cal);
             }
             Err(e) => self.status = format!("calibration failed: {e}"),
@@ -653,7 +754,9 @@ fn edits_json(e: &Edits, fps: f64) -> Value {
 }
 
 fn read_edits(clip: &Clip) -> Edits {
-    let Some(e) = clip.extra.get("edits") else { return Edits::default() };
+    let Some(e) = clip.extra.get("edits") else {
+        return Edits::default();
+    };
     let f = |t: &Value| t.as_f64().map(|t| (t * clip.fps).round().max(0.0) as usize);
     let trim = e.get("trim").and_then(Value::as_array);
     Edits {
@@ -662,7 +765,13 @@ fn read_edits(clip: &Clip) -> Edits {
         keys: e
             .get("keys")
             .and_then(Value::as_array)
-            .map(|a| a.iter().filter_map(|k| Some((f(k.get("t")?)?, Interp::parse(k.get("interp")?.as_str()?)?))).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|k| {
+                        Some((f(k.get("t")?)?, Interp::parse(k.get("interp")?.as_str()?)?))
+                    })
+                    .collect()
+            })
             .unwrap_or_default(),
         planes: e
             .get("planes")
@@ -672,7 +781,10 @@ fn read_edits(clip: &Clip) -> Edits {
                     .filter_map(|p| {
                         Some(PlaneEdit {
                             limb: serde_json::from_value(p.get("limb")?.clone()).ok()?,
-                            plane: LimbPlane { mode: serde_json::from_value(p.get("mode")?.clone()).ok()?, swivel_deg: p.get("swivel_deg")?.as_f64()? },
+                            plane: LimbPlane {
+                                mode: serde_json::from_value(p.get("mode")?.clone()).ok()?,
+                                swivel_deg: p.get("swivel_deg")?.as_f64()?,
+                            },
                             from: f(p.get("from")?)?,
                             to: f(p.get("to")?)?,
                         })
@@ -698,10 +810,20 @@ fn implied_sensors(clip: &Clip, cal: &Calibration) -> Vec<[DVec3; SITE_COUNT]> {
 }
 
 fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration) {
-    let Ok(tracks) = clean(rec, &cal.sensor_map, &FilterOptions { smooth: Smoothing::Auto, fps: Some(l.clip.fps) }) else { return };
+    let Ok(tracks) = clean(
+        rec,
+        &cal.sensor_map,
+        &FilterOptions {
+            smooth: Smoothing::Auto,
+            fps: Some(l.clip.fps),
+        },
+    ) else {
+        return;
+    };
     let n = l.positions.len().min(tracks.len());
     for k in 0..n {
-        let world: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| cal.to_world(tracks.pos[s][k], tracks.rot[s][k]));
+        let world: [SensorPose; SITE_COUNT] =
+            std::array::from_fn(|s| cal.to_world(tracks.pos[s][k], tracks.rot[s][k]));
         l.ghost.push(world.map(|w| w.0));
         l.raw.push(world);
     }

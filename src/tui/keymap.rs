@@ -15,7 +15,8 @@ pub struct Key {
 
 impl Key {
     pub fn from_event(ev: &KeyEvent) -> Key {
-        let mut mods = ev.modifiers & (KeyModifiers::CONTROL | KeyModifiers::ALT | KeyModifiers::SHIFT);
+        let mut mods =
+            ev.modifiers & (KeyModifiers::CONTROL | KeyModifiers::ALT | KeyModifiers::SHIFT);
         if let KeyCode::Char(_) = ev.code {
             // 'K' already says Shift.
             mods.remove(KeyModifiers::SHIFT);
@@ -23,7 +24,10 @@ impl Key {
         if ev.code == KeyCode::BackTab {
             mods.remove(KeyModifiers::SHIFT);
         }
-        Key { code: ev.code, mods }
+        Key {
+            code: ev.code,
+            mods,
+        }
     }
 
     /// Parses "space", "ctrl-s", "shift-left", "K", "F5", "?".
@@ -61,7 +65,9 @@ impl Key {
             "pagedown" => KeyCode::PageDown,
             "delete" | "del" => KeyCode::Delete,
             "backspace" => KeyCode::Backspace,
-            f if f.len() >= 2 && f.starts_with('f') && f[1..].parse::<u8>().is_ok() => KeyCode::F(f[1..].parse().ok()?),
+            f if f.len() >= 2 && f.starts_with('f') && f[1..].parse::<u8>().is_ok() => {
+                KeyCode::F(f[1..].parse().ok()?)
+            }
             _ => {
                 let mut chars = rest.chars();
                 let c = chars.next()?;
@@ -188,7 +194,10 @@ const DEFAULTS: &[(&str, Action)] = &[
 
 impl Default for KeyMap {
     fn default() -> Self {
-        let map = DEFAULTS.iter().map(|(k, a)| (Key::parse(k).expect("default keys parse"), *a)).collect();
+        let map = DEFAULTS
+            .iter()
+            .map(|(k, a)| (Key::parse(k).expect("default keys parse"), *a))
+            .collect();
         KeyMap { map }
     }
 }
@@ -224,7 +233,12 @@ impl KeyMap {
 
     /// Keys bound to `action`, for help and hints.
     pub fn keys_for(&self, action: Action) -> Vec<String> {
-        let mut v: Vec<String> = self.map.iter().filter(|(_, a)| **a == action).map(|(k, _)| k.label()).collect();
+        let mut v: Vec<String> = self
+            .map
+            .iter()
+            .filter(|(_, a)| **a == action)
+            .map(|(k, _)| k.label())
+            .collect();
         v.sort_by_key(|s| (s.len(), s.clone()));
         v
     }
@@ -236,8 +250,20 @@ mod tests {
 
     #[test]
     fn parses_key_names() {
-        assert_eq!(Key::parse("ctrl-s"), Some(Key { code: KeyCode::Char('s'), mods: KeyModifiers::CONTROL }));
-        assert_eq!(Key::parse("K"), Some(Key { code: KeyCode::Char('K'), mods: KeyModifiers::NONE }));
+        assert_eq!(
+            Key::parse("ctrl-s"),
+            Some(Key {
+                code: KeyCode::Char('s'),
+                mods: KeyModifiers::CONTROL
+            })
+        );
+        assert_eq!(
+            Key::parse("K"),
+            Some(Key {
+                code: KeyCode::Char('K'),
+                mods: KeyModifiers::NONE
+            })
+        );
         assert_eq!(Key::parse("shift-k"), Key::parse("K"));
         assert_eq!(Key::parse("F5").unwrap().code, KeyCode::F(5));
         assert_eq!(Key::parse("shift-left").unwrap().mods, KeyModifiers::SHIFT);

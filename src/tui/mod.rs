@@ -18,9 +18,13 @@ use app::App;
 use keymap::KeyMap;
 use ratatui::Terminal;
 use ratatui::backend::{Backend, CrosstermBackend};
-use ratatui::crossterm::event::{self, DisableMouseCapture, EnableMouseCapture, Event, KeyEventKind, MouseButton, MouseEventKind};
+use ratatui::crossterm::event::{
+    self, DisableMouseCapture, EnableMouseCapture, Event, KeyEventKind, MouseButton, MouseEventKind,
+};
 use ratatui::crossterm::execute;
-use ratatui::crossterm::terminal::{EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode};
+use ratatui::crossterm::terminal::{
+    EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode,
+};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -34,7 +38,9 @@ fn config_path() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("SEPTET_CONFIG") {
         return Some(PathBuf::from(p));
     }
-    let base = std::env::var_os("XDG_CONFIG_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".config")))?;
+    let base = std::env::var_os("XDG_CONFIG_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".config")))?;
     Some(base.join("septet/config.toml"))
 }
 
@@ -48,7 +54,12 @@ pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String
         match toml::from_str::<toml::Table>(&text) {
             Ok(t) => {
                 if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {
-                    warnings.extend(keymap.apply(k).into_iter().map(|w| format!("{}: {w}", path.display())));
+                    warnings.extend(
+                        keymap
+                            .apply(k)
+                            .into_iter()
+                            .map(|w| format!("{}: {w}", path.display())),
+                    );
                 }
                 if theme_name.is_none() {
                     theme_name = t.get("theme").and_then(|v| v.as_str()).map(String::from);
@@ -66,7 +77,12 @@ pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String
 
 fn restore_terminal() {
     let _ = disable_raw_mode();
-    let _ = execute!(std::io::stdout(), DisableMouseCapture, LeaveAlternateScreen, ratatui::crossterm::cursor::Show);
+    let _ = execute!(
+        std::io::stdout(),
+        DisableMouseCapture,
+        LeaveAlternateScreen,
+        ratatui::crossterm::cursor::Show
+    );
 }
 
 /// Restores the terminal when dropped, whatever way `run` leaves.
@@ -83,7 +99,9 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>) -> Result<()> {
     let session = Session::open(&dir)?;
     let (theme, keymap, warnings) = load_config(theme.as_deref())?;
     if !std::io::stdout().is_terminal() {
-        return Err(Error::failed("the TUI needs a terminal (stdout is not one); the headless jobs are subcommands, see --help"));
+        return Err(Error::failed(
+            "the TUI needs a terminal (stdout is not one); the headless jobs are subcommands, see --help",
+        ));
     }
     let mut app = App::new(session, keymap, theme, ColorDepth::detect());
     if let Some(w) = warnings.first() {
@@ -92,7 +110,8 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>) -> Result<()> {
 
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
     }
     let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
@@ -102,13 +121,19 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>) -> Result<()> {
 
     enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let _guard = TerminalGuard;
-    execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture).map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
-    let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout())).map_err(|e| Error::failed(e.to_string()))?;
+    execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture)
+        .map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
+    let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))
+        .map_err(|e| Error::failed(e.to_string()))?;
     run_loop(&mut terminal, &mut app, &stop)
 }
 
 /// The event loop: draw, wait for input until the next frame is due, update.
-pub fn run_loop<B: Backend>(terminal: &mut Terminal<B>, app: &mut App, stop: &AtomicBool) -> Result<()> {
+pub fn run_loop<B: Backend>(
+    terminal: &mut Terminal<B>,
+    app: &mut App,
+    stop: &AtomicBool,
+) -> Result<()> {
     let mut pixmap = None;
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
@@ -120,8 +145,14 @@ pub fn run_loop<B: Backend>(terminal: &mut Terminal<B>, app: &mut App, stop: &At
             }
             break;
         }
-        terminal.draw(|f| ui::draw(f, app, &mut pixmap)).map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
-        let wait = if app.playing { frame_time.saturating_sub(last.elapsed()) } else { Duration::from_millis(250) };
+        terminal
+            .draw(|f| ui::draw(f, app, &mut pixmap))
+            .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
+        let wait = if app.playing {
+            frame_time.saturating_sub(last.elapsed())
+        } else {
+            Duration::from_millis(250)
+        };
         if event::poll(wait).map_err(|e| Error::failed(e.to_string()))? {
             match event::read().map_err(|e| Error::failed(e.to_string()))? {
                 Event::Key(k) if k.kind == KeyEventKind::Press => {
@@ -146,7 +177,12 @@ pub fn handle_mouse(app: &mut App, kind: MouseEventKind, column: u16, row: u16) 
     match kind {
         MouseEventKind::Down(MouseButton::Left) | MouseEventKind::Drag(MouseButton::Left) => {
             if row == 0 {
-                if let Some(i) = app.hit.tabs.iter().position(|(a, b)| column >= *a && column < *b) {
+                if let Some(i) = app
+                    .hit
+                    .tabs
+                    .iter()
+                    .position(|(a, b)| column >= *a && column < *b)
+                {
                     app.screen = app::Screen::ALL[i];
                 }
             } else if row == app.hit.timeline.y && app.hit.timeline.width > 0 {

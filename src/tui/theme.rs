@@ -9,7 +9,10 @@ use std::path::Path;
 const BUILT_IN: [(&str, &str); 3] = [
     ("dark", include_str!("../../themes/dark.toml")),
     ("light", include_str!("../../themes/light.toml")),
-    ("high-contrast", include_str!("../../themes/high-contrast.toml")),
+    (
+        "high-contrast",
+        include_str!("../../themes/high-contrast.toml"),
+    ),
 ];
 
 #[derive(Clone, Debug, PartialEq)]
@@ -44,9 +47,18 @@ struct ThemeFile {
 }
 
 fn hex(table: &toml::Table, key: &str, section: &str) -> std::result::Result<[u8; 3], String> {
-    let s = table.get(key).and_then(|v| v.as_str()).ok_or(format!("[{section}] needs {key} = \"#rrggbb\""))?;
-    let h = s.strip_prefix('#').filter(|h| h.len() == 6).ok_or(format!("[{section}] {key} = \"{s}\" is not #rrggbb"))?;
-    let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).map_err(|_| format!("[{section}] {key} = \"{s}\" is not #rrggbb"));
+    let s = table
+        .get(key)
+        .and_then(|v| v.as_str())
+        .ok_or(format!("[{section}] needs {key} = \"#rrggbb\""))?;
+    let h = s
+        .strip_prefix('#')
+        .filter(|h| h.len() == 6)
+        .ok_or(format!("[{section}] {key} = \"{s}\" is not #rrggbb"))?;
+    let byte = |i: usize| {
+        u8::from_str_radix(&h[i..i + 2], 16)
+            .map_err(|_| format!("[{section}] {key} = \"{s}\" is not #rrggbb"))
+    };
     Ok([byte(0)?, byte(2)?, byte(4)?])
 }
 
@@ -113,7 +125,10 @@ mod tests {
 
     #[test]
     fn bundled_themes_parse_and_differ() {
-        let themes: Vec<Theme> = BUILT_IN.iter().map(|(n, _)| Theme::load(n).unwrap()).collect();
+        let themes: Vec<Theme> = BUILT_IN
+            .iter()
+            .map(|(n, _)| Theme::load(n).unwrap())
+            .collect();
         assert_eq!(themes.len(), 3);
         assert_ne!(themes[0].ui.background, themes[1].ui.background);
         assert_eq!(themes[2].ui.background, [0, 0, 0]);

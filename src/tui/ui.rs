@@ -29,8 +29,14 @@ fn styles(app: &App) -> Styles {
     Styles {
         base: Style::new().fg(c(u.foreground)).bg(c(u.background)),
         dim: Style::new().fg(c(u.dim)).bg(c(u.background)),
-        accent: Style::new().fg(c(u.accent)).bg(c(u.background)).add_modifier(Modifier::BOLD),
-        tab_on: Style::new().fg(c(u.highlight_fg)).bg(c(u.highlight_bg)).add_modifier(Modifier::BOLD),
+        accent: Style::new()
+            .fg(c(u.accent))
+            .bg(c(u.background))
+            .add_modifier(Modifier::BOLD),
+        tab_on: Style::new()
+            .fg(c(u.highlight_fg))
+            .bg(c(u.highlight_bg))
+            .add_modifier(Modifier::BOLD),
         warn: Style::new().fg(c(u.warning)).bg(c(u.background)),
         ok: Style::new().fg(c(u.ok)).bg(c(u.background)),
     }
@@ -40,7 +46,12 @@ pub fn draw(f: &mut Frame, app: &mut App, pixmap: &mut Option<tiny_skia::Pixmap>
     let st = styles(app);
     let area = f.area();
     f.render_widget(Block::new().style(st.base), area);
-    let [tabs, body, status] = Layout::vertical([Constraint::Length(1), Constraint::Min(3), Constraint::Length(1)]).areas(area);
+    let [tabs, body, status] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Min(3),
+        Constraint::Length(1),
+    ])
+    .areas(area);
     draw_tabs(f, app, tabs, &st);
     match app.screen {
         Screen::Edit => draw_edit(f, app, body, pixmap, &st),
@@ -48,7 +59,11 @@ pub fn draw(f: &mut Frame, app: &mut App, pixmap: &mut Option<tiny_skia::Pixmap>
         Screen::Record => draw_record(f, app, body, pixmap, &st),
         Screen::Export => draw_export(f, app, body, &st),
     }
-    let msg = if app.confirm_quit { Span::styled(app.status.clone(), st.warn) } else { Span::styled(app.status.clone(), st.dim) };
+    let msg = if app.confirm_quit {
+        Span::styled(app.status.clone(), st.warn)
+    } else {
+        Span::styled(app.status.clone(), st.dim)
+    };
     f.render_widget(Paragraph::new(Line::from(msg)).style(st.base), status);
     if app.show_help {
         draw_help(f, app, area, &st);
@@ -63,13 +78,18 @@ fn draw_tabs(f: &mut Frame, app: &mut App, area: Rect, st: &Styles) {
         let w = label.chars().count() as u16;
         app.hit.tabs[i] = (area.x + x, area.x + x + w);
         x += w + 1;
-        spans.push(Span::styled(label, if *s == app.screen { st.tab_on } else { st.base }));
+        spans.push(Span::styled(
+            label,
+            if *s == app.screen { st.tab_on } else { st.base },
+        ));
         spans.push(Span::raw(" "));
     }
     let right = format!("{}{} ", app.session.name, if app.dirty { " ●" } else { "" });
     let used: u16 = x;
     if area.width > used + right.len() as u16 {
-        spans.push(Span::raw(" ".repeat((area.width - used - right.chars().count() as u16) as usize)));
+        spans.push(Span::raw(" ".repeat(
+            (area.width - used - right.chars().count() as u16) as usize,
+        )));
         spans.push(Span::styled(right, st.dim));
     }
     f.render_widget(Paragraph::new(Line::from(spans)).style(st.base), area);
@@ -81,7 +101,10 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
         return;
     }
     let (w, h) = (area.width as u32, area.height as u32 * 2);
-    if pixmap.as_ref().is_none_or(|p| p.width() != w || p.height() != h) {
+    if pixmap
+        .as_ref()
+        .is_none_or(|p| p.width() != w || p.height() != h)
+    {
         *pixmap = tiny_skia::Pixmap::new(w, h);
     }
     let Some(pm) = pixmap.as_mut() else { return };
@@ -92,17 +115,35 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
         Some(l) if !l.positions.is_empty() => {
             let j = app.plot_joint.index();
             let (a, b) = visible_range(app);
-            let path = if app.show_path { l.positions[a..=b].iter().map(|p| p[j]).collect() } else { vec![] };
+            let path = if app.show_path {
+                l.positions[a..=b].iter().map(|p| p[j]).collect()
+            } else {
+                vec![]
+            };
             (
                 &l.positions[k],
                 l.sensors.get(k).map(|s| &s[..]).unwrap_or(&[]),
-                if app.show_ghost { l.ghost.get(k).map(|s| &s[..]).unwrap_or(&[]) } else { &[] },
+                if app.show_ghost {
+                    l.ghost.get(k).map(|s| &s[..]).unwrap_or(&[])
+                } else {
+                    &[]
+                },
                 path,
             )
         }
         _ => (&empty, &[], &[], vec![]),
     };
-    draw_figure(pm, &cam, &Scene { joints, sensors, ghost, path: &path }, &app.theme.figure);
+    draw_figure(
+        pm,
+        &cam,
+        &Scene {
+            joints,
+            sensors,
+            ghost,
+            path: &path,
+        },
+        &app.theme.figure,
+    );
     blit(pm, area, f.buffer_mut(), app.depth);
 }
 
@@ -119,13 +160,30 @@ fn visible_range(app: &App) -> (usize, usize) {
     }
 }
 
-fn draw_edit(f: &mut Frame, app: &mut App, area: Rect, pixmap: &mut Option<tiny_skia::Pixmap>, st: &Styles) {
-    let [main, timeline] = Layout::vertical([Constraint::Min(2), Constraint::Length(2)]).areas(area);
-    let side_w = if main.width >= 100 { 34 } else { 28.min(main.width / 2) };
-    let [preview, side] = Layout::horizontal([Constraint::Min(10), Constraint::Length(side_w)]).areas(main);
+fn draw_edit(
+    f: &mut Frame,
+    app: &mut App,
+    area: Rect,
+    pixmap: &mut Option<tiny_skia::Pixmap>,
+    st: &Styles,
+) {
+    let [main, timeline] =
+        Layout::vertical([Constraint::Min(2), Constraint::Length(2)]).areas(area);
+    let side_w = if main.width >= 100 {
+        34
+    } else {
+        28.min(main.width / 2)
+    };
+    let [preview, side] =
+        Layout::horizontal([Constraint::Min(10), Constraint::Length(side_w)]).areas(main);
     draw_preview(f, app, preview, pixmap);
-    let graph_h = if side.height >= 16 { side.height / 2 } else { 0 };
-    let [info, graph] = Layout::vertical([Constraint::Min(4), Constraint::Length(graph_h)]).areas(side);
+    let graph_h = if side.height >= 16 {
+        side.height / 2
+    } else {
+        0
+    };
+    let [info, graph] =
+        Layout::vertical([Constraint::Min(4), Constraint::Length(graph_h)]).areas(side);
     draw_info(f, app, info, st);
     if graph_h > 0 {
         draw_graph(f, app, graph, st);
@@ -140,25 +198,65 @@ fn draw_info(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
         Some(l) => {
             let k = app.current();
             lines.push(Line::styled(l.clip.name.clone(), st.accent));
-            lines.push(Line::from(format!("frame {k}/{}  {:.2} s", app.frame_count().saturating_sub(1), k as f64 / app.fps())));
-            let state = if app.playing { format!("▶ {:+}×", app.speed) } else { "❚❚ paused".into() };
+            lines.push(Line::from(format!(
+                "frame {k}/{}  {:.2} s",
+                app.frame_count().saturating_sub(1),
+                k as f64 / app.fps()
+            )));
+            let state = if app.playing {
+                format!("▶ {:+}×", app.speed)
+            } else {
+                "❚❚ paused".into()
+            };
             lines.push(Line::from(format!("{state}  {:.0} fps", app.fps())));
             let mark = |m: Option<usize>| m.map_or("–".to_string(), |v| v.to_string());
-            lines.push(Line::from(format!("in {}  out {}", mark(app.edits.mark_in), mark(app.edits.mark_out))));
-            let key_here = app.edits.keys.iter().find(|kk| kk.0 == k).map(|kk| format!(" · key: {}", kk.1.name())).unwrap_or_default();
-            lines.push(Line::from(format!("keys {}{key_here}", app.edits.keys.len())));
-            lines.push(Line::from(format!("view {} ×{:.1}{}", app.camera.view.name(), app.camera.zoom, if app.follow { " follow" } else { "" })));
+            lines.push(Line::from(format!(
+                "in {}  out {}",
+                mark(app.edits.mark_in),
+                mark(app.edits.mark_out)
+            )));
+            let key_here = app
+                .edits
+                .keys
+                .iter()
+                .find(|kk| kk.0 == k)
+                .map(|kk| format!(" · key: {}", kk.1.name()))
+                .unwrap_or_default();
+            lines.push(Line::from(format!(
+                "keys {}{key_here}",
+                app.edits.keys.len()
+            )));
+            lines.push(Line::from(format!(
+                "view {} ×{:.1}{}",
+                app.camera.view.name(),
+                app.camera.zoom,
+                if app.follow { " follow" } else { "" }
+            )));
             lines.push(Line::styled("planes (b select, m mode, {} swivel)", st.dim));
             for limb in Limb::ALL {
                 let p = app.plane_at(limb, k);
                 let sel = if limb == app.limb { "▸" } else { " " };
                 let s = if limb == app.limb { st.accent } else { st.base };
-                lines.push(Line::styled(format!("{sel}{:<9} {:<10} {:+.0}°", limb.name(), p.mode.name(), p.swivel_deg), s));
+                lines.push(Line::styled(
+                    format!(
+                        "{sel}{:<9} {:<10} {:+.0}°",
+                        limb.name(),
+                        p.mode.name(),
+                        p.swivel_deg
+                    ),
+                    s,
+                ));
             }
-            lines.push(Line::styled(format!("plot: {} (p)", app.plot_joint.name()), st.dim));
+            lines.push(Line::styled(
+                format!("plot: {} (p)", app.plot_joint.name()),
+                st.dim,
+            ));
         }
     }
-    let block = Block::new().borders(Borders::LEFT).border_style(st.dim).style(st.base);
+    let block = Block::new()
+        .borders(Borders::LEFT)
+        .border_style(st.dim)
+        .style(st.base);
     f.render_widget(Paragraph::new(lines).block(block).style(st.base), area);
 }
 
@@ -171,9 +269,24 @@ fn draw_graph(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
     let j = app.plot_joint.index();
     let (a, b) = visible_range(app);
     let fps = app.fps();
-    let series: Vec<Vec<(f64, f64)>> = (0..3).map(|axis| (a..=b).map(|k| (k as f64 / fps, l.positions[k][j].to_array()[axis])).collect()).collect();
-    let (lo, hi) = series.iter().flatten().fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
-    let (lo, hi) = if hi - lo < 0.05 { (lo - 0.05, hi + 0.05) } else { (lo, hi) };
+    let series: Vec<Vec<(f64, f64)>> = (0..3)
+        .map(|axis| {
+            (a..=b)
+                .map(|k| (k as f64 / fps, l.positions[k][j].to_array()[axis]))
+                .collect()
+        })
+        .collect();
+    let (lo, hi) = series
+        .iter()
+        .flatten()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            (lo.min(p.1), hi.max(p.1))
+        });
+    let (lo, hi) = if hi - lo < 0.05 {
+        (lo - 0.05, hi + 0.05)
+    } else {
+        (lo, hi)
+    };
     let c = |rgb| app.depth.colour(rgb);
     let fig = &app.theme.figure;
     let colours = [c(fig.right), c(fig.sensor), c(fig.left)];
@@ -181,13 +294,40 @@ fn draw_graph(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
     let datasets: Vec<Dataset> = series
         .iter()
         .enumerate()
-        .map(|(i, s)| Dataset::default().name(names[i]).marker(Marker::Braille).graph_type(GraphType::Line).style(Style::new().fg(colours[i])).data(s))
+        .map(|(i, s)| {
+            Dataset::default()
+                .name(names[i])
+                .marker(Marker::Braille)
+                .graph_type(GraphType::Line)
+                .style(Style::new().fg(colours[i]))
+                .data(s)
+        })
         .collect();
     let now = app.current() as f64 / fps;
     let chart = Chart::new(datasets)
-        .block(Block::new().borders(Borders::LEFT | Borders::TOP).title(format!(" {} m ", app.plot_joint.name())).border_style(st.dim).style(st.base))
-        .x_axis(Axis::default().bounds([a as f64 / fps, (b as f64 / fps).max(a as f64 / fps + 1e-3)]).labels([format!("{:.1}", a as f64 / fps), format!("{now:.1}"), format!("{:.1}s", b as f64 / fps)]).style(st.dim))
-        .y_axis(Axis::default().bounds([lo, hi]).labels([format!("{lo:.2}"), format!("{hi:.2}")]).style(st.dim))
+        .block(
+            Block::new()
+                .borders(Borders::LEFT | Borders::TOP)
+                .title(format!(" {} m ", app.plot_joint.name()))
+                .border_style(st.dim)
+                .style(st.base),
+        )
+        .x_axis(
+            Axis::default()
+                .bounds([a as f64 / fps, (b as f64 / fps).max(a as f64 / fps + 1e-3)])
+                .labels([
+                    format!("{:.1}", a as f64 / fps),
+                    format!("{now:.1}"),
+                    format!("{:.1}s", b as f64 / fps),
+                ])
+                .style(st.dim),
+        )
+        .y_axis(
+            Axis::default()
+                .bounds([lo, hi])
+                .labels([format!("{lo:.2}"), format!("{hi:.2}")])
+                .style(st.dim),
+        )
         .style(st.base);
     f.render_widget(chart, area);
 }
@@ -217,17 +357,40 @@ fn draw_timeline(f: &mut Frame, app: &mut App, area: Rect, st: &Styles) {
             cells[col(*k)] = ('◆', c(u.keys));
         }
         cells[col(app.current())] = ('┃', c(u.playhead));
-        let spans: Vec<Span> = cells.into_iter().map(|(ch, fg)| Span::styled(ch.to_string(), Style::new().fg(fg).bg(c(u.background)))).collect();
+        let spans: Vec<Span> = cells
+            .into_iter()
+            .map(|(ch, fg)| Span::styled(ch.to_string(), Style::new().fg(fg).bg(c(u.background))))
+            .collect();
         f.render_widget(Paragraph::new(Line::from(spans)), bar);
     }
-    let hint = hint_line(app, &[Action::PlayPause, Action::ShuttleReverse, Action::Stop, Action::ShuttleForward, Action::MarkIn, Action::MarkOut, Action::Trim, Action::AddKey, Action::NextView, Action::Help, Action::Quit]);
+    let hint = hint_line(
+        app,
+        &[
+            Action::PlayPause,
+            Action::ShuttleReverse,
+            Action::Stop,
+            Action::ShuttleForward,
+            Action::MarkIn,
+            Action::MarkOut,
+            Action::Trim,
+            Action::AddKey,
+            Action::NextView,
+            Action::Help,
+            Action::Quit,
+        ],
+    );
     f.render_widget(Paragraph::new(hint).style(st.dim), hints);
 }
 
 fn hint_line(app: &App, actions: &[Action]) -> Line<'static> {
     let words: Vec<String> = actions
         .iter()
-        .filter_map(|a| app.keymap.keys_for(*a).first().map(|k| format!("{k} {}", short(*a))))
+        .filter_map(|a| {
+            app.keymap
+                .keys_for(*a)
+                .first()
+                .map(|k| format!("{k} {}", short(*a)))
+        })
         .collect();
     Line::from(words.join("  "))
 }
@@ -252,14 +415,31 @@ fn short(a: Action) -> &'static str {
 }
 
 fn draw_calibrate(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
-    let mut lines = vec![Line::styled("Calibration (standing posture)", st.accent), Line::from("")];
+    let mut lines = vec![
+        Line::styled("Calibration (standing posture)", st.accent),
+        Line::from(""),
+    ];
     match &app.session.calibration {
         None => lines.push(Line::styled("this session has no calibration yet", st.warn)),
         Some(c) => {
             lines.push(Line::from(format!("actor: {}", c.actor_source)));
-            lines.push(Line::from(format!("device frame: heading {:.1}°, tilt {:.1}°", c.device_heading_deg(), c.device_tilt_deg())));
-            let grade_style = if c.quality.grade == "good" { st.ok } else { st.warn };
-            lines.push(Line::styled(format!("quality: {} — sensors {:.1} cm RMS from their nominal straps", c.quality.grade, c.quality.fit_rms_cm), grade_style));
+            lines.push(Line::from(format!(
+                "device frame: heading {:.1}°, tilt {:.1}°",
+                c.device_heading_deg(),
+                c.device_tilt_deg()
+            )));
+            let grade_style = if c.quality.grade == "good" {
+                st.ok
+            } else {
+                st.warn
+            };
+            lines.push(Line::styled(
+                format!(
+                    "quality: {} — sensors {:.1} cm RMS from their nominal straps",
+                    c.quality.grade, c.quality.fit_rms_cm
+                ),
+                grade_style,
+            ));
             for w in &c.quality.warnings {
                 lines.push(Line::styled(format!("  ⚠ {w}"), st.warn));
             }
@@ -274,33 +454,75 @@ fn draw_calibrate(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
         }
     }
     lines.push(Line::from(""));
-    lines.push(Line::styled("How: the actor stands upright, feet under the hips, arms hanging straight down, palms", st.dim));
-    lines.push(Line::styled("against the thighs, looking ahead, for 3 s. Record it as standing.csv in the session.", st.dim));
+    lines.push(Line::styled(
+        "How: the actor stands upright, feet under the hips, arms hanging straight down, palms",
+        st.dim,
+    ));
+    lines.push(Line::styled(
+        "against the thighs, looking ahead, for 3 s. Record it as standing.csv in the session.",
+        st.dim,
+    ));
     let have = app.session.dir.join("standing.csv").exists();
     lines.push(Line::styled(
-        if have { "enter: calibrate again from standing.csv (with actor.json, or a 1.75 m actor)" } else { "no standing.csv in this session yet" },
+        if have {
+            "enter: calibrate again from standing.csv (with actor.json, or a 1.75 m actor)"
+        } else {
+            "no standing.csv in this session yet"
+        },
         if have { st.base } else { st.warn },
     ));
-    f.render_widget(Paragraph::new(lines).wrap(Wrap { trim: false }).style(st.base).block(Block::new().style(st.base)), area);
+    f.render_widget(
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: false })
+            .style(st.base)
+            .block(Block::new().style(st.base)),
+        area,
+    );
 }
 
-fn draw_record(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_skia::Pixmap>, st: &Styles) {
-    let [left, right] = Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(area);
+fn draw_record(
+    f: &mut Frame,
+    app: &App,
+    area: Rect,
+    pixmap: &mut Option<tiny_skia::Pixmap>,
+    st: &Styles,
+) {
+    let [left, right] =
+        Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(area);
     draw_preview(f, app, left, pixmap);
     let mut lines = vec![Line::styled("Sensors (this clip's take)", st.accent)];
     match &app.loaded {
-        Some(l) if !l.health.is_empty() => lines.extend(l.health.iter().map(|h| Line::from(h.clone()))),
+        Some(l) if !l.health.is_empty() => {
+            lines.extend(l.health.iter().map(|h| Line::from(h.clone())))
+        }
         _ => lines.push(Line::styled("no raw take for this clip", st.dim)),
     }
     lines.push(Line::from(""));
     lines.push(Line::styled("Takes", st.accent));
     for t in &app.session.takes {
-        lines.push(Line::from(format!("  {}", t.file_name().unwrap_or_default().to_string_lossy())));
+        lines.push(Line::from(format!(
+            "  {}",
+            t.file_name().unwrap_or_default().to_string_lossy()
+        )));
     }
     lines.push(Line::from(""));
-    lines.push(Line::styled("no tracker connected: recording from a device runs with", st.warn));
-    lines.push(Line::styled("  septet record --device DEV --out SESSION/takes/NAME", st.dim));
-    f.render_widget(Paragraph::new(lines).wrap(Wrap { trim: false }).block(Block::new().borders(Borders::LEFT).border_style(st.dim).style(st.base)), right);
+    lines.push(Line::styled(
+        "no tracker connected: recording from a device runs with",
+        st.warn,
+    ));
+    lines.push(Line::styled(
+        "  septet record --device DEV --out SESSION/takes/NAME",
+        st.dim,
+    ));
+    f.render_widget(
+        Paragraph::new(lines).wrap(Wrap { trim: false }).block(
+            Block::new()
+                .borders(Borders::LEFT)
+                .border_style(st.dim)
+                .style(st.base),
+        ),
+        right,
+    );
 }
 
 fn draw_export(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
@@ -308,8 +530,15 @@ fn draw_export(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
         Format::Json => "septet-clip JSON (with edits and positions)",
         Format::Bvh => "BVH (centimetres, ZXY, canonical bone names)",
     };
-    let name = app.loaded.as_ref().map_or("–".into(), |l| l.clip.name.clone());
-    let ext = if app.format == Format::Json { "json" } else { "bvh" };
+    let name = app
+        .loaded
+        .as_ref()
+        .map_or("–".into(), |l| l.clip.name.clone());
+    let ext = if app.format == Format::Json {
+        "json"
+    } else {
+        "bvh"
+    };
     let range = match (app.edits.mark_in, app.edits.mark_out) {
         (Some(a), Some(b)) if a < b => format!("frames {a}–{b} (in to out)"),
         _ => format!("all {} frames", app.frame_count()),
@@ -320,7 +549,13 @@ fn draw_export(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
         Line::from(format!("clip:    {name}")),
         Line::from(format!("format:  {fmt}   (e to change)")),
         Line::from(format!("range:   {range}")),
-        Line::from(format!("to:      {}", app.session.exports_dir().join(format!("{name}.{ext}")).display())),
+        Line::from(format!(
+            "to:      {}",
+            app.session
+                .exports_dir()
+                .join(format!("{name}.{ext}"))
+                .display()
+        )),
         Line::from(""),
         Line::styled("enter: export", st.base),
     ];
@@ -338,15 +573,26 @@ fn draw_help(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
         if keys.is_empty() {
             continue;
         }
-        lines.push(Line::from(vec![Span::styled(format!("{:<16}", keys.join(" ")), st.accent), Span::styled(a.help().to_string(), st.base)]));
+        lines.push(Line::from(vec![
+            Span::styled(format!("{:<16}", keys.join(" ")), st.accent),
+            Span::styled(a.help().to_string(), st.base),
+        ]));
     }
-    lines.push(Line::styled("mouse: click a tab; click or drag on the timeline to scrub", st.dim));
+    lines.push(Line::styled(
+        "mouse: click a tab; click or drag on the timeline to scrub",
+        st.dim,
+    ));
     let two_cols = lines.len() as u16 > h.saturating_sub(2) && w >= 70;
-    let block = Block::new().borders(Borders::ALL).title(" keys (? or esc closes) ").border_style(st.accent).style(st.base);
+    let block = Block::new()
+        .borders(Borders::ALL)
+        .title(" keys (? or esc closes) ")
+        .border_style(st.accent)
+        .style(st.base);
     if two_cols {
         let inner = block.inner(r);
         f.render_widget(block, r);
-        let [a, b] = Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(inner);
+        let [a, b] = Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)])
+            .areas(inner);
         let half = lines.len().div_ceil(2);
         let right = lines.split_off(half);
         f.render_widget(Paragraph::new(lines).style(st.base), a);

@@ -1,0 +1,193 @@
+//! The real binary in a real terminal: tmux runs septet, keys are sent, the pane is read back
+//! as a user would see it. CI installs tmux (.ci/run); without it these tests fail rather
+//! than pass unseen.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+struct Tmux {
+    socket: String,
+    name: String,
+    _dir: tempfile::TempDir,
+    session: PathBuf,
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+impl Tmux {
+    /// septet on a copy of the demo session in a `w × h` tmux pane.
+    fn start(tag: &str, w: u16, h: u16) -> Tmux {
+        let dir = tempfile::tempdir().unwrap();
+        let session = dir.path().join("demo");
+        copy_dir(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo"),
+            &session,
+        );
+        let t = Tmux {
+            socket: format!("septet-test-{}-{tag}", std::process::id()),
+            name: "t".into(),
+            _dir: dir,
+            session,
+        };
+        let cmd = format!(
+            "{} {}; echo EXIT=$?; sleep 60",
+            env!("CARGO_BIN_EXE_septet"),
+            t.session.display()
+        );
+        let ok = Command::new("tmux")
+            .args([
+                "-L",
+                &t.socket,
+                "-f",
+                "/dev/null",
+                "new-session",
+                "-d",
+                "-s",
+                &t.name,
+                "-x",
+                &w.to_string(),
+                "-y",
+                &h.to_string(),
+                &cmd,
+            ])
+            .status()
+            .expect("tmux is installed (CI installs it; locally: apt-get install tmux)");
+        assert!(ok.success());
+        t
+    }
+
+    fn tmux(&self, args: &[&str]) -> String {
+        let mut all = vec!["-L", &self.socket];
+        all.extend_from_slice(args);
+        let out = Command::new("tmux").args(&all).output().unwrap();
+        String::from_utf8_lossy(&out.stdout).to_string()
+    }
+
+    fn screen(&self) -> String {
+        self.tmux(&["capture-pane", "-t", &self.name, "-p"])
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        for k in keys {
+            self.tmux(&["send-keys", "-t", &self.name, k]);
+            std::thread::sleep(Duration::from_millis(60));
+        }
+    }
+
+    /// Waits until the pane shows `text` (generous: CI machines are slow).
+    fn wait_for(&self, text: &str) -> String {
+        let start = Instant::now();
+        loop {
+            let s = self.screen();
+            if s.contains(text) {
+                return s;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "waited 20 s for {text:?}; the pane shows:\n{s}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn frame(&self) -> usize {
+        let s = self.wait_for("frame ");
+        let after = s.split("frame ").nth(1).unwrap();
+        after.split('/').next().unwrap().trim().parse().unwrap()
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = Command::new("tmux")
+            .args(["-L", &self.socket, "kill-server"])
+            .status();
+    }
+}
+
+#[test]
+fn demo_plays_trims_exports_and_quits_cleanly() {
+    let t = Tmux::start("main", 100, 30);
+    t.wait_for("3 Edit");
+    let a = t.frame();
+    std::thread::sleep(Duration::from_millis(700));
+    let b = t.frame();
+    assert_ne!(a, b, "playing advances the frame counter");
+
+    t.keys(&["Space", "g", "i"]);
+    for _ in 0..20 {
+        t.keys(&["Right"]);
+    }
+    t.keys(&["o", "T"]);
+    t.wait_for("trimmed frames 0–20");
+    assert!(t.session.join("clips/walk_0-20.json").exists());
+
+    t.keys(&["4"]);
+    t.wait_for("enter: export");
+    t.keys(&["Enter"]);
+    t.wait_for("exported frames 0–20");
+    assert!(t.session.join("exports/walk.json").exists());
+
+    t.keys(&["q"]);
+    t.wait_for("unsaved edits");
+    t.keys(&["q"]);
+    t.wait_for("EXIT=0");
+    let modes = t.tmux(&[
+        "display-message",
+        "-p",
+        "-t",
+        &t.name,
+        "#{alternate_on} #{mouse_any_flag} #{cursor_flag}",
+    ]);
+    assert_eq!(
+        modes.trim(),
+        "0 0 1",
+        "alternate screen off, mouse off, cursor shown"
+    );
+}
+
+#[test]
+fn works_at_80_by_24_and_shows_help() {
+    let t = Tmux::start("small", 80, 24);
+    let s = t.wait_for("frame ");
+    assert!(s.lines().next().unwrap().contains("4 Export"), "{s}");
+    assert!(s.contains("? help"), "{s}");
+    t.keys(&["?"]);
+    t.wait_for("play / pause");
+    t.keys(&["Escape", "v"]);
+    t.wait_for("side view");
+    t.keys(&["q"]);
+    t.wait_for("EXIT=0");
+}
+
+#[test]
+fn sigterm_restores_the_terminal() {
+    let t = Tmux::start("term", 90, 26);
+    t.wait_for("frame ");
+    let pattern = t.session.display().to_string();
+    let killed = Command::new("pkill")
+        .args(["-TERM", "-f", &format!("septet {pattern}$")])
+        .status()
+        .unwrap();
+    assert!(killed.success(), "septet was running");
+    t.wait_for("EXIT=0");
+    let modes = t.tmux(&[
+        "display-message",
+        "-p",
+        "-t",
+        &t.name,
+        "#{alternate_on} #{mouse_any_flag}",
+    ]);
+    assert_eq!(modes.trim(), "0 0");
+}
