@@ -42,7 +42,7 @@ impl Default for FilterOptions {
 /// Cutoffs of the adaptive smoother and the speed at which it is fully on the fast one.
 /// Chosen with `septet bench accuracy` (README).
 pub const SLOW_HZ: f64 = 2.0;
-pub const FAST_HZ: f64 = 10.0;
+pub const FAST_HZ: f64 = 15.0;
 const FAST_SPEED: f64 = 1.0;
 /// Below these, a sensor's samples are treated as clean and left alone.
 const NOISE_FLOOR_MM: f64 = 0.15;
