@@ -166,12 +166,16 @@ fn undo_redo_and_the_quit_prompt() {
     app.seek(50.0);
     app.update(Action::AddKey);
     app.update(Action::CycleInterp);
-    assert_eq!(app.edits.keys.len(), 1);
+    assert_eq!(app.edits().unwrap().keys.len(), 1);
+    assert_eq!(
+        app.edits().unwrap().keys[0].interp,
+        septet::clip::interp::Interp::EaseInOut
+    );
     app.update(Action::Undo);
     app.update(Action::Undo);
-    assert!(app.edits.keys.is_empty());
+    assert!(app.edits().unwrap().keys.is_empty());
     app.update(Action::Redo);
-    assert_eq!(app.edits.keys.len(), 1);
+    assert_eq!(app.edits().unwrap().keys.len(), 1);
     app.update(Action::Quit);
     assert!(app.confirm_quit && !app.quit, "unsaved work asks first");
     app.update(Action::Cancel);
@@ -185,7 +189,12 @@ fn undo_redo_and_the_quit_prompt() {
 fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
-    let before = app.loaded.as_ref().unwrap().positions.clone();
+    let all = |app: &App| {
+        (0..app.frame_count())
+            .map(|k| app.positions_at(k).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let before = all(&app);
     app.seek(100.0);
     app.update(Action::MarkIn);
     app.seek(250.0);
@@ -193,7 +202,7 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     for _ in 0..8 {
         app.update(Action::SwivelPlus);
     }
-    let after = &app.loaded.as_ref().unwrap().positions;
+    let after = &all(&app);
     let e = septet::skeleton::Joint::LeftElbow.index();
     let w = septet::skeleton::Joint::LeftWrist.index();
     assert!(
@@ -211,7 +220,7 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     for _ in 0..8 {
         app.update(Action::Undo);
     }
-    let undone = &app.loaded.as_ref().unwrap().positions;
+    let undone = &all(&app);
     assert!(
         (before[175][e] - undone[175][e]).length() < 1e-9,
         "undo restores the solve"

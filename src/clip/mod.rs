@@ -1,5 +1,10 @@
 //! The septet-clip JSON v1 file (DESIGN.md): skeleton, frames of root + local rotations and,
-//! when asked, world positions that agree with forward kinematics.
+//! when asked, world positions that agree with forward kinematics; and the edits on top.
+
+pub mod edit;
+pub mod import;
+pub mod interp;
+pub mod reduce;
 
 use crate::error::{Error, Result};
 use crate::math::{quat_from_wxyz, quat_to_wxyz, vec_from};
@@ -46,6 +51,37 @@ impl Clip {
             frames,
             extra: Map::new(),
         }
+    }
+
+    /// The clip at another frame rate: root positions linear, rotations slerped between the
+    /// frames around each new time.
+    pub fn resample(&self, fps: f64) -> Clip {
+        let n = self.frames.len();
+        if n < 2 || fps <= 0.0 {
+            return self.clone();
+        }
+        let duration = (n - 1) as f64 / self.fps;
+        let m = (duration * fps + 1e-9).floor() as usize + 1;
+        let frames = (0..m)
+            .map(|k| {
+                let x = (k as f64 / fps * self.fps).min((n - 1) as f64);
+                let i = (x.floor() as usize).min(n - 2);
+                let u = x - i as f64;
+                let (a, b) = (&self.frames[i], &self.frames[i + 1]);
+                let mut p = *a;
+                p.root = a.root.lerp(b.root, u);
+                for j in 0..JOINT_COUNT {
+                    p.rotations[j] = a.rotations[j].slerp(
+                        crate::math::same_hemisphere(b.rotations[j], a.rotations[j]),
+                        u,
+                    );
+                }
+                p
+            })
+            .collect();
+        let mut c = Clip::new(&self.name, fps, self.skeleton.clone(), frames);
+        c.extra = self.extra.clone();
+        c
     }
 
     pub fn duration(&self) -> f64 {

@@ -423,3 +423,40 @@ pub fn positions(skeleton: &Skeleton, poses: &[Pose]) -> Vec<PerJoint<DVec3>> {
         .map(|p| p.forward(skeleton).positions)
         .collect()
 }
+
+/// Re-solves raw world sensor poses with plane edits over frame ranges, easing each edit's
+/// swivel in and out over a fifth of a second so nothing pops.
+pub fn resolve_with_planes(
+    calib: &Calibration,
+    skeleton: &Skeleton,
+    raw: &[[SensorPose; SITE_COUNT]],
+    edits: &[crate::clip::edit::PlaneEdit],
+    fps: f64,
+) -> Vec<Pose> {
+    let ramp = (0.2 * fps).max(1.0);
+    let mut solver = Solver::new(calib, [LimbPlane::default(); 4]);
+    solver.skeleton = skeleton.clone();
+    raw.iter()
+        .enumerate()
+        .map(|(k, sensors)| {
+            let mut planes = [LimbPlane::default(); 4];
+            for limb in Limb::ALL {
+                if let Some(e) = edits
+                    .iter()
+                    .rev()
+                    .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
+                {
+                    let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
+                    let w = (edge / ramp).min(1.0);
+                    let w = w * w * (3.0 - 2.0 * w);
+                    planes[limb.index()] = LimbPlane {
+                        mode: e.plane.mode,
+                        swivel_deg: e.plane.swivel_deg * w,
+                    };
+                }
+            }
+            solver.planes = planes;
+            solver.solve(sensors).0
+        })
+        .collect()
+}

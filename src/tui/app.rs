@@ -6,17 +6,19 @@ use super::keymap::KeyMap;
 use super::theme::Theme;
 use crate::calibrate::Calibration;
 use crate::clip::Clip;
+use crate::clip::edit::{Edited, Edits, Group, Key, PlaneEdit};
+use crate::clip::interp::Interp;
 use crate::filter::{FilterOptions, Smoothing, clean};
 use crate::formats::mocap_csv::Recording;
 use crate::render::camera::Camera;
 use crate::render::cells::ColorDepth;
 use crate::sensors::{SITE_COUNT, Site};
 use crate::session::Session;
-use crate::skeleton::{Joint, PerJoint, Skeleton};
+use crate::skeleton::{Joint, PerJoint};
+use crate::solve::SensorPose;
 use crate::solve::plane::{Limb, LimbPlane, PlaneMode};
-use crate::solve::{SensorPose, Solver};
 use glam::DVec3;
-use serde_json::{Value, json};
+use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,68 +51,18 @@ impl Screen {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Interp {
-    Step,
-    Linear,
-    Slerp,
-    Cubic,
-    EaseInOut,
-}
-
-impl Interp {
-    pub const ALL: [Interp; 5] = [
-        Interp::Step,
-        Interp::Linear,
-        Interp::Slerp,
-        Interp::Cubic,
-        Interp::EaseInOut,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Interp::Step => "step",
-            Interp::Linear => "linear",
-            Interp::Slerp => "slerp",
-            Interp::Cubic => "cubic",
-            Interp::EaseInOut => "ease",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Interp> {
-        Interp::ALL.into_iter().find(|i| i.name() == s)
-    }
-
-    fn next(self) -> Interp {
-        Interp::ALL[(Interp::ALL.iter().position(|i| *i == self).unwrap() + 1) % Interp::ALL.len()]
-    }
-}
-
-/// A limb-plane edit over a frame range.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PlaneEdit {
-    pub limb: Limb,
-    pub plane: LimbPlane,
-    pub from: usize,
-    pub to: usize,
-}
-
-/// Everything the user edits; a snapshot of it is one undo step.
-#[derive(Clone, Debug, PartialEq, Default)]
-pub struct Edits {
+/// In and out marks: a selection on the timeline (saved as the clip's trim edit).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Marks {
     pub mark_in: Option<usize>,
     pub mark_out: Option<usize>,
-    pub keys: Vec<(usize, Interp)>,
-    pub planes: Vec<PlaneEdit>,
 }
 
 /// A clip open in the editor, with what the preview needs per frame.
 pub struct Loaded {
     pub path: PathBuf,
-    pub clip: Clip,
-    pub positions: Vec<PerJoint<DVec3>>,
-    /// Where the solved figure puts the sensors (world).
-    pub sensors: Vec<[DVec3; SITE_COUNT]>,
+    /// The solved clip with the edits on top; poses are evaluated per frame when drawn.
+    pub edited: Edited,
     /// The raw sensors from the take (world), when the session has the take.
     pub ghost: Vec<[DVec3; SITE_COUNT]>,
     /// Raw sensor poses (world) to re-solve plane edits from.
@@ -138,9 +90,7 @@ pub struct App {
     pub show_path: bool,
     pub plot_joint: Joint,
     pub limb: Limb,
-    pub edits: Edits,
-    undo: Vec<Edits>,
-    redo: Vec<Edits>,
+    pub marks: Marks,
     pub dirty: bool,
     pub show_help: bool,
     pub confirm_quit: bool,
@@ -181,9 +131,7 @@ impl App {
             show_path: true,
             plot_joint: Joint::LeftWrist,
             limb: Limb::LeftArm,
-            edits: Edits::default(),
-            undo: vec![],
-            redo: vec![],
+            marks: Marks::default(),
             dirty: false,
             show_help: false,
             confirm_quit: false,
@@ -207,7 +155,7 @@ impl App {
     }
 
     pub fn frame_count(&self) -> usize {
-        self.loaded.as_ref().map_or(0, |l| l.positions.len())
+        self.loaded.as_ref().map_or(0, |l| l.edited.len())
     }
 
     pub fn current(&self) -> usize {
@@ -215,7 +163,7 @@ impl App {
     }
 
     pub fn fps(&self) -> f64 {
-        self.loaded.as_ref().map_or(30.0, |l| l.clip.fps)
+        self.loaded.as_ref().map_or(30.0, |l| l.edited.base.fps)
     }
 
     /// Opens the session's `k`-th clip.
@@ -224,38 +172,79 @@ impl App {
             return Ok(());
         };
         let clip = Clip::read(&path).map_err(|e| e.to_string())?;
-        let positions = clip
-            .frames
-            .iter()
-            .map(|f| f.forward(&clip.skeleton).positions)
-            .collect();
+        let edits = match clip.extra.get("edits") {
+            Some(v) => Edits::from_json(v, clip.fps, clip.frames.len())
+                .map_err(|e| format!("{}: {e}", path.display()))?,
+            None => Edits::default(),
+        };
+        let name = clip.name.clone();
+        let fps = clip.fps;
         let mut loaded = Loaded {
             path,
-            clip,
-            positions,
-            sensors: vec![],
+            edited: Edited::new(clip, edits),
             ghost: vec![],
             raw: vec![],
             health: vec![],
         };
-        self.edits = read_edits(&loaded.clip);
-        if let Some(cal) = &self.session.calibration {
-            loaded.sensors = implied_sensors(&loaded.clip, cal);
-            if let Some(take) = self.session.take_for(&loaded.clip.name) {
-                match Recording::read(&take) {
-                    Ok(rec) => attach_take(&mut loaded, &rec, cal),
-                    Err(e) => self.status = e.to_string(),
-                }
+        if let Some(cal) = &self.session.calibration
+            && let Some(take) = self.session.take_for(&name)
+        {
+            match Recording::read(&take) {
+                Ok(rec) => attach_take(&mut loaded, &rec, cal, fps),
+                Err(e) => self.status = e.to_string(),
             }
         }
+        self.marks = Marks {
+            mark_in: loaded.edited.edits.trim.map(|t| t.0),
+            mark_out: loaded.edited.edits.trim.map(|t| t.1),
+        };
         self.loaded = Some(loaded);
         self.clip_index = k;
         self.frame = 0.0;
-        self.undo.clear();
-        self.redo.clear();
         self.dirty = false;
         self.resolve_planes();
         Ok(())
+    }
+
+    /// World joint positions of frame `k` as edited.
+    pub fn positions_at(&self, k: usize) -> Option<PerJoint<DVec3>> {
+        let l = self.loaded.as_ref()?;
+        (k < l.edited.len()).then(|| l.edited.pose(k).forward(&l.edited.base.skeleton).positions)
+    }
+
+    /// Where the edited figure puts the sensors at frame `k`.
+    pub fn sensors_at(&self, k: usize) -> Vec<DVec3> {
+        let (Some(l), Some(cal)) = (&self.loaded, &self.session.calibration) else {
+            return vec![];
+        };
+        if k >= l.edited.len() {
+            return vec![];
+        }
+        let w = l.edited.pose(k).forward(&l.edited.base.skeleton);
+        Site::ALL
+            .iter()
+            .map(|s| {
+                let seg = s.segment(cal.sensor_map.mount(*s));
+                w.positions[seg.index()] + w.rotations[seg.index()] * cal.mounts[s.index()].offset
+            })
+            .collect()
+    }
+
+    pub fn edits(&self) -> Option<&Edits> {
+        self.loaded.as_ref().map(|l| &l.edited.edits)
+    }
+
+    /// Applies an edit (one undo step) and re-solves if the plane choices changed.
+    fn edit(&mut self, change: impl FnOnce(&mut Edits)) {
+        let Some(l) = self.loaded.as_mut() else {
+            return;
+        };
+        let before = l.edited.edits.planes.clone();
+        l.edited.apply(change);
+        self.dirty = true;
+        if l.edited.edits.planes != before {
+            self.resolve_planes();
+        }
     }
 
     /// Advances playback by `dt` seconds of wall time.
@@ -280,16 +269,10 @@ impl App {
     /// Playback loops within the marks when both are set.
     fn play_range(&self) -> (usize, usize) {
         let last = self.frame_count().saturating_sub(1);
-        match (self.edits.mark_in, self.edits.mark_out) {
+        match (self.marks.mark_in, self.marks.mark_out) {
             (Some(a), Some(b)) if a < b => (a, b.min(last)),
             _ => (0, last),
         }
-    }
-
-    fn push_undo(&mut self) {
-        self.undo.push(self.edits.clone());
-        self.redo.clear();
-        self.dirty = true;
     }
 
     pub fn seek(&mut self, frame: f64) {
@@ -378,57 +361,83 @@ impl App {
             Action::Start => self.seek(0.0),
             Action::End => self.seek(self.frame_count() as f64),
             Action::MarkIn => {
-                self.push_undo();
-                self.edits.mark_in = Some(cur);
-                if self.edits.mark_out.is_some_and(|o| o <= cur) {
-                    self.edits.mark_out = None;
+                self.marks.mark_in = Some(cur);
+                if self.marks.mark_out.is_some_and(|o| o <= cur) {
+                    self.marks.mark_out = None;
                 }
+                self.dirty = true;
                 self.status = format!("in at frame {cur}");
             }
             Action::MarkOut => {
-                self.push_undo();
-                self.edits.mark_out = Some(cur);
-                if self.edits.mark_in.is_some_and(|i| i >= cur) {
-                    self.edits.mark_in = None;
+                self.marks.mark_out = Some(cur);
+                if self.marks.mark_in.is_some_and(|i| i >= cur) {
+                    self.marks.mark_in = None;
                 }
+                self.dirty = true;
                 self.status = format!("out at frame {cur}");
             }
             Action::ClearMarks => {
-                self.push_undo();
-                self.edits.mark_in = None;
-                self.edits.mark_out = None;
+                self.marks = Marks::default();
+                self.dirty = true;
             }
             Action::Trim => self.trim(),
             Action::AddKey => {
-                if !self.edits.keys.iter().any(|k| k.0 == cur) {
-                    self.push_undo();
-                    self.edits.keys.push((cur, Interp::Cubic));
-                    self.edits.keys.sort_by_key(|k| k.0);
-                    self.status = format!("keyframe at frame {cur} (cubic)");
+                if self
+                    .edits()
+                    .is_some_and(|e| !e.keys.iter().any(|k| k.frame == cur))
+                {
+                    self.edit(|e| {
+                        e.keys.push(Key {
+                            frame: cur,
+                            interp: Interp::Cubic,
+                            group: Group::All,
+                        })
+                    });
+                    self.status = format!(
+                        "keyframe at frame {cur} (cubic): between keys the motion is interpolated"
+                    );
                 }
             }
             Action::DeleteKey => {
-                if let Some(i) = self.edits.keys.iter().position(|k| k.0 == cur) {
-                    self.push_undo();
-                    self.edits.keys.remove(i);
+                if self
+                    .edits()
+                    .is_some_and(|e| e.keys.iter().any(|k| k.frame == cur))
+                {
+                    self.edit(|e| e.keys.retain(|k| k.frame != cur));
                     self.status = format!("keyframe at frame {cur} deleted");
                 }
             }
             Action::NextKey => {
-                if let Some(k) = self.edits.keys.iter().find(|k| k.0 > cur) {
-                    self.seek(k.0 as f64);
+                if let Some(k) = self
+                    .edits()
+                    .and_then(|e| e.keys.iter().find(|k| k.frame > cur).map(|k| k.frame))
+                {
+                    self.seek(k as f64);
                 }
             }
             Action::PrevKey => {
-                if let Some(k) = self.edits.keys.iter().rev().find(|k| k.0 < cur) {
-                    self.seek(k.0 as f64);
+                if let Some(k) = self
+                    .edits()
+                    .and_then(|e| e.keys.iter().rev().find(|k| k.frame < cur).map(|k| k.frame))
+                {
+                    self.seek(k as f64);
                 }
             }
             Action::CycleInterp => {
-                if let Some(i) = self.edits.keys.iter().position(|k| k.0 == cur) {
-                    self.push_undo();
-                    self.edits.keys[i].1 = self.edits.keys[i].1.next();
-                    self.status = format!("keyframe {cur}: {}", self.edits.keys[i].1.name());
+                if self
+                    .edits()
+                    .is_some_and(|e| e.keys.iter().any(|k| k.frame == cur))
+                {
+                    self.edit(|e| {
+                        for k in e.keys.iter_mut().filter(|k| k.frame == cur) {
+                            k.interp = k.interp.next();
+                        }
+                    });
+                    let name = self
+                        .edits()
+                        .and_then(|e| e.keys.iter().find(|k| k.frame == cur))
+                        .map_or("", |k| k.interp.name());
+                    self.status = format!("keyframe {cur}: {name}");
                 } else {
                     self.status = "no keyframe here: K adds one".into();
                 }
@@ -440,24 +449,28 @@ impl App {
             Action::CyclePlane | Action::SwivelPlus | Action::SwivelMinus => {
                 self.edit_plane(action)
             }
-            Action::Undo => {
-                if let Some(prev) = self.undo.pop() {
-                    self.redo.push(std::mem::replace(&mut self.edits, prev));
-                    self.dirty = true;
-                    self.resolve_planes();
-                    self.status = "undone".into();
+            Action::Undo | Action::Redo => {
+                let Some(l) = self.loaded.as_mut() else {
+                    return;
+                };
+                let before = l.edited.edits.planes.clone();
+                let done = if action == Action::Undo {
+                    l.edited.undo()
                 } else {
-                    self.status = "nothing to undo".into();
+                    l.edited.redo()
+                };
+                let replan = l.edited.edits.planes != before;
+                self.status = match (done, action == Action::Undo) {
+                    (true, true) => "undone".into(),
+                    (true, false) => "redone".into(),
+                    (false, true) => "nothing to undo".into(),
+                    (false, false) => "nothing to redo".into(),
+                };
+                if done {
+                    self.dirty = true;
                 }
-            }
-            Action::Redo => {
-                if let Some(next) = self.redo.pop() {
-                    self.undo.push(std::mem::replace(&mut self.edits, next));
-                    self.dirty = true;
+                if replan {
                     self.resolve_planes();
-                    self.status = "redone".into();
-                } else {
-                    self.status = "nothing to redo".into();
                 }
             }
             Action::Save => self.save(),
@@ -525,7 +538,7 @@ impl App {
         if n == 0 {
             return;
         }
-        let (from, to) = match (self.edits.mark_in, self.edits.mark_out) {
+        let (from, to) = match (self.marks.mark_in, self.marks.mark_out) {
             (Some(a), Some(b)) if a < b => (a, b),
             _ => (0, n - 1),
         };
@@ -541,14 +554,15 @@ impl App {
             Action::SwivelPlus => plane.swivel_deg += 5.0,
             _ => plane.swivel_deg -= 5.0,
         }
-        self.push_undo();
-        self.edits.planes.push(PlaneEdit {
-            limb: self.limb,
-            plane,
-            from,
-            to,
+        let limb = self.limb;
+        self.edit(|e| {
+            e.planes.push(PlaneEdit {
+                limb,
+                plane,
+                from,
+                to,
+            })
         });
-        self.resolve_planes();
         let raw = self.loaded.as_ref().is_some_and(|l| !l.raw.is_empty());
         self.status = format!(
             "{}: {} {:+.0}° on frames {from}–{to}{}",
@@ -565,72 +579,45 @@ impl App {
 
     /// The plane in force for `limb` at frame `k`: the last edit covering it.
     pub fn plane_at(&self, limb: Limb, k: usize) -> LimbPlane {
-        self.edits
-            .planes
-            .iter()
-            .rev()
-            .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
-            .map(|e| e.plane)
+        self.edits()
+            .map(|e| e.plane_at(limb, k))
             .unwrap_or_default()
     }
 
-    /// Re-solves the frames plane edits touch (all of them: a solve is microseconds a frame),
-    /// easing the swivel in and out over a fifth of a second so nothing pops.
+    /// Re-solves the take with the plane edits (all frames: a solve is microseconds a frame).
     fn resolve_planes(&mut self) {
         let Some(cal) = self.session.calibration.clone() else {
             return;
         };
-        let edits = self.edits.planes.clone();
-        let fps = self.fps();
         let Some(l) = self.loaded.as_mut() else {
             return;
         };
-        if l.raw.is_empty() || l.raw.len() != l.positions.len() {
+        if l.raw.is_empty() || l.raw.len() != l.edited.len() {
             return;
         }
-        let ramp = (0.2 * fps).max(1.0);
-        let mut solver = Solver::new(&cal, [LimbPlane::default(); 4]);
-        solver.skeleton = l.clip.skeleton.clone();
-        for (k, sensors) in l.raw.iter().enumerate() {
-            let mut planes = [LimbPlane::default(); 4];
-            for limb in Limb::ALL {
-                if let Some(e) = edits
-                    .iter()
-                    .rev()
-                    .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
-                {
-                    let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
-                    let w = (edge / ramp).min(1.0);
-                    let w = w * w * (3.0 - 2.0 * w);
-                    planes[limb.index()] = LimbPlane {
-                        mode: e.plane.mode,
-                        swivel_deg: e.plane.swivel_deg * w,
-                    };
-                }
-            }
-            solver.planes = planes;
-            let (pose, _) = solver.solve(sensors);
-            l.clip.frames[k] = pose;
-            l.positions[k] = pose.forward(&l.clip.skeleton).positions;
-        }
-        l.sensors = implied_sensors(&l.clip, &cal);
+        let frames = crate::solve::resolve_with_planes(
+            &cal,
+            &l.edited.base.skeleton,
+            &l.raw,
+            &l.edited.edits.planes,
+            l.edited.base.fps,
+        );
+        l.edited.replace_base_frames(frames);
     }
 
     fn trim(&mut self) {
         let Some(l) = &self.loaded else { return };
-        let (Some(a), Some(b)) = (self.edits.mark_in, self.edits.mark_out) else {
+        let (Some(a), Some(b)) = (self.marks.mark_in, self.marks.mark_out) else {
             self.status = "set in (i) and out (o) marks first".into();
             return;
         };
-        let mut clip = l.clip.clone();
-        clip.frames = clip.frames[a..=b].to_vec();
-        clip.times = (0..clip.frames.len())
-            .map(|k| k as f64 / clip.fps)
-            .collect();
-        clip.name = format!("{}_{a}-{b}", l.clip.name);
+        let mut edited = l.edited.clone();
+        edited.edits.trim = Some((a, b));
+        let mut clip = edited.render();
+        clip.name = format!("{}_{a}-{b}", l.edited.base.name);
         clip.extra.insert(
             "trimmed_from".into(),
-            json!({ "clip": l.clip.name, "frames": [a, b] }),
+            json!({ "clip": l.edited.base.name, "frames": [a, b] }),
         );
         clip.extra.remove("edits");
         let path = self
@@ -648,12 +635,22 @@ impl App {
         }
     }
 
+    /// The edits with the marks as the trim range.
+    fn edits_with_marks(&self, l: &Loaded) -> Edits {
+        let mut e = l.edited.edits.clone();
+        e.trim = match (self.marks.mark_in, self.marks.mark_out) {
+            (Some(a), Some(b)) if a < b => Some((a, b)),
+            _ => None,
+        };
+        e
+    }
+
     fn save(&mut self) {
-        let Some(l) = &mut self.loaded else { return };
-        l.clip
-            .extra
-            .insert("edits".into(), edits_json(&self.edits, l.clip.fps));
-        match l.clip.write(&l.path, true) {
+        let Some(l) = &self.loaded else { return };
+        let mut clip = l.edited.base.clone();
+        clip.extra
+            .insert("edits".into(), self.edits_with_marks(l).to_json(clip.fps));
+        match clip.write(&l.path, true) {
             Ok(()) => {
                 self.dirty = false;
                 self.status = format!("saved {}", l.path.display());
@@ -673,13 +670,9 @@ impl App {
             return;
         }
         let (a, b) = self.play_range();
-        let mut clip = l.clip.clone();
-        clip.frames = clip.frames[a..=b].to_vec();
-        clip.times = (0..clip.frames.len())
-            .map(|k| k as f64 / clip.fps)
-            .collect();
-        clip.extra
-            .insert("edits".into(), edits_json(&self.edits, clip.fps));
+        let mut edited = l.edited.clone();
+        edited.edits = self.edits_with_marks(l);
+        let clip = edited.render();
         let result = match self.format {
             Format::Json => {
                 let path = dir.join(format!("{}.json", clip.name));
@@ -733,9 +726,8 @@ impl App {
     /// Where the preview camera looks this frame.
     pub fn camera_now(&self) -> Camera {
         let mut cam = self.camera;
-        if let Some(l) = &self.loaded
-            && self.follow
-            && let Some(p) = l.positions.get(self.current())
+        if self.follow
+            && let Some(p) = self.positions_at(self.current())
         {
             let root = p[Joint::Pelvis.index()];
             cam.target = DVec3::new(root.x, 0.9, root.z);
@@ -744,90 +736,25 @@ impl App {
     }
 }
 
-fn edits_json(e: &Edits, fps: f64) -> Value {
-    let t = |k: usize| k as f64 / fps;
-    json!({
-        "trim": match (e.mark_in, e.mark_out) { (Some(a), Some(b)) => json!([t(a), t(b)]), _ => Value::Null },
-        "keys": e.keys.iter().map(|(k, i)| json!({ "t": t(*k), "interp": i.name() })).collect::<Vec<_>>(),
-        "planes": e.planes.iter().map(|p| json!({ "limb": p.limb, "mode": p.plane.mode, "swivel_deg": p.plane.swivel_deg, "from": t(p.from), "to": t(p.to) })).collect::<Vec<_>>(),
-    })
-}
-
-fn read_edits(clip: &Clip) -> Edits {
-    let Some(e) = clip.extra.get("edits") else {
-        return Edits::default();
-    };
-    let f = |t: &Value| t.as_f64().map(|t| (t * clip.fps).round().max(0.0) as usize);
-    let trim = e.get("trim").and_then(Value::as_array);
-    Edits {
-        mark_in: trim.and_then(|a| a.first()).and_then(f),
-        mark_out: trim.and_then(|a| a.get(1)).and_then(f),
-        keys: e
-            .get("keys")
-            .and_then(Value::as_array)
-            .map(|a| {
-                a.iter()
-                    .filter_map(|k| {
-                        Some((f(k.get("t")?)?, Interp::parse(k.get("interp")?.as_str()?)?))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default(),
-        planes: e
-            .get("planes")
-            .and_then(Value::as_array)
-            .map(|a| {
-                a.iter()
-                    .filter_map(|p| {
-                        Some(PlaneEdit {
-                            limb: serde_json::from_value(p.get("limb")?.clone()).ok()?,
-                            plane: LimbPlane {
-                                mode: serde_json::from_value(p.get("mode")?.clone()).ok()?,
-                                swivel_deg: p.get("swivel_deg")?.as_f64()?,
-                            },
-                            from: f(p.get("from")?)?,
-                            to: f(p.get("to")?)?,
-                        })
-                    })
-                    .collect()
-            })
-            .unwrap_or_default(),
-    }
-}
-
-/// Sensor positions implied by a clip's poses and the calibration's mounts.
-fn implied_sensors(clip: &Clip, cal: &Calibration) -> Vec<[DVec3; SITE_COUNT]> {
-    clip.frames
-        .iter()
-        .map(|f| {
-            let w = f.forward(&clip.skeleton);
-            Site::ALL.map(|s| {
-                let seg = s.segment(cal.sensor_map.mount(s));
-                w.positions[seg.index()] + w.rotations[seg.index()] * cal.mounts[s.index()].offset
-            })
-        })
-        .collect()
-}
-
-fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration) {
+fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
     let Ok(tracks) = clean(
         rec,
         &cal.sensor_map,
         &FilterOptions {
             smooth: Smoothing::Auto,
-            fps: Some(l.clip.fps),
+            fps: Some(fps),
         },
     ) else {
         return;
     };
-    let n = l.positions.len().min(tracks.len());
+    let n = l.edited.len().min(tracks.len());
     for k in 0..n {
         let world: [SensorPose; SITE_COUNT] =
             std::array::from_fn(|s| cal.to_world(tracks.pos[s][k], tracks.rot[s][k]));
         l.ghost.push(world.map(|w| w.0));
         l.raw.push(world);
     }
-    if n != l.positions.len() {
+    if n != l.edited.len() {
         // The take does not match the clip frame for frame (a trimmed clip): show no ghost.
         l.ghost.clear();
         l.raw.clear();
@@ -844,8 +771,4 @@ fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration) {
             r.filled
         ));
     }
-}
-
-pub fn skeleton_of(app: &App) -> Option<&Skeleton> {
-    app.loaded.as_ref().map(|l| &l.clip.skeleton)
 }

@@ -110,29 +110,33 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
     let Some(pm) = pixmap.as_mut() else { return };
     let cam = app.camera_now();
     let k = app.current();
-    let empty = crate::render::figure::empty_joints();
-    let (joints, sensors, ghost, path): (_, &[_], &[_], Vec<_>) = match &app.loaded {
-        Some(l) if !l.positions.is_empty() => {
+    let joints = app
+        .positions_at(k)
+        .unwrap_or_else(crate::render::figure::empty_joints);
+    let sensors = app.sensors_at(k);
+    let (ghost, path): (&[_], Vec<_>) = match &app.loaded {
+        Some(l) => {
             let j = app.plot_joint.index();
             let (a, b) = visible_range(app);
             let path = if app.show_path {
-                l.positions[a..=b].iter().map(|p| p[j]).collect()
+                (a..=b)
+                    .step_by(path_step(a, b))
+                    .filter_map(|f| app.positions_at(f))
+                    .map(|p| p[j])
+                    .collect()
             } else {
                 vec![]
             };
-            (
-                &l.positions[k],
-                l.sensors.get(k).map(|s| &s[..]).unwrap_or(&[]),
-                if app.show_ghost {
-                    l.ghost.get(k).map(|s| &s[..]).unwrap_or(&[])
-                } else {
-                    &[]
-                },
-                path,
-            )
+            let ghost = if app.show_ghost {
+                l.ghost.get(k).map(|s| &s[..]).unwrap_or(&[])
+            } else {
+                &[]
+            };
+            (ghost, path)
         }
-        _ => (&empty, &[], &[], vec![]),
+        None => (&[], vec![]),
     };
+    let (joints, sensors) = (&joints, &sensors[..]);
     draw_figure(
         pm,
         &cam,
@@ -147,10 +151,15 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
     blit(pm, area, f.buffer_mut(), app.depth);
 }
 
+/// Evaluate at most ~240 frames for a path or graph, whatever the range.
+fn path_step(a: usize, b: usize) -> usize {
+    ((b - a) / 240).max(1)
+}
+
 /// The range of frames a path and the graph show: in–out if marked, else ±2 s around now.
 fn visible_range(app: &App) -> (usize, usize) {
     let n = app.frame_count().max(1);
-    match (app.edits.mark_in, app.edits.mark_out) {
+    match (app.marks.mark_in, app.marks.mark_out) {
         (Some(a), Some(b)) if a < b => (a, b.min(n - 1)),
         _ => {
             let span = (2.0 * app.fps()) as usize;
@@ -197,7 +206,7 @@ fn draw_info(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
         None => lines.push(Line::styled("no clip open", st.warn)),
         Some(l) => {
             let k = app.current();
-            lines.push(Line::styled(l.clip.name.clone(), st.accent));
+            lines.push(Line::styled(l.edited.base.name.clone(), st.accent));
             lines.push(Line::from(format!(
                 "frame {k}/{}  {:.2} s",
                 app.frame_count().saturating_sub(1),
@@ -212,20 +221,16 @@ fn draw_info(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
             let mark = |m: Option<usize>| m.map_or("–".to_string(), |v| v.to_string());
             lines.push(Line::from(format!(
                 "in {}  out {}",
-                mark(app.edits.mark_in),
-                mark(app.edits.mark_out)
+                mark(app.marks.mark_in),
+                mark(app.marks.mark_out)
             )));
-            let key_here = app
-                .edits
-                .keys
+            let keys = app.edits().map_or(&[][..], |e| &e.keys[..]);
+            let key_here = keys
                 .iter()
-                .find(|kk| kk.0 == k)
-                .map(|kk| format!(" · key: {}", kk.1.name()))
+                .find(|kk| kk.frame == k)
+                .map(|kk| format!(" · key: {}", kk.interp.name()))
                 .unwrap_or_default();
-            lines.push(Line::from(format!(
-                "keys {}{key_here}",
-                app.edits.keys.len()
-            )));
+            lines.push(Line::from(format!("keys {}{key_here}", keys.len())));
             lines.push(Line::from(format!(
                 "view {} ×{:.1}{}",
                 app.camera.view.name(),
@@ -262,17 +267,21 @@ fn draw_info(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
 
 /// The paper's Fig. 4(a): X, Y and Z of the plotted joint against time.
 fn draw_graph(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
-    let Some(l) = &app.loaded else { return };
-    if l.positions.is_empty() {
+    if app.frame_count() == 0 {
         return;
     }
     let j = app.plot_joint.index();
     let (a, b) = visible_range(app);
     let fps = app.fps();
+    let samples: Vec<(f64, glam::DVec3)> = (a..=b)
+        .step_by(path_step(a, b))
+        .filter_map(|k| app.positions_at(k).map(|p| (k as f64 / fps, p[j])))
+        .collect();
     let series: Vec<Vec<(f64, f64)>> = (0..3)
         .map(|axis| {
-            (a..=b)
-                .map(|k| (k as f64 / fps, l.positions[k][j].to_array()[axis]))
+            samples
+                .iter()
+                .map(|(t, p)| (*t, p.to_array()[axis]))
                 .collect()
         })
         .collect();
@@ -342,19 +351,19 @@ fn draw_timeline(f: &mut Frame, app: &mut App, area: Rect, st: &Styles) {
     if n > 0 && w > 1 {
         let col = |k: usize| ((k as f64 / (n - 1).max(1) as f64) * (w - 1) as f64).round() as usize;
         let mut cells: Vec<(char, Color)> = vec![('─', c(u.timeline)); w];
-        if let (Some(a), Some(b)) = (app.edits.mark_in, app.edits.mark_out) {
+        if let (Some(a), Some(b)) = (app.marks.mark_in, app.marks.mark_out) {
             for cell in cells.iter_mut().take(col(b) + 1).skip(col(a)) {
                 *cell = ('━', c(u.marks));
             }
         }
-        if let Some(a) = app.edits.mark_in {
+        if let Some(a) = app.marks.mark_in {
             cells[col(a)] = ('[', c(u.marks));
         }
-        if let Some(b) = app.edits.mark_out {
+        if let Some(b) = app.marks.mark_out {
             cells[col(b)] = (']', c(u.marks));
         }
-        for (k, _) in &app.edits.keys {
-            cells[col(*k)] = ('◆', c(u.keys));
+        for key in app.edits().map_or(&[][..], |e| &e.keys[..]) {
+            cells[col(key.frame)] = ('◆', c(u.keys));
         }
         cells[col(app.current())] = ('┃', c(u.playhead));
         let spans: Vec<Span> = cells
@@ -533,13 +542,13 @@ fn draw_export(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
     let name = app
         .loaded
         .as_ref()
-        .map_or("–".into(), |l| l.clip.name.clone());
+        .map_or("–".into(), |l| l.edited.base.name.clone());
     let ext = if app.format == Format::Json {
         "json"
     } else {
         "bvh"
     };
-    let range = match (app.edits.mark_in, app.edits.mark_out) {
+    let range = match (app.marks.mark_in, app.marks.mark_out) {
         (Some(a), Some(b)) if a < b => format!("frames {a}–{b} (in to out)"),
         _ => format!("all {} frames", app.frame_count()),
     };

@@ -1,0 +1,681 @@
+//! Non-destructive edits on a solved clip: the solved frames stay untouched; a trim range,
+//! keyframes with interpolation, range filters and limb-plane choices sit on top and are
+//! evaluated per frame when asked (a filter's result is cached when the filter is added).
+//! An undo step is a snapshot of the edit list, so undo restores it exactly.
+
+use super::Clip;
+use super::interp::{self, Interp};
+use crate::filter::butterworth::Biquad;
+use crate::filter::one_euro::{OneEuroParams, OneEuroQuat, OneEuroVec3};
+use crate::math::{angle_between, same_hemisphere};
+use crate::skeleton::{JOINT_COUNT, Joint, Pose};
+use crate::solve::plane::{Limb, LimbPlane};
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// Which joints a keyframe holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Group {
+    #[default]
+    All,
+    Trunk,
+    LeftArm,
+    RightArm,
+    LeftLeg,
+    RightLeg,
+}
+
+impl Group {
+    pub fn parse(s: &str) -> Option<Group> {
+        Some(match s {
+            "all" => Group::All,
+            "trunk" => Group::Trunk,
+            "left_arm" => Group::LeftArm,
+            "right_arm" => Group::RightArm,
+            "left_leg" => Group::LeftLeg,
+            "right_leg" => Group::RightLeg,
+            _ => return None,
+        })
+    }
+
+    /// Whether joint `j` (and for Trunk/All, the root position) belongs to the group.
+    pub fn has(self, j: Joint) -> bool {
+        let n = j.name();
+        match self {
+            Group::All => true,
+            Group::LeftArm => {
+                n.starts_with("left_")
+                    && matches!(
+                        j,
+                        Joint::LeftClavicle
+                            | Joint::LeftShoulder
+                            | Joint::LeftElbow
+                            | Joint::LeftWrist
+                    )
+            }
+            Group::RightArm => matches!(
+                j,
+                Joint::RightClavicle | Joint::RightShoulder | Joint::RightElbow | Joint::RightWrist
+            ),
+            Group::LeftLeg => matches!(
+                j,
+                Joint::LeftHip | Joint::LeftKnee | Joint::LeftAnkle | Joint::LeftToe
+            ),
+            Group::RightLeg => matches!(
+                j,
+                Joint::RightHip | Joint::RightKnee | Joint::RightAnkle | Joint::RightToe
+            ),
+            Group::Trunk => matches!(
+                j,
+                Joint::Pelvis | Joint::Spine | Joint::Chest | Joint::Neck | Joint::Head
+            ),
+        }
+    }
+
+    fn has_root(self) -> bool {
+        matches!(self, Group::All | Group::Trunk)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Key {
+    pub frame: usize,
+    pub interp: Interp,
+    #[serde(default)]
+    pub group: Group,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FilterKind {
+    /// Zero-phase Butterworth low-pass at `cutoff_hz`.
+    Butterworth { cutoff_hz: f64 },
+    /// The causal One Euro filter.
+    OneEuro { min_cutoff_hz: f64, beta: f64 },
+    /// Rotations that jump more than `threshold_deg` from both neighbours are replaced.
+    Spikes { threshold_deg: f64 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FilterEdit {
+    pub filter: FilterKind,
+    pub from: usize,
+    pub to: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlaneEdit {
+    pub limb: Limb,
+    pub plane: LimbPlane,
+    pub from: usize,
+    pub to: usize,
+}
+
+/// Everything a user edits (frame indices of the solved clip).
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct Edits {
+    #[serde(default)]
+    pub trim: Option<(usize, usize)>,
+    #[serde(default)]
+    pub keys: Vec<Key>,
+    #[serde(default)]
+    pub filters: Vec<FilterEdit>,
+    #[serde(default)]
+    pub planes: Vec<PlaneEdit>,
+}
+
+impl Edits {
+    /// The edits as clip JSON carries them: times in seconds, so they survive resampling.
+    pub fn to_json(&self, fps: f64) -> serde_json::Value {
+        let t = |k: usize| (k as f64 / fps * 1e9).round() / 1e9;
+        serde_json::json!({
+            "trim": self.trim.map(|(a, b)| [t(a), t(b)]),
+            "keys": self.keys.iter().map(|k| serde_json::json!({ "t": t(k.frame), "interp": k.interp, "group": k.group })).collect::<Vec<_>>(),
+            "filters": self.filters.iter().map(|f| serde_json::json!({ "filter": f.filter, "from": t(f.from), "to": t(f.to) })).collect::<Vec<_>>(),
+            "planes": self.planes.iter().map(|p| serde_json::json!({ "limb": p.limb, "mode": p.plane.mode, "swivel_deg": p.plane.swivel_deg, "from": t(p.from), "to": t(p.to) })).collect::<Vec<_>>(),
+        })
+    }
+
+    /// Reads edits back; unknown fields are ignored, malformed entries reported.
+    pub fn from_json(v: &serde_json::Value, fps: f64, frames: usize) -> Result<Edits, String> {
+        use serde_json::Value;
+        let last = frames.saturating_sub(1);
+        let f = |x: Option<&Value>, what: &str| -> Result<usize, String> {
+            let t = x
+                .and_then(Value::as_f64)
+                .filter(|t| t.is_finite() && *t >= 0.0)
+                .ok_or(format!("edits: {what} must be seconds"))?;
+            Ok(((t * fps).round() as usize).min(last))
+        };
+        let mut e = Edits::default();
+        if let Some(a) = v.get("trim").and_then(Value::as_array) {
+            e.trim = Some((f(a.first(), "trim")?, f(a.get(1), "trim")?));
+        }
+        for k in v
+            .get("keys")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            let interp = serde_json::from_value(k.get("interp").cloned().unwrap_or(Value::Null))
+                .map_err(|e| format!("edits: key interp: {e}"))?;
+            let group =
+                serde_json::from_value(k.get("group").cloned().unwrap_or(serde_json::json!("all")))
+                    .map_err(|e| format!("edits: key group: {e}"))?;
+            e.keys.push(Key {
+                frame: f(k.get("t"), "key t")?,
+                interp,
+                group,
+            });
+        }
+        for x in v
+            .get("filters")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            let filter = serde_json::from_value(x.get("filter").cloned().unwrap_or(Value::Null))
+                .map_err(|e| format!("edits: filter: {e}"))?;
+            e.filters.push(FilterEdit {
+                filter,
+                from: f(x.get("from"), "filter from")?,
+                to: f(x.get("to"), "filter to")?,
+            });
+        }
+        for p in v
+            .get("planes")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            let limb = serde_json::from_value(p.get("limb").cloned().unwrap_or(Value::Null))
+                .map_err(|e| format!("edits: plane limb: {e}"))?;
+            let mode = serde_json::from_value(p.get("mode").cloned().unwrap_or(Value::Null))
+                .map_err(|e| format!("edits: plane mode: {e}"))?;
+            let swivel_deg = p.get("swivel_deg").and_then(Value::as_f64).unwrap_or(0.0);
+            e.planes.push(PlaneEdit {
+                limb,
+                plane: LimbPlane { mode, swivel_deg },
+                from: f(p.get("from"), "plane from")?,
+                to: f(p.get("to"), "plane to")?,
+            });
+        }
+        e.keys.sort_by_key(|k| k.frame);
+        Ok(e)
+    }
+
+    pub fn plane_at(&self, limb: Limb, k: usize) -> LimbPlane {
+        self.planes
+            .iter()
+            .rev()
+            .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
+            .map(|e| e.plane)
+            .unwrap_or_default()
+    }
+}
+
+/// A solved clip with its edits, evaluated lazily per frame.
+#[derive(Clone, Debug)]
+pub struct Edited {
+    /// The solved take (or a re-solve for plane edits); never changed by other edits.
+    pub base: Clip,
+    pub edits: Edits,
+    /// `base` with the filter edits applied (same length).
+    filtered: Vec<Pose>,
+    undo: Vec<Edits>,
+    redo: Vec<Edits>,
+}
+
+impl Edited {
+    pub fn new(base: Clip, edits: Edits) -> Edited {
+        let mut e = Edited {
+            filtered: vec![],
+            base,
+            edits,
+            undo: vec![],
+            redo: vec![],
+        };
+        e.refilter();
+        e
+    }
+
+    pub fn len(&self) -> usize {
+        self.base.frames.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.base.frames.is_empty()
+    }
+
+    /// Applies an edit as one undo step.
+    pub fn apply(&mut self, change: impl FnOnce(&mut Edits)) {
+        let before = self.edits.clone();
+        change(&mut self.edits);
+        self.edits.keys.sort_by_key(|k| k.frame);
+        self.edits
+            .keys
+            .dedup_by(|a, b| a.frame == b.frame && a.group == b.group);
+        if self.edits != before {
+            let refilter = self.edits.filters != before.filters;
+            self.undo.push(before);
+            self.redo.clear();
+            if refilter {
+                self.refilter();
+            }
+        }
+    }
+
+    pub fn undo(&mut self) -> bool {
+        let Some(prev) = self.undo.pop() else {
+            return false;
+        };
+        let refilter = prev.filters != self.edits.filters;
+        self.redo.push(std::mem::replace(&mut self.edits, prev));
+        if refilter {
+            self.refilter();
+        }
+        true
+    }
+
+    pub fn redo(&mut self) -> bool {
+        let Some(next) = self.redo.pop() else {
+            return false;
+        };
+        let refilter = next.filters != self.edits.filters;
+        self.undo.push(std::mem::replace(&mut self.edits, next));
+        if refilter {
+            self.refilter();
+        }
+        true
+    }
+
+    /// Replaces the solved frames (a re-solve with other plane choices), keeping the edits.
+    pub fn replace_base_frames(&mut self, frames: Vec<Pose>) {
+        if frames.len() == self.base.frames.len() {
+            self.base.frames = frames;
+            self.refilter();
+        }
+    }
+
+    fn refilter(&mut self) {
+        let mut frames = self.base.frames.clone();
+        for f in &self.edits.filters {
+            apply_filter(&mut frames, f, self.base.fps);
+        }
+        self.filtered = frames;
+    }
+
+    /// The edited pose of frame `k` (of the untrimmed clip).
+    pub fn pose(&self, k: usize) -> Pose {
+        let mut pose = self.filtered[k];
+        if self.edits.keys.is_empty() {
+            return pose;
+        }
+        for group in [
+            Group::All,
+            Group::Trunk,
+            Group::LeftArm,
+            Group::RightArm,
+            Group::LeftLeg,
+            Group::RightLeg,
+        ] {
+            let keys: Vec<&Key> = self
+                .edits
+                .keys
+                .iter()
+                .filter(|key| key.group == group)
+                .collect();
+            if keys.len() < 2 {
+                continue;
+            }
+            // The segment [a, b] that holds k.
+            let i = match keys.binary_search_by_key(&k, |key| key.frame) {
+                Ok(i) => i.min(keys.len() - 2),
+                Err(0) => continue,
+                Err(i) if i >= keys.len() => continue,
+                Err(i) => i - 1,
+            };
+            let (a, b) = (keys[i], keys[i + 1]);
+            let p0 = keys[i.saturating_sub(1)].frame;
+            let p3 = keys[(i + 2).min(keys.len() - 1)].frame;
+            let u = (k - a.frame) as f64 / (b.frame - a.frame).max(1) as f64;
+            let f = |fr: usize| &self.filtered[fr];
+            let d = [
+                (a.frame - p0).max(1) as f64,
+                (b.frame - a.frame).max(1) as f64,
+                (p3 - b.frame).max(1) as f64,
+            ];
+            for j in Joint::ALL {
+                if group.has(j) {
+                    let ji = j.index();
+                    pose.rotations[ji] = interp::rotation(
+                        a.interp,
+                        f(p0).rotations[ji],
+                        f(a.frame).rotations[ji],
+                        f(b.frame).rotations[ji],
+                        f(p3).rotations[ji],
+                        d,
+                        u,
+                    );
+                }
+            }
+            if group.has_root() {
+                pose.root = interp::position(
+                    a.interp,
+                    [f(p0).root, f(a.frame).root, f(b.frame).root, f(p3).root],
+                    d,
+                    u,
+                );
+            }
+        }
+        pose
+    }
+
+    /// The clip as the edits make it: trimmed, keyed, filtered.
+    pub fn render(&self) -> Clip {
+        let (a, b) = self.edits.trim.unwrap_or((0, self.len().saturating_sub(1)));
+        let (a, b) = (
+            a.min(self.len().saturating_sub(1)),
+            b.min(self.len().saturating_sub(1)),
+        );
+        let frames: Vec<Pose> = (a..=b).map(|k| self.pose(k)).collect();
+        let mut clip = Clip::new(
+            &self.base.name,
+            self.base.fps,
+            self.base.skeleton.clone(),
+            frames,
+        );
+        clip.extra = self.base.extra.clone();
+        clip
+    }
+
+    /// The clip as saved: the untouched base frames with the edits carried along.
+    pub fn saved(&self) -> Clip {
+        let mut clip = self.base.clone();
+        clip.extra
+            .insert("edits".into(), self.edits.to_json(self.base.fps));
+        clip
+    }
+}
+
+/// Filters frames `from..=to` in place, blending over 0.1 s at both ends so nothing pops.
+fn apply_filter(frames: &mut [Pose], f: &FilterEdit, fps: f64) {
+    let n = frames.len();
+    if n == 0 {
+        return;
+    }
+    let (from, to) = (f.from.min(n - 1), f.to.min(n - 1));
+    if to <= from {
+        return;
+    }
+    let range = &frames[from..=to];
+    let mut roots: Vec<DVec3> = range.iter().map(|p| p.root).collect();
+    let mut rots: Vec<Vec<DQuat>> = (0..JOINT_COUNT)
+        .map(|j| range.iter().map(|p| p.rotations[j]).collect())
+        .collect();
+    for r in rots.iter_mut() {
+        for k in 1..r.len() {
+            r[k] = same_hemisphere(r[k], r[k - 1]);
+        }
+    }
+    match f.filter {
+        FilterKind::Butterworth { cutoff_hz } => {
+            let bq = Biquad::low_pass(cutoff_hz, fps);
+            let mut ch = vec![0.0; roots.len()];
+            for axis in 0..3 {
+                for (c, r) in ch.iter_mut().zip(&roots) {
+                    *c = r.to_array()[axis];
+                }
+                bq.filtfilt(&mut ch);
+                for (c, r) in ch.iter().zip(roots.iter_mut()) {
+                    let mut a = r.to_array();
+                    a[axis] = *c;
+                    *r = DVec3::from_array(a);
+                }
+            }
+            for r in rots.iter_mut() {
+                let mut comps: [Vec<f64>; 4] =
+                    std::array::from_fn(|i| r.iter().map(|q| q.to_array()[i]).collect());
+                for c in comps.iter_mut() {
+                    bq.filtfilt(c);
+                }
+                for (k, q) in r.iter_mut().enumerate() {
+                    let s = DQuat::from_xyzw(comps[0][k], comps[1][k], comps[2][k], comps[3][k]);
+                    if s.length() > 1e-9 {
+                        *q = s.normalize();
+                    }
+                }
+            }
+        }
+        FilterKind::OneEuro {
+            min_cutoff_hz,
+            beta,
+        } => {
+            let p = OneEuroParams {
+                min_cutoff_hz,
+                beta,
+                d_cutoff_hz: 1.0,
+            };
+            let mut fr = OneEuroVec3::new(p);
+            for r in roots.iter_mut() {
+                *r = fr.filter(*r, 1.0 / fps);
+            }
+            for r in rots.iter_mut() {
+                let mut fq = OneEuroQuat::new(p);
+                for q in r.iter_mut() {
+                    *q = fq.filter(*q, 1.0 / fps);
+                }
+            }
+        }
+        FilterKind::Spikes { threshold_deg } => {
+            let thr = threshold_deg.to_radians();
+            for r in rots.iter_mut() {
+                for k in 1..r.len().saturating_sub(1) {
+                    let (a, b) = (r[k - 1], r[k + 1]);
+                    if angle_between(r[k], a) > thr
+                        && angle_between(r[k], b) > thr
+                        && angle_between(a, b) < thr
+                    {
+                        r[k] = a.slerp(b, 0.5);
+                    }
+                }
+            }
+        }
+    }
+    let ramp = (0.1 * fps).max(1.0);
+    for (i, pose) in frames[from..=to].iter_mut().enumerate() {
+        let edge = ((i as f64) + 1.0).min((to - from - i) as f64 + 1.0);
+        let w = (edge / ramp).min(1.0);
+        let w = w * w * (3.0 - 2.0 * w);
+        pose.root = pose.root.lerp(roots[i], w);
+        for (j, r) in rots.iter().enumerate() {
+            pose.rotations[j] =
+                pose.rotations[j].slerp(same_hemisphere(r[i], pose.rotations[j]), w);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Skeleton;
+
+    fn clip(n: usize) -> Clip {
+        let a = crate::actor::Actor::from_height(1.7);
+        let sk = Skeleton::from_standing(&a.standing);
+        let frames = (0..n)
+            .map(|k| {
+                let t = k as f64 / 60.0;
+                let mut p = Pose::rest(&sk);
+                p.root += DVec3::new(t * 0.8, 0.02 * (6.0 * t).sin(), 0.0);
+                p.rotations[Joint::LeftElbow.index()] =
+                    DQuat::from_rotation_x(0.8 + 0.6 * (3.0 * t).sin());
+                p.rotations[Joint::LeftShoulder.index()] =
+                    DQuat::from_rotation_z(0.3 * (2.0 * t).cos());
+                p
+            })
+            .collect();
+        Clip::new("c", 60.0, sk, frames)
+    }
+
+    #[test]
+    fn keys_are_hit_exactly_and_no_keys_leave_the_clip_alone() {
+        let c = clip(120);
+        let mut e = Edited::new(c.clone(), Edits::default());
+        assert_eq!(e.pose(37), c.frames[37]);
+        e.apply(|ed| {
+            for f in [10, 50, 90] {
+                ed.keys.push(Key {
+                    frame: f,
+                    interp: Interp::Cubic,
+                    group: Group::All,
+                });
+            }
+        });
+        for f in [10, 50, 90] {
+            let p = e.pose(f);
+            assert!((p.root - c.frames[f].root).length() < 1e-12);
+            assert!(
+                angle_between(
+                    p.rotations[Joint::LeftElbow.index()],
+                    c.frames[f].rotations[Joint::LeftElbow.index()]
+                ) < 1e-9
+            );
+        }
+        // Between keys the motion is the interpolation, not the data.
+        assert!(
+            angle_between(
+                e.pose(30).rotations[Joint::LeftElbow.index()],
+                c.frames[30].rotations[Joint::LeftElbow.index()]
+            ) > 1e-4
+        );
+        // Outside the keyed span the data stands.
+        assert_eq!(e.pose(100), c.frames[100]);
+    }
+
+    #[test]
+    fn a_group_key_touches_only_its_joints() {
+        let c = clip(60);
+        let mut e = Edited::new(c.clone(), Edits::default());
+        e.apply(|ed| {
+            ed.keys.push(Key {
+                frame: 5,
+                interp: Interp::Step,
+                group: Group::LeftArm,
+            });
+            ed.keys.push(Key {
+                frame: 40,
+                interp: Interp::Step,
+                group: Group::LeftArm,
+            });
+        });
+        let p = e.pose(20);
+        assert_eq!(
+            p.rotations[Joint::LeftElbow.index()],
+            c.frames[5].rotations[Joint::LeftElbow.index()]
+        );
+        assert_eq!(
+            p.root, c.frames[20].root,
+            "the root is not in the arm's group"
+        );
+    }
+
+    #[test]
+    fn undo_after_any_sequence_restores_the_edits_exactly() {
+        let c = clip(90);
+        let mut rng = crate::math::Rng::new(9);
+        for _ in 0..30 {
+            let mut e = Edited::new(c.clone(), Edits::default());
+            let start = serde_json::to_string(&e.saved().to_json(false)).unwrap();
+            let mut steps = 0;
+            for _ in 0..(1 + rng.next_u64() % 8) {
+                let r = rng.next_u64();
+                let f = (r % 90) as usize;
+                let before = e.edits.clone();
+                e.apply(|ed| match r % 4 {
+                    0 => ed.keys.push(Key {
+                        frame: f,
+                        interp: Interp::ALL[(r as usize / 7) % 5],
+                        group: Group::All,
+                    }),
+                    1 => ed.trim = Some((f.min(40), f.max(50))),
+                    2 => ed.filters.push(FilterEdit {
+                        filter: FilterKind::Butterworth { cutoff_hz: 3.0 },
+                        from: f / 2,
+                        to: f,
+                    }),
+                    _ => ed.planes.push(PlaneEdit {
+                        limb: Limb::RightArm,
+                        plane: LimbPlane {
+                            mode: crate::solve::plane::PlaneMode::Pole,
+                            swivel_deg: 10.0,
+                        },
+                        from: 0,
+                        to: f,
+                    }),
+                });
+                if e.edits != before {
+                    steps += 1;
+                }
+            }
+            for _ in 0..steps {
+                assert!(e.undo());
+            }
+            let end = serde_json::to_string(&e.saved().to_json(false)).unwrap();
+            assert_eq!(start, end, "undo restores the clip byte for byte");
+            assert_eq!(e.pose(45), c.frames[45], "and its frames");
+        }
+    }
+
+    #[test]
+    fn edits_round_trip_through_json() {
+        let mut e = Edits::default();
+        e.trim = Some((6, 60));
+        e.keys.push(Key {
+            frame: 12,
+            interp: Interp::EaseInOut,
+            group: Group::RightLeg,
+        });
+        e.filters.push(FilterEdit {
+            filter: FilterKind::OneEuro {
+                min_cutoff_hz: 1.0,
+                beta: 0.5,
+            },
+            from: 3,
+            to: 30,
+        });
+        e.planes.push(PlaneEdit {
+            limb: Limb::LeftLeg,
+            plane: LimbPlane {
+                mode: crate::solve::plane::PlaneMode::Continuity,
+                swivel_deg: -15.0,
+            },
+            from: 1,
+            to: 2,
+        });
+        let back = Edits::from_json(&e.to_json(60.0), 60.0, 100).unwrap();
+        assert_eq!(back, e);
+    }
+
+    #[test]
+    fn butterworth_on_a_range_leaves_the_rest_alone() {
+        let c = clip(200);
+        let mut e = Edited::new(c.clone(), Edits::default());
+        e.apply(|ed| {
+            ed.filters.push(FilterEdit {
+                filter: FilterKind::Butterworth { cutoff_hz: 1.0 },
+                from: 50,
+                to: 150,
+            })
+        });
+        assert_eq!(e.pose(20), c.frames[20]);
+        assert_eq!(e.pose(180), c.frames[180]);
+        assert!(
+            angle_between(
+                e.pose(100).rotations[Joint::LeftElbow.index()],
+                c.frames[100].rotations[Joint::LeftElbow.index()]
+            ) > 1e-3
+        );
+    }
+}

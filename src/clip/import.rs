@@ -1,0 +1,90 @@
+//! BVH import: a clip from any BVH the mapping understands, on the canonical skeleton, so
+//! clips from other tools can be previewed and edited. The rest pose is the standing posture:
+//! the file's own rest pose when it already stands (septet's own BVH), else one built from the
+//! first frame. Each canonical joint turns as the BVH joint that carries its segment; the
+//! chains the canonical skeleton folds into one bone (spine, neck) are aimed at their ends.
+
+use super::Clip;
+use crate::error::Result;
+use crate::math::rotation_arc;
+use crate::sim::clip_source::{BvhPose, ClipSource};
+use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
+use glam::{DQuat, DVec3};
+use std::path::Path;
+
+fn stands(src: &ClipSource, p: &BvhPose) -> bool {
+    let c = src.canonical(p);
+    let dir = |a: Joint, b: Joint| (c[b.index()] - c[a.index()]).normalize_or_zero();
+    [
+        (Joint::LeftShoulder, Joint::LeftWrist),
+        (Joint::RightShoulder, Joint::RightWrist),
+        (Joint::LeftHip, Joint::LeftAnkle),
+        (Joint::RightHip, Joint::RightAnkle),
+    ]
+    .iter()
+    .all(|&(a, b)| dir(a, b).dot(-DVec3::Y) > 0.985)
+        && dir(Joint::Pelvis, Joint::Head).dot(DVec3::Y) > 0.985
+}
+
+pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
+    let src = ClipSource::open(path, units)?;
+    let rest = {
+        let (pos, rot) = src.bvh.world_with(|j| {
+            let (t, _) = src.bvh.local(j, 0);
+            let off = if src.bvh.joints[j].parent.is_none() {
+                t
+            } else {
+                src.bvh.joints[j].offset
+            };
+            (off * src.scale, DQuat::IDENTITY)
+        });
+        BvhPose { pos, rot }
+    };
+    let standing = if stands(&src, &rest) {
+        rest
+    } else {
+        src.standing_pose(0)
+    };
+    // Canonical standing joints, floor at y = 0 (the clip's own floor).
+    let mut st = src.canonical(&standing);
+    let floor = DVec3::new(0.0, src.floor_y, 0.0);
+    for p in st.iter_mut() {
+        *p -= floor;
+    }
+    let skeleton = Skeleton::from_standing(&st);
+    let map = &src.map;
+    let frames = (0..src.frame_count())
+        .map(|f| {
+            let pose = src.pose(f);
+            let pos = src.canonical(&pose);
+            let mut world = [DQuat::IDENTITY; JOINT_COUNT];
+            for j in Joint::ALL {
+                if let Some(m) = map.get(j) {
+                    world[j.index()] =
+                        (pose.rot[m.rotation] * standing.rot[m.rotation].conjugate()).normalize();
+                } else if let Some(p) = j.parent() {
+                    world[j.index()] = world[p.index()];
+                }
+            }
+            // Folded chains: aim each canonical bone at its child's true place.
+            for (j, child) in [(Joint::Spine, Joint::Chest), (Joint::Neck, Joint::Head)] {
+                let from = world[j.index()] * skeleton.offset(child);
+                let to = pos[child.index()] - pos[j.index()];
+                if to.length() > 1e-6 && from.length() > 1e-6 {
+                    world[j.index()] = (rotation_arc(from, to) * world[j.index()]).normalize();
+                }
+            }
+            Pose::from_world_rotations(pos[Joint::Pelvis.index()] - floor, &world)
+        })
+        .collect();
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "imported".into());
+    let mut clip = Clip::new(&name, src.fps(), skeleton, frames);
+    clip.extra.insert(
+        "imported_from".into(),
+        serde_json::json!({ "bvh": path.display().to_string(), "units": src.unit_name }),
+    );
+    Ok(clip)
+}
