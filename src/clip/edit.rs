@@ -630,8 +630,10 @@ mod tests {
 
     #[test]
     fn edits_round_trip_through_json() {
-        let mut e = Edits::default();
-        e.trim = Some((6, 60));
+        let mut e = Edits {
+            trim: Some((6, 60)),
+            ..Edits::default()
+        };
         e.keys.push(Key {
             frame: 12,
             interp: Interp::EaseInOut,

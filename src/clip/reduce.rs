@@ -43,11 +43,11 @@ pub fn reduce(clip: &Clip, tol_cm: f64, tol_deg: Option<f64>, interp: Interp) ->
         let (mut max_cm, mut max_deg) = (0.0f64, 0.0f64);
         for w in frames.windows(2) {
             let mut worst = (0.0f64, None);
-            for k in w[0] + 1..w[1] {
+            for (k, want) in truth.iter().enumerate().take(w[1]).skip(w[0] + 1) {
                 let p = edited.pose(k);
                 let pos = p.forward(&clip.skeleton).positions;
                 let cm = (0..JOINT_COUNT)
-                    .map(|j| (pos[j] - truth[k][j]).length())
+                    .map(|j| (pos[j] - want[j]).length())
                     .fold(0.0, f64::max)
                     * 100.0;
                 let deg = (0..JOINT_COUNT)
