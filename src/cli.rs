@@ -84,6 +84,67 @@ pub enum Command {
         #[arg(long)]
         fps: Option<f64>,
     },
+    /// Edit a clip without the TUI; the edits are carried in the written clip.
+    Edit {
+        clip: PathBuf,
+        /// Keep A..B seconds.
+        #[arg(long)]
+        trim: Option<String>,
+        /// A keyframe at T seconds (repeatable); between keys the motion is interpolated.
+        #[arg(long = "key")]
+        keys: Vec<f64>,
+        /// Interpolation of the new keys: step, linear, slerp, cubic, ease.
+        #[arg(long)]
+        interp: Option<String>,
+        /// Joints the new keys hold: all, trunk, left_arm, right_arm, left_leg, right_leg.
+        #[arg(long)]
+        group: Option<String>,
+        /// butterworth[:HZ], one-euro[:MIN_HZ:BETA] or spikes[:DEG], optionally @A..B seconds.
+        #[arg(long = "filter")]
+        filters: Vec<String>,
+        /// LIMB=MODE[:SWIVEL_DEG][@A..B]: re-solves from the take the clip came from.
+        #[arg(long = "plane")]
+        planes: Vec<String>,
+        /// Replace the keys by the fewest within a tolerance: 0.5cm, 5mm or 0.5cm,2deg.
+        #[arg(long)]
+        reduce: Option<String>,
+        /// Resample to this frame rate first.
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Also write world positions of the unedited frames.
+        #[arg(long)]
+        positions: bool,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Export a clip with its edits applied: septet-clip JSON or BVH.
+    Export {
+        clip: PathBuf,
+        #[arg(long, default_value = "json")]
+        format: String,
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Bone-name map (TOML: [bones] pelvis = "Hips" …, optional order and units).
+        #[arg(long)]
+        bones: Option<PathBuf>,
+        /// Only A..B seconds of the edited clip.
+        #[arg(long)]
+        range: Option<String>,
+        /// BVH rotation order (default ZXY).
+        #[arg(long)]
+        order: Option<String>,
+        /// BVH units: cm (default) or m.
+        #[arg(long)]
+        units: Option<String>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Import a BVH clip from another tool as a septet clip.
+    Import {
+        bvh: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmarks: accuracy (simulate → calibrate → solve on real clips) or speed.
     Bench {
         /// accuracy or speed
@@ -133,7 +194,7 @@ pub fn run(cli: Cli) -> Result<()> {
             && !s.is_dir()
         {
             return Err(Error::usage(format!(
-                "'{}' is neither a session folder nor a command (commands: simulate, calibrate, solve, bench; see --help)",
+                "'{}' is neither a session folder nor a command (commands: simulate, calibrate, solve, edit, export, import, bench; see --help)",
                 s.display()
             )));
         }
@@ -223,6 +284,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 &rec,
                 &raw.display().to_string(),
                 &calib,
+                &calibration.display().to_string(),
                 plane_set,
                 &filter,
             )?;
@@ -236,6 +298,68 @@ pub fn run(cli: Cli) -> Result<()> {
                 out.display(),
                 solved.clip.frames.len(),
                 solved.clip.fps
+            );
+            Ok(())
+        }
+        Command::Edit {
+            clip,
+            trim,
+            keys,
+            interp,
+            group,
+            filters,
+            planes,
+            reduce,
+            fps,
+            positions,
+            out,
+        } => {
+            let args = crate::edit_cli::EditArgs {
+                trim,
+                keys,
+                interp,
+                group,
+                filters,
+                planes,
+                reduce,
+                fps,
+                positions,
+            };
+            for n in crate::edit_cli::edit(&clip, &args, &out)? {
+                eprintln!("{n}");
+            }
+            Ok(())
+        }
+        Command::Export {
+            clip,
+            format,
+            fps,
+            bones,
+            range,
+            order,
+            units,
+            out,
+        } => {
+            let args = crate::edit_cli::ExportArgs {
+                format,
+                fps,
+                bones,
+                range,
+                order,
+                units,
+            };
+            eprintln!("{}", crate::edit_cli::export(&clip, &args, &out)?);
+            Ok(())
+        }
+        Command::Import { bvh, out } => {
+            let clip = crate::clip::import::import_bvh(&bvh, None)?;
+            clip.write(&out, true)?;
+            eprintln!(
+                "imported {} frames at {} fps from {} into {}",
+                clip.frames.len(),
+                clip.fps,
+                bvh.display(),
+                out.display()
             );
             Ok(())
         }

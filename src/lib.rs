@@ -10,6 +10,7 @@ pub mod bench;
 pub mod calibrate;
 pub mod cli;
 pub mod clip;
+pub mod edit_cli;
 pub mod error;
 pub mod filter;
 pub mod formats;

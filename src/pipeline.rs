@@ -204,6 +204,7 @@ pub fn solve_recording(
     rec: &Recording,
     raw_name: &str,
     calib: &Calibration,
+    calib_path: &str,
     planes: [LimbPlane; 4],
     filter: &FilterOptions,
 ) -> Result<Solved> {
@@ -231,7 +232,7 @@ pub fn solve_recording(
         .map(|(k, _)| k)
         .collect();
     let report = json!({
-        "source": raw_name, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
+        "source": raw_name, "calibration": calib_path, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
         "smoothing": format!("{:?}", filter.smooth), "sensors": sensors,
         "flagged_frames": flagged.len(),
         "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),

@@ -12,6 +12,20 @@ use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
+/// Bones aimed at their (single) child's true place on import.
+const AIMED: [(Joint, Joint); 10] = [
+    (Joint::Spine, Joint::Chest),
+    (Joint::Neck, Joint::Head),
+    (Joint::LeftShoulder, Joint::LeftElbow),
+    (Joint::LeftElbow, Joint::LeftWrist),
+    (Joint::RightShoulder, Joint::RightElbow),
+    (Joint::RightElbow, Joint::RightWrist),
+    (Joint::LeftHip, Joint::LeftKnee),
+    (Joint::LeftKnee, Joint::LeftAnkle),
+    (Joint::RightHip, Joint::RightKnee),
+    (Joint::RightKnee, Joint::RightAnkle),
+];
+
 fn stands(src: &ClipSource, p: &BvhPose) -> bool {
     let c = src.canonical(p);
     let dir = |a: Joint, b: Joint| (c[b.index()] - c[a.index()]).normalize_or_zero();
@@ -45,12 +59,8 @@ pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
     } else {
         src.standing_pose(0)
     };
-    // Canonical standing joints, floor at y = 0 (the clip's own floor).
-    let mut st = src.canonical(&standing);
-    let floor = DVec3::new(0.0, src.floor_y, 0.0);
-    for p in st.iter_mut() {
-        *p -= floor;
-    }
+    // Canonical standing joints; the clip keeps the file's own world frame.
+    let st = src.canonical(&standing);
     let skeleton = Skeleton::from_standing(&st);
     let map = &src.map;
     let frames = (0..src.frame_count())
@@ -66,15 +76,25 @@ pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
                     world[j.index()] = world[p.index()];
                 }
             }
-            // Folded chains: aim each canonical bone at its child's true place.
-            for (j, child) in [(Joint::Spine, Joint::Chest), (Joint::Neck, Joint::Head)] {
-                let from = world[j.index()] * skeleton.offset(child);
-                let to = pos[child.index()] - pos[j.index()];
-                if to.length() > 1e-6 && from.length() > 1e-6 {
-                    world[j.index()] = (rotation_arc(from, to) * world[j.index()]).normalize();
+            // Where the canonical skeleton folds several file joints into one bone (spine, neck,
+            // a hip that moves on the pelvis), aim each bone from where forward kinematics puts
+            // it at its child's true place, top down, so errors do not add up along a limb.
+            let mut fk = [DVec3::ZERO; JOINT_COUNT];
+            fk[0] = pos[0];
+            for j in Joint::ALL.into_iter().skip(1) {
+                let p = j.parent().unwrap();
+                fk[j.index()] = fk[p.index()] + world[p.index()] * skeleton.offset(j);
+                if let Some(child) = AIMED.iter().find(|(a, _)| *a == j).map(|(_, c)| *c) {
+                    let from = world[j.index()] * skeleton.offset(child);
+                    let to = pos[child.index()] - fk[j.index()];
+                    if to.length() > 1e-6 && from.length() > 1e-6 {
+                        let turn = rotation_arc(from, to);
+                        // The turn carries the joint's subtree; its children keep their own.
+                        world[j.index()] = (turn * world[j.index()]).normalize();
+                    }
                 }
             }
-            Pose::from_world_rotations(pos[Joint::Pelvis.index()] - floor, &world)
+            Pose::from_world_rotations(pos[Joint::Pelvis.index()], &world)
         })
         .collect();
     let name = path

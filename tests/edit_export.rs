@@ -1,0 +1,323 @@
+//! Editing and export end to end through the real binary on real clips: headless edits,
+//! JSON and BVH out, BVH in; every written clip validated against docs/clip.schema.json (with
+//! the third-party `jsonschema`) and ../shared/tools/check_clip.py, and our BVH read by the
+//! third-party reader `bvhio` (CI installs both from PyPI).
+
+mod common;
+use common::*;
+use septet::clip::Clip;
+use septet::skeleton::Joint;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn manifest(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+fn validate(clips: &[&Path]) {
+    let mut cmd = Command::new("python3");
+    cmd.arg(manifest("tests/tools/validate_clip.py"))
+        .arg(manifest("docs/clip.schema.json"));
+    for c in clips {
+        cmd.arg(c);
+    }
+    let out = cmd.output().expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "schema: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for c in clips {
+        let out = Command::new("python3")
+            .arg(manifest("../shared/tools/check_clip.py"))
+            .arg(c)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "check_clip: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    }
+}
+
+fn positions(c: &Clip) -> Vec<septet::skeleton::PerJoint<glam::DVec3>> {
+    c.frames
+        .iter()
+        .map(|f| f.forward(&c.skeleton).positions)
+        .collect()
+}
+
+/// A solved clip of a real take, with its take and calibration beside it.
+fn solved(dir: &Path, bvh: &str) -> PathBuf {
+    ok(&septet(&[
+        "simulate",
+        "--clip",
+        p(&mocap(bvh)),
+        "--out",
+        p(dir),
+        "--noise",
+        "fob",
+    ]));
+    ok(&sh(&format!(
+        "calibrate --raw {} --actor {} --out {}",
+        p(&dir.join("standing.csv")),
+        p(&dir.join("actor.json")),
+        p(&dir.join("calib.json"))
+    )));
+    let clip = dir.join("clip.json");
+    ok(&sh(&format!(
+        "solve --raw {} --calibration {} --out {} --positions",
+        p(&dir.join("take.csv")),
+        p(&dir.join("calib.json")),
+        p(&clip)
+    )));
+    clip
+}
+
+#[test]
+fn septet_to_bvh_to_septet_keeps_positions_within_half_a_millimetre() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = solved(d.path(), "cmu_mb/12_01.bvh");
+    let bvh = d.path().join("out.bvh");
+    let back = d.path().join("back.json");
+    ok(&sh(&format!(
+        "export {} --format bvh --out {}",
+        p(&clip),
+        p(&bvh)
+    )));
+    ok(&sh(&format!("import {} --out {}", p(&bvh), p(&back))));
+    validate(&[&clip, &back]);
+    let (a, b) = (Clip::read(&clip).unwrap(), Clip::read(&back).unwrap());
+    assert_eq!(a.frames.len(), b.frames.len());
+    let (pa, pb) = (positions(&a), positions(&b));
+    let mut worst = 0.0f64;
+    for (x, y) in pa.iter().zip(&pb) {
+        for j in Joint::ALL {
+            worst = worst.max((x[j.index()] - y[j.index()]).length());
+        }
+    }
+    assert!(
+        worst < 0.0005,
+        "round trip moved a joint {:.3} mm",
+        worst * 1000.0
+    );
+}
+
+#[test]
+fn a_third_party_reader_sees_the_same_figure_in_our_bvh() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = solved(d.path(), "bandai_namco/dataset-1_guide_normal_001.bvh");
+    let bvh = d.path().join("guide.bvh");
+    let map = d.path().join("bones.toml");
+    std::fs::write(&map, "order = \"ZYX\"\n[bones]\npelvis = \"Hips\"\nleft_shoulder = \"LeftArm\"\nleft_elbow = \"LeftForeArm\"\n").unwrap();
+    ok(&sh(&format!(
+        "export {} --format bvh --bones {} --out {}",
+        p(&clip),
+        p(&map),
+        p(&bvh)
+    )));
+    let out = Command::new("python3")
+        .arg(manifest("tests/tools/bvh_positions.py"))
+        .arg(&bvh)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "bvhio: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = v["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"Hips") && names.contains(&"LeftForeArm") && names.contains(&"right_knee"),
+        "{names:?}"
+    );
+    let c = Clip::read(&clip).unwrap();
+    let ours = positions(&c);
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), ours.len());
+    let rename = |j: Joint| match j {
+        Joint::Pelvis => "Hips",
+        Joint::LeftShoulder => "LeftArm",
+        Joint::LeftElbow => "LeftForeArm",
+        _ => j.name(),
+    };
+    let mut worst = 0.0f64;
+    for (k, f) in frames.iter().enumerate() {
+        for j in Joint::ALL {
+            let i = names.iter().position(|n| *n == rename(j)).unwrap();
+            let q = f[i].as_array().unwrap();
+            let theirs = glam::DVec3::new(
+                q[0].as_f64().unwrap(),
+                q[1].as_f64().unwrap(),
+                q[2].as_f64().unwrap(),
+            ) / 100.0;
+            worst = worst.max((theirs - ours[k][j.index()]).length());
+        }
+    }
+    assert!(
+        worst < 0.0005,
+        "bvhio places a joint {:.3} mm away",
+        worst * 1000.0
+    );
+}
+
+#[test]
+fn headless_edits_are_carried_applied_on_export_and_valid() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = solved(d.path(), "cmu_max/131_01.bvh");
+    let e1 = d.path().join("e1.json");
+    let stderr = ok(&sh(&format!(
+        "edit {} --trim 1.0..5.0 --key 2.0 --key 3.0 --interp ease --filter butterworth:4@1.5..4.0 --filter spikes:30 --plane right_arm=pole:15@2..4 --out {}",
+        p(&clip),
+        p(&e1)
+    )));
+    assert!(
+        stderr.contains("re-solved") && stderr.contains("2 keys"),
+        "{stderr}"
+    );
+    let edited = Clip::read(&e1).unwrap();
+    let original = Clip::read(&clip).unwrap();
+    assert_eq!(
+        edited.frames.len(),
+        original.frames.len(),
+        "non-destructive: all frames kept"
+    );
+    let edits = &edited.extra["edits"];
+    assert_eq!(edits["trim"], serde_json::json!([1.0, 5.0]));
+    assert_eq!(edits["keys"].as_array().unwrap().len(), 2);
+    // Reopen and edit further: the earlier edits stay.
+    let e2 = d.path().join("e2.json");
+    ok(&sh(&format!(
+        "edit {} --key 4.0 --interp step --out {}",
+        p(&e1),
+        p(&e2)
+    )));
+    let again = Clip::read(&e2).unwrap();
+    assert_eq!(again.extra["edits"]["keys"].as_array().unwrap().len(), 3);
+    assert_eq!(again.extra["edits"]["filters"].as_array().unwrap().len(), 2);
+    // Export applies them: trimmed to 4 s, resampled.
+    let x = d.path().join("x.json");
+    ok(&sh(&format!(
+        "export {} --format json --fps 60 --out {}",
+        p(&e2),
+        p(&x)
+    )));
+    let out = Clip::read(&x).unwrap();
+    assert_eq!(out.frames.len(), 241, "4 s at 60 fps");
+    assert!(
+        out.extra.get("edits").is_none(),
+        "an export is the applied result"
+    );
+    let r = d.path().join("range.bvh");
+    ok(&sh(&format!(
+        "export {} --format bvh --range 0.5..1.5 --units m --out {}",
+        p(&e2),
+        p(&r)
+    )));
+    let bvh = std::fs::read_to_string(&r).unwrap();
+    assert!(bvh.contains("Frames: 121"), "1 s at 120 fps");
+    validate(&[&e1, &e2, &x]);
+}
+
+#[test]
+fn key_reduction_reports_and_keeps_the_error_bound() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = solved(d.path(), "cmu_mb/01_01.bvh");
+    let out = d.path().join("reduced.json");
+    let stderr = ok(&sh(&format!(
+        "edit {} --reduce 0.5cm --out {}",
+        p(&clip),
+        p(&out)
+    )));
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("key reduction"))
+        .unwrap();
+    let keys: usize = line.split_whitespace().nth(2).unwrap().parse().unwrap();
+    let frames = Clip::read(&clip).unwrap().frames.len();
+    assert!(keys * 100 <= frames * 15, "{line}");
+    // Applied, the keys reproduce every joint within 0.5 cm.
+    let x = d.path().join("x.json");
+    ok(&sh(&format!("export {} --out {}", p(&out), p(&x))));
+    let (a, b) = (
+        positions(&Clip::read(&clip).unwrap()),
+        positions(&Clip::read(&x).unwrap()),
+    );
+    let worst = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p - *q).length()))
+        .fold(0.0, f64::max);
+    assert!(worst <= 0.005 + 1e-6, "worst {worst}");
+    validate(&[&out, &x]);
+}
+
+#[test]
+fn importing_real_bvh_from_other_tools_keeps_their_joints() {
+    let d = tempfile::tempdir().unwrap();
+    // Where the file has joints the canonical skeleton folds away (CMU's two neck joints, the
+    // 3dsMax release's collar/lower-back pairs) a few mm remain; 02_01 also moves its hip
+    // joints on the pelvis (LHipJoint turns up to 9°), which the canonical skeleton cannot:
+    // the ankle ends up to ~1.5 cm off there.
+    for (bvh, tol_mm) in [
+        ("cmu_mb/12_01.bvh", 3.0),
+        ("bandai_namco/dataset-1_walk_normal_001.bvh", 1.0),
+        ("cmu_max/131_03.bvh", 5.0),
+        ("cmu_mb/02_01.bvh", 20.0),
+    ] {
+        let out = d.path().join("imp.json");
+        ok(&sh(&format!("import {} --out {}", p(&mocap(bvh)), p(&out))));
+        validate(&[&out]);
+        let clip = Clip::read(&out).unwrap();
+        let src = septet::sim::clip_source::ClipSource::open(&mocap(bvh), None).unwrap();
+        let ours = positions(&clip);
+        let mut worst = 0.0f64;
+        for (k, pos) in ours.iter().enumerate() {
+            let truth = src.canonical(&src.pose(k));
+            for j in [
+                Joint::LeftWrist,
+                Joint::RightAnkle,
+                Joint::Head,
+                Joint::LeftKnee,
+                Joint::RightElbow,
+            ] {
+                let rel = |p: &septet::skeleton::PerJoint<glam::DVec3>| {
+                    p[j.index()] - p[Joint::Pelvis.index()]
+                };
+                worst = worst.max((rel(pos) - rel(&truth)).length());
+            }
+        }
+        eprintln!("{bvh}: {:.2} mm", worst * 1000.0);
+        assert!(worst * 1000.0 < tol_mm, "{bvh}: {:.2} mm", worst * 1000.0);
+    }
+}
+
+#[test]
+fn bad_edit_arguments_are_usage_errors() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = manifest("sessions/demo/clips/walk.json");
+    let o = d.path().join("o.json");
+    for bad in [
+        "--trim 4..2",
+        "--reduce 5furlongs",
+        "--filter wobble",
+        "--interp bouncy --key 1",
+        "--fps -3",
+        "--group tail --key 1",
+    ] {
+        let e = fails(&sh(&format!("edit {} {bad} --out {}", p(&clip), p(&o))), 2);
+        assert!(!e.is_empty());
+    }
+    fails(
+        &sh(&format!("export {} --format fbx --out {}", p(&clip), p(&o))),
+        2,
+    );
+}
