@@ -50,6 +50,46 @@ pub enum Command {
         /// Units of the written positions: m, cm, mm or in.
         #[arg(long, default_value = "m")]
         units: String,
+        /// Play the device on a pseudo-terminal (its path is the first line printed).
+        #[arg(long)]
+        pty: bool,
+        /// With --pty: start again at the end of the clip.
+        #[arg(long = "loop")]
+        looping: bool,
+        /// With --pty: the baud rate the stream must fit (default 115200).
+        #[arg(long, default_value_t = 115_200)]
+        baud: u32,
+        /// With --pty: probability per record of a burst of garbage bytes.
+        #[arg(long, default_value_t = 0.0)]
+        garbage_rate: f64,
+        /// With --pty: probability per record that it is lost.
+        #[arg(long, default_value_t = 0.0)]
+        drop_rate: f64,
+        /// With --pty: unplug after S seconds of streaming, come back on a new pty 2 s later.
+        #[arg(long)]
+        unplug_after: Option<f64>,
+        /// With --pty: keep a symlink at PATH pointing at the current pty.
+        #[arg(long)]
+        link: Option<PathBuf>,
+        /// With --pty and flock: an Extended Range Transmitter (controller at address 1).
+        #[arg(long)]
+        ert: bool,
+    },
+    /// Record a take from a tracker into SESSION_DIR/takes/NAME.
+    Record {
+        #[arg(long)]
+        device: String,
+        #[arg(long)]
+        out: PathBuf,
+        /// Stop after S seconds (default: until SIGTERM/SIGINT).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Write a recorded take as mocap-csv.
+    ExportRaw {
+        take: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Standing-posture calibration: device frame, sensor mounts, limb lengths.
     Calibrate {
@@ -209,6 +249,14 @@ pub fn run(cli: Cli) -> Result<()> {
             noise,
             seed,
             units,
+            pty,
+            looping,
+            baud,
+            garbage_rate,
+            drop_rate,
+            unplug_after,
+            link,
+            ert,
         } => {
             let noise = Noise::parse(&noise).ok_or_else(|| {
                 Error::usage(format!("--noise {noise}: choose none, fob or spiky"))
@@ -221,6 +269,46 @@ pub fn run(cli: Cli) -> Result<()> {
                 return Err(Error::usage(format!(
                     "--rate {r}: give a rate in Hz between 0 and 1000"
                 )));
+            }
+            if pty {
+                let kind = crate::device::emulator::Kind::parse(&protocol).ok_or_else(|| {
+                    Error::usage(format!(
+                        "--protocol {protocol}: choose flock, fastrak, liberty or csv"
+                    ))
+                })?;
+                for (name, v) in [("--garbage-rate", garbage_rate), ("--drop-rate", drop_rate)] {
+                    if !(0.0..=1.0).contains(&v) {
+                        return Err(Error::usage(format!(
+                            "{name} {v}: a probability from 0 to 1"
+                        )));
+                    }
+                }
+                let src = crate::sim::clip_source::ClipSource::open(&clip, None)?;
+                let fps = rate.unwrap_or(src.fps());
+                let sim = crate::sim::Simulation::new(
+                    src,
+                    SimOptions {
+                        rate,
+                        noise,
+                        seed,
+                        ..SimOptions::default()
+                    },
+                );
+                let (take, _) = sim.take(1_000_000);
+                let opts = crate::device::emulator::EmulatorOptions {
+                    kind,
+                    rate_hz: fps,
+                    baud,
+                    looping,
+                    garbage_rate,
+                    drop_rate,
+                    unplug_after,
+                    link,
+                    ert,
+                    seed,
+                };
+                return crate::device::emulator::run(&take.frames, &opts, &mut std::io::stdout())
+                    .map_err(|e| Error::failed(format!("simulator: {e}")));
             }
             if protocol != "csv" {
                 return Err(Error::usage(format!(
@@ -241,6 +329,40 @@ pub fn run(cli: Cli) -> Result<()> {
                 units,
             )?;
             eprintln!("{msg}");
+            Ok(())
+        }
+        Command::Record {
+            device,
+            out,
+            duration,
+        } => {
+            let spec = crate::device::spec::DeviceSpec::parse(&device)
+                .map_err(|m| Error::usage(format!("--device {m}")))?;
+            if let Some(d) = duration
+                && (d.is_nan() || d <= 0.0)
+            {
+                return Err(Error::usage(format!("--duration {d}: give seconds")));
+            }
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            for sig in [
+                signal_hook::consts::SIGTERM,
+                signal_hook::consts::SIGHUP,
+                signal_hook::consts::SIGINT,
+            ] {
+                signal_hook::flag::register(sig, std::sync::Arc::clone(&stop))
+                    .map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
+            }
+            let status = crate::record::record(&spec, &device, &out, duration, &stop, |s| {
+                eprintln!("{}", s.line())
+            })?;
+            eprintln!("{}", status.line());
+            eprintln!("wrote take {} ({} frames)", out.display(), status.frames);
+            Ok(())
+        }
+        Command::ExportRaw { take, out } => {
+            let rec = pipeline::read_raw(&take)?;
+            rec.write(&out, crate::formats::mocap_csv::Units::Metres)?;
+            eprintln!("wrote {} ({} frames)", out.display(), rec.frames.len());
             Ok(())
         }
         Command::Calibrate {

@@ -115,9 +115,13 @@ pub fn read_truth(path: &Path) -> Result<Truth> {
     })
 }
 
-/// Reads raw samples from a mocap-csv file.
+/// Reads raw samples from a mocap-csv file or a recorded take folder.
 pub fn read_raw(path: &Path) -> Result<Recording> {
-    let rec = Recording::read(path)?;
+    let rec = if crate::journal::is_take(path) {
+        crate::journal::open_take(path)?
+    } else {
+        Recording::read(path)?
+    };
     if rec.frames.is_empty() {
         let why = if rec.problems.is_empty() {
             "no samples (empty file)".to_string()

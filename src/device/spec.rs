@@ -1,0 +1,231 @@
+//! Device strings: `flock:/dev/ttyUSB0@115200[,birds=7][,ert][,conjugate][,scale=36|72]
+//! [,hemisphere=+x|-x|+y|-y|+z|-z]`, `fastrak:/dev/ttyS0@115200[,binary]`, `liberty:…`,
+//! `csv:/dev/ttyACM0@115200`, `csv:-` (stdin).
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Protocol {
+    Flock(FlockOptions),
+    Fastrak { binary: bool },
+    Liberty { binary: bool },
+    Csv,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlockOptions {
+    pub birds: u8,
+    pub ert: bool,
+    pub conjugate: bool,
+    /// Position full scale, inches: 36 or 72 (144 with an ERT).
+    pub scale_in: f64,
+    /// Hemisphere axis (0 x, 1 y, 2 z) and sign.
+    pub hemisphere: (usize, bool),
+}
+
+impl Default for FlockOptions {
+    fn default() -> Self {
+        FlockOptions {
+            birds: 7,
+            ert: false,
+            conjugate: false,
+            scale_in: 36.0,
+            hemisphere: (0, true),
+        }
+    }
+}
+
+impl FlockOptions {
+    pub fn full_scale(&self) -> f64 {
+        if self.ert { 144.0 } else { self.scale_in }
+    }
+
+    /// FBB address of bird k (0-based): 1.. or, with an ERT at 1, 2..
+    pub fn address(&self, k: u8) -> u8 {
+        k + 1 + self.ert as u8
+    }
+
+    /// Sensor id of an FBB address (the first bird is sensor 1).
+    pub fn sensor(&self, address: u8) -> Option<u8> {
+        let first = 1 + self.ert as u8;
+        (address >= first && address < first + self.birds).then(|| address - first + 1)
+    }
+
+    /// HEMISPHERE command bytes (axis, sign) as the manual lists them.
+    pub fn hemisphere_bytes(&self) -> [u8; 2] {
+        match self.hemisphere {
+            (0, true) => [0x00, 0x00],
+            (0, false) => [0x00, 0x01],
+            (1, true) => [0x06, 0x01],
+            (1, false) => [0x06, 0x00],
+            (_, true) => [0x0C, 0x01],
+            (_, false) => [0x0C, 0x00],
+        }
+    }
+
+    pub fn hemisphere_from_bytes(b: [u8; 2]) -> (usize, bool) {
+        match b {
+            [0x00, 0x01] => (0, false),
+            [0x06, 0x01] => (1, true),
+            [0x06, _] => (1, false),
+            [0x0C, 0x01] => (2, true),
+            [0x0C, _] => (2, false),
+            _ => (0, true),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeviceSpec {
+    pub protocol: Protocol,
+    /// Serial port path, or "-" for stdin (csv only).
+    pub path: String,
+    pub baud: u32,
+}
+
+impl DeviceSpec {
+    pub fn parse(s: &str) -> Result<DeviceSpec, String> {
+        let usage = "expected e.g. flock:/dev/ttyUSB0@115200,birds=7 or csv:-";
+        let (kind, rest) = s.split_once(':').ok_or(format!("device '{s}': {usage}"))?;
+        let mut parts = rest.split(',');
+        let port = parts.next().unwrap_or("");
+        let (path, baud) = match port.rsplit_once('@') {
+            Some((p, b)) => (
+                p.to_string(),
+                b.parse::<u32>()
+                    .map_err(|_| format!("device '{s}': baud rate '{b}' is not a number"))?,
+            ),
+            None => (port.to_string(), 115_200),
+        };
+        if path.is_empty() {
+            return Err(format!("device '{s}': no port path ({usage})"));
+        }
+        if ![
+            9600, 19_200, 38_400, 57_600, 115_200, 230_400, 460_800, 921_600,
+        ]
+        .contains(&baud)
+        {
+            return Err(format!("device '{s}': {baud} is not a serial baud rate"));
+        }
+        let opts: Vec<&str> = parts.collect();
+        let protocol = match kind {
+            "flock" => {
+                let mut f = FlockOptions::default();
+                for o in opts {
+                    let (k, v) = o.split_once('=').map_or((o, None), |(k, v)| (k, Some(v)));
+                    match (k, v) {
+                        ("birds", Some(n)) => {
+                            f.birds = n
+                                .parse()
+                                .ok()
+                                .filter(|n| (1..=13).contains(n))
+                                .ok_or(format!("device '{s}': birds={n}: 1 to 13"))?
+                        }
+                        ("ert", None) => f.ert = true,
+                        ("conjugate", None) => f.conjugate = true,
+                        ("scale", Some("36")) => f.scale_in = 36.0,
+                        ("scale", Some("72")) => f.scale_in = 72.0,
+                        ("hemisphere", Some(h)) => {
+                            let sign = h.starts_with('+');
+                            let axis = match h.trim_start_matches(['+', '-']) {
+                                "x" => 0,
+                                "y" => 1,
+                                "z" => 2,
+                                _ => {
+                                    return Err(format!(
+                                        "device '{s}': hemisphere={h}: use +x, -x, +y, -y, +z or -z"
+                                    ));
+                                }
+                            };
+                            if !h.starts_with(['+', '-']) {
+                                return Err(format!(
+                                    "device '{s}': hemisphere={h}: give a sign, e.g. -x"
+                                ));
+                            }
+                            f.hemisphere = (axis, sign);
+                        }
+                        _ => {
+                            return Err(format!(
+                                "device '{s}': unknown option '{o}' (birds=N, ert, conjugate, scale=36|72, hemisphere=±x|±y|±z)"
+                            ));
+                        }
+                    }
+                }
+                Protocol::Flock(f)
+            }
+            "fastrak" | "liberty" => {
+                let mut binary = false;
+                for o in opts {
+                    match o {
+                        "binary" => binary = true,
+                        _ => return Err(format!("device '{s}': unknown option '{o}' (binary)")),
+                    }
+                }
+                if kind == "fastrak" {
+                    Protocol::Fastrak { binary }
+                } else {
+                    Protocol::Liberty { binary }
+                }
+            }
+            "csv" => {
+                if let Some(o) = opts.first() {
+                    return Err(format!("device '{s}': csv takes no option '{o}'"));
+                }
+                Protocol::Csv
+            }
+            _ => {
+                return Err(format!(
+                    "device '{s}': unknown kind '{kind}' (flock, fastrak, liberty, csv)"
+                ));
+            }
+        };
+        if path == "-" && protocol != Protocol::Csv {
+            return Err(format!("device '{s}': only csv can read stdin"));
+        }
+        Ok(DeviceSpec {
+            protocol,
+            path,
+            baud,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_documented_forms() {
+        let d = DeviceSpec::parse(
+            "flock:/dev/ttyUSB0@115200,birds=7,ert,conjugate,scale=72,hemisphere=-x",
+        )
+        .unwrap();
+        assert_eq!(d.path, "/dev/ttyUSB0");
+        let Protocol::Flock(f) = d.protocol else {
+            panic!()
+        };
+        assert!(f.ert && f.conjugate);
+        assert_eq!(f.full_scale(), 144.0);
+        assert_eq!(f.hemisphere, (0, false));
+        assert_eq!(
+            f.sensor(2),
+            Some(1),
+            "with an ERT the bird at address 2 is sensor 1"
+        );
+        assert_eq!(
+            DeviceSpec::parse("fastrak:/dev/ttyS0@115200,binary")
+                .unwrap()
+                .protocol,
+            Protocol::Fastrak { binary: true }
+        );
+        assert_eq!(DeviceSpec::parse("csv:-").unwrap().path, "-");
+        for bad in [
+            "flock",
+            "flock:/dev/x@12345",
+            "flock:/dev/x,birds=99",
+            "flock:/dev/x,hemisphere=x",
+            "serial:/dev/x",
+            "fastrak:-",
+        ] {
+            assert!(DeviceSpec::parse(bad).is_err(), "{bad}");
+        }
+    }
+}

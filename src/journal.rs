@@ -1,0 +1,201 @@
+//! Takes on disk: an append-only folder a crash cannot spoil.
+//!
+//! ```text
+//! TAKE/header.json   device string, sensor ids, start time (written first, atomically)
+//! TAKE/raw.bin       the bytes exactly as received, so a take can be decoded again
+//! TAKE/samples.csv   the decoded samples, mocap-csv v1, t_us = host clock from the start
+//! ```
+//! Both files are flushed and synced at least every 100 ms, so a kill -9 or a lost SSH
+//! session loses at most that much; the reader skips a cut last line and reports it.
+
+use crate::device::host::Reading;
+use crate::error::{Error, Result};
+use crate::formats::mocap_csv::Recording;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+pub const SYNC_EVERY: Duration = Duration::from_millis(100);
+
+pub struct TakeWriter {
+    pub dir: PathBuf,
+    raw: File,
+    samples: std::io::BufWriter<File>,
+    last_sync: Instant,
+    frame: Vec<Reading>,
+    pub frames: usize,
+    pub bytes: usize,
+}
+
+fn open_append(path: &Path) -> Result<File> {
+    OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))
+}
+
+impl TakeWriter {
+    pub fn create(dir: &Path, device: &str) -> Result<TakeWriter> {
+        if dir.join("samples.csv").exists() {
+            return Err(Error::file(
+                dir,
+                "a take is already recorded there; choose another name",
+            ));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let started = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0);
+        crate::atomic::write_json_atomic(
+            &dir.join("header.json"),
+            &serde_json::json!({ "format": "septet-take", "version": 1, "device": device, "started_unix_s": started, "sensor_map": crate::sensors::SensorMap::default() }),
+        )?;
+        let raw = open_append(&dir.join("raw.bin"))?;
+        let mut samples = std::io::BufWriter::new(open_append(&dir.join("samples.csv"))?);
+        writeln!(
+            samples,
+            "# mocap-csv v1 units=m device={}",
+            device.replace(' ', "_")
+        )
+        .map_err(|e| Error::io(dir, e))?;
+        writeln!(samples, "t_us,sensor,x,y,z,qw,qx,qy,qz").map_err(|e| Error::io(dir, e))?;
+        Ok(TakeWriter {
+            dir: dir.to_path_buf(),
+            raw,
+            samples,
+            last_sync: Instant::now(),
+            frame: Vec::new(),
+            frames: 0,
+            bytes: 0,
+        })
+    }
+
+    fn io(&self, e: std::io::Error) -> Error {
+        Error::io(&self.dir, e)
+    }
+
+    pub fn raw(&mut self, bytes: &[u8]) -> Result<()> {
+        self.bytes += bytes.len();
+        self.raw.write_all(bytes).map_err(|e| self.io(e))
+    }
+
+    /// Adds samples; a frame closes when a sensor comes round again.
+    pub fn samples(&mut self, readings: &[Reading]) -> Result<()> {
+        for r in readings {
+            if self.frame.iter().any(|f| f.sensor == r.sensor) {
+                self.flush_frame()?;
+            }
+            self.frame.push(*r);
+        }
+        Ok(())
+    }
+
+    fn flush_frame(&mut self) -> Result<()> {
+        if self.frame.is_empty() {
+            return Ok(());
+        }
+        let t = self.frame.iter().map(|r| r.host_us).max().unwrap_or(0);
+        for r in std::mem::take(&mut self.frame) {
+            let (p, q) = (r.pos, r.rot);
+            writeln!(
+                self.samples,
+                "{t},{},{:.6},{:.6},{:.6},{:.7},{:.7},{:.7},{:.7}",
+                r.sensor, p.x, p.y, p.z, q.w, q.x, q.y, q.z
+            )
+            .map_err(|e| Error::io(&self.dir, e))?;
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// A note in the take (a gap, a reconnection), as a comment line.
+    pub fn event(&mut self, text: &str) -> Result<()> {
+        self.flush_frame()?;
+        writeln!(self.samples, "# {text}").map_err(|e| Error::io(&self.dir, e))?;
+        self.sync()
+    }
+
+    /// Flushes and syncs when the last sync is 100 ms old.
+    pub fn maybe_sync(&mut self) -> Result<()> {
+        if self.last_sync.elapsed() >= SYNC_EVERY {
+            self.sync()
+        } else {
+            Ok(())
+        }
+    }
+
+    pub fn sync(&mut self) -> Result<()> {
+        self.samples.flush().map_err(|e| Error::io(&self.dir, e))?;
+        self.samples
+            .get_ref()
+            .sync_data()
+            .map_err(|e| Error::io(&self.dir, e))?;
+        self.raw.sync_data().map_err(|e| Error::io(&self.dir, e))?;
+        self.last_sync = Instant::now();
+        Ok(())
+    }
+
+    pub fn close(mut self) -> Result<()> {
+        self.flush_frame()?;
+        self.sync()
+    }
+}
+
+/// Whether `path` is a take folder.
+pub fn is_take(path: &Path) -> bool {
+    path.is_dir() && path.join("samples.csv").exists()
+}
+
+/// Reads a take (complete or cut off): everything up to the last sync.
+pub fn open_take(dir: &Path) -> Result<Recording> {
+    Recording::read(&dir.join("samples.csv"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DQuat, DVec3};
+
+    #[test]
+    fn a_cut_take_reopens_with_what_was_synced() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("t1");
+        let mut w = TakeWriter::create(&dir, "csv:-").unwrap();
+        for k in 0..10 {
+            let r: Vec<Reading> = (1..=7)
+                .map(|s| Reading {
+                    host_us: k * 8333,
+                    sensor: s,
+                    pos: DVec3::splat(k as f64),
+                    rot: DQuat::IDENTITY,
+                })
+                .collect();
+            w.samples(&r).unwrap();
+        }
+        w.raw(b"abc").unwrap();
+        w.sync().unwrap();
+        // Simulate a crash: append half a line, never close.
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(dir.join("samples.csv"))
+            .unwrap()
+            .write_all(b"83330,1,0.1,0.2")
+            .unwrap();
+        drop(w);
+        let rec = open_take(&dir).unwrap();
+        assert_eq!(
+            rec.frames.len(),
+            9,
+            "the last frame was still open at the crash"
+        );
+        assert_eq!(rec.problems.len(), 1, "the cut line is reported");
+        assert!(
+            TakeWriter::create(&dir, "csv:-").is_err(),
+            "an existing take is never overwritten"
+        );
+        assert_eq!(std::fs::read(dir.join("raw.bin")).unwrap(), b"abc");
+    }
+}

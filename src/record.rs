@@ -1,0 +1,183 @@
+//! Recording a take from a tracker: the one recorder the CLI and the TUI share. The device is
+//! watched: if it vanishes or stops answering for 2 s the take notes a gap and the recorder
+//! retries with backoff; SIGTERM/SIGHUP (or the caller's stop flag) close the take cleanly; a
+//! full disk stops the take with a clear error and keeps what was written.
+
+use crate::device::host::{Host, Reading};
+use crate::device::spec::DeviceSpec;
+use crate::error::{Error, Result};
+use crate::journal::TakeWriter;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Per-sensor health while recording.
+#[derive(Clone, Debug, Default)]
+pub struct SensorHealth {
+    pub samples: usize,
+    pub last_seen_us: i64,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Status {
+    pub elapsed_s: f64,
+    pub frames: usize,
+    pub bytes: usize,
+    pub discarded: usize,
+    pub gaps: usize,
+    pub connected: bool,
+    pub sensors: [SensorHealth; 17],
+    pub message: String,
+}
+
+impl Status {
+    pub fn line(&self) -> String {
+        let live: Vec<String> = (1..=16)
+            .filter(|&s| self.sensors[s].samples > 0)
+            .map(|s| {
+                format!(
+                    "{s}:{:.0}Hz",
+                    self.sensors[s].samples as f64 / self.elapsed_s.max(1e-3)
+                )
+            })
+            .collect();
+        format!(
+            "REC {:6.1} s  {} frames  {} bytes  {} unusable  {} gap(s)  {}  {}",
+            self.elapsed_s,
+            self.frames,
+            self.bytes,
+            self.discarded,
+            self.gaps,
+            if self.connected {
+                "device ok"
+            } else {
+                "DEVICE LOST"
+            },
+            live.join(" ")
+        )
+    }
+}
+
+/// Records until `duration` has passed or `stop` is set. `progress` is called about twice a
+/// second.
+pub fn record(
+    spec: &DeviceSpec,
+    device: &str,
+    dir: &Path,
+    duration: Option<f64>,
+    stop: &AtomicBool,
+    mut progress: impl FnMut(&Status),
+) -> Result<Status> {
+    let mut host = Host::open(spec).map_err(Error::failed)?;
+    let mut take = TakeWriter::create(dir, device)?;
+    for n in &host.notes {
+        take.event(n)?;
+    }
+    let start = Instant::now();
+    let mut status = Status {
+        connected: true,
+        ..Status::default()
+    };
+    let mut raw = Vec::with_capacity(8192);
+    let mut readings: Vec<Reading> = Vec::with_capacity(256);
+    let mut last_data = Instant::now();
+    let mut last_progress = Instant::now();
+    let offset_us =
+        |host: &Host, start: Instant| start.elapsed().as_micros() as i64 - host.now_us();
+    let mut clock_offset = offset_us(&host, start);
+    let done = |status: &Status| {
+        duration.is_some_and(|d| status.elapsed_s >= d) || stop.load(Ordering::Relaxed)
+    };
+    while !done(&status) {
+        raw.clear();
+        readings.clear();
+        let result = host.read(&mut raw, &mut readings);
+        status.elapsed_s = start.elapsed().as_secs_f64();
+        let write = |take: &mut TakeWriter,
+                     raw: &[u8],
+                     readings: &mut Vec<Reading>,
+                     off: i64|
+         -> Result<()> {
+            take.raw(raw)?;
+            for r in readings.iter_mut() {
+                r.host_us += off;
+            }
+            take.samples(readings)?;
+            take.maybe_sync()
+        };
+        let lost = match result {
+            Ok(_) => {
+                if !raw.is_empty() {
+                    last_data = Instant::now();
+                }
+                if let Err(e) = write(&mut take, &raw, &mut readings, clock_offset) {
+                    let _ = take.sync();
+                    return Err(Error::failed(format!(
+                        "the take stopped: {e}; everything up to now is kept in {}",
+                        dir.display()
+                    )));
+                }
+                for r in &readings {
+                    let s = &mut status.sensors[r.sensor as usize];
+                    s.samples += 1;
+                    s.last_seen_us = r.host_us;
+                }
+                (last_data.elapsed() > Duration::from_secs(2))
+                    .then(|| "the device stopped answering for 2 s".to_string())
+            }
+            Err(e) => Some(e),
+        };
+        if let Some(why) = lost {
+            status.connected = false;
+            status.gaps += 1;
+            status.message = format!("{why}; retrying");
+            progress(&status);
+            let gap_start = start.elapsed().as_secs_f64();
+            take.event(&format!("gap from {gap_start:.3} s: {why}"))?;
+            // Reconnect with backoff until it answers or we are told to stop.
+            let mut wait = Duration::from_millis(250);
+            loop {
+                if done(&status) {
+                    break;
+                }
+                std::thread::sleep(wait);
+                status.elapsed_s = start.elapsed().as_secs_f64();
+                match Host::open(spec) {
+                    Ok(h) => {
+                        host = h;
+                        clock_offset = offset_us(&host, start);
+                        last_data = Instant::now();
+                        status.connected = true;
+                        status.message = "device back".into();
+                        take.event(&format!(
+                            "gap ends at {:.3} s: device back",
+                            start.elapsed().as_secs_f64()
+                        ))?;
+                        break;
+                    }
+                    Err(e) => {
+                        status.message = format!("{why}; retrying: {e}");
+                        progress(&status);
+                    }
+                }
+                wait = (wait * 2).min(Duration::from_secs(2));
+            }
+        }
+        status.frames = take.frames;
+        status.bytes = take.bytes;
+        status.discarded = host.discarded();
+        if last_progress.elapsed() > Duration::from_millis(500) {
+            progress(&status);
+            last_progress = Instant::now();
+        }
+    }
+    take.close()?;
+    status.frames = take_frames(dir);
+    Ok(status)
+}
+
+fn take_frames(dir: &Path) -> usize {
+    crate::journal::open_take(dir)
+        .map(|r| r.frames.len())
+        .unwrap_or(0)
+}
