@@ -24,6 +24,7 @@ pub struct TakeWriter {
     samples: std::io::BufWriter<File>,
     last_sync: Instant,
     frame: Vec<Reading>,
+    last_t: i64,
     pub frames: usize,
     pub bytes: usize,
 }
@@ -68,6 +69,7 @@ impl TakeWriter {
             samples,
             last_sync: Instant::now(),
             frame: Vec::new(),
+            last_t: i64::MIN,
             frames: 0,
             bytes: 0,
         })
@@ -97,7 +99,16 @@ impl TakeWriter {
         if self.frame.is_empty() {
             return Ok(());
         }
-        let t = self.frame.iter().map(|r| r.host_us).max().unwrap_or(0);
+        // Several frames can arrive in one read and share its time; a reader groups lines by
+        // t_us, so each frame gets its own, one microsecond on if need be.
+        let t = self
+            .frame
+            .iter()
+            .map(|r| r.host_us)
+            .max()
+            .unwrap_or(0)
+            .max(self.last_t.saturating_add(1));
+        self.last_t = t;
         for r in std::mem::take(&mut self.frame) {
             let (p, q) = (r.pos, r.rot);
             writeln!(

@@ -158,9 +158,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
         if (state.streaming || state.point_requests > 0) && now >= next {
             let frame = &frames[k];
             let bytes = encode_frame(frame, opts.kind, &state, &flock_opts, opts, &mut rng);
-            if master.write_all(&bytes).is_err() {
-                // Nobody has the port open: keep the device's pace anyway.
-            }
+            write_paced(&mut master, &bytes);
             if state.point_requests > 0 {
                 state.point_requests -= 1;
             }
@@ -209,6 +207,19 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             }
         }
         let _ = &slave;
+    }
+}
+
+/// Writes a frame whole: a UART does not lose bytes because the host is busy for a moment (its
+/// driver buffers them), so neither does the emulator; it gives up only after a second (no
+/// host has the port open).
+fn write_paced(port: &mut serialport::TTYPort, mut bytes: &[u8]) {
+    let deadline = Instant::now() + Duration::from_secs(1);
+    while !bytes.is_empty() && Instant::now() < deadline {
+        match port.write(bytes) {
+            Ok(n) => bytes = &bytes[n..],
+            Err(_) => std::thread::sleep(Duration::from_millis(1)),
+        }
     }
 }
 

@@ -24,11 +24,12 @@ pub struct StationRecord {
 pub fn encode_ascii(r: &StationRecord) -> Vec<u8> {
     let status = r.error.unwrap_or(' ');
     let mut s = format!("0{}{}", r.station % 10, status);
+    // Fixed width, and a space before every field even when a value fills its width.
     for v in r.pos {
-        s.push_str(&format!("{v:>8.3}"));
+        s.push_str(&format!(" {v:>8.3}"));
     }
     for v in r.quat {
-        s.push_str(&format!("{v:>8.4}"));
+        s.push_str(&format!(" {v:>7.4}"));
     }
     s.push_str("\r\n");
     s.into_bytes()

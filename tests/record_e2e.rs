@@ -1,0 +1,328 @@
+//! Simulator ↔ recorder through real pseudo-terminals, for each protocol, with faults: the
+//! simulator is the real binary playing the device (`simulate --pty`), the recorder the real
+//! binary (`record`). Decoded poses are checked against the simulated ones, and what was lost
+//! is counted.
+
+mod common;
+use common::*;
+use glam::DVec3;
+use septet::formats::mocap_csv::Frame;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Device {
+    child: Child,
+    lines: std::sync::mpsc::Receiver<String>,
+}
+
+impl Device {
+    fn start(args: &[&str]) -> (Device, String) {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_septet"))
+            .args([
+                "simulate",
+                "--clip",
+                p(&mocap("cmu_mb/02_01.bvh")),
+                "--pty",
+                "--loop",
+            ])
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let out = child.stdout.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for l in BufReader::new(out).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        let path = rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("the simulator prints its pty");
+        (Device { child, lines: rx }, path)
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The samples the simulator plays (same clip, seed and rate), device frame.
+fn simulated(rate: Option<f64>) -> Vec<Frame> {
+    let src = septet::sim::clip_source::ClipSource::open(&mocap("cmu_mb/02_01.bvh"), None).unwrap();
+    let sim = septet::sim::Simulation::new(
+        src,
+        septet::sim::SimOptions {
+            rate,
+            ..Default::default()
+        },
+    );
+    sim.take(1_000_000).0.frames
+}
+
+struct Match {
+    recorded: usize,
+    matched: usize,
+    lost: usize,
+    worst_mm: f64,
+}
+
+/// Each recorded sample must be a simulated one, in order (the stream loops); gaps are losses.
+fn compare(take: &Path, sim: &[Frame], mirror_x_negative: bool, tol_mm: f64) -> Match {
+    let rec = septet::journal::open_take(take).unwrap();
+    let mut m = Match {
+        recorded: 0,
+        matched: 0,
+        lost: 0,
+        worst_mm: 0.0,
+    };
+    for sensor in 1..=7u8 {
+        let want: Vec<DVec3> = sim
+            .iter()
+            .filter_map(|f| f.get(sensor))
+            .map(|s| {
+                if mirror_x_negative && s.pos.x > 0.0 {
+                    -s.pos
+                } else {
+                    s.pos
+                }
+            })
+            .collect();
+        let got: Vec<DVec3> = rec
+            .frames
+            .iter()
+            .filter_map(|f| f.get(sensor))
+            .map(|s| s.pos)
+            .collect();
+        let mut j = 0usize;
+        let mut first = true;
+        for g in got {
+            m.recorded += 1;
+            let window = if first { want.len() } else { 60 };
+            let hit = (0..window)
+                .map(|d| (j + d) % want.len())
+                .find(|&i| (want[i] - g).length() * 1000.0 < tol_mm);
+            if let Some(i) = hit {
+                let skipped = if first {
+                    0
+                } else {
+                    (i + want.len() - j) % want.len()
+                };
+                m.lost += skipped;
+                m.worst_mm = m.worst_mm.max((want[i] - g).length() * 1000.0);
+                m.matched += 1;
+                j = (i + 1) % want.len();
+                first = false;
+            }
+        }
+    }
+    m
+}
+
+fn record(device: &str, out: &Path, secs: f64) -> String {
+    ok(&septet(&[
+        "record",
+        "--device",
+        device,
+        "--out",
+        p(out),
+        "--duration",
+        &secs.to_string(),
+    ]))
+}
+
+#[test]
+fn flock_seven_birds_with_ert_lose_nothing() {
+    let (_dev, pty) = Device::start(&["--protocol", "flock", "--ert", "--baud", "230400"]);
+    let d = tempfile::tempdir().unwrap();
+    let take = d.path().join("take");
+    let log = record(
+        &format!("flock:{pty}@230400,birds=7,ert,hemisphere=-x"),
+        &take,
+        2.0,
+    );
+    let m = compare(&take, &simulated(None), true, 0.6);
+    assert!(m.recorded > 7 * 200, "{log}");
+    assert_eq!(
+        m.matched, m.recorded,
+        "every decoded pose is a simulated one (14-bit at 144 in: ±0.45 mm)"
+    );
+    assert_eq!(m.lost, 0, "nothing lost: {log}");
+    // And the take solves.
+    let rec = septet::journal::open_take(&take).unwrap();
+    assert!(rec.frames.iter().all(|f| f.samples.len() == 7));
+}
+
+#[test]
+fn flock_garbage_and_drops_lose_only_the_damaged_records() {
+    let (_dev, pty) = Device::start(&[
+        "--protocol",
+        "flock",
+        "--ert",
+        "--baud",
+        "230400",
+        "--garbage-rate",
+        "0.03",
+        "--drop-rate",
+        "0.01",
+    ]);
+    let d = tempfile::tempdir().unwrap();
+    let take = d.path().join("take");
+    record(
+        &format!("flock:{pty}@230400,birds=7,ert,hemisphere=-x"),
+        &take,
+        2.0,
+    );
+    let m = compare(&take, &simulated(None), true, 0.6);
+    assert_eq!(
+        m.matched, m.recorded,
+        "no corrupt record is taken for a pose"
+    );
+    let lost_share = m.lost as f64 / (m.recorded + m.lost) as f64;
+    assert!(
+        m.lost > 0 && lost_share < 0.06,
+        "lost {} of {}",
+        m.lost,
+        m.recorded + m.lost
+    );
+}
+
+#[test]
+fn csv_line_protocol_rejects_corrupt_lines_by_checksum() {
+    let (_dev, pty) = Device::start(&["--protocol", "csv", "--garbage-rate", "0.05"]);
+    let d = tempfile::tempdir().unwrap();
+    let take = d.path().join("take");
+    record(&format!("csv:{pty}@115200"), &take, 2.0);
+    let m = compare(&take, &simulated(None), false, 0.01);
+    assert!(m.recorded > 100);
+    assert_eq!(m.matched, m.recorded);
+}
+
+#[test]
+fn fastrak_ascii_and_liberty_binary_decode_the_same_poses() {
+    for (proto, device) in [
+        ("fastrak", "fastrak:{}@115200"),
+        ("liberty", "liberty:{}@115200,binary"),
+    ] {
+        let (_dev, pty) = Device::start(&["--protocol", proto, "--rate", "30"]);
+        let d = tempfile::tempdir().unwrap();
+        let take = d.path().join("take");
+        record(&device.replace("{}", &pty), &take, 2.0);
+        // ASCII carries 0.001 cm, binary f32 about 1e-5 cm.
+        let m = compare(&take, &simulated(Some(30.0)), false, 0.1);
+        assert!(m.recorded >= 7 * 40, "{proto}: {} samples", m.recorded);
+        assert_eq!(m.matched, m.recorded, "{proto}");
+        assert_eq!(m.lost, 0, "{proto}");
+    }
+}
+
+#[test]
+fn an_unplugged_device_is_a_marked_gap_and_the_take_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let link = d.path().join("tty");
+    let (dev, _pty) = Device::start(&[
+        "--protocol",
+        "flock",
+        "--ert",
+        "--baud",
+        "230400",
+        "--unplug-after",
+        "1",
+        "--link",
+        p(&link),
+    ]);
+    let take = d.path().join("take");
+    let log = record(
+        &format!("flock:{}@230400,birds=7,ert,hemisphere=-x", link.display()),
+        &take,
+        6.0,
+    );
+    assert!(
+        dev.lines.recv_timeout(Duration::from_secs(5)).is_ok(),
+        "the simulator came back on a new pty"
+    );
+    let text = std::fs::read_to_string(take.join("samples.csv")).unwrap();
+    assert!(
+        text.contains("# gap from") && text.contains("device back"),
+        "{log}"
+    );
+    assert!(log.contains("1 gap(s)"), "{log}");
+    let rec = septet::journal::open_take(&take).unwrap();
+    let after: Vec<_> = rec.frames.iter().filter(|f| f.t_us > 3_500_000).collect();
+    assert!(
+        after.len() > 100,
+        "recording resumed after the gap ({} frames)",
+        after.len()
+    );
+}
+
+#[test]
+fn a_recorder_killed_with_sigkill_leaves_a_take_that_opens_and_solves() {
+    let (_dev, pty) = Device::start(&["--protocol", "flock", "--ert", "--baud", "230400"]);
+    let d = tempfile::tempdir().unwrap();
+    let take = d.path().join("take");
+    let mut rec = Command::new(env!("CARGO_BIN_EXE_septet"))
+        .args([
+            "record",
+            "--device",
+            &format!("flock:{pty}@230400,birds=7,ert,hemisphere=-x"),
+            "--out",
+            p(&take),
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !take.join("samples.csv").exists() && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    rec.kill().unwrap();
+    rec.wait().unwrap();
+    let opened = septet::journal::open_take(&take).unwrap();
+    assert!(
+        opened.frames.len() > 100,
+        "{} frames survived",
+        opened.frames.len()
+    );
+    // The take's raw bytes are all there too, and it solves like a file.
+    assert!(std::fs::metadata(take.join("raw.bin")).unwrap().len() > 100 * 105);
+    let sim = d.path().join("sim");
+    ok(&septet(&[
+        "simulate",
+        "--clip",
+        p(&mocap("cmu_mb/02_01.bvh")),
+        "--out",
+        p(&sim),
+    ]));
+    ok(&sh(&format!(
+        "calibrate --raw {} --actor {} --out {}",
+        p(&sim.join("standing.csv")),
+        p(&sim.join("actor.json")),
+        p(&d.path().join("c.json"))
+    )));
+    // The take folder solves as it is (same device frame as the simulator's standing.csv),
+    // and exports as mocap-csv.
+    let clip = d.path().join("clip.json");
+    let log = ok(&sh(&format!(
+        "solve --raw {} --calibration {} --out {}",
+        p(&take),
+        p(&d.path().join("c.json")),
+        p(&clip)
+    )));
+    assert!(
+        septet::clip::Clip::read(&clip).unwrap().frames.len() > 100,
+        "{log}"
+    );
+    let csv = d.path().join("take.csv");
+    ok(&sh(&format!("export-raw {} --out {}", p(&take), p(&csv))));
+    assert!(std::fs::read_to_string(&csv).unwrap().lines().count() > 700);
+}
