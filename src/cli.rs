@@ -22,6 +22,9 @@ pub struct Cli {
     /// Colour theme for the TUI (a name in themes/ or a .toml path).
     #[arg(long, global = false)]
     pub theme: Option<String>,
+    /// Tracker for the TUI's Record screen, e.g. flock:/dev/ttyUSB0@115200,birds=7,ert.
+    #[arg(long)]
+    pub device: Option<String>,
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -187,7 +190,7 @@ pub enum Command {
     },
     /// Benchmarks: accuracy (simulate → calibrate → solve on real clips) or speed.
     Bench {
-        /// accuracy or speed
+        /// accuracy, speed, decoders (a million fuzzed streams each) or latency (30 s through a pty)
         what: String,
         /// Folder of BVH clips (default ../shared/mocap).
         #[arg(long)]
@@ -238,7 +241,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 s.display()
             )));
         }
-        return crate::tui::run(cli.session, cli.theme);
+        return crate::tui::run(cli.session, cli.theme, cli.device);
     };
     match cmd {
         Command::Simulate {
@@ -352,7 +355,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 signal_hook::flag::register(sig, std::sync::Arc::clone(&stop))
                     .map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
             }
-            let status = crate::record::record(&spec, &device, &out, duration, &stop, |s| {
+            let status = crate::record::record(&spec, &device, &out, duration, &stop, None, |s| {
                 eprintln!("{}", s.line())
             })?;
             eprintln!("{}", status.line());
@@ -500,12 +503,10 @@ pub fn run(cli: Cli) -> Result<()> {
             } else {
                 clips
             };
-            if clips.is_empty() {
-                return Err(Error::failed(
-                    "no .bvh clips found (give --mocap DIR or --clip FILE)",
-                ));
-            }
             match what.as_str() {
+                "accuracy" | "speed" if clips.is_empty() => Err(Error::failed(
+                    "no .bvh clips found (give --mocap DIR or --clip FILE)",
+                )),
                 "accuracy" => {
                     let mut out = std::io::stdout();
                     crate::bench::accuracy::run(
@@ -517,6 +518,8 @@ pub fn run(cli: Cli) -> Result<()> {
                     Ok(())
                 }
                 "speed" => crate::bench::speed::run(&clips, &mut std::io::stdout()),
+                "decoders" => crate::bench::devices::fuzz(1_000_000, &mut std::io::stdout()),
+                "latency" => crate::bench::devices::latency(30.0, &mut std::io::stdout()),
                 _ => Err(Error::usage(format!(
                     "bench {what}: choose accuracy or speed"
                 ))),

@@ -58,14 +58,18 @@ impl Status {
     }
 }
 
+/// The newest reading of each sensor id, for a live view while recording.
+pub type Live = std::sync::Arc<std::sync::Mutex<[Option<Reading>; 17]>>;
+
 /// Records until `duration` has passed or `stop` is set. `progress` is called about twice a
-/// second.
+/// second; `live`, if given, always holds each sensor's newest reading.
 pub fn record(
     spec: &DeviceSpec,
     device: &str,
     dir: &Path,
     duration: Option<f64>,
     stop: &AtomicBool,
+    live: Option<Live>,
     mut progress: impl FnMut(&Status),
 ) -> Result<Status> {
     let mut host = Host::open(spec).map_err(Error::failed)?;
@@ -121,6 +125,14 @@ pub fn record(
                     let s = &mut status.sensors[r.sensor as usize];
                     s.samples += 1;
                     s.last_seen_us = r.host_us;
+                }
+                if let Some(live) = &live
+                    && !readings.is_empty()
+                    && let Ok(mut l) = live.lock()
+                {
+                    for r in &readings {
+                        l[r.sensor as usize] = Some(*r);
+                    }
                 }
                 (last_data.elapsed() > Duration::from_secs(2))
                     .then(|| "the device stopped answering for 2 s".to_string())

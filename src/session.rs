@@ -21,6 +21,8 @@ pub struct Session {
     pub calibration: Option<Calibration>,
     pub takes: Vec<PathBuf>,
     pub clips: Vec<PathBuf>,
+    /// The tracker this session records from (`"device"` in session.json).
+    pub device: Option<String>,
     /// Problems met while opening (a bad calibration file, …), for the status line.
     pub warnings: Vec<String>,
 }
@@ -75,12 +77,20 @@ impl Session {
         } else {
             None
         };
+        let mut takes = list(&dir.join("takes"), "csv");
+        takes.extend(take_dirs(&dir.join("takes")));
+        takes.sort();
+        let device = std::fs::read_to_string(&meta_path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .and_then(|v| v.get("device").and_then(Value::as_str).map(String::from));
         Ok(Session {
             dir: dir.to_path_buf(),
             name,
             calibration,
-            takes: list(&dir.join("takes"), "csv"),
+            takes,
             clips: list(&dir.join("clips"), "json"),
+            device,
             warnings,
         })
     }
@@ -105,9 +115,30 @@ impl Session {
             .cloned()
     }
 
+    /// A fresh take folder name under takes/.
+    pub fn new_take_dir(&self) -> PathBuf {
+        let base = self.dir.join("takes");
+        (1..)
+            .map(|k| base.join(format!("take_{k:03}")))
+            .find(|p| !p.exists() && !p.with_extension("csv").exists())
+            .unwrap()
+    }
+
     pub fn exports_dir(&self) -> PathBuf {
         self.dir.join("exports")
     }
+}
+
+/// Recorded take folders (journals) under `dir`.
+fn take_dirs(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| crate::journal::is_take(p))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 fn dir_name(dir: &Path) -> String {

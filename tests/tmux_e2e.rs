@@ -28,6 +28,10 @@ fn copy_dir(from: &Path, to: &Path) {
 impl Tmux {
     /// septet on a copy of the demo session in a `w × h` tmux pane.
     fn start(tag: &str, w: u16, h: u16) -> Tmux {
+        Tmux::start_with(tag, w, h, "")
+    }
+
+    fn start_with(tag: &str, w: u16, h: u16, extra: &str) -> Tmux {
         let dir = tempfile::tempdir().unwrap();
         let session = dir.path().join("demo");
         copy_dir(
@@ -41,7 +45,7 @@ impl Tmux {
             session,
         };
         let cmd = format!(
-            "{} {}; echo EXIT=$?; sleep 60",
+            "{} {} {extra}; echo EXIT=$?; sleep 60",
             env!("CARGO_BIN_EXE_septet"),
             t.session.display()
         );
@@ -190,4 +194,55 @@ fn sigterm_restores_the_terminal() {
         "#{alternate_on} #{mouse_any_flag}",
     ]);
     assert_eq!(modes.trim(), "0 0");
+}
+
+#[test]
+fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
+    use std::io::BufRead;
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_septet"))
+        .args(["simulate", "--clip"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
+        .args([
+            "--protocol",
+            "flock",
+            "--pty",
+            "--ert",
+            "--loop",
+            "--baud",
+            "230400",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let pty = line.trim().to_string();
+    let t = Tmux::start_with(
+        "rec",
+        100,
+        30,
+        &format!("--device flock:{pty}@230400,birds=7,ert,hemisphere=-x"),
+    );
+    t.wait_for("frame ");
+    t.keys(&["R"]);
+    let s = t.wait_for("● REC");
+    assert!(s.contains("Record"), "{s}");
+    t.wait_for(" 7 ");
+    std::thread::sleep(Duration::from_millis(1500));
+    t.keys(&["R"]);
+    t.wait_for("take saved");
+    t.keys(&["q"]);
+    t.wait_for("EXIT=0");
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let take = t.session.join("takes/take_001");
+    let rec = septet::journal::open_take(&take).unwrap();
+    assert!(
+        rec.frames.len() > 100 && rec.frames.iter().all(|f| f.samples.len() == 7),
+        "{} frames",
+        rec.frames.len()
+    );
 }

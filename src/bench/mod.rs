@@ -1,4 +1,5 @@
 //! Benchmarks anyone can run: `septet bench accuracy` and `septet bench speed`.
 pub mod accuracy;
+pub mod devices;
 pub mod metrics;
 pub mod speed;

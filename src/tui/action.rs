@@ -69,7 +69,8 @@ actions! {
     NextScreen = "next_screen", "next screen";
     PrevScreen = "prev_screen", "previous screen";
     NextClip = "next_clip", "open the next clip of the session";
-    Confirm = "confirm", "run the screen's main job (export, calibrate)";
+    Confirm = "confirm", "run the screen's main job (export, calibrate, record start/stop)";
+    Record = "record", "start or stop recording a take from the device";
     CycleFormat = "cycle_format", "export format: JSON or BVH";
     Cancel = "cancel", "close a prompt or the help";
 }

@@ -10,16 +10,19 @@ use crate::clip::edit::{Edited, Edits, Group, Key, PlaneEdit};
 use crate::clip::interp::Interp;
 use crate::filter::{FilterOptions, Smoothing, clean};
 use crate::formats::mocap_csv::Recording;
+use crate::record::{Live, Status};
 use crate::render::camera::Camera;
 use crate::render::cells::ColorDepth;
 use crate::sensors::{SITE_COUNT, Site};
 use crate::session::Session;
 use crate::skeleton::{Joint, PerJoint};
-use crate::solve::SensorPose;
 use crate::solve::plane::{Limb, LimbPlane, PlaneMode};
+use crate::solve::{SensorPose, Solver};
 use glam::DVec3;
 use serde_json::json;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Screen {
@@ -76,8 +79,22 @@ pub enum Format {
     Bvh,
 }
 
+/// A take being recorded from the session's device, on its own thread.
+pub struct LiveTake {
+    pub dir: PathBuf,
+    pub stop: Arc<AtomicBool>,
+    pub live: Live,
+    pub status: Arc<Mutex<Status>>,
+    handle: Option<std::thread::JoinHandle<crate::error::Result<Status>>>,
+    pub started: std::time::Instant,
+    solver: Option<Solver>,
+}
+
 pub struct App {
     pub session: Session,
+    /// The tracker to record from (`--device`, else the session's `device`).
+    pub device: Option<String>,
+    pub recording: Option<LiveTake>,
     pub screen: Screen,
     pub loaded: Option<Loaded>,
     pub clip_index: usize,
@@ -117,8 +134,11 @@ impl App {
             .first()
             .cloned()
             .unwrap_or_else(|| "? for help · q to quit".into());
+        let device = session.device.clone();
         let mut app = App {
             session,
+            device,
+            recording: None,
             screen: Screen::Edit,
             loaded: None,
             clip_index: 0,
@@ -189,7 +209,7 @@ impl App {
         if let Some(cal) = &self.session.calibration
             && let Some(take) = self.session.take_for(&name)
         {
-            match Recording::read(&take) {
+            match crate::pipeline::read_raw(&take) {
                 Ok(rec) => attach_take(&mut loaded, &rec, cal, fps),
                 Err(e) => self.status = e.to_string(),
             }
@@ -313,6 +333,9 @@ impl App {
         let cur = self.current();
         match action {
             Action::Quit => {
+                if self.recording.is_some() {
+                    self.stop_recording();
+                }
                 if self.dirty {
                     self.confirm_quit = true;
                     self.status = "unsaved edits: ctrl-s saves and quits, q quits without saving, any other key cancels".into();
@@ -528,8 +551,13 @@ impl App {
             Action::Confirm => match self.screen {
                 Screen::Export => self.export(),
                 Screen::Calibrate => self.recalibrate(),
+                Screen::Record => self.toggle_recording(),
                 _ => {}
             },
+            Action::Record => {
+                self.screen = Screen::Record;
+                self.toggle_recording();
+            }
         }
     }
 
@@ -721,6 +749,108 @@ impl App {
             }
             Err(e) => self.status = format!("calibration failed: {e}"),
         }
+    }
+
+    pub fn toggle_recording(&mut self) {
+        if self.recording.is_some() {
+            self.stop_recording();
+        } else {
+            self.start_recording();
+        }
+    }
+
+    fn start_recording(&mut self) {
+        let Some(device) = self.device.clone() else {
+            self.status = "no device: start with --device flock:/dev/ttyUSB0@115200,birds=7 (or set \"device\" in session.json)".into();
+            return;
+        };
+        let spec = match crate::device::spec::DeviceSpec::parse(&device) {
+            Ok(s) => s,
+            Err(e) => {
+                self.status = e;
+                return;
+            }
+        };
+        let dir = self.session.new_take_dir();
+        let stop = Arc::new(AtomicBool::new(false));
+        let live: Live = Arc::new(Mutex::new([None; 17]));
+        let status = Arc::new(Mutex::new(Status::default()));
+        let (stop2, live2, status2, dir2) =
+            (stop.clone(), live.clone(), status.clone(), dir.clone());
+        let handle = std::thread::spawn(move || {
+            crate::record::record(&spec, &device, &dir2, None, &stop2, Some(live2), |s| {
+                if let Ok(mut st) = status2.lock() {
+                    *st = s.clone();
+                }
+            })
+        });
+        let solver = self
+            .session
+            .calibration
+            .as_ref()
+            .map(|c| Solver::new(c, [LimbPlane::default(); 4]));
+        self.status = format!("recording to {} (enter stops)", dir.display());
+        self.recording = Some(LiveTake {
+            dir,
+            stop,
+            live,
+            status,
+            handle: Some(handle),
+            started: std::time::Instant::now(),
+            solver,
+        });
+    }
+
+    /// Stops and closes the take; called on quit and on SIGTERM/SIGHUP too.
+    pub fn stop_recording(&mut self) {
+        let Some(mut rec) = self.recording.take() else {
+            return;
+        };
+        rec.stop.store(true, Ordering::Relaxed);
+        let result = rec.handle.take().map(|h| h.join());
+        self.status = match result {
+            Some(Ok(Ok(st))) => format!(
+                "take saved: {} ({} frames, {} gap(s))",
+                rec.dir.display(),
+                st.frames,
+                st.gaps
+            ),
+            Some(Ok(Err(e))) => format!(
+                "recording failed: {e} (what was written is kept in {})",
+                rec.dir.display()
+            ),
+            _ => format!(
+                "recording thread failed; what was written is kept in {}",
+                rec.dir.display()
+            ),
+        };
+        if crate::journal::is_take(&rec.dir) {
+            self.session.takes.push(rec.dir);
+            self.session.takes.sort();
+        }
+    }
+
+    /// The live figure while recording: the newest readings solved as one frame.
+    pub fn live_scene(&mut self) -> Option<(PerJoint<DVec3>, Vec<DVec3>)> {
+        let cal = self.session.calibration.clone()?;
+        let rec = self.recording.as_mut()?;
+        // A recorder thread that stopped (device gone for good, disk full) says why.
+        if rec.handle.as_ref().is_some_and(|h| h.is_finished()) {
+            self.stop_recording();
+            return None;
+        }
+        let latest = *rec.live.lock().ok()?;
+        let sensors: Option<Vec<SensorPose>> = Site::ALL
+            .iter()
+            .map(|s| latest[cal.sensor_map.id(*s) as usize].map(|r| cal.to_world(r.pos, r.rot)))
+            .collect();
+        let sensors: [SensorPose; SITE_COUNT] = sensors?.try_into().ok()?;
+        let solver = rec.solver.as_mut()?;
+        let (pose, _) = solver.solve(&sensors);
+        Some((
+            pose.forward(&solver.skeleton).positions,
+            sensors.iter().map(|s| s.0).collect(),
+        ))
     }
 
     /// Where the preview camera looks this frame.

@@ -188,6 +188,7 @@ const DEFAULTS: &[(&str, Action)] = &[
     ("backtab", Action::PrevScreen),
     ("n", Action::NextClip),
     ("enter", Action::Confirm),
+    ("R", Action::Record),
     ("e", Action::CycleFormat),
     ("esc", Action::Cancel),
 ];

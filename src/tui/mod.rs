@@ -94,7 +94,7 @@ impl Drop for TerminalGuard {
     }
 }
 
-pub fn run(session: Option<PathBuf>, theme: Option<String>) -> Result<()> {
+pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<String>) -> Result<()> {
     let dir = session.unwrap_or_else(demo_dir);
     let session = Session::open(&dir)?;
     let (theme, keymap, warnings) = load_config(theme.as_deref())?;
@@ -104,6 +104,9 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>) -> Result<()> {
         ));
     }
     let mut app = App::new(session, keymap, theme, ColorDepth::detect());
+    if device.is_some() {
+        app.device = device;
+    }
     if let Some(w) = warnings.first() {
         app.status = w.clone();
     }
@@ -140,6 +143,7 @@ pub fn run_loop<B: Backend>(
     while !app.quit {
         if stop.load(Ordering::Relaxed) {
             // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
+            app.stop_recording();
             if app.dirty {
                 app.update(action::Action::Save);
             }
@@ -148,7 +152,7 @@ pub fn run_loop<B: Backend>(
         terminal
             .draw(|f| ui::draw(f, app, &mut pixmap))
             .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
-        let wait = if app.playing {
+        let wait = if app.playing || app.recording.is_some() {
             frame_time.saturating_sub(last.elapsed())
         } else {
             Duration::from_millis(250)

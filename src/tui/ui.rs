@@ -136,7 +136,46 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
         }
         None => (&[], vec![]),
     };
-    let (joints, sensors) = (&joints, &sensors[..]);
+    draw_figure(
+        pm,
+        &cam,
+        &Scene {
+            joints: &joints,
+            sensors: &sensors,
+            ghost,
+            path: &path,
+        },
+        &app.theme.figure,
+    );
+    blit(pm, area, f.buffer_mut(), app.depth);
+}
+
+/// A figure that is not a clip frame (the live one while recording).
+#[allow(clippy::too_many_arguments)]
+fn draw_scene(
+    f: &mut Frame,
+    app: &App,
+    area: Rect,
+    pixmap: &mut Option<tiny_skia::Pixmap>,
+    joints: &crate::skeleton::PerJoint<glam::DVec3>,
+    sensors: &[glam::DVec3],
+    ghost: &[glam::DVec3],
+    path: &[glam::DVec3],
+) {
+    if area.width < 4 || area.height < 2 {
+        return;
+    }
+    let (w, h) = (area.width as u32, area.height as u32 * 2);
+    if pixmap
+        .as_ref()
+        .is_none_or(|p| p.width() != w || p.height() != h)
+    {
+        *pixmap = tiny_skia::Pixmap::new(w, h);
+    }
+    let Some(pm) = pixmap.as_mut() else { return };
+    let mut cam = app.camera;
+    let root = joints[crate::skeleton::Joint::Pelvis.index()];
+    cam.target = glam::DVec3::new(root.x, 0.9, root.z);
     draw_figure(
         pm,
         &cam,
@@ -144,7 +183,7 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
             joints,
             sensors,
             ghost,
-            path: &path,
+            path,
         },
         &app.theme.figure,
     );
@@ -491,20 +530,91 @@ fn draw_calibrate(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
 
 fn draw_record(
     f: &mut Frame,
-    app: &App,
+    app: &mut App,
     area: Rect,
     pixmap: &mut Option<tiny_skia::Pixmap>,
     st: &Styles,
 ) {
     let [left, right] =
         Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(area);
-    draw_preview(f, app, left, pixmap);
-    let mut lines = vec![Line::styled("Sensors (this clip's take)", st.accent)];
-    match &app.loaded {
-        Some(l) if !l.health.is_empty() => {
-            lines.extend(l.health.iter().map(|h| Line::from(h.clone())))
+    let live = app.live_scene();
+    match &live {
+        Some((joints, sensors)) => draw_scene(f, app, left, pixmap, joints, sensors, &[], &[]),
+        None => draw_preview(f, app, left, pixmap),
+    }
+    let mut lines = Vec::new();
+    match &app.recording {
+        Some(rec) => {
+            let status = rec.status.lock().map(|s| s.clone()).unwrap_or_default();
+            let t = rec.started.elapsed().as_secs_f64();
+            lines.push(Line::styled(
+                format!(
+                    "● REC {:02}:{:04.1}  → {}",
+                    (t / 60.0) as u32,
+                    t % 60.0,
+                    rec.dir.file_name().unwrap_or_default().to_string_lossy()
+                ),
+                st.warn,
+            ));
+            lines.push(Line::styled(
+                if status.connected {
+                    "device ok".to_string()
+                } else {
+                    status.message.clone()
+                },
+                if status.connected { st.ok } else { st.warn },
+            ));
+            lines.push(Line::from(format!(
+                "{} frames · {} bytes · {} unusable · {} gap(s)",
+                status.frames, status.bytes, status.discarded, status.gaps
+            )));
+            lines.push(Line::styled("id  samples   rate  last seen", st.dim));
+            let now_us = status.elapsed_s * 1e6;
+            for id in 1..=16usize {
+                let h = &status.sensors[id];
+                if h.samples == 0 {
+                    continue;
+                }
+                let age = (now_us - h.last_seen_us as f64).max(0.0) / 1000.0;
+                let style = if age > 200.0 { st.warn } else { st.base };
+                lines.push(Line::styled(
+                    format!(
+                        "{id:>2} {:>8} {:>5.0}Hz {:>7.0} ms",
+                        h.samples,
+                        h.samples as f64 / status.elapsed_s.max(1e-3),
+                        age
+                    ),
+                    style,
+                ));
+            }
+            if live.is_none() && app.session.calibration.is_none() {
+                lines.push(Line::styled(
+                    "no calibration: the live figure needs calib.json",
+                    st.dim,
+                ));
+            }
+            lines.push(Line::styled("enter or R: stop", st.dim));
         }
-        _ => lines.push(Line::styled("no raw take for this clip", st.dim)),
+        None => {
+            lines.push(Line::styled("Sensors (this clip's take)", st.accent));
+            match &app.loaded {
+                Some(l) if !l.health.is_empty() => {
+                    lines.extend(l.health.iter().map(|h| Line::from(h.clone())))
+                }
+                _ => lines.push(Line::styled("no raw take for this clip", st.dim)),
+            }
+            lines.push(Line::from(""));
+            match &app.device {
+                Some(d) => lines.push(Line::styled(
+                    format!("device {d}: enter or R records a take"),
+                    st.base,
+                )),
+                None => lines.push(Line::styled(
+                    "no device: start with --device DEV (or \"device\" in session.json)",
+                    st.warn,
+                )),
+            }
+        }
     }
     lines.push(Line::from(""));
     lines.push(Line::styled("Takes", st.accent));
@@ -514,15 +624,6 @@ fn draw_record(
             t.file_name().unwrap_or_default().to_string_lossy()
         )));
     }
-    lines.push(Line::from(""));
-    lines.push(Line::styled(
-        "no tracker connected: recording from a device runs with",
-        st.warn,
-    ));
-    lines.push(Line::styled(
-        "  septet record --device DEV --out SESSION/takes/NAME",
-        st.dim,
-    ));
     f.render_widget(
         Paragraph::new(lines).wrap(Wrap { trim: false }).block(
             Block::new()
