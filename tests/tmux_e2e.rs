@@ -1,6 +1,8 @@
 //! The real binary in a real terminal: tmux runs septet, keys are sent, the pane is read back
 //! as a user would see it. CI installs tmux (.ci/run); without it these tests fail rather
 //! than pass unseen.
+mod common;
+use common::copy_dir;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -11,18 +13,6 @@ struct Tmux {
     name: String,
     _dir: tempfile::TempDir,
     session: PathBuf,
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            copy_dir(&p, &to.join(e.file_name()));
-        } else {
-            std::fs::copy(&p, to.join(e.file_name())).unwrap();
-        }
-    }
 }
 
 impl Tmux {

@@ -1,6 +1,8 @@
 //! The TUI drawn into ratatui's TestBackend from the real app state and the bundled demo:
 //! what a user sees at 80×24 and larger, and what keys do.
 
+mod common;
+use common::copy_dir;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::style::Color;
@@ -11,19 +13,6 @@ use septet::tui::app::{App, Screen};
 use septet::tui::keymap::KeyMap;
 use septet::tui::theme::Theme;
 use septet::tui::ui;
-use std::path::Path;
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            copy_dir(&p, &to.join(e.file_name()));
-        } else {
-            std::fs::copy(&p, to.join(e.file_name())).unwrap();
-        }
-    }
-}
 
 /// The demo session copied somewhere writable.
 fn demo() -> (tempfile::TempDir, App) {

@@ -95,20 +95,8 @@ fn draw_tabs(f: &mut Frame, app: &mut App, area: Rect, st: &Styles) {
     f.render_widget(Paragraph::new(Line::from(spans)).style(st.base), area);
 }
 
-/// The stick figure in `area`, drawn through a pixmap of area.width × 2·area.height pixels.
+/// The current clip frame as a stick figure in `area`.
 fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_skia::Pixmap>) {
-    if area.width < 4 || area.height < 2 {
-        return;
-    }
-    let (w, h) = (area.width as u32, area.height as u32 * 2);
-    if pixmap
-        .as_ref()
-        .is_none_or(|p| p.width() != w || p.height() != h)
-    {
-        *pixmap = tiny_skia::Pixmap::new(w, h);
-    }
-    let Some(pm) = pixmap.as_mut() else { return };
-    let cam = app.camera_now();
     let k = app.current();
     let joints = app
         .positions_at(k)
@@ -136,31 +124,29 @@ fn draw_preview(f: &mut Frame, app: &App, area: Rect, pixmap: &mut Option<tiny_s
         }
         None => (&[], vec![]),
     };
-    draw_figure(
-        pm,
-        &cam,
+    draw_scene(
+        f,
+        app,
+        area,
+        pixmap,
+        &app.camera_now(),
         &Scene {
             joints: &joints,
             sensors: &sensors,
             ghost,
             path: &path,
         },
-        &app.theme.figure,
     );
-    blit(pm, area, f.buffer_mut(), app.depth);
 }
 
-/// A figure that is not a clip frame (the live one while recording).
-#[allow(clippy::too_many_arguments)]
+/// Any scene through a pixmap of area.width × 2·area.height pixels (reused between frames).
 fn draw_scene(
     f: &mut Frame,
     app: &App,
     area: Rect,
     pixmap: &mut Option<tiny_skia::Pixmap>,
-    joints: &crate::skeleton::PerJoint<glam::DVec3>,
-    sensors: &[glam::DVec3],
-    ghost: &[glam::DVec3],
-    path: &[glam::DVec3],
+    cam: &crate::render::camera::Camera,
+    scene: &Scene,
 ) {
     if area.width < 4 || area.height < 2 {
         return;
@@ -173,20 +159,7 @@ fn draw_scene(
         *pixmap = tiny_skia::Pixmap::new(w, h);
     }
     let Some(pm) = pixmap.as_mut() else { return };
-    let mut cam = app.camera;
-    let root = joints[crate::skeleton::Joint::Pelvis.index()];
-    cam.target = glam::DVec3::new(root.x, 0.9, root.z);
-    draw_figure(
-        pm,
-        &cam,
-        &Scene {
-            joints,
-            sensors,
-            ghost,
-            path,
-        },
-        &app.theme.figure,
-    );
+    draw_figure(pm, cam, scene, &app.theme.figure);
     blit(pm, area, f.buffer_mut(), app.depth);
 }
 
@@ -539,7 +512,24 @@ fn draw_record(
         Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(area);
     let live = app.live_scene();
     match &live {
-        Some((joints, sensors)) => draw_scene(f, app, left, pixmap, joints, sensors, &[], &[]),
+        Some((joints, sensors)) => {
+            let mut cam = app.camera;
+            let root = joints[crate::skeleton::Joint::Pelvis.index()];
+            cam.target = glam::DVec3::new(root.x, 0.9, root.z);
+            draw_scene(
+                f,
+                app,
+                left,
+                pixmap,
+                &cam,
+                &Scene {
+                    joints,
+                    sensors,
+                    ghost: &[],
+                    path: &[],
+                },
+            );
+        }
         None => draw_preview(f, app, left, pixmap),
     }
     let mut lines = Vec::new();

@@ -45,3 +45,16 @@ pub fn sh(cmdline: &str) -> Output {
     let args: Vec<&str> = cmdline.split_whitespace().collect();
     septet(&args)
 }
+
+/// Copies a folder tree (a session) somewhere writable.
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
