@@ -190,7 +190,7 @@ pub enum Command {
     },
     /// Benchmarks: accuracy (simulate → calibrate → solve on real clips) or speed.
     Bench {
-        /// accuracy, speed, decoders (a million fuzzed streams each) or latency (30 s through a pty)
+        /// accuracy, speed, decoders (a million fuzzed streams each) latency (30 s through a pty) tui (drawing cost) or edit (edits on a 1 h take)
         what: String,
         /// Folder of BVH clips (default ../shared/mocap).
         #[arg(long)]
@@ -520,6 +520,8 @@ pub fn run(cli: Cli) -> Result<()> {
                 "speed" => crate::bench::speed::run(&clips, &mut std::io::stdout()),
                 "decoders" => crate::bench::devices::fuzz(1_000_000, &mut std::io::stdout()),
                 "latency" => crate::bench::devices::latency(30.0, &mut std::io::stdout()),
+                "tui" => crate::bench::tui::run(&mut std::io::stdout()),
+                "edit" => crate::bench::edit::run(&mut std::io::stdout()),
                 _ => Err(Error::usage(format!(
                     "bench {what}: choose accuracy or speed"
                 ))),

@@ -211,7 +211,8 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     }
     let undone = &all(&app);
     assert!(
-        (before[175][e] - undone[175][e]).length() < 1e-9,
+        // The re-solve matches the file's frames to their 9-digit rounding.
+        (before[175][e] - undone[175][e]).length() < 1e-6,
         "undo restores the solve"
     );
 }

@@ -1,5 +1,7 @@
 //! Benchmarks anyone can run: `septet bench accuracy` and `septet bench speed`.
 pub mod accuracy;
 pub mod devices;
+pub mod edit;
 pub mod metrics;
 pub mod speed;
+pub mod tui;

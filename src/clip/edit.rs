@@ -221,8 +221,10 @@ pub struct Edited {
     /// The solved take (or a re-solve for plane edits); never changed by other edits.
     pub base: Clip,
     pub edits: Edits,
-    /// `base` with the filter edits applied (same length).
-    filtered: Vec<Pose>,
+    /// The filter edits' results, in order: (first frame, filtered frames of its range). A
+    /// frame's filtered pose is the last range holding it, else the base frame; only the
+    /// ranges are stored, so a filter on a minute of an hour-long take costs a minute.
+    filtered: Vec<(usize, Vec<Pose>)>,
     undo: Vec<Edits>,
     redo: Vec<Edits>,
 }
@@ -298,17 +300,51 @@ impl Edited {
         }
     }
 
-    fn refilter(&mut self) {
-        let mut frames = self.base.frames.clone();
-        for f in &self.edits.filters {
-            apply_filter(&mut frames, f, self.base.fps);
+    /// Changes solved frames in place (a re-solve of a stretch), keeping the edits.
+    pub fn update_base(&mut self, change: impl FnOnce(&mut [Pose])) {
+        change(&mut self.base.frames);
+        if !self.edits.filters.is_empty() {
+            self.refilter();
         }
-        self.filtered = frames;
+    }
+
+    fn refilter(&mut self) {
+        self.filtered.clear();
+        let n = self.base.frames.len();
+        for f in self.edits.filters.clone() {
+            let (from, to) = (
+                f.from.min(n.saturating_sub(1)),
+                f.to.min(n.saturating_sub(1)),
+            );
+            if to <= from {
+                continue;
+            }
+            let mut frames: Vec<Pose> = (from..=to).map(|k| self.filtered_pose(k)).collect();
+            apply_filter(
+                &mut frames,
+                &FilterEdit {
+                    from: 0,
+                    to: to - from,
+                    ..f
+                },
+                self.base.fps,
+            );
+            self.filtered.push((from, frames));
+        }
+    }
+
+    /// Frame `k` with the filters applied.
+    fn filtered_pose(&self, k: usize) -> Pose {
+        self.filtered
+            .iter()
+            .rev()
+            .find(|(from, v)| k >= *from && k < from + v.len())
+            .map_or(self.base.frames[k], |(from, v)| v[k - from])
     }
 
     /// The edited pose of frame `k` (of the untrimmed clip).
     pub fn pose(&self, k: usize) -> Pose {
-        let mut pose = self.filtered[k];
+        let mut pose = self.filtered_pose(k);
         if self.edits.keys.is_empty() {
             return pose;
         }
@@ -340,7 +376,7 @@ impl Edited {
             let p0 = keys[i.saturating_sub(1)].frame;
             let p3 = keys[(i + 2).min(keys.len() - 1)].frame;
             let u = (k - a.frame) as f64 / (b.frame - a.frame).max(1) as f64;
-            let f = |fr: usize| &self.filtered[fr];
+            let f = |fr: usize| self.filtered_pose(fr);
             let d = [
                 (a.frame - p0).max(1) as f64,
                 (b.frame - a.frame).max(1) as f64,

@@ -433,30 +433,71 @@ pub fn resolve_with_planes(
     edits: &[crate::clip::edit::PlaneEdit],
     fps: f64,
 ) -> Vec<Pose> {
+    let mut frames = vec![Pose::rest(skeleton); raw.len()];
+    resolve_range(
+        calib,
+        skeleton,
+        raw,
+        edits,
+        fps,
+        &mut frames,
+        0,
+        raw.len().saturating_sub(1),
+    );
+    frames
+}
+
+/// The same for frames `from..=to` only, in place: an edit on a stretch of an hour-long take
+/// re-solves that stretch.
+#[allow(clippy::too_many_arguments)]
+pub fn resolve_range(
+    calib: &Calibration,
+    skeleton: &Skeleton,
+    raw: &[[SensorPose; SITE_COUNT]],
+    edits: &[crate::clip::edit::PlaneEdit],
+    fps: f64,
+    frames: &mut [Pose],
+    from: usize,
+    to: usize,
+) {
     let ramp = (0.2 * fps).max(1.0);
     let mut solver = Solver::new(calib, [LimbPlane::default(); 4]);
     solver.skeleton = skeleton.clone();
-    raw.iter()
-        .enumerate()
-        .map(|(k, sensors)| {
-            let mut planes = [LimbPlane::default(); 4];
-            for limb in Limb::ALL {
-                if let Some(e) = edits
-                    .iter()
-                    .rev()
-                    .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
-                {
-                    let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
-                    let w = (edge / ramp).min(1.0);
-                    let w = w * w * (3.0 - 2.0 * w);
-                    planes[limb.index()] = LimbPlane {
-                        mode: e.plane.mode,
-                        swivel_deg: e.plane.swivel_deg * w,
-                    };
-                }
+    let to = to.min(raw.len().min(frames.len()).saturating_sub(1));
+    for k in from..=to {
+        let mut planes = [LimbPlane::default(); 4];
+        for limb in Limb::ALL {
+            if let Some(e) = edits
+                .iter()
+                .rev()
+                .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
+            {
+                let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
+                let w = (edge / ramp).min(1.0);
+                let w = w * w * (3.0 - 2.0 * w);
+                planes[limb.index()] = LimbPlane {
+                    mode: e.plane.mode,
+                    swivel_deg: e.plane.swivel_deg * w,
+                };
             }
-            solver.planes = planes;
-            solver.solve(sensors).0
-        })
-        .collect()
+        }
+        solver.planes = planes;
+        frames[k] = solver.solve(&raw[k]).0;
+    }
+}
+
+/// The frames whose plane choice differs between two edit lists (None if none).
+pub fn changed_span(
+    a: &[crate::clip::edit::PlaneEdit],
+    b: &[crate::clip::edit::PlaneEdit],
+) -> Option<(usize, usize)> {
+    let changed = a
+        .iter()
+        .filter(|e| !b.contains(e))
+        .chain(b.iter().filter(|e| !a.contains(e)));
+    changed.fold(None, |acc, e| {
+        Some(acc.map_or((e.from, e.to), |(x, y): (usize, usize)| {
+            (x.min(e.from), y.max(e.to))
+        }))
+    })
 }

@@ -254,7 +254,7 @@ impl App {
         self.loaded.as_ref().map(|l| &l.edited.edits)
     }
 
-    /// Applies an edit (one undo step) and re-solves if the plane choices changed.
+    /// Applies an edit (one undo step) and re-solves where the plane choices changed.
     fn edit(&mut self, change: impl FnOnce(&mut Edits)) {
         let Some(l) = self.loaded.as_mut() else {
             return;
@@ -262,8 +262,27 @@ impl App {
         let before = l.edited.edits.planes.clone();
         l.edited.apply(change);
         self.dirty = true;
-        if l.edited.edits.planes != before {
-            self.resolve_planes();
+        self.replan(&before);
+    }
+
+    /// Re-solves the frames whose plane choice changed from `before`.
+    fn replan(&mut self, before: &[PlaneEdit]) {
+        let (Some(cal), Some(l)) = (self.session.calibration.clone(), self.loaded.as_mut()) else {
+            return;
+        };
+        if l.raw.is_empty() || l.raw.len() != l.edited.len() {
+            return;
+        }
+        if let Some((from, to)) = crate::solve::changed_span(before, &l.edited.edits.planes) {
+            let (skeleton, planes, fps) = (
+                l.edited.base.skeleton.clone(),
+                l.edited.edits.planes.clone(),
+                l.edited.base.fps,
+            );
+            let raw = &l.raw;
+            l.edited.update_base(|frames| {
+                crate::solve::resolve_range(&cal, &skeleton, raw, &planes, fps, frames, from, to)
+            });
         }
     }
 
@@ -483,6 +502,7 @@ impl App {
                     l.edited.redo()
                 };
                 let replan = l.edited.edits.planes != before;
+                let before_planes = before.clone();
                 self.status = match (done, action == Action::Undo) {
                     (true, true) => "undone".into(),
                     (true, false) => "redone".into(),
@@ -493,7 +513,7 @@ impl App {
                     self.dirty = true;
                 }
                 if replan {
-                    self.resolve_planes();
+                    self.replan(&before_planes);
                 }
             }
             Action::Save => self.save(),
@@ -614,23 +634,8 @@ impl App {
 
     /// Re-solves the take with the plane edits (all frames: a solve is microseconds a frame).
     fn resolve_planes(&mut self) {
-        let Some(cal) = self.session.calibration.clone() else {
-            return;
-        };
-        let Some(l) = self.loaded.as_mut() else {
-            return;
-        };
-        if l.raw.is_empty() || l.raw.len() != l.edited.len() {
-            return;
-        }
-        let frames = crate::solve::resolve_with_planes(
-            &cal,
-            &l.edited.base.skeleton,
-            &l.raw,
-            &l.edited.edits.planes,
-            l.edited.base.fps,
-        );
-        l.edited.replace_base_frames(frames);
+        // At open: re-solve where the saved plane edits apply (nothing if there are none).
+        self.replan(&[]);
     }
 
     fn trim(&mut self) {

@@ -1,0 +1,49 @@
+//! The TUI's cost: the Edit screen of the demo session drawn into a 120×40 TestBackend
+//! (layout, widgets, the tiny-skia raster and the half-block copy) frame after frame while
+//! playing, and the CPU share that makes at 60 fps. The real terminal's diff-and-write on top
+//! of this is small (only changed cells are sent).
+
+use crate::error::{Error, Result};
+use crate::render::cells::ColorDepth;
+use crate::session::{Session, demo_dir};
+use crate::tui::app::App;
+use crate::tui::keymap::KeyMap;
+use crate::tui::theme::Theme;
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use std::time::Instant;
+
+pub fn run(out: &mut dyn std::io::Write) -> Result<()> {
+    let session = Session::open(&demo_dir())?;
+    let mut app = App::new(
+        session,
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    );
+    let mut term =
+        Terminal::new(TestBackend::new(120, 40)).map_err(|e| Error::failed(e.to_string()))?;
+    let mut pixmap = None;
+    let frames = 1200;
+    let mut times = Vec::with_capacity(frames);
+    let start = Instant::now();
+    for _ in 0..frames {
+        let t = Instant::now();
+        app.tick(1.0 / 60.0);
+        term.draw(|f| crate::tui::ui::draw(f, &mut app, &mut pixmap))
+            .map_err(|e| Error::failed(e.to_string()))?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let total = start.elapsed().as_secs_f64();
+    times.sort_by(f64::total_cmp);
+    let p = |q: f64| times[((times.len() - 1) as f64 * q) as usize];
+    let _ = writeln!(
+        out,
+        "120×40 Edit screen, {frames} frames: {:.3} ms mean, p50 {:.3} ms, p99 {:.3} ms a frame (incl. raster); at 60 fps that is {:.1} % of one core",
+        total / frames as f64 * 1e3,
+        p(0.5),
+        p(0.99),
+        total / frames as f64 * 60.0 * 100.0
+    );
+    Ok(())
+}
