@@ -77,6 +77,10 @@ pub enum Command {
         /// With --pty and flock: an Extended Range Transmitter (controller at address 1).
         #[arg(long)]
         ert: bool,
+        /// With --pty: the actor first stands still in the standing posture for S seconds
+        /// (for a live calibration), then moves.
+        #[arg(long)]
+        standing: Option<f64>,
     },
     /// Record a take from a tracker into SESSION_DIR/takes/NAME.
     Record {
@@ -260,6 +264,7 @@ pub fn run(cli: Cli) -> Result<()> {
             unplug_after,
             link,
             ert,
+            standing,
         } => {
             let noise = Noise::parse(&noise).ok_or_else(|| {
                 Error::usage(format!("--noise {noise}: choose none, fob or spiky"))
@@ -294,10 +299,20 @@ pub fn run(cli: Cli) -> Result<()> {
                         rate,
                         noise,
                         seed,
-                        ..SimOptions::default()
+                        standing_seconds: standing.unwrap_or(0.0).max(0.01),
                     },
                 );
-                let (take, _) = sim.take(1_000_000);
+                let (mut take, _) = sim.take(1_000_000);
+                if standing.is_some_and(|s| s > 0.0) {
+                    let mut frames = sim.standing_recording(0).frames;
+                    let shift = frames.last().map_or(0, |f| f.t_us) + (1e6 / fps) as i64
+                        - take.frames[0].t_us;
+                    frames.extend(take.frames.into_iter().map(|mut f| {
+                        f.t_us += shift;
+                        f
+                    }));
+                    take.frames = frames;
+                }
                 let opts = crate::device::emulator::EmulatorOptions {
                     kind,
                     rate_hz: fps,

@@ -236,3 +236,54 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
         rec.frames.len()
     );
 }
+
+#[test]
+fn calibrates_live_from_a_standing_actor_and_saves() {
+    use std::io::BufRead;
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_septet"))
+        .args(["simulate", "--clip"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
+        .args([
+            "--protocol",
+            "flock",
+            "--pty",
+            "--ert",
+            "--loop",
+            "--baud",
+            "230400",
+            "--standing",
+            "60",
+            "--noise",
+            "fob",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let t = Tmux::start_with(
+        "cal",
+        100,
+        30,
+        &format!(
+            "--device flock:{}@230400,birds=7,ert,hemisphere=-x",
+            line.trim()
+        ),
+    );
+    std::fs::remove_file(t.session.join("calib.json")).unwrap();
+    t.wait_for("frame ");
+    t.keys(&["1", "Enter"]);
+    t.wait_for("take the standing posture");
+    t.wait_for("capturing the standing posture");
+    let s = t.wait_for("enter saves calib.json");
+    assert!(s.contains("quality: good"), "{s}");
+    t.keys(&["Enter"]);
+    t.wait_for("saved");
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let cal = septet::calibrate::Calibration::read(&t.session.join("calib.json")).unwrap();
+    assert_eq!(cal.quality.grade, "good");
+}

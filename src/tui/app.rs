@@ -90,8 +90,31 @@ pub struct LiveTake {
     solver: Option<Solver>,
 }
 
+/// The live calibration: a countdown, three seconds of the actor standing, checked as it
+/// comes in, then the result to save.
+pub enum CalibPhase {
+    Idle,
+    Countdown(std::time::Instant),
+    Capturing(std::time::Instant),
+    Result(Box<Result<Calibration, String>>),
+}
+
+pub struct CalibFlow {
+    pub phase: CalibPhase,
+    /// Height used when the session has no actor.json.
+    pub height_m: f64,
+    /// The pose check of what has come in so far, in words.
+    pub live: Vec<String>,
+    last_check: std::time::Instant,
+    dir: Option<PathBuf>,
+}
+
+pub const COUNTDOWN_S: f64 = 3.0;
+pub const CAPTURE_S: f64 = 3.0;
+
 pub struct App {
     pub session: Session,
+    pub calib: CalibFlow,
     /// The tracker to record from (`--device`, else the session's `device`).
     pub device: Option<String>,
     pub recording: Option<LiveTake>,
@@ -139,6 +162,13 @@ impl App {
             session,
             device,
             recording: None,
+            calib: CalibFlow {
+                phase: CalibPhase::Idle,
+                height_m: 1.75,
+                live: vec![],
+                last_check: std::time::Instant::now(),
+                dir: None,
+            },
             screen: Screen::Edit,
             loaded: None,
             clip_index: 0,
@@ -288,6 +318,7 @@ impl App {
 
     /// Advances playback by `dt` seconds of wall time.
     pub fn tick(&mut self, dt: f64) {
+        self.calibration_tick();
         if self.camera.view == crate::render::camera::View::Orbit && self.playing {
             self.camera.orbit += dt * 0.4;
         }
@@ -521,6 +552,14 @@ impl App {
                 self.camera.view = self.camera.view.next();
                 self.status = format!("{} view", self.camera.view.name());
             }
+            Action::ZoomIn | Action::ZoomOut if self.screen == Screen::Calibrate => {
+                let d = if action == Action::ZoomIn {
+                    0.01
+                } else {
+                    -0.01
+                };
+                self.calib.height_m = (self.calib.height_m + d).clamp(1.0, 2.3);
+            }
             Action::ZoomIn => self.camera.zoom = (self.camera.zoom * 1.25).min(8.0),
             Action::ZoomOut => self.camera.zoom = (self.camera.zoom / 1.25).max(0.2),
             Action::Follow => {
@@ -570,7 +609,7 @@ impl App {
             }
             Action::Confirm => match self.screen {
                 Screen::Export => self.export(),
-                Screen::Calibrate => self.recalibrate(),
+                Screen::Calibrate => self.calibrate_step(),
                 Screen::Record => self.toggle_recording(),
                 _ => {}
             },
@@ -727,6 +766,107 @@ impl App {
         };
     }
 
+    fn actor_source(&self) -> crate::error::Result<crate::calibrate::ActorSource> {
+        let actor = self.session.dir.join("actor.json");
+        if actor.exists() {
+            crate::pipeline::read_actor_source(Some(&actor), None)
+        } else {
+            crate::pipeline::read_actor_source(None, Some(self.calib.height_m))
+        }
+    }
+
+    /// Enter on the Calibrate screen: start, cancel, save, or (no device) calibrate again
+    /// from the session's standing.csv.
+    fn calibrate_step(&mut self) {
+        match std::mem::replace(&mut self.calib.phase, CalibPhase::Idle) {
+            CalibPhase::Idle if self.device.is_some() => {
+                self.calib.live.clear();
+                self.calib.phase = CalibPhase::Countdown(std::time::Instant::now());
+                self.status = "stand still: upright, feet under the hips, arms hanging straight down, palms against the thighs".into();
+            }
+            CalibPhase::Idle => self.recalibrate(),
+            CalibPhase::Countdown(_) | CalibPhase::Capturing(_) => {
+                self.stop_recording();
+                self.status = "calibration cancelled".into();
+            }
+            CalibPhase::Result(r) => match *r {
+                Ok(cal) => {
+                    let out = self.session.dir.join("calib.json");
+                    match cal.write(&out) {
+                        Ok(()) => {
+                            self.status =
+                                format!("saved {} ({})", out.display(), cal.quality.grade);
+                            self.session.calibration = Some(cal);
+                        }
+                        Err(e) => self.status = format!("cannot save: {e}"),
+                    }
+                }
+                Err(_) => self.status = "enter starts again".into(),
+            },
+        }
+    }
+
+    fn check_standing(&self, dir: &std::path::Path) -> Result<Calibration, String> {
+        let rec = crate::journal::open_take(dir).map_err(|e| e.to_string())?;
+        if rec.frames.is_empty() {
+            return Err("no samples yet".into());
+        }
+        let source = self.actor_source().map_err(|e| e.to_string())?;
+        crate::calibrate::calibrate(
+            &rec,
+            &source,
+            &crate::sensors::SensorMap::default(),
+            "the standing recording",
+        )
+        .map_err(|e| e.to_string())
+    }
+
+    fn calibration_tick(&mut self) {
+        let now = std::time::Instant::now();
+        match self.calib.phase {
+            CalibPhase::Countdown(t0) if now.duration_since(t0).as_secs_f64() >= COUNTDOWN_S => {
+                let dir = self
+                    .session
+                    .dir
+                    .join("calibration")
+                    .join(self.session.new_take_dir().file_name().unwrap_or_default());
+                self.calib.dir = Some(dir.clone());
+                self.start_recording_into(dir);
+                self.calib.phase = if self.recording.is_some() {
+                    CalibPhase::Capturing(now)
+                } else {
+                    CalibPhase::Idle
+                };
+            }
+            CalibPhase::Capturing(t0) => {
+                let Some(dir) = self.calib.dir.clone() else {
+                    return;
+                };
+                let done = now.duration_since(t0).as_secs_f64() >= CAPTURE_S;
+                if done {
+                    self.stop_recording();
+                    let result = self.check_standing(&dir);
+                    self.status = match &result {
+                        Ok(c) => format!("calibration {}: enter saves calib.json", c.quality.grade),
+                        Err(e) => format!("calibration failed: {e}"),
+                    };
+                    self.calib.phase = CalibPhase::Result(Box::new(result));
+                } else if now.duration_since(self.calib.last_check).as_secs_f64() > 0.5 {
+                    self.calib.last_check = now;
+                    self.calib.live = match self.check_standing(&dir) {
+                        Ok(c) => {
+                            let mut v = vec![format!("pose ok so far: {}", c.quality.grade)];
+                            v.extend(c.quality.warnings.iter().cloned());
+                            v
+                        }
+                        Err(e) => vec![e],
+                    };
+                }
+            }
+            _ => {}
+        }
+    }
+
     fn recalibrate(&mut self) {
         let dir = &self.session.dir;
         let (standing, actor, out) = (
@@ -738,12 +878,11 @@ impl App {
             self.status = format!("no standing recording at {}", standing.display());
             return;
         }
-        let source = if actor.exists() {
-            crate::pipeline::read_actor_source(Some(&actor), None)
-        } else {
-            crate::pipeline::read_actor_source(None, Some(1.75))
-        };
-        match source.and_then(|s| crate::pipeline::calibrate_file(&standing, &s, &out)) {
+        let _ = actor;
+        match self
+            .actor_source()
+            .and_then(|s| crate::pipeline::calibrate_file(&standing, &s, &out))
+        {
             Ok((cal, _)) => {
                 self.status = format!(
                     "calibrated: {} (saved {})",
@@ -765,6 +904,11 @@ impl App {
     }
 
     fn start_recording(&mut self) {
+        let dir = self.session.new_take_dir();
+        self.start_recording_into(dir);
+    }
+
+    fn start_recording_into(&mut self, dir: PathBuf) {
         let Some(device) = self.device.clone() else {
             self.status = "no device: start with --device flock:/dev/ttyUSB0@115200,birds=7 (or set \"device\" in session.json)".into();
             return;
@@ -776,7 +920,6 @@ impl App {
                 return;
             }
         };
-        let dir = self.session.new_take_dir();
         let stop = Arc::new(AtomicBool::new(false));
         let live: Live = Arc::new(Mutex::new([None; 17]));
         let status = Arc::new(Mutex::new(Status::default()));
@@ -829,7 +972,8 @@ impl App {
                 rec.dir.display()
             ),
         };
-        if crate::journal::is_take(&rec.dir) {
+        if crate::journal::is_take(&rec.dir) && rec.dir.starts_with(self.session.dir.join("takes"))
+        {
             self.session.takes.push(rec.dir);
             self.session.takes.sort();
         }

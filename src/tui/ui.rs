@@ -436,10 +436,68 @@ fn short(a: Action) -> &'static str {
 }
 
 fn draw_calibrate(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
+    use super::app::{CAPTURE_S, COUNTDOWN_S, CalibPhase};
+    let mut flow: Vec<Line> = Vec::new();
+    let actor = if app.session.dir.join("actor.json").exists() {
+        "actor.json".to_string()
+    } else {
+        format!("height {:.2} m (+/- to change)", app.calib.height_m)
+    };
+    match &app.calib.phase {
+        CalibPhase::Idle => {
+            if let Some(d) = &app.device {
+                flow.push(Line::styled(
+                    format!("device {d} · actor: {actor} · enter starts a calibration"),
+                    st.base,
+                ));
+            }
+        }
+        CalibPhase::Countdown(t0) => {
+            let left = (COUNTDOWN_S - t0.elapsed().as_secs_f64()).max(0.0).ceil();
+            flow.push(Line::styled(
+                format!("take the standing posture… {left:.0}"),
+                st.warn,
+            ));
+        }
+        CalibPhase::Capturing(t0) => {
+            flow.push(Line::styled(
+                format!(
+                    "● capturing the standing posture {:.1}/{CAPTURE_S:.0} s — stand still",
+                    t0.elapsed().as_secs_f64()
+                ),
+                st.warn,
+            ));
+            for l in &app.calib.live {
+                flow.push(Line::styled(format!("  {l}"), st.base));
+            }
+        }
+        CalibPhase::Result(r) => match r.as_ref() {
+            Ok(c) => {
+                flow.push(Line::styled(
+                    crate::calibrate::grade_text(&c.quality),
+                    if c.quality.grade == "good" {
+                        st.ok
+                    } else {
+                        st.warn
+                    },
+                ));
+                flow.push(Line::styled("enter saves calib.json", st.accent));
+            }
+            Err(e) => {
+                flow.push(Line::styled(format!("✗ {e}"), st.warn));
+                flow.push(Line::styled("enter starts again", st.dim));
+            }
+        },
+    }
+    if !flow.is_empty() {
+        flow.push(Line::from(""));
+    }
+
     let mut lines = vec![
         Line::styled("Calibration (standing posture)", st.accent),
         Line::from(""),
     ];
+    lines.extend(flow);
     match &app.session.calibration {
         None => lines.push(Line::styled("this session has no calibration yet", st.warn)),
         Some(c) => {
