@@ -2,3 +2,4 @@
 pub mod camera;
 pub mod cells;
 pub mod figure;
+pub mod kitty;

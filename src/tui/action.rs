@@ -61,6 +61,7 @@ actions! {
     NextJoint = "next_joint", "plot the next joint (X/Y/Z graph and path)";
     PrevJoint = "prev_joint", "plot the previous joint";
     ToggleGhost = "toggle_ghost", "raw sensor ghost on/off";
+    HiRes = "hires", "high-resolution still when paused (kitty graphics terminals) on/off";
     TogglePath = "toggle_path", "joint path on/off";
     ScreenCalibrate = "screen_calibrate", "Calibrate screen";
     ScreenRecord = "screen_record", "Record screen";

@@ -137,6 +137,10 @@ pub struct App {
     pub quit: bool,
     pub status: String,
     pub format: Format,
+    /// The terminal shows kitty graphics (see render::kitty), and the user wants the
+    /// high-resolution still when paused.
+    pub kitty: bool,
+    pub hires: bool,
     pub keymap: KeyMap,
     pub theme: Theme,
     pub depth: ColorDepth,
@@ -148,6 +152,8 @@ pub struct App {
 pub struct HitAreas {
     pub tabs: [(u16, u16); 4],
     pub timeline: ratatui::layout::Rect,
+    /// Where the Edit screen's preview was drawn.
+    pub preview: ratatui::layout::Rect,
 }
 
 impl App {
@@ -188,6 +194,8 @@ impl App {
             quit: false,
             status: String::new(),
             format: Format::Json,
+            kitty: crate::render::kitty::supported(),
+            hires: true,
             keymap,
             theme,
             depth,
@@ -585,6 +593,17 @@ impl App {
                 self.plot_joint = Joint::ALL[j];
             }
             Action::ToggleGhost => self.show_ghost = !self.show_ghost,
+            Action::HiRes => {
+                self.hires = !self.hires;
+                self.status = if !self.kitty {
+                    "this terminal shows no kitty graphics here (or it is tmux): the half-block view is the one that works everywhere".into()
+                } else {
+                    format!(
+                        "high-resolution still when paused {}",
+                        if self.hires { "on" } else { "off" }
+                    )
+                };
+            }
             Action::TogglePath => self.show_path = !self.show_path,
             Action::ScreenCalibrate => self.screen = Screen::Calibrate,
             Action::ScreenRecord => self.screen = Screen::Record,

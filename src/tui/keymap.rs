@@ -180,6 +180,7 @@ const DEFAULTS: &[(&str, Action)] = &[
     ("P", Action::PrevJoint),
     ("s", Action::ToggleGhost),
     ("r", Action::TogglePath),
+    ("H", Action::HiRes),
     ("1", Action::ScreenCalibrate),
     ("2", Action::ScreenRecord),
     ("3", Action::ScreenEdit),

@@ -76,6 +76,10 @@ pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String
 }
 
 fn restore_terminal() {
+    if crate::render::kitty::supported() {
+        use std::io::Write;
+        let _ = std::io::stdout().write_all(crate::render::kitty::clear());
+    }
     let _ = disable_raw_mode();
     let _ = execute!(
         std::io::stdout(),
@@ -138,6 +142,7 @@ pub fn run_loop<B: Backend>(
     stop: &AtomicBool,
 ) -> Result<()> {
     let mut pixmap = None;
+    let mut still = HiResStill::default();
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
     while !app.quit {
@@ -152,6 +157,7 @@ pub fn run_loop<B: Backend>(
         terminal
             .draw(|f| ui::draw(f, app, &mut pixmap))
             .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
+        still.update(app);
         let wait = if app.playing || app.recording.is_some() {
             frame_time.saturating_sub(last.elapsed())
         } else {
@@ -175,6 +181,79 @@ pub fn run_loop<B: Backend>(
         last = now;
     }
     Ok(())
+}
+
+/// The kitty-graphics still over the preview: shown when paused on the Edit screen, redrawn
+/// when the frame or view changes, removed as soon as playback or another screen starts.
+#[derive(Default)]
+struct HiResStill {
+    shown: Option<(usize, u64, ratatui::layout::Rect)>,
+}
+
+impl HiResStill {
+    fn update(&mut self, app: &App) {
+        use std::io::Write;
+        let want = app.kitty
+            && app.hires
+            && !app.playing
+            && app.screen == app::Screen::Edit
+            && !app.show_help
+            && app.hit.preview.width > 4;
+        let cam = app.camera_now();
+        let key = (
+            app.current(),
+            (cam.orbit * 1e3) as u64 ^ ((cam.zoom * 1e3) as u64) << 20 ^ (cam.view as u64) << 40,
+            app.hit.preview,
+        );
+        let mut out = std::io::stdout();
+        if !want {
+            if self.shown.take().is_some() {
+                let _ = out.write_all(crate::render::kitty::clear());
+                let _ = out.flush();
+            }
+            return;
+        }
+        if self.shown == Some(key) {
+            return;
+        }
+        let area = app.hit.preview;
+        let (cw, ch) = match ratatui::crossterm::terminal::window_size() {
+            Ok(ws) if ws.width > 0 && ws.columns > 0 => (
+                (ws.width / ws.columns).max(4) as u32,
+                (ws.height / ws.rows.max(1)).max(8) as u32,
+            ),
+            _ => (10, 20),
+        };
+        let (w, h) = (area.width as u32 * cw, area.height as u32 * ch);
+        let Some(mut pm) = tiny_skia::Pixmap::new(w, h) else {
+            return;
+        };
+        let Some(joints) = app.positions_at(app.current()) else {
+            return;
+        };
+        let sensors = app.sensors_at(app.current());
+        crate::render::figure::draw(
+            &mut pm,
+            &cam,
+            &crate::render::figure::Scene {
+                joints: &joints,
+                sensors: &sensors,
+                ghost: &[],
+                path: &[],
+            },
+            &app.theme.figure,
+        );
+        let bytes = crate::render::kitty::show(pm.data(), w, h, area.width, area.height);
+        let _ = ratatui::crossterm::queue!(
+            out,
+            ratatui::crossterm::cursor::SavePosition,
+            ratatui::crossterm::cursor::MoveTo(area.x, area.y)
+        );
+        let _ = out.write_all(&bytes);
+        let _ = ratatui::crossterm::queue!(out, ratatui::crossterm::cursor::RestorePosition);
+        let _ = out.flush();
+        self.shown = Some(key);
+    }
 }
 
 pub fn handle_mouse(app: &mut App, kind: MouseEventKind, column: u16, row: u16) {

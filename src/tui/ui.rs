@@ -198,6 +198,7 @@ fn draw_edit(
     let [preview, side] =
         Layout::horizontal([Constraint::Min(10), Constraint::Length(side_w)]).areas(main);
     draw_preview(f, app, preview, pixmap);
+    app.hit.preview = preview;
     let graph_h = if side.height >= 16 {
         side.height / 2
     } else {
