@@ -3,7 +3,8 @@
 //! retries with backoff; SIGTERM/SIGHUP (or the caller's stop flag) close the take cleanly; a
 //! full disk stops the take with a clear error and keeps what was written.
 
-use crate::device::host::{Host, Reading};
+use crate::device::Tracker;
+use crate::device::host::Reading;
 use crate::device::spec::DeviceSpec;
 use crate::error::{Error, Result};
 use crate::journal::TakeWriter;
@@ -72,9 +73,9 @@ pub fn record(
     live: Option<Live>,
     mut progress: impl FnMut(&Status),
 ) -> Result<Status> {
-    let mut host = Host::open(spec).map_err(Error::failed)?;
+    let mut host = crate::device::open(spec).map_err(Error::failed)?;
     let mut take = TakeWriter::create(dir, device)?;
-    for n in &host.notes {
+    for n in host.notes() {
         take.event(n)?;
     }
     let start = Instant::now();
@@ -87,8 +88,8 @@ pub fn record(
     let mut last_data = Instant::now();
     let mut last_progress = Instant::now();
     let offset_us =
-        |host: &Host, start: Instant| start.elapsed().as_micros() as i64 - host.now_us();
-    let mut clock_offset = offset_us(&host, start);
+        |host: &dyn Tracker, start: Instant| start.elapsed().as_micros() as i64 - host.now_us();
+    let mut clock_offset = offset_us(host.as_ref(), start);
     let done = |status: &Status| {
         duration.is_some_and(|d| status.elapsed_s >= d) || stop.load(Ordering::Relaxed)
     };
@@ -154,10 +155,10 @@ pub fn record(
                 }
                 std::thread::sleep(wait);
                 status.elapsed_s = start.elapsed().as_secs_f64();
-                match Host::open(spec) {
+                match crate::device::open(spec) {
                     Ok(h) => {
                         host = h;
-                        clock_offset = offset_us(&host, start);
+                        clock_offset = offset_us(host.as_ref(), start);
                         last_data = Instant::now();
                         status.connected = true;
                         status.message = "device back".into();

@@ -228,6 +228,28 @@ impl Host {
     }
 }
 
+impl super::Tracker for Host {
+    fn read(&mut self, raw: &mut Vec<u8>, out: &mut Vec<Reading>) -> Result<usize, String> {
+        Host::read(self, raw, out)
+    }
+
+    fn now_us(&self) -> i64 {
+        Host::now_us(self)
+    }
+
+    fn notes(&self) -> &[String] {
+        &self.notes
+    }
+
+    fn discarded(&self) -> usize {
+        Host::discarded(self)
+    }
+
+    fn clipped(&self) -> usize {
+        self.clipped
+    }
+}
+
 trait NormalizeOr {
     fn try_normalize_or_identity(self) -> DQuat;
 }

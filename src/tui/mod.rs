@@ -145,8 +145,16 @@ pub fn run_loop<B: Backend>(
     let mut still = HiResStill::default();
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
+    let mut last_tty_check = Instant::now();
     while !app.quit {
-        if stop.load(Ordering::Relaxed) {
+        // A terminal that went away without a SIGHUP (a killed tmux server, some SSH drops)
+        // is noticed here: the size query fails once the tty is hung up.
+        let mut hung_up = false;
+        if last_tty_check.elapsed() > Duration::from_millis(500) {
+            last_tty_check = Instant::now();
+            hung_up = ratatui::crossterm::terminal::size().is_err();
+        }
+        if hung_up || stop.load(Ordering::Relaxed) {
             // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
             app.stop_recording();
             if app.dirty {
