@@ -59,6 +59,10 @@ impl Status {
     }
 }
 
+/// Set when the terminal the recorder was started from has vanished: every recording closes
+/// its take at once.
+pub static HANGUP: AtomicBool = AtomicBool::new(false);
+
 /// The newest reading of each sensor id, for a live view while recording.
 pub type Live = std::sync::Arc<std::sync::Mutex<[Option<Reading>; 17]>>;
 
@@ -91,7 +95,9 @@ pub fn record(
         |host: &dyn Tracker, start: Instant| start.elapsed().as_micros() as i64 - host.now_us();
     let mut clock_offset = offset_us(host.as_ref(), start);
     let done = |status: &Status| {
-        duration.is_some_and(|d| status.elapsed_s >= d) || stop.load(Ordering::Relaxed)
+        duration.is_some_and(|d| status.elapsed_s >= d)
+            || stop.load(Ordering::Relaxed)
+            || HANGUP.load(Ordering::Relaxed)
     };
     while !done(&status) {
         raw.clear();
@@ -173,7 +179,7 @@ pub fn record(
                         progress(&status);
                     }
                 }
-                wait = (wait * 2).min(Duration::from_secs(2));
+                wait = (wait * 2).min(Duration::from_secs(1));
             }
         }
         status.frames = take.frames;

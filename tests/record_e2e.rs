@@ -243,7 +243,7 @@ fn an_unplugged_device_is_a_marked_gap_and_the_take_goes_on() {
     let log = record(
         &format!("flock:{}@230400,birds=7,ert,hemisphere=-x", link.display()),
         &take,
-        6.0,
+        8.0,
     );
     assert!(
         dev.lines.recv_timeout(Duration::from_secs(5)).is_ok(),

@@ -102,6 +102,16 @@ impl Tmux {
     }
 }
 
+/// A child process killed when the test ends, passed or not (simulators run with --loop).
+struct Killed(std::process::Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
 impl Drop for Tmux {
     fn drop(&mut self) {
         let _ = Command::new("tmux")
@@ -189,24 +199,26 @@ fn sigterm_restores_the_terminal() {
 #[test]
 fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
     use std::io::BufRead;
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_septet"))
-        .args(["simulate", "--clip"])
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
-        .args([
-            "--protocol",
-            "flock",
-            "--pty",
-            "--ert",
-            "--loop",
-            "--baud",
-            "230400",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut sim = Killed(
+        Command::new(env!("CARGO_BIN_EXE_septet"))
+            .args(["simulate", "--clip"])
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
+            .args([
+                "--protocol",
+                "flock",
+                "--pty",
+                "--ert",
+                "--loop",
+                "--baud",
+                "230400",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let mut line = String::new();
-    std::io::BufReader::new(sim.stdout.take().unwrap())
+    std::io::BufReader::new(sim.0.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
     let pty = line.trim().to_string();
@@ -226,8 +238,7 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
     t.wait_for("take saved");
     t.keys(&["q"]);
     t.wait_for("EXIT=0");
-    let _ = sim.kill();
-    let _ = sim.wait();
+    drop(sim);
     let take = t.session.join("takes/take_001");
     let rec = septet::journal::open_take(&take).unwrap();
     assert!(
@@ -240,28 +251,30 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
 #[test]
 fn calibrates_live_from_a_standing_actor_and_saves() {
     use std::io::BufRead;
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_septet"))
-        .args(["simulate", "--clip"])
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
-        .args([
-            "--protocol",
-            "flock",
-            "--pty",
-            "--ert",
-            "--loop",
-            "--baud",
-            "230400",
-            "--standing",
-            "60",
-            "--noise",
-            "fob",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut sim = Killed(
+        Command::new(env!("CARGO_BIN_EXE_septet"))
+            .args(["simulate", "--clip"])
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
+            .args([
+                "--protocol",
+                "flock",
+                "--pty",
+                "--ert",
+                "--loop",
+                "--baud",
+                "230400",
+                "--standing",
+                "60",
+                "--noise",
+                "fob",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let mut line = String::new();
-    std::io::BufReader::new(sim.stdout.take().unwrap())
+    std::io::BufReader::new(sim.0.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
     let t = Tmux::start_with(
@@ -282,8 +295,7 @@ fn calibrates_live_from_a_standing_actor_and_saves() {
     assert!(s.contains("quality: good"), "{s}");
     t.keys(&["Enter"]);
     t.wait_for("saved");
-    let _ = sim.kill();
-    let _ = sim.wait();
+    drop(sim);
     let cal = septet::calibrate::Calibration::read(&t.session.join("calib.json")).unwrap();
     assert_eq!(cal.quality.grade, "good");
 }

@@ -75,6 +75,27 @@ pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String
     Ok((theme, keymap, warnings))
 }
 
+/// A terminal can vanish without a SIGHUP reaching us (a killed tmux server, some SSH drops);
+/// the input reader then spins on end-of-file and never returns. A watchdog notices that the
+/// controlling terminal is gone, tells the recorder to close its take (`record::HANGUP`), gives
+/// it a second to sync, and ends the process. Unsaved edits cannot be saved on this path: the
+/// session's clips on disk are as last saved.
+fn watch_for_hangup() {
+    std::thread::spawn(|| {
+        loop {
+            std::thread::sleep(Duration::from_millis(500));
+            let gone = std::fs::File::open("/dev/tty").is_err()
+                || ratatui::crossterm::terminal::size().is_err();
+            if gone {
+                crate::record::HANGUP.store(true, Ordering::Relaxed);
+                std::thread::sleep(Duration::from_millis(1500));
+                restore_terminal();
+                std::process::exit(1);
+            }
+        }
+    });
+}
+
 fn restore_terminal() {
     if crate::render::kitty::supported() {
         use std::io::Write;
@@ -126,6 +147,7 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         previous(info);
     }));
 
+    watch_for_hangup();
     enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let _guard = TerminalGuard;
     execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture)
@@ -145,16 +167,8 @@ pub fn run_loop<B: Backend>(
     let mut still = HiResStill::default();
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
-    let mut last_tty_check = Instant::now();
     while !app.quit {
-        // A terminal that went away without a SIGHUP (a killed tmux server, some SSH drops)
-        // is noticed here: the size query fails once the tty is hung up.
-        let mut hung_up = false;
-        if last_tty_check.elapsed() > Duration::from_millis(500) {
-            last_tty_check = Instant::now();
-            hung_up = ratatui::crossterm::terminal::size().is_err();
-        }
-        if hung_up || stop.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) {
             // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
             app.stop_recording();
             if app.dirty {
