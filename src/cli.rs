@@ -33,8 +33,13 @@ pub struct Cli {
 pub enum Command {
     /// Turn a BVH clip into the seven sensors' device-frame samples.
     Simulate {
-        #[arg(long)]
-        clip: PathBuf,
+        /// The BVH clip the actor performs.
+        #[arg(long, required_unless_present = "raw")]
+        clip: Option<PathBuf>,
+        /// With --pty: replay recorded samples (mocap-csv or take folders, one after another)
+        /// instead of simulating a clip.
+        #[arg(long, requires = "pty")]
+        raw: Vec<PathBuf>,
         /// Encoding: csv writes files (standing.csv, take.csv, actor.json, truth.json).
         #[arg(long, default_value = "csv")]
         protocol: String,
@@ -225,6 +230,34 @@ fn parse_smooth(s: &str) -> Result<Smoothing> {
     }
 }
 
+/// Recorded frames one file after another, on one continuous clock.
+fn replay_frames(paths: &[PathBuf]) -> Result<Vec<crate::formats::mocap_csv::Frame>> {
+    let mut out: Vec<crate::formats::mocap_csv::Frame> = Vec::new();
+    for p in paths {
+        let rec = pipeline::read_raw(p)?;
+        let period = (1e6 / median_fps(&rec.frames)) as i64;
+        let shift = match (out.last(), rec.frames.first()) {
+            (Some(last), Some(first)) => last.t_us + period - first.t_us,
+            _ => 0,
+        };
+        out.extend(rec.frames.into_iter().map(|mut f| {
+            f.t_us += shift;
+            f
+        }));
+    }
+    Ok(out)
+}
+
+fn median_fps(frames: &[crate::formats::mocap_csv::Frame]) -> f64 {
+    let mut d: Vec<i64> = frames
+        .windows(2)
+        .map(|w| w[1].t_us - w[0].t_us)
+        .filter(|d| *d > 0)
+        .collect();
+    d.sort_unstable();
+    d.get(d.len() / 2).map_or(120.0, |m| 1e6 / *m as f64)
+}
+
 fn default_mocap() -> PathBuf {
     let here = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap");
     if here.is_dir() {
@@ -250,6 +283,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cmd {
         Command::Simulate {
             clip,
+            raw,
             protocol,
             out,
             rate,
@@ -291,6 +325,26 @@ pub fn run(cli: Cli) -> Result<()> {
                         )));
                     }
                 }
+                if !raw.is_empty() {
+                    let frames = replay_frames(&raw)?;
+                    let fps = rate.unwrap_or_else(|| median_fps(&frames));
+                    let opts = crate::device::emulator::EmulatorOptions {
+                        kind,
+                        rate_hz: fps,
+                        baud,
+                        looping,
+                        garbage_rate,
+                        drop_rate,
+                        unplug_after,
+                        link,
+                        ert,
+                        seed,
+                    };
+                    return crate::device::emulator::run(&frames, &opts, &mut std::io::stdout())
+                        .map_err(|e| Error::failed(format!("simulator: {e}")));
+                }
+                let clip =
+                    clip.ok_or_else(|| Error::usage("--clip FILE.bvh or --raw FILE is needed"))?;
                 let src = crate::sim::clip_source::ClipSource::open(&clip, None)?;
                 let fps = rate.unwrap_or(src.fps());
                 let sim = crate::sim::Simulation::new(
@@ -335,6 +389,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let out = out
                 .ok_or_else(|| Error::usage("--out DIR is needed to write the simulated files"))?;
+            let clip = clip.ok_or_else(|| Error::usage("--clip FILE.bvh is needed"))?;
             let msg = pipeline::simulate_to_dir(
                 &clip,
                 &out,

@@ -299,3 +299,31 @@ fn calibrates_live_from_a_standing_actor_and_saves() {
     let cal = septet::calibrate::Calibration::read(&t.session.join("calib.json")).unwrap();
     assert_eq!(cal.quality.grade, "good");
 }
+
+#[test]
+fn the_built_in_simulator_lets_a_newcomer_calibrate_and_record_with_no_hardware() {
+    let t = Tmux::start("sim", 100, 30);
+    std::fs::remove_file(t.session.join("calib.json")).unwrap();
+    t.wait_for("frame ");
+    t.keys(&["1", "S"]);
+    t.wait_for("simulated Flock on");
+    t.keys(&["Enter"]);
+    t.wait_for("enter saves calib.json");
+    t.keys(&["Enter"]);
+    t.wait_for("saved");
+    t.keys(&["R"]);
+    t.wait_for("● REC");
+    std::thread::sleep(Duration::from_millis(1200));
+    t.keys(&["R"]);
+    t.wait_for("take saved");
+    t.keys(&["q"]);
+    t.wait_for("EXIT=0");
+    assert!(t.session.join("calib.json").exists());
+    assert!(
+        septet::journal::open_take(&t.session.join("takes/take_001"))
+            .unwrap()
+            .frames
+            .len()
+            > 60
+    );
+}

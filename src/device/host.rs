@@ -277,6 +277,25 @@ fn flock_startup(port: &mut Port, f: &FlockOptions, notes: &mut Vec<String>) -> 
         }
         let _ = p.clear(serialport::ClearBuffer::Input);
     }
+    // A flock left streaming by an earlier host (the reset above cannot reach it over a
+    // pty or a USB adapter without RTS) keeps talking: stop the stream and drain it first.
+    port.write_all(&[flock::POINT])
+        .map_err(|e| format!("writing to the flock: {e}"))?;
+    let mut junk = Vec::new();
+    let quiet_since = Instant::now();
+    let mut last = Instant::now();
+    while last.elapsed() < Duration::from_millis(120)
+        && quiet_since.elapsed() < Duration::from_secs(2)
+    {
+        junk.clear();
+        if port
+            .read_some(&mut junk)
+            .map_err(|e| format!("reading the flock: {e}"))?
+            > 0
+        {
+            last = Instant::now();
+        }
+    }
     let units = f.birds + f.ert as u8;
     let w = |port: &mut Port, b: &[u8]| {
         port.write_all(b)

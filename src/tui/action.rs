@@ -72,6 +72,7 @@ actions! {
     NextClip = "next_clip", "open the next clip of the session";
     Confirm = "confirm", "run the screen's main job (export, calibrate, record start/stop)";
     Record = "record", "start or stop recording a take from the device";
+    Simulator = "simulator", "start the built-in tracker simulator (replays this session) as the device";
     CycleFormat = "cycle_format", "export format: JSON or BVH";
     Cancel = "cancel", "close a prompt or the help";
 }

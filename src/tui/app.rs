@@ -118,6 +118,8 @@ pub struct App {
     /// The tracker to record from (`--device`, else the session's `device`).
     pub device: Option<String>,
     pub recording: Option<LiveTake>,
+    /// The built-in tracker simulator replaying this session's recordings, when started here.
+    pub simulator: Option<std::process::Child>,
     pub screen: Screen,
     pub loaded: Option<Loaded>,
     pub clip_index: usize,
@@ -168,6 +170,7 @@ impl App {
             session,
             device,
             recording: None,
+            simulator: None,
             calib: CalibFlow {
                 phase: CalibPhase::Idle,
                 height_m: 1.75,
@@ -632,6 +635,7 @@ impl App {
                 Screen::Record => self.toggle_recording(),
                 _ => {}
             },
+            Action::Simulator => self.start_simulator(),
             Action::Record => {
                 self.screen = Screen::Record;
                 self.toggle_recording();
@@ -912,6 +916,80 @@ impl App {
             }
             Err(e) => self.status = format!("calibration failed: {e}"),
         }
+    }
+
+    /// Starts `septet simulate --pty` replaying the session's standing.csv and first take as a
+    /// Flock of Birds, and records from it: a whole calibrate-and-record session with no
+    /// hardware.
+    fn start_simulator(&mut self) {
+        if self.simulator.is_some() {
+            self.status = format!(
+                "the simulator is running: {}",
+                self.device.clone().unwrap_or_default()
+            );
+            return;
+        }
+        let mut sources: Vec<PathBuf> = vec![];
+        let standing = self.session.dir.join("standing.csv");
+        if standing.exists() {
+            sources.push(standing);
+        }
+        sources.extend(self.session.takes.iter().take(1).cloned());
+        if sources.is_empty() {
+            self.status =
+                "the simulator replays this session's standing.csv and takes, and it has none"
+                    .into();
+            return;
+        }
+        let Ok(exe) = std::env::current_exe() else {
+            return;
+        };
+        let mut cmd = std::process::Command::new(exe);
+        cmd.args([
+            "simulate",
+            "--protocol",
+            "flock",
+            "--pty",
+            "--ert",
+            "--loop",
+            "--baud",
+            "230400",
+        ]);
+        for s in &sources {
+            cmd.arg("--raw").arg(s);
+        }
+        let spawned = cmd
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn();
+        let mut child = match spawned {
+            Ok(c) => c,
+            Err(e) => {
+                self.status = format!("cannot start the simulator: {e}");
+                return;
+            }
+        };
+        let mut line = String::new();
+        let ok = child
+            .stdout
+            .take()
+            .map(|o| {
+                std::io::BufRead::read_line(&mut std::io::BufReader::new(o), &mut line).is_ok()
+            })
+            .unwrap_or(false);
+        if !ok || line.trim().is_empty() {
+            let _ = child.kill();
+            self.status = "the simulator did not start".into();
+            return;
+        }
+        let device = format!("flock:{}@230400,birds=7,ert,hemisphere=-x", line.trim());
+        self.status = format!(
+            "simulated Flock on {} (replaying {} recording(s)): enter calibrates, R records",
+            line.trim(),
+            sources.len()
+        );
+        self.device = Some(device);
+        self.simulator = Some(child);
     }
 
     pub fn toggle_recording(&mut self) {

@@ -190,6 +190,7 @@ const DEFAULTS: &[(&str, Action)] = &[
     ("n", Action::NextClip),
     ("enter", Action::Confirm),
     ("R", Action::Record),
+    ("S", Action::Simulator),
     ("e", Action::CycleFormat),
     ("esc", Action::Cancel),
 ];

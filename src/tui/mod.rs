@@ -154,7 +154,12 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         .map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))
         .map_err(|e| Error::failed(e.to_string()))?;
-    run_loop(&mut terminal, &mut app, &stop)
+    let result = run_loop(&mut terminal, &mut app, &stop);
+    if let Some(mut sim) = app.simulator.take() {
+        let _ = sim.kill();
+        let _ = sim.wait();
+    }
+    result
 }
 
 /// The event loop: draw, wait for input until the next frame is due, update.

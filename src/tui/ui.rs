@@ -446,11 +446,9 @@ fn draw_calibrate(f: &mut Frame, app: &App, area: Rect, st: &Styles) {
     };
     match &app.calib.phase {
         CalibPhase::Idle => {
-            if let Some(d) = &app.device {
-                flow.push(Line::styled(
-                    format!("device {d} · actor: {actor} · enter starts a calibration"),
-                    st.base,
-                ));
+            match &app.device {
+                Some(d) => flow.push(Line::styled(format!("device {d} · actor: {actor} · enter starts a calibration"), st.base)),
+                None => flow.push(Line::styled("no device: S starts the built-in simulator (it replays this session), or start with --device DEV", st.dim)),
             }
         }
         CalibPhase::Countdown(t0) => {
@@ -659,7 +657,7 @@ fn draw_record(
                     st.base,
                 )),
                 None => lines.push(Line::styled(
-                    "no device: start with --device DEV (or \"device\" in session.json)",
+                    "no device: S starts the built-in simulator, or start with --device DEV",
                     st.warn,
                 )),
             }
