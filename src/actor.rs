@@ -128,17 +128,11 @@ impl Actor {
             let Some(j) = Joint::from_name(name) else {
                 continue;
             };
-            let arr = p
-                .as_array()
-                .filter(|a| a.len() == 3)
-                .ok_or(format!("standing_joints.{name} must be [x, y, z]"))?;
-            let mut c = [0.0; 3];
-            for (k, x) in arr.iter().enumerate() {
-                c[k] = x
-                    .as_f64()
-                    .filter(|x| x.is_finite())
-                    .ok_or(format!("standing_joints.{name} has a non-number"))?;
-            }
+            let c = crate::formats::json::numbers::<3>(
+                Some(p),
+                &format!("standing_joints.{name}"),
+                "[x, y, z]",
+            )?;
             given[j.index()] = Some(DVec3::from_array(c));
         }
         let missing: Vec<&str> = Joint::REQUIRED_IN_ACTOR

@@ -231,31 +231,33 @@ fn parse_smooth(s: &str) -> Result<Smoothing> {
 }
 
 /// Recorded frames one file after another, on one continuous clock.
-fn replay_frames(paths: &[PathBuf]) -> Result<Vec<crate::formats::mocap_csv::Frame>> {
-    let mut out: Vec<crate::formats::mocap_csv::Frame> = Vec::new();
+type Frames = Vec<crate::formats::mocap_csv::Frame>;
+
+/// Appends `next` to `out` on one continuous clock: its first frame one period after the last.
+fn append_continuing(out: &mut Frames, next: Frames, period_us: i64) {
+    let shift = match (out.last(), next.first()) {
+        (Some(last), Some(first)) => last.t_us + period_us - first.t_us,
+        _ => 0,
+    };
+    out.extend(next.into_iter().map(|mut f| {
+        f.t_us += shift;
+        f
+    }));
+}
+
+/// Recorded frames one file after another, on one continuous clock.
+fn replay_frames(paths: &[PathBuf]) -> Result<Frames> {
+    let mut out = Frames::new();
     for p in paths {
         let rec = pipeline::read_raw(p)?;
-        let period = (1e6 / median_fps(&rec.frames)) as i64;
-        let shift = match (out.last(), rec.frames.first()) {
-            (Some(last), Some(first)) => last.t_us + period - first.t_us,
-            _ => 0,
-        };
-        out.extend(rec.frames.into_iter().map(|mut f| {
-            f.t_us += shift;
-            f
-        }));
+        let period_us = (1e6 / median_fps(&rec.frames)) as i64;
+        append_continuing(&mut out, rec.frames, period_us);
     }
     Ok(out)
 }
 
 fn median_fps(frames: &[crate::formats::mocap_csv::Frame]) -> f64 {
-    let mut d: Vec<i64> = frames
-        .windows(2)
-        .map(|w| w[1].t_us - w[0].t_us)
-        .filter(|d| *d > 0)
-        .collect();
-    d.sort_unstable();
-    d.get(d.len() / 2).map_or(120.0, |m| 1e6 / *m as f64)
+    crate::filter::median_period(frames).map_or(120.0, |p| 1.0 / p)
 }
 
 fn default_mocap() -> PathBuf {
@@ -325,48 +327,32 @@ pub fn run(cli: Cli) -> Result<()> {
                         )));
                     }
                 }
-                if !raw.is_empty() {
+                let (frames, fps) = if !raw.is_empty() {
                     let frames = replay_frames(&raw)?;
                     let fps = rate.unwrap_or_else(|| median_fps(&frames));
-                    let opts = crate::device::emulator::EmulatorOptions {
-                        kind,
-                        rate_hz: fps,
-                        baud,
-                        looping,
-                        garbage_rate,
-                        drop_rate,
-                        unplug_after,
-                        link,
-                        ert,
-                        seed,
-                    };
-                    return crate::device::emulator::run(&frames, &opts, &mut std::io::stdout())
-                        .map_err(|e| Error::failed(format!("simulator: {e}")));
-                }
-                let clip =
-                    clip.ok_or_else(|| Error::usage("--clip FILE.bvh or --raw FILE is needed"))?;
-                let src = crate::sim::clip_source::ClipSource::open(&clip, None)?;
-                let fps = rate.unwrap_or(src.fps());
-                let sim = crate::sim::Simulation::new(
-                    src,
-                    SimOptions {
-                        rate,
-                        noise,
-                        seed,
-                        standing_seconds: standing.unwrap_or(0.0).max(0.01),
-                    },
-                );
-                let (mut take, _) = sim.take(1_000_000);
-                if standing.is_some_and(|s| s > 0.0) {
-                    let mut frames = sim.standing_recording(0).frames;
-                    let shift = frames.last().map_or(0, |f| f.t_us) + (1e6 / fps) as i64
-                        - take.frames[0].t_us;
-                    frames.extend(take.frames.into_iter().map(|mut f| {
-                        f.t_us += shift;
-                        f
-                    }));
-                    take.frames = frames;
-                }
+                    (frames, fps)
+                } else {
+                    let clip = clip
+                        .ok_or_else(|| Error::usage("--clip FILE.bvh or --raw FILE is needed"))?;
+                    let src = crate::sim::clip_source::ClipSource::open(&clip, None)?;
+                    let fps = rate.unwrap_or(src.fps());
+                    let sim = crate::sim::Simulation::new(
+                        src,
+                        SimOptions {
+                            rate,
+                            noise,
+                            seed,
+                            standing_seconds: standing.unwrap_or(0.0).max(0.01),
+                        },
+                    );
+                    let (take, _) = sim.take(1_000_000);
+                    let mut frames = Frames::new();
+                    if standing.is_some_and(|s| s > 0.0) {
+                        frames = sim.standing_recording(0).frames;
+                    }
+                    append_continuing(&mut frames, take.frames, (1e6 / fps) as i64);
+                    (frames, fps)
+                };
                 let opts = crate::device::emulator::EmulatorOptions {
                     kind,
                     rate_hz: fps,
@@ -379,7 +365,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     ert,
                     seed,
                 };
-                return crate::device::emulator::run(&take.frames, &opts, &mut std::io::stdout())
+                return crate::device::emulator::run(&frames, &opts, &mut std::io::stdout())
                     .map_err(|e| Error::failed(format!("simulator: {e}")));
             }
             if protocol != "csv" {

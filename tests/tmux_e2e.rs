@@ -102,6 +102,36 @@ impl Tmux {
     }
 }
 
+/// `septet simulate --pty` playing a Flock (ERT, 230400 baud, looping CMU 02_01) with `extra`
+/// options; returns it and the pty path it printed.
+fn flock_simulator(extra: &[&str]) -> (Killed, String) {
+    use std::io::BufRead;
+    let mut sim = Killed(
+        Command::new(env!("CARGO_BIN_EXE_septet"))
+            .args(["simulate", "--clip"])
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
+            .args([
+                "--protocol",
+                "flock",
+                "--pty",
+                "--ert",
+                "--loop",
+                "--baud",
+                "230400",
+            ])
+            .args(extra)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let mut line = String::new();
+    std::io::BufReader::new(sim.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    (sim, line.trim().to_string())
+}
+
 /// A child process killed when the test ends, passed or not (simulators run with --loop).
 struct Killed(std::process::Child);
 
@@ -198,30 +228,7 @@ fn sigterm_restores_the_terminal() {
 
 #[test]
 fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
-    use std::io::BufRead;
-    let mut sim = Killed(
-        Command::new(env!("CARGO_BIN_EXE_septet"))
-            .args(["simulate", "--clip"])
-            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
-            .args([
-                "--protocol",
-                "flock",
-                "--pty",
-                "--ert",
-                "--loop",
-                "--baud",
-                "230400",
-            ])
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let mut line = String::new();
-    std::io::BufReader::new(sim.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let pty = line.trim().to_string();
+    let (sim, pty) = flock_simulator(&[]);
     let t = Tmux::start_with(
         "rec",
         100,
@@ -250,41 +257,12 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
 
 #[test]
 fn calibrates_live_from_a_standing_actor_and_saves() {
-    use std::io::BufRead;
-    let mut sim = Killed(
-        Command::new(env!("CARGO_BIN_EXE_septet"))
-            .args(["simulate", "--clip"])
-            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/mocap/cmu_mb/02_01.bvh"))
-            .args([
-                "--protocol",
-                "flock",
-                "--pty",
-                "--ert",
-                "--loop",
-                "--baud",
-                "230400",
-                "--standing",
-                "60",
-                "--noise",
-                "fob",
-            ])
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let mut line = String::new();
-    std::io::BufReader::new(sim.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
+    let (sim, line) = flock_simulator(&["--standing", "60", "--noise", "fob"]);
     let t = Tmux::start_with(
         "cal",
         100,
         30,
-        &format!(
-            "--device flock:{}@230400,birds=7,ert,hemisphere=-x",
-            line.trim()
-        ),
+        &format!("--device flock:{}@230400,birds=7,ert,hemisphere=-x", line),
     );
     std::fs::remove_file(t.session.join("calib.json")).unwrap();
     t.wait_for("frame ");

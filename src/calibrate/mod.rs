@@ -472,16 +472,5 @@ impl Calibration {
 }
 
 fn arr<const N: usize>(v: Option<&Value>, what: &str) -> std::result::Result<[f64; N], String> {
-    let a = v
-        .and_then(Value::as_array)
-        .filter(|a| a.len() == N)
-        .ok_or(format!("{what} must be {N} numbers"))?;
-    let mut out = [0.0; N];
-    for (k, x) in a.iter().enumerate() {
-        out[k] = x
-            .as_f64()
-            .filter(|x| x.is_finite())
-            .ok_or(format!("{what} has a non-number"))?;
-    }
-    Ok(out)
+    crate::formats::json::numbers(v, what, &format!("{N} numbers"))
 }

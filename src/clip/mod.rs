@@ -7,6 +7,7 @@ pub mod interp;
 pub mod reduce;
 
 use crate::error::{Error, Result};
+use crate::formats::json::numbers;
 use crate::math::{quat_from_wxyz, quat_to_wxyz, vec_from};
 use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
@@ -168,9 +169,11 @@ impl Clip {
             let Some(joint) = Joint::from_name(name) else {
                 continue;
             };
-            offsets[joint.index()] = vec_from(
-                num3(j.get("offset")).ok_or(format!("joint {name}: offset must be [x,y,z]"))?,
-            );
+            offsets[joint.index()] = vec_from(numbers::<3>(
+                j.get("offset"),
+                &format!("joint {name}: offset"),
+                "[x,y,z]",
+            )?);
         }
         let skeleton = Skeleton { offsets };
         let frames_json = v
@@ -184,23 +187,23 @@ impl Clip {
                 .get("t")
                 .and_then(Value::as_f64)
                 .ok_or(format!("frames[{i}]: no t"))?;
-            let root =
-                vec_from(num3(f.get("root")).ok_or(format!("frames[{i}]: root must be [x,y,z]"))?);
+            let root = vec_from(numbers::<3>(
+                f.get("root"),
+                &format!("frames[{i}]: root"),
+                "[x,y,z]",
+            )?);
             let mut rotations = [DQuat::IDENTITY; JOINT_COUNT];
             if let Some(rots) = f.get("rotations").and_then(Value::as_object) {
                 for (name, q) in rots {
                     let Some(joint) = Joint::from_name(name) else {
                         continue;
                     };
-                    let a = q
-                        .as_array()
-                        .filter(|a| a.len() == 4)
-                        .ok_or(format!("frames[{i}].rotations.{name} must be [w,x,y,z]"))?;
-                    let c: Vec<f64> = a.iter().filter_map(Value::as_f64).collect();
-                    if c.len() != 4 {
-                        return Err(format!("frames[{i}].rotations.{name} has a non-number"));
-                    }
-                    let q = quat_from_wxyz([c[0], c[1], c[2], c[3]]);
+                    let c = numbers::<4>(
+                        Some(q),
+                        &format!("frames[{i}].rotations.{name}"),
+                        "[w,x,y,z]",
+                    )?;
+                    let q = quat_from_wxyz(c);
                     let n = q.length();
                     if !(0.9..1.1).contains(&n) {
                         return Err(format!(
@@ -233,17 +236,4 @@ impl Clip {
             extra,
         })
     }
-}
-
-fn num3(v: Option<&Value>) -> Option<[f64; 3]> {
-    let a = v?.as_array()?;
-    if a.len() != 3 {
-        return None;
-    }
-    let c: Vec<f64> = a
-        .iter()
-        .filter_map(Value::as_f64)
-        .filter(|x| x.is_finite())
-        .collect();
-    (c.len() == 3).then(|| [c[0], c[1], c[2]])
 }

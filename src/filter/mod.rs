@@ -94,9 +94,8 @@ struct Raw {
 }
 
 /// Median spacing of frame times in seconds.
-fn median_period(rec: &Recording) -> Option<f64> {
-    let mut d: Vec<i64> = rec
-        .frames
+pub fn median_period(frames: &[crate::formats::mocap_csv::Frame]) -> Option<f64> {
+    let mut d: Vec<i64> = frames
         .windows(2)
         .map(|w| w[1].t_us - w[0].t_us)
         .filter(|d| *d > 0)
@@ -117,7 +116,7 @@ pub fn clean(rec: &Recording, map: &SensorMap, opts: &FilterOptions) -> Result<T
         .fps
         .map(|f| 1.0 / f)
         .or_else(|| rec.fps().map(|f| 1.0 / f))
-        .or_else(|| median_period(rec))
+        .or_else(|| median_period(&rec.frames))
         .unwrap_or(1.0 / 120.0);
     let t0_us = rec.frames[0].t_us;
     let t_end = (rec.frames.last().unwrap().t_us - t0_us) as f64 * 1e-6;

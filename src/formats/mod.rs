@@ -2,4 +2,5 @@
 pub mod bvh;
 pub mod bvh_map;
 pub mod bvh_write;
+pub mod json;
 pub mod mocap_csv;
