@@ -1,7 +1,8 @@
 //! Editing and export end to end through the real binary on real clips: headless edits,
 //! JSON and BVH out, BVH in; every written clip validated against docs/clip.schema.json (with
 //! the third-party `jsonschema`) and ../shared/tools/check_clip.py, and our BVH read by the
-//! third-party reader `bvhio` (CI installs both from PyPI).
+//! third-party reader `bvhio` (pinned in tests/tools/requirements.txt; the tests install them into
+//! a virtual environment under target/ on first use).
 
 mod common;
 use common::*;
@@ -15,7 +16,7 @@ fn manifest(rel: &str) -> PathBuf {
 }
 
 fn validate(clips: &[&Path]) {
-    let mut cmd = Command::new("python3");
+    let mut cmd = Command::new(python::python());
     cmd.arg(manifest("tests/tools/validate_clip.py"))
         .arg(manifest("docs/clip.schema.json"));
     for c in clips {
@@ -118,7 +119,7 @@ fn a_third_party_reader_sees_the_same_figure_in_our_bvh() {
         p(&map),
         p(&bvh)
     )));
-    let out = Command::new("python3")
+    let out = Command::new(python::python())
         .arg(manifest("tests/tools/bvh_positions.py"))
         .arg(&bvh)
         .output()

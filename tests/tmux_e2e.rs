@@ -1,6 +1,7 @@
 //! The real binary in a real terminal: tmux runs septet, keys are sent, the pane is read back
-//! as a user would see it. CI installs tmux (.ci/run); without it these tests fail rather
-//! than pass unseen.
+//! as a user would see it. tmux is not something `cargo test` can provision without root, so
+//! these run as an extra step of CI (`.ci/run` installs tmux and runs
+//! `cargo test --test tmux_e2e -- --ignored`); without tmux they fail rather than pass unseen.
 mod common;
 use common::copy_dir;
 
@@ -151,6 +152,7 @@ impl Drop for Tmux {
 }
 
 #[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn demo_plays_trims_exports_and_quits_cleanly() {
     let t = Tmux::start("main", 100, 30);
     t.wait_for("3 Edit");
@@ -192,6 +194,7 @@ fn demo_plays_trims_exports_and_quits_cleanly() {
 }
 
 #[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn works_at_80_by_24_and_shows_help() {
     let t = Tmux::start("small", 80, 24);
     let s = t.wait_for("frame ");
@@ -206,6 +209,7 @@ fn works_at_80_by_24_and_shows_help() {
 }
 
 #[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn sigterm_restores_the_terminal() {
     let t = Tmux::start("term", 90, 26);
     t.wait_for("frame ");
@@ -227,6 +231,7 @@ fn sigterm_restores_the_terminal() {
 }
 
 #[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
     let (sim, pty) = flock_simulator(&[]);
     let t = Tmux::start_with(
@@ -260,6 +265,7 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
 }
 
 #[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn calibrates_live_from_a_standing_actor_and_saves() {
     let (sim, line) = flock_simulator(&["--standing", "60", "--noise", "fob"]);
     let t = Tmux::start_with(
@@ -283,6 +289,7 @@ fn calibrates_live_from_a_standing_actor_and_saves() {
 }
 
 #[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn the_built_in_simulator_lets_a_newcomer_calibrate_and_record_with_no_hardware() {
     let t = Tmux::start("sim", 100, 30);
     std::fs::remove_file(t.session.join("calib.json")).unwrap();

@@ -1,5 +1,6 @@
 //! Helpers shared by the integration tests: the real binary, real clips, temporary folders.
 #![allow(dead_code)]
+pub mod python;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
