@@ -218,6 +218,12 @@ pub enum Command {
         /// Zero-phase smoothing cutoff in Hz, or "off".
         #[arg(long, default_value = "auto")]
         smooth: String,
+        /// accuracy: draws per clip (each its own body, straps and transmitter).
+        #[arg(long, default_value_t = 10)]
+        draws: usize,
+        /// accuracy: skip the sweeps against strap displacement and actor-file error.
+        #[arg(long)]
+        no_sweeps: bool,
     },
 }
 
@@ -357,7 +363,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 } else {
                     let clip = clip
                         .ok_or_else(|| Error::usage("--clip FILE.bvh or --raw FILE is needed"))?;
-                    let src = crate::sim::clip_source::ClipSource::open(&clip, None)?;
+                    let src = crate::formats::bvh_clip::BvhClip::open(&clip, None)?;
                     let fps = rate.unwrap_or(src.fps());
                     let sim = crate::sim::Simulation::new(
                         src,
@@ -366,6 +372,7 @@ pub fn run(cli: Cli) -> Result<()> {
                             noise,
                             seed,
                             standing_seconds: standing.unwrap_or(0.0).max(0.01),
+                            ..SimOptions::default()
                         },
                     );
                     let (take, _) = sim.take(1_000_000);
@@ -597,6 +604,8 @@ pub fn run(cli: Cli) -> Result<()> {
             mocap,
             clips,
             smooth,
+            draws,
+            no_sweeps,
         } => {
             let filter = FilterOptions {
                 smooth: parse_smooth(&smooth)?,
@@ -616,7 +625,11 @@ pub fn run(cli: Cli) -> Result<()> {
                     crate::bench::accuracy::run(
                         &clips,
                         &crate::bench::accuracy::SCENARIOS,
-                        &filter,
+                        &crate::bench::accuracy::Options {
+                            draws: draws.max(1),
+                            sweeps: !no_sweeps,
+                            filter,
+                        },
                         &mut out,
                     )?;
                     Ok(())

@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, Tracks, clean};
 use crate::formats::mocap_csv::{Recording, Units};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
-use crate::sim::clip_source::ClipSource;
+use crate::formats::bvh_clip::BvhClip;
 use crate::sim::{SimOptions, Simulation, Truth};
 use crate::skeleton::Joint;
 use crate::solve::plane::{Limb, LimbPlane};
@@ -22,7 +22,7 @@ pub fn simulate_to_dir(
     options: SimOptions,
     units: Units,
 ) -> Result<String> {
-    let src = ClipSource::open(clip, None)?;
+    let src = BvhClip::open(clip, None)?;
     let unit_name = src.unit_name;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let sim = Simulation::new(src, options);
@@ -64,6 +64,7 @@ fn write_truth(path: &Path, truth: &Truth, clip: &Path) -> Result<()> {
         .collect();
     let v = json!({
         "format": "septet-truth", "version": 1, "source": clip.display().to_string(), "fps": truth.fps,
+        "device_to_world_rotation": crate::math::quat_to_wxyz(truth.device_rotation),
         "joints": truth.mapped.iter().map(|j| j.name()).collect::<Vec<_>>(), "frames": frames,
     });
     crate::atomic::write_json_atomic(path, &v)
@@ -106,10 +107,17 @@ fn truth_from_json(v: &Value) -> std::result::Result<Truth, String> {
             p
         })
         .collect();
+    let device_rotation = crate::formats::json::numbers::<4>(
+        v.get("device_to_world_rotation"),
+        "device_to_world_rotation",
+        "[w, x, y, z]",
+    )
+    .map(crate::math::quat_from_wxyz)?;
     Ok(Truth {
         fps,
         frames,
         mapped,
+        device_rotation,
     })
 }
 

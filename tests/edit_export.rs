@@ -278,7 +278,7 @@ fn importing_real_bvh_from_other_tools_keeps_their_joints() {
         ok(&sh(&format!("import {} --out {}", p(&mocap(bvh)), p(&out))));
         validate(&[&out]);
         let clip = Clip::read(&out).unwrap();
-        let src = septet::sim::clip_source::ClipSource::open(&mocap(bvh), None).unwrap();
+        let src = septet::formats::bvh_clip::BvhClip::open(&mocap(bvh), None).unwrap();
         let ours = positions(&clip);
         let mut worst = 0.0f64;
         for (k, pos) in ours.iter().enumerate() {

@@ -76,7 +76,7 @@ impl Drop for Device {
 
 /// The samples the simulator plays (same clip, seed and rate), device frame.
 fn simulated(rate: Option<f64>) -> Vec<Frame> {
-    let src = septet::sim::clip_source::ClipSource::open(&mocap("cmu_mb/02_01.bvh"), None).unwrap();
+    let src = septet::formats::bvh_clip::BvhClip::open(&mocap("cmu_mb/02_01.bvh"), None).unwrap();
     let sim = septet::sim::Simulation::new(
         src,
         septet::sim::SimOptions {

@@ -1,47 +1,78 @@
-//! simulate → calibrate → solve over real clips, scored against the clips' own joints.
-//! The samples go through the mocap-csv text format, as they would through files.
+//! simulate → calibrate → solve over real clips, scored against the clips' own joints, as a
+//! distribution: every clip over several draws (each draw its own body, straps, transmitter
+//! and, in real-world conditions, posture and soft tissue), in several scenarios, plus sweeps
+//! of error against strap displacement and actor-file error. The samples go through the
+//! mocap-csv text format, as they would through files; both cores share the runs.
 
 use super::metrics::{Accuracy, combine, measure};
-use crate::calibrate::{ActorSource, calibrate};
+use crate::calibrate::{ActorSource, Calibration, calibrate};
 use crate::error::Result;
 use crate::filter::{FilterOptions, clean};
+use crate::formats::bvh_clip::BvhClip;
 use crate::formats::mocap_csv::{Recording, Units, parse};
+use crate::math::angle_deg;
 use crate::sensors::SensorMap;
-use crate::sim::clip_source::ClipSource;
-use crate::sim::{Noise, SimOptions, Simulation};
+use crate::sim::straps::Placement;
+use crate::sim::{Conditions, Noise, SimOptions, Simulation, Truth};
 use crate::solve::plane::LimbPlane;
 use crate::solve::{positions, solve_tracks};
+use glam::DVec3;
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scenario {
     pub name: &'static str,
     pub noise: Noise,
+    pub conditions: Conditions,
     pub height_only: bool,
 }
 
-pub const SCENARIOS: [Scenario; 4] = [
+pub const SCENARIOS: [Scenario; 6] = [
     Scenario {
-        name: "actor file, no noise",
+        name: "ideal, actor file, no noise",
         noise: Noise::None,
+        conditions: Conditions::Ideal,
         height_only: false,
     },
     Scenario {
-        name: "actor file, FOB noise",
+        name: "ideal, actor file, FOB noise",
         noise: Noise::Fob,
+        conditions: Conditions::Ideal,
         height_only: false,
     },
     Scenario {
-        name: "actor file, spiky (spikes, flips, drops)",
+        name: "ideal, actor file, spiky (spikes, flips, drops)",
         noise: Noise::Spiky,
+        conditions: Conditions::Ideal,
         height_only: false,
     },
     Scenario {
-        name: "height only, no noise",
+        name: "real world, tape-measured actor file, FOB noise",
+        noise: Noise::Fob,
+        conditions: Conditions::RealWorld,
+        height_only: false,
+    },
+    Scenario {
+        name: "height only, ideal, no noise",
         noise: Noise::None,
+        conditions: Conditions::Ideal,
+        height_only: true,
+    },
+    Scenario {
+        name: "height only, real world, FOB noise",
+        noise: Noise::Fob,
+        conditions: Conditions::RealWorld,
         height_only: true,
     },
 ];
+
+/// One run's figures: the motion's and the device frame's.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Run {
+    pub accuracy: Accuracy,
+    pub tilt_deg: f64,
+    pub heading_deg: f64,
+}
 
 fn through_csv(rec: &Recording) -> Recording {
     let mut buf = Vec::new();
@@ -50,27 +81,28 @@ fn through_csv(rec: &Recording) -> Recording {
     parse(std::str::from_utf8(&buf).expect("utf-8")).expect("own output parses")
 }
 
-/// Runs one clip through one scenario.
-pub fn run_clip(
-    path: &Path,
-    scenario: &Scenario,
+/// How far the calibration's device rotation is from the truth's: tilt (of up) and heading.
+pub fn frame_error(calib: &Calibration, truth: &Truth) -> (f64, f64) {
+    let e = calib.device_rotation * truth.device_rotation.inverse();
+    let tilt = angle_deg(e * DVec3::Y, DVec3::Y);
+    let z = e * DVec3::Z;
+    (tilt, z.x.atan2(z.z).to_degrees())
+}
+
+/// Runs one clip through one simulation: calibrate on the standing recording, refine and
+/// solve on the take.
+pub fn run_sim(
+    src: &BvhClip,
+    options: SimOptions,
+    height_only: bool,
     filter: &FilterOptions,
-    seed: u64,
-) -> Result<Accuracy> {
-    let src = ClipSource::open(path, None)?;
-    let sim = Simulation::new(
-        src,
-        SimOptions {
-            noise: scenario.noise,
-            seed,
-            ..SimOptions::default()
-        },
-    );
+) -> Result<Run> {
+    let sim = Simulation::new(src.clone(), options);
     let standing = through_csv(&sim.standing_recording(5_000_000));
     let (take, truth) = sim.take(20_000_000);
     let take = through_csv(&take);
     let actor = sim.actor();
-    let source = if scenario.height_only {
+    let source = if height_only {
         ActorSource::Height(actor.height_m)
     } else {
         ActorSource::File(Box::new(actor))
@@ -79,14 +111,17 @@ pub fn run_clip(
     let calib = calibrate(&standing, &source, &map, "standing.csv")?;
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;
+    let calib = calib.refine(&tracks);
+    let (tilt_deg, heading_deg) = frame_error(&calib, &truth);
     let (skeleton, poses, _) = solve_tracks(&calib, &tracks, [LimbPlane::default(); 4]);
     let solved = positions(&skeleton, &poses);
     // The take's first frame is the truth's first frame.
     let offset = ((tracks.t0_us - 20_000_000) as f64 * 1e-6 * truth.fps).round() as usize;
-    Ok(measure(
-        &solved,
-        &truth.frames[offset.min(truth.frames.len())..],
-    ))
+    Ok(Run {
+        accuracy: measure(&solved, &truth.frames[offset.min(truth.frames.len())..]),
+        tilt_deg,
+        heading_deg,
+    })
 }
 
 /// Every .bvh under `dir`, sorted.
@@ -110,54 +145,269 @@ pub fn clips_in(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// Prints the accuracy table for every scenario over `clips`; returns the overall figures.
+/// The seed of draw `d` of clip `c`: each clip and draw its own body, straps and transmitter.
+pub fn seed(clip: usize, draw: usize) -> u64 {
+    1 + clip as u64 * 1000 + draw as u64
+}
+
+/// Runs `jobs` on both cores, keeping their order.
+fn parallel<T: Send, R: Send>(jobs: Vec<T>, work: impl Fn(T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
+    let queue = std::sync::Mutex::new(jobs.into_iter().enumerate().collect::<Vec<_>>());
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                loop {
+                    let Some((k, job)) = queue.lock().unwrap().pop() else {
+                        break;
+                    };
+                    let r = work(job);
+                    results.lock().unwrap().push((k, r));
+                }
+            });
+        }
+    });
+    let mut r = results.into_inner().unwrap();
+    r.sort_by_key(|(k, _)| *k);
+    r.into_iter().map(|(_, r)| r).collect()
+}
+
+pub struct Options {
+    pub draws: usize,
+    pub sweeps: bool,
+    pub filter: FilterOptions,
+}
+
+/// A scenario's figures over every clip and draw.
+#[derive(Clone, Debug, Default)]
+pub struct Summary {
+    pub overall: Accuracy,
+    /// The worst clip's mean MPJPE over its draws, and its name.
+    pub worst_clip: (f64, String),
+    /// The worst single run's MPJPE.
+    pub worst_draw: (f64, String),
+    pub tilt_mean: f64,
+    pub tilt_max: f64,
+    pub heading_mean: f64,
+    pub heading_max: f64,
+    pub failed: usize,
+}
+
+fn summarise(names: &[String], runs: &[Vec<std::result::Result<Run, String>>]) -> Summary {
+    let mut s = Summary::default();
+    let mut all = Vec::new();
+    let (mut tilts, mut headings) = (Vec::new(), Vec::new());
+    for (name, clip_runs) in names.iter().zip(runs) {
+        let ok: Vec<&Run> = clip_runs.iter().filter_map(|r| r.as_ref().ok()).collect();
+        s.failed += clip_runs.len() - ok.len();
+        if ok.is_empty() {
+            continue;
+        }
+        let mean = ok.iter().map(|r| r.accuracy.mpjpe_cm).sum::<f64>() / ok.len() as f64;
+        if mean > s.worst_clip.0 {
+            s.worst_clip = (mean, name.clone());
+        }
+        for (d, r) in ok.iter().enumerate() {
+            if r.accuracy.mpjpe_cm > s.worst_draw.0 {
+                s.worst_draw = (r.accuracy.mpjpe_cm, format!("{name} draw {d}"));
+            }
+            all.push(r.accuracy);
+            tilts.push(r.tilt_deg);
+            headings.push(r.heading_deg.abs());
+        }
+    }
+    s.overall = combine(&all);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+    s.tilt_mean = mean(&tilts);
+    s.tilt_max = max(&tilts);
+    s.heading_mean = mean(&headings);
+    s.heading_max = max(&headings);
+    s
+}
+
+/// Runs every scenario over every clip and draw, prints the tables and the sweeps, and
+/// returns each scenario's summary.
 pub fn run(
     clips: &[PathBuf],
     scenarios: &[Scenario],
-    filter: &FilterOptions,
+    opts: &Options,
     out: &mut dyn std::io::Write,
-) -> Result<Vec<(Scenario, Accuracy)>> {
-    let mut overall = Vec::new();
-    for sc in scenarios {
-        let _ = writeln!(out, "\n## {}\n", sc.name);
-        let _ = writeln!(
-            out,
-            "| clip | frames | MPJPE cm | max cm | bone ° | jitter | flips |"
-        );
-        let _ = writeln!(out, "|---|---:|---:|---:|---:|---:|---:|");
-        let mut parts = Vec::new();
-        for (k, clip) in clips.iter().enumerate() {
-            let name = clip
-                .file_stem()
+) -> Result<Vec<(Scenario, Summary)>> {
+    let sources: Vec<BvhClip> = clips
+        .iter()
+        .map(|c| BvhClip::open(c, None))
+        .collect::<Result<_>>()?;
+    let names: Vec<String> = clips
+        .iter()
+        .map(|c| {
+            c.file_stem()
                 .map(|s| s.to_string_lossy().to_string())
-                .unwrap_or_default();
-            match run_clip(clip, sc, filter, 1 + k as u64) {
-                Ok(a) => {
-                    let _ = writeln!(
-                        out,
-                        "| {name} | {} | {:.2} | {:.1} | {:.2} | {:.2} | {} |",
-                        a.frames, a.mpjpe_cm, a.max_cm, a.bone_deg, a.jitter_ratio, a.flips
-                    );
-                    parts.push(a);
-                }
-                Err(e) => {
-                    let _ = writeln!(out, "| {name} | failed: {e} | | | | | |");
-                }
-            }
+                .unwrap_or_default()
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "{} clips × {} draws; each draw its own build, straps (anywhere over the skin of the \
+         segment), transmitter (any heading, level or tilted 2–10°)",
+        clips.len(),
+        opts.draws
+    );
+    let mut summaries = Vec::new();
+    for sc in scenarios {
+        let jobs: Vec<(usize, usize)> = (0..clips.len())
+            .flat_map(|c| (0..opts.draws).map(move |d| (c, d)))
+            .collect();
+        let flat = parallel(jobs, |(c, d)| {
+            let options = SimOptions {
+                noise: sc.noise,
+                seed: seed(c, d),
+                conditions: sc.conditions,
+                ..SimOptions::default()
+            };
+            run_sim(&sources[c], options, sc.height_only, &opts.filter).map_err(|e| e.to_string())
+        });
+        let runs: Vec<Vec<_>> = flat.chunks(opts.draws).map(|c| c.to_vec()).collect();
+        print_scenario(out, sc, &names, &runs);
+        summaries.push((*sc, summarise(&names, &runs)));
+    }
+    if opts.sweeps {
+        sweeps(&sources, opts, out);
+    }
+    Ok(summaries)
+}
+
+fn print_scenario(
+    out: &mut dyn std::io::Write,
+    sc: &Scenario,
+    names: &[String],
+    runs: &[Vec<std::result::Result<Run, String>>],
+) {
+    let _ = writeln!(out, "\n## {}\n", sc.name);
+    let _ = writeln!(
+        out,
+        "| clip | frames | MPJPE cm (mean of draws) | worst draw cm | bone ° | jitter | worst joint jitter | worst pop cm | flips | tilt ° mean / max | heading ° mean / max |"
+    );
+    let _ = writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for (name, clip_runs) in names.iter().zip(runs) {
+        let ok: Vec<&Run> = clip_runs.iter().filter_map(|r| r.as_ref().ok()).collect();
+        if let Some(Err(e)) = clip_runs.iter().find(|r| r.is_err()) {
+            let _ = writeln!(
+                out,
+                "| {name} | {} of {} draws failed: {e} | | | | | | | | | |",
+                clip_runs.len() - ok.len(),
+                clip_runs.len()
+            );
         }
-        let a = combine(&parts);
+        if ok.is_empty() {
+            continue;
+        }
+        let a = combine(&ok.iter().map(|r| r.accuracy).collect::<Vec<_>>());
+        let worst = ok.iter().map(|r| r.accuracy.mpjpe_cm).fold(0.0, f64::max);
+        let tilt: Vec<f64> = ok.iter().map(|r| r.tilt_deg).collect();
+        let head: Vec<f64> = ok.iter().map(|r| r.heading_deg.abs()).collect();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
         let _ = writeln!(
             out,
-            "| **all ({} clips)** | {} | **{:.2}** | {:.1} | **{:.2}** | **{:.2}** | **{}** |",
-            parts.len(),
-            a.frames,
+            "| {name} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {} | {:.2} / {:.2} | {:.1} / {:.1} |",
+            a.frames / ok.len(),
             a.mpjpe_cm,
-            a.max_cm,
+            worst,
             a.bone_deg,
             a.jitter_ratio,
-            a.flips
+            a.worst_jitter,
+            a.pop_cm,
+            a.flips,
+            mean(&tilt),
+            max(&tilt),
+            mean(&head),
+            max(&head)
         );
-        overall.push((*sc, a));
     }
-    Ok(overall)
+    let s = summarise(names, runs);
+    let a = &s.overall;
+    let _ = writeln!(
+        out,
+        "\n**{}**: mean **{:.2} cm** (frame-weighted), worst clip {:.2} cm ({}), worst draw {:.2} cm ({}); bone {:.2}°; jitter {:.2} (worst joint group {:.2}); worst pop {:.1} cm; {} flips; tilt error mean {:.2}° / max {:.2}°; heading error mean {:.1}° / max {:.1}°{}",
+        sc.name,
+        a.mpjpe_cm,
+        s.worst_clip.0,
+        s.worst_clip.1,
+        s.worst_draw.0,
+        s.worst_draw.1,
+        a.bone_deg,
+        a.jitter_ratio,
+        a.worst_jitter,
+        a.pop_cm,
+        a.flips,
+        s.tilt_mean,
+        s.tilt_max,
+        s.heading_mean,
+        s.heading_max,
+        if s.failed > 0 {
+            format!("; {} runs failed", s.failed)
+        } else {
+            String::new()
+        }
+    );
+}
+
+/// Error against how far straps sit from a conventional spot, and against how far the actor
+/// file's joints are from the actor's (ideal conditions otherwise, FOB noise, 3 draws).
+fn sweeps(sources: &[BvhClip], opts: &Options, out: &mut dyn std::io::Write) {
+    const DRAWS: usize = 3;
+    let sweep = |label: &str, levels: &[f64], options: &(dyn Fn(f64, u64) -> SimOptions + Sync)| {
+        let mut rows = Vec::new();
+        for &level in levels {
+            let jobs: Vec<(usize, usize)> = (0..sources.len())
+                .flat_map(|c| (0..DRAWS).map(move |d| (c, d)))
+                .collect();
+            let runs = parallel(jobs, |(c, d)| {
+                run_sim(&sources[c], options(level, seed(c, d)), false, &opts.filter).ok()
+            });
+            let ok: Vec<Run> = runs.into_iter().flatten().collect();
+            let a = combine(&ok.iter().map(|r| r.accuracy).collect::<Vec<_>>());
+            let tilt = ok.iter().map(|r| r.tilt_deg).sum::<f64>() / ok.len().max(1) as f64;
+            rows.push(format!(
+                "| {label} {:.1} cm | {:.2} | {:.1} | {:.2} | {} |",
+                level * 100.0,
+                a.mpjpe_cm,
+                a.pop_cm,
+                tilt,
+                a.flips
+            ));
+        }
+        rows
+    };
+    let _ = writeln!(
+        out,
+        "\n## Sweeps (ideal conditions, FOB noise, {DRAWS} draws per clip)\n"
+    );
+    let _ = writeln!(out, "| | MPJPE cm | worst pop cm | tilt error ° | flips |");
+    let _ = writeln!(out, "|---|---:|---:|---:|---:|");
+    let straps = sweep(
+        "straps off their usual spot by",
+        &[0.0, 0.02, 0.04, 0.06, 0.08],
+        &|d, seed| SimOptions {
+            noise: Noise::Fob,
+            seed,
+            placement: Placement::Displaced(d),
+            ..SimOptions::default()
+        },
+    );
+    let actor = sweep(
+        "actor-file joints off by (RMS)",
+        &[0.0, 0.005, 0.01, 0.015, 0.02],
+        &|e, seed| SimOptions {
+            noise: Noise::Fob,
+            seed,
+            actor_error_m: Some(e / 3f64.sqrt()),
+            ..SimOptions::default()
+        },
+    );
+    for r in straps.iter().chain(&actor) {
+        let _ = writeln!(out, "{r}");
+    }
 }

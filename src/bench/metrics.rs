@@ -17,7 +17,24 @@ pub struct Accuracy {
     pub jitter_ratio: f64,
     /// Limb-frames whose elbow/knee swivels more than 90° away from the truth.
     pub flips: usize,
+    /// The largest one-frame step of a root-relative joint beyond the truth's step, cm: a
+    /// pop an animator sees.
+    pub pop_cm: f64,
+    /// The worst joint group's jitter ratio (neck and head, shoulders, elbows, wrists, hips,
+    /// knees, ankles).
+    pub worst_jitter: f64,
 }
+
+/// Joint groups whose jitter is judged together (both sides).
+const JITTER_GROUPS: [&[Joint]; 7] = [
+    &[Joint::Neck, Joint::Head],
+    &[Joint::LeftShoulder, Joint::RightShoulder],
+    &[Joint::LeftElbow, Joint::RightElbow],
+    &[Joint::LeftWrist, Joint::RightWrist],
+    &[Joint::LeftHip, Joint::RightHip],
+    &[Joint::LeftKnee, Joint::RightKnee],
+    &[Joint::LeftAnkle, Joint::RightAnkle],
+];
 
 const BONES: [(Joint, Joint); 8] = [
     (Joint::LeftShoulder, Joint::LeftElbow),
@@ -79,18 +96,32 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
     }
     acc.mpjpe_cm = err_sum / err_count as f64;
     acc.bone_deg = bone_sum / bone_count as f64;
-    let jerk = |p: &[PerJoint<DVec3>]| -> f64 {
+    let jerk = |p: &[PerJoint<DVec3>], joints: &[Joint]| -> f64 {
         let mut sum = 0.0;
         for k in 3..n {
-            for j in Joint::SCORED.iter().chain([Joint::Pelvis].iter()) {
+            for j in joints {
                 let i = j.index();
                 sum += (p[k][i] - 3.0 * p[k - 1][i] + 3.0 * p[k - 2][i] - p[k - 3][i]).length();
             }
         }
         sum
     };
-    let jt = jerk(truth);
-    acc.jitter_ratio = if jt > 0.0 { jerk(solved) / jt } else { 1.0 };
+    let all: Vec<Joint> = Joint::SCORED.iter().chain([Joint::Pelvis].iter()).copied().collect();
+    let ratio = |joints: &[Joint]| {
+        let jt = jerk(truth, joints);
+        if jt > 0.0 { jerk(solved, joints) / jt } else { 1.0 }
+    };
+    acc.jitter_ratio = ratio(&all);
+    acc.worst_jitter = JITTER_GROUPS.iter().map(|g| ratio(g)).fold(0.0, f64::max);
+    for k in 1..n {
+        for j in Joint::SCORED {
+            let i = j.index();
+            let rel = |p: &PerJoint<DVec3>| p[i] - p[root];
+            let step_s = (rel(&solved[k]) - rel(&solved[k - 1])).length();
+            let step_t = (rel(&truth[k]) - rel(&truth[k - 1])).length();
+            acc.pop_cm = acc.pop_cm.max((step_s - step_t) * 100.0);
+        }
+    }
     acc
 }
 
@@ -107,6 +138,8 @@ pub fn combine(parts: &[Accuracy]) -> Accuracy {
         bone_deg: w(|a| a.bone_deg),
         jitter_ratio: w(|a| a.jitter_ratio),
         flips: parts.iter().map(|a| a.flips).sum(),
+        pop_cm: parts.iter().map(|a| a.pop_cm).fold(0.0, f64::max),
+        worst_jitter: parts.iter().map(|a| a.worst_jitter).fold(0.0, f64::max),
     }
 }
 

@@ -4,7 +4,7 @@ use crate::calibrate::{ActorSource, calibrate};
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, clean};
 use crate::sensors::{SITE_COUNT, SensorMap};
-use crate::sim::clip_source::ClipSource;
+use crate::formats::bvh_clip::BvhClip;
 use crate::sim::{SimOptions, Simulation};
 use crate::solve::plane::LimbPlane;
 use crate::solve::{SensorPose, Solver};
@@ -13,9 +13,9 @@ use std::time::Instant;
 
 pub fn run(clips: &[PathBuf], out: &mut dyn std::io::Write) -> Result<()> {
     // The longest clip, looped to at least 10 minutes of samples.
-    let mut best: Option<(usize, ClipSource)> = None;
+    let mut best: Option<(usize, BvhClip)> = None;
     for c in clips {
-        let src = ClipSource::open(c, None)?;
+        let src = BvhClip::open(c, None)?;
         let n = (src.duration() * 120.0) as usize;
         if best.as_ref().is_none_or(|(m, _)| n > *m) {
             best = Some((n, src));

@@ -1,32 +1,72 @@
-//! Standing-posture calibration (paper §3.1): the device → world transform (up, heading from
-//! the actor's left and right, origin on the floor under the pelvis), each sensor's mount
-//! (rotation and offset relative to its segment) and the actor's limb lengths, with a pose
-//! check in words an operator understands.
+//! Calibration (paper §3.1): the device → world transform (up, heading, origin on the floor
+//! under the pelvis), each sensor's mount (rotation and offset relative to its segment) and
+//! the actor's skeleton, with a check in words an operator understands.
 //!
-//! The rest frame of every segment is the world frame of the standing posture, so a sensor's
-//! mount rotation is simply its world orientation while standing, and a segment's world
-//! rotation at any time is `sensor rotation · mount⁻¹`.
+//! It assumes nothing about where a strap sits. `calibrate` fits the body to the standing
+//! posture alone (`body_fit.rs`: the actor file within what a tape and a real posture allow, a
+//! limb sensor on its limb's skin, and, when the sensors agree with it, a level transmitter);
+//! `Calibration::refine` fits it again with a take (bones that keep their length between
+//! sensors, feet that stand on one floor), which is where joint centres, bone lengths and the
+//! transmitter's tilt really come from. `septet solve` refines with the take it solves.
+//!
+//! The rest frame of every segment is the world frame of the ideal standing posture (limbs
+//! straight), so a segment's world rotation at any time is `sensor rotation · mount⁻¹`; the
+//! mount takes out how the actor really stood (an elbow a little bent).
 
+pub mod body_fit;
+mod cues;
+mod file;
 pub mod fit;
+mod lsq;
 mod report;
+mod standing;
 
 pub use report::{Quality, grade_text};
 
-use crate::actor::{Actor, proportions};
+use crate::actor::{Actor, complete_standing};
 use crate::error::{Error, Result};
+use crate::filter::Tracks;
 use crate::formats::mocap_csv::Recording;
-use crate::math::{angle_deg, mean_rotation, quat_from_wxyz, quat_to_wxyz, vec_from};
-use crate::sensors::{Mount, SITE_COUNT, SensorMap, Site};
+use crate::math::{angle_deg, rotation_arc, rotation_from_two_axes};
+use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::skeleton::{JOINT_COUNT, Joint, PerJoint};
+use body_fit::{Fit, Level, NP, POINTS, Prior, TakeCues, point};
 use glam::{DQuat, DVec3};
-use serde_json::{Value, json};
-use std::path::Path;
 
 /// How the actor's proportions are known.
 #[derive(Clone, Debug)]
 pub enum ActorSource {
     File(Box<Actor>),
     Height(f64),
+}
+
+/// Whether the transmitter is taken to be level (one of its axes vertical).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TransmitterMode {
+    /// Level when the sensors agree with it within what they can tell (the default).
+    #[default]
+    Auto,
+    Level,
+    Tilted,
+}
+
+impl TransmitterMode {
+    pub fn parse(s: &str) -> Option<TransmitterMode> {
+        Some(match s {
+            "auto" => TransmitterMode::Auto,
+            "level" => TransmitterMode::Level,
+            "tilted" | "free" => TransmitterMode::Tilted,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            TransmitterMode::Auto => "auto",
+            TransmitterMode::Level => "level",
+            TransmitterMode::Tilted => "tilted",
+        }
+    }
 }
 
 /// A sensor's mount on its segment.
@@ -38,8 +78,21 @@ pub struct MountCal {
     pub offset: DVec3,
 }
 
+/// What the fit found and how sure it is.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct FitSummary {
+    pub level: bool,
+    pub tilt_sigma_deg: f64,
+    pub heading_sigma_deg: f64,
+    /// From a take: frames and stances used, RMS of the bone-length rows (cm).
+    pub take_frames: usize,
+    pub stances: usize,
+    pub bone_rms_cm: f64,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Calibration {
+    /// The skeleton the solver uses (the actor with the fitted lengths).
     pub actor: Actor,
     pub actor_source: String,
     /// world = rotation · device + translation (device positions already in metres).
@@ -48,299 +101,296 @@ pub struct Calibration {
     pub sensor_map: SensorMap,
     pub mounts: [MountCal; SITE_COUNT],
     pub quality: Quality,
+    /// What a refit needs: the actor as given, whether it was measured (a file) or built
+    /// from a height, the standing readings (device frame), the transmitter mode. Absent in
+    /// calibrations written before the body fit.
+    pub basis: Option<Basis>,
+    pub fit: FitSummary,
 }
 
-/// Where on the body each strap goes, relative to the joint it sits next to, for a 1.75 m
-/// adult standing (facing +Z, left +X): sacrum behind the pelvis, sternum in front of the
-/// thoracic spine, back of the head, back of the distal forearm (lateral, palms against the
-/// thighs), front of the distal shin. Only a prior: calibration measures the real offsets.
-pub fn strap_prior(site: Site, height_m: f64) -> DVec3 {
-    let s = height_m / 1.75;
-    let side = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-        1.0
-    } else {
-        -1.0
-    };
-    s * match site {
-        Site::Hip => DVec3::new(0.0, -0.02, -0.10),
-        Site::Chest => DVec3::new(0.0, 0.0, 0.10),
-        Site::Head => DVec3::new(0.0, 0.06, -0.09),
-        Site::LeftWrist | Site::RightWrist => DVec3::new(0.03 * side, 0.04, 0.0),
-        Site::LeftAnkle | Site::RightAnkle => DVec3::new(0.0, 0.08, 0.05),
+#[derive(Clone, Debug, PartialEq)]
+pub struct Basis {
+    pub given: Actor,
+    pub measured: bool,
+    pub standing: [(DVec3, DQuat); SITE_COUNT],
+    pub mode: TransmitterMode,
+    pub refined: bool,
+}
+
+/// How far a joint of the actor really stands from where the actor file says, beyond the
+/// file's own error: a performed posture moves the hands most (m).
+fn posture_sigma(j: Joint) -> f64 {
+    use Joint::*;
+    match j {
+        Pelvis | LeftHip | RightHip => 0.010,
+        Chest => 0.015,
+        LeftKnee | RightKnee | LeftAnkle | RightAnkle => 0.015,
+        Neck | LeftShoulder | RightShoulder => 0.02,
+        Head | LeftElbow | RightElbow => 0.025,
+        LeftWrist | RightWrist => 0.045,
+        _ => 0.02,
     }
 }
 
-/// One sensor's standing reading, reduced to a robust mean.
-#[derive(Clone, Copy, Debug)]
-struct Still {
-    pos: DVec3,
-    rot: DQuat,
-    /// RMS distance from the median position (metres).
-    spread: f64,
-    /// RMS angle from the mean orientation (degrees).
-    turn: f64,
-}
-
-fn still_reading(rec: &Recording, id: u8) -> Option<Still> {
-    let samples: Vec<_> = rec
-        .frames
-        .iter()
-        .filter_map(|f| f.get(id))
-        .copied()
-        .collect();
-    if samples.is_empty() {
-        return None;
+impl Basis {
+    fn prior(&self) -> Prior {
+        let tape = if self.measured { 0.01 } else { 0.04 };
+        let j = &self.given.standing;
+        Prior {
+            standing: self.standing,
+            joints: *j,
+            joint_sigma: std::array::from_fn(|k| {
+                let s = posture_sigma(POINTS[k].1);
+                (s * s + tape * tape).sqrt()
+            }),
+            lengths: body_fit::LENGTHS.map(|(a, b)| (j[a.index()] - j[b.index()]).length()),
+            length_sigma: if self.measured { 0.012 } else { 0.03 },
+        }
     }
-    let median = |k: usize| {
-        let mut v: Vec<f64> = samples.iter().map(|s| s.pos.to_array()[k]).collect();
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let med = DVec3::new(median(0), median(1), median(2));
-    // Drop outliers (spikes, hemisphere flips) before averaging.
-    let near: Vec<_> = samples
-        .iter()
-        .filter(|s| (s.pos - med).length() < 0.05)
-        .collect();
-    let use_set: Vec<_> = if near.len() * 2 >= samples.len() {
-        near
-    } else {
-        samples.iter().collect()
-    };
-    let pos = use_set.iter().map(|s| s.pos).sum::<DVec3>() / use_set.len() as f64;
-    let rot = mean_rotation(&use_set.iter().map(|s| s.rot).collect::<Vec<_>>())?;
-    // Stillness is judged on the samples near the median: a tracker spike or a hemisphere
-    // flip is not the actor moving.
-    let spread = (use_set
-        .iter()
-        .map(|s| (s.pos - med).length_squared())
-        .sum::<f64>()
-        / use_set.len() as f64)
-        .sqrt();
-    let turn = (use_set
-        .iter()
-        .map(|s| crate::math::angle_between(s.rot, rot).to_degrees().powi(2))
-        .sum::<f64>()
-        / use_set.len() as f64)
-        .sqrt();
-    Some(Still {
-        pos,
-        rot,
-        spread,
-        turn,
-    })
 }
 
-/// Runs the calibration on a standing recording.
+/// Where a sensor roughly is, for a first guess of the device frame: at its trunk joint, or
+/// on the distal half of its limb segment.
+fn rough_spot(actor: &Actor, site: Site) -> DVec3 {
+    let at = |j: Joint| actor.joint(j);
+    match site {
+        Site::LeftWrist => at(Joint::LeftElbow).lerp(at(Joint::LeftWrist), 0.7),
+        Site::RightWrist => at(Joint::RightElbow).lerp(at(Joint::RightWrist), 0.7),
+        Site::LeftAnkle => at(Joint::LeftKnee).lerp(at(Joint::LeftAnkle), 0.7),
+        Site::RightAnkle => at(Joint::RightKnee).lerp(at(Joint::RightAnkle), 0.7),
+        s => at(s.near_joint()),
+    }
+}
+
+/// Runs the calibration on a standing recording (the standing posture only; `refine` adds a
+/// take).
 pub fn calibrate(
     rec: &Recording,
     source: &ActorSource,
     sensor_map: &SensorMap,
     raw_name: &str,
 ) -> Result<Calibration> {
-    let fail = |m: String| Error::failed(format!("{raw_name}: {m}"));
-    if rec.frames.is_empty() {
-        return Err(fail("no samples: the standing recording is empty".into()));
-    }
-    let mut still = Vec::with_capacity(SITE_COUNT);
-    for site in Site::ALL {
-        match still_reading(rec, sensor_map.id(site)) {
-            Some(s) => still.push(s),
-            None => {
-                return Err(fail(format!(
-                    "{} has no samples in the standing recording",
-                    sensor_map.describe(site)
-                )));
-            }
-        }
-    }
-    let still: [Still; SITE_COUNT] = still.try_into().unwrap();
-    let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
+    calibrate_with(rec, source, sensor_map, raw_name, TransmitterMode::Auto)
+}
 
-    // Units: head-to-ankle sensor distance is about 1.4 m on an adult.
-    let span = (device[Site::Head.index()]
-        - (device[Site::LeftAnkle.index()] + device[Site::RightAnkle.index()]) / 2.0)
-        .length();
-    if !(0.5..=3.0).contains(&span) {
-        let hint = match span {
-            s if s > 30.0 && s < 300.0 => {
-                " — the positions look like centimetres; set units=cm in the header"
-            }
-            s if s > 300.0 => " — the positions look like millimetres; set units=mm in the header",
-            s if s > 3.0 && s < 10.0 => {
-                " — the positions look like inches or feet; check units= in the header"
-            }
-            _ => " — check units= in the header and the sensor ids",
-        };
+pub fn calibrate_with(
+    rec: &Recording,
+    source: &ActorSource,
+    sensor_map: &SensorMap,
+    raw_name: &str,
+    mode: TransmitterMode,
+) -> Result<Calibration> {
+    let fail = |m: String| Error::failed(format!("{raw_name}: {m}"));
+    if let Some(site) = Site::ALL
+        .into_iter()
+        .find(|s| sensor_map.mount(*s) != crate::sensors::Mount::Proximal)
+    {
         return Err(fail(format!(
-            "head and ankle sensors are {span:.2} m apart, not a standing person{hint}"
+            "{} rides the hand or foot: calibration handles sensors on the forearms and shins only",
+            sensor_map.describe(site)
         )));
     }
-
-    // Stillness first: nothing else means anything if the actor moved.
-    for site in Site::ALL {
-        let s = still[site.index()];
-        if s.spread > 0.03 || s.turn > 5.0 {
-            return Err(fail(format!(
-                "the actor is not standing still: the {} sensor moved {:.1} cm and turned {:.1}° during the recording",
-                site.name(),
-                s.spread * 100.0,
-                s.turn
-            )));
-        }
-    }
-
-    let (mut actor, actor_source) = match source {
-        ActorSource::File(a) => ((**a).clone(), format!("actor file ({})", a.name)),
+    let still = standing::readings(rec, sensor_map).map_err(fail)?;
+    let (given, actor_source, measured) = match source {
+        ActorSource::File(a) => ((**a).clone(), format!("actor file ({})", a.name), true),
         ActorSource::Height(h) => (
             Actor::from_height(*h),
-            format!("height {h:.2} m (proportions refined from the sensors)"),
+            format!("height {h:.2} m (proportions fitted to the sensors)"),
+            false,
         ),
     };
-    let mut rotation = DQuat::IDENTITY;
-    let mut translation = DVec3::ZERO;
-    // With a height only, the actor is re-estimated from where the sensors are, and the fit
-    // repeated; with an actor file, the actor is known and one fit suffices.
-    let rounds = if matches!(source, ActorSource::Height(_)) {
-        4
-    } else {
-        1
+    let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
+    let spots: Vec<DVec3> = Site::ALL.iter().map(|&s| rough_spot(&given, s)).collect();
+    let weights = [0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0];
+    let (rotation, translation) = fit::rigid_fit(&device, &spots, &weights)
+        .ok_or_else(|| fail("the sensors lie on a line: cannot find the device frame".into()))?;
+    let rough: Vec<DVec3> = device.iter().map(|p| rotation * *p + translation).collect();
+    if let Some(problem) = report::swapped(&rough, &spots, sensor_map) {
+        return Err(fail(problem));
+    }
+    let basis = Basis {
+        given,
+        measured,
+        standing: still.map(|s| (s.pos, s.rot)),
+        mode,
+        refined: false,
     };
-    for round in 0..rounds {
-        let targets: Vec<DVec3> = Site::ALL
-            .iter()
-            .map(|&s| actor.joint(s.near_joint()) + strap_prior(s, actor.height_m))
-            .collect();
-        // The wrists and ankles carry the heading (wide left-right baselines); the trunk
-        // sensors carry up and forward. All seven count.
-        let weights = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
-        let (r, t) = fit::rigid_fit(&device, &targets, &weights).ok_or_else(|| {
-            fail("the sensors lie on a line: cannot find the device frame".into())
-        })?;
-        rotation = r;
-        translation = t;
-        if let ActorSource::Height(h) = source
-            && round + 1 < rounds
-        {
-            let world: Vec<DVec3> = device.iter().map(|p| rotation * *p + translation).collect();
-            actor = actor_from_sensors(*h, &world);
-        }
-    }
-    // Origin on the floor under the pelvis: the actor's pelvis defines x, z; the floor y = 0
-    // is the actor's own (from the file or the proportions).
-    let pelvis = actor.joint(Joint::Pelvis);
-    let shift = DVec3::new(pelvis.x, 0.0, pelvis.z);
-    translation -= shift;
-    for p in actor.standing.iter_mut() {
-        *p -= shift;
-    }
-
-    let world: Vec<DVec3> = device.iter().map(|p| rotation * *p + translation).collect();
-    let mounts = Site::ALL.map(|site| {
-        let seg = site.segment(sensor_map.mount(site));
-        MountCal {
-            rotation: (rotation * still[site.index()].rot).normalize(),
-            offset: world[site.index()] - actor.joint(seg),
-        }
-    });
-    let quality = report::assess(
-        &actor,
-        &world,
-        &still.map(|s| (s.spread, s.turn)),
+    let fit = fit_with_mode(&basis, &TakeCues::default(), rotation, translation);
+    let calib = build(
+        &basis,
+        &fit,
+        actor_source,
         sensor_map,
-    )?;
-    if let Some(problem) = quality.blocking.first() {
+        &still.map(|s| (s.spread, s.turn)),
+        0,
+    );
+    if let Some(problem) = calib.quality.blocking.first() {
         return Err(fail(problem.clone()));
     }
-    Ok(Calibration {
-        actor,
-        actor_source,
-        device_rotation: rotation,
-        device_translation: translation,
-        sensor_map: sensor_map.clone(),
-        mounts,
-        quality,
+    Ok(calib)
+}
+
+/// Fits free, then level if asked or if the sensors cannot tell it from level.
+fn fit_with_mode(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec3) -> Fit {
+    let level = || body_fit::fit(&basis.prior(), cues, rotation, translation, Level::Level);
+    match basis.mode {
+        TransmitterMode::Level => level(),
+        TransmitterMode::Tilted => {
+            body_fit::fit(&basis.prior(), cues, rotation, translation, Level::Free)
+        }
+        TransmitterMode::Auto => {
+            let free = body_fit::fit(&basis.prior(), cues, rotation, translation, Level::Free);
+            let off = angle_deg(
+                free.rotation.inverse() * DVec3::Y,
+                body_fit::nearest_axis(free.rotation),
+            );
+            if off < 4.0 && off < (3.0 * free.tilt_sigma_deg).max(0.5) {
+                let mut l = body_fit::fit(
+                    &basis.prior(),
+                    cues,
+                    free.rotation,
+                    free.translation,
+                    Level::Level,
+                );
+                // What the level fit knows of tilt is the transmitter's being level.
+                l.tilt_sigma_deg = l.tilt_sigma_deg.max(0.2);
+                l
+            } else {
+                free
+            }
+        }
+    }
+}
+
+/// The fitted joints' world places in the standing posture.
+fn standing_world(basis: &Basis, fit: &Fit) -> [DVec3; NP] {
+    std::array::from_fn(|k| {
+        let (p, q) = basis.standing[POINTS[k].0.index()];
+        fit.rotation * (p + q * fit.points[k]) + fit.translation
     })
 }
 
-/// The actor of height `h` re-proportioned to where its sensors are (world frame): joints
-/// the sensors sit next to come from the sensors; the rest from the proportions table, along
-/// the lines the standing posture puts them on (AutoBone-style, in closed form).
-pub fn actor_from_sensors(h: f64, world: &[DVec3]) -> Actor {
-    use proportions::*;
-    // Body size as the sensors see it (head over ankles) scales the table: the height an
-    // operator types is stature, and where a skeleton's joints sit within that varies more
-    // than the sensors do.
-    let ankles = (world[Site::LeftAnkle.index()] + world[Site::RightAnkle.index()]) / 2.0;
-    let seen = (world[Site::Head.index()] - strap_prior(Site::Head, h)).y
-        - (ankles - strap_prior(Site::LeftAnkle, h)).y;
-    let k = (seen / (HEAD_Y - ANKLE_Y)).clamp(0.85 * h, 1.15 * h);
-    let at = |s: Site| world[s.index()] - strap_prior(s, k);
-    let mut given: PerJoint<Option<DVec3>> = [None; JOINT_COUNT];
-    let pelvis = at(Site::Hip);
-    let chest = at(Site::Chest);
-    let head = at(Site::Head);
-    let neck = DVec3::new(
-        chest.x,
-        chest.y + (NECK_Y - CHEST_Y) * k,
-        (chest.z + head.z) / 2.0,
-    );
-    given[Joint::Pelvis.index()] = Some(pelvis);
-    given[Joint::Chest.index()] = Some(chest);
-    given[Joint::Head.index()] = Some(head);
-    given[Joint::Neck.index()] = Some(neck);
-    let lateral = (at(Site::LeftWrist) - at(Site::RightWrist) + at(Site::LeftAnkle)
-        - at(Site::RightAnkle))
-    .normalize_or(DVec3::X);
-    for (sign, wrist_site, ankle_site, sh, el, wr, hip, knee, ankle) in [
-        (
-            1.0,
-            Site::LeftWrist,
-            Site::LeftAnkle,
-            Joint::LeftShoulder,
-            Joint::LeftElbow,
-            Joint::LeftWrist,
-            Joint::LeftHip,
-            Joint::LeftKnee,
-            Joint::LeftAnkle,
-        ),
-        (
-            -1.0,
-            Site::RightWrist,
-            Site::RightAnkle,
-            Joint::RightShoulder,
-            Joint::RightElbow,
-            Joint::RightWrist,
-            Joint::RightHip,
-            Joint::RightKnee,
-            Joint::RightAnkle,
-        ),
+/// The rest skeleton: the trunk as the fit found it, limbs straight along the actor file's
+/// directions with the fitted lengths.
+fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
+    let w = |j: Joint| world[point(j)];
+    let j0 = |j: Joint| given.joint(j);
+    let pelvis = j0(Joint::Pelvis);
+    let mut at: PerJoint<Option<DVec3>> = [None; JOINT_COUNT];
+    at[Joint::Pelvis.index()] = Some(pelvis);
+    for j in [
+        Joint::Chest,
+        Joint::Neck,
+        Joint::LeftShoulder,
+        Joint::RightShoulder,
+        Joint::LeftHip,
+        Joint::RightHip,
     ] {
-        let wrist = at(wrist_site);
-        let ank = at(ankle_site);
-        // The hip centre: beside the pelvis, at leg length above its ankle (the ankle sensors
-        // see the leg; nothing sees where a skeleton puts its pelvis joint).
-        let beside = pelvis + lateral * sign * HIP_X * k;
-        let hip_pos = DVec3::new(beside.x, ank.y + (HIP_Y - ANKLE_Y) * k, beside.z);
-        // Arms hang straight: the shoulder is above the wrist, at the table's drop below the head.
-        let shoulder = DVec3::new(
-            wrist.x,
-            head.y - (HEAD_Y - SHOULDER_Y) * k,
-            (wrist.z + neck.z) / 2.0,
-        );
-        given[sh.index()] = Some(shoulder);
-        given[el.index()] =
-            Some(shoulder.lerp(wrist, (SHOULDER_Y - ELBOW_Y) / (SHOULDER_Y - WRIST_Y)));
-        given[wr.index()] = Some(wrist);
-        given[hip.index()] = Some(hip_pos);
-        given[knee.index()] = Some(hip_pos.lerp(ank, (HIP_Y - KNEE_Y) / (HIP_Y - ANKLE_Y)));
-        given[ankle.index()] = Some(ank);
+        at[j.index()] = Some(pelvis + w(j) - w(Joint::Pelvis));
     }
-    let standing = crate::actor::complete_standing(&given, k);
+    let len = |a: Joint, b: Joint| {
+        let k = body_fit::LENGTHS
+            .iter()
+            .position(|l| *l == (a, b))
+            .expect("a fitted length");
+        fit.lengths[k]
+    };
+    let extend = |from: Joint, to: Joint, at: &mut PerJoint<Option<DVec3>>| {
+        let dir = (j0(to) - j0(from)).normalize_or(-DVec3::Y);
+        at[to.index()] = Some(at[from.index()].unwrap() + dir * len(from, to));
+    };
+    extend(Joint::Neck, Joint::Head, &mut at);
+    for (a, b, c) in [
+        (Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist),
+        (Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist),
+        (Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle),
+        (Joint::RightHip, Joint::RightKnee, Joint::RightAnkle),
+    ] {
+        extend(a, b, &mut at);
+        extend(b, c, &mut at);
+    }
+    for (toe, ankle) in [
+        (Joint::LeftToe, Joint::LeftAnkle),
+        (Joint::RightToe, Joint::RightAnkle),
+    ] {
+        at[toe.index()] = Some(at[ankle.index()].unwrap() + j0(toe) - j0(ankle));
+    }
     Actor {
-        name: format!("height {h:.2} m"),
-        height_m: h,
-        standing,
+        name: given.name.clone(),
+        height_m: given.height_m,
+        standing: complete_standing(&at, given.height_m),
+    }
+}
+
+/// How each sensor's segment was turned, standing, from its rest pose: the forearm and shin
+/// as their fitted joints show; the trunk segments as they stood (their rest is how they
+/// stood).
+fn standing_turn(site: Site, rest: &Actor, world: &[DVec3; NP]) -> DQuat {
+    let w = |j: Joint| world[point(j)];
+    let seg = |a: Joint, b: Joint| rotation_arc(rest.joint(b) - rest.joint(a), w(b) - w(a));
+    match site {
+        Site::LeftWrist => seg(Joint::LeftElbow, Joint::LeftWrist),
+        Site::RightWrist => seg(Joint::RightElbow, Joint::RightWrist),
+        Site::LeftAnkle => seg(Joint::LeftKnee, Joint::LeftAnkle),
+        Site::RightAnkle => seg(Joint::RightKnee, Joint::RightAnkle),
+        Site::Chest => rotation_from_two_axes(
+            rest.joint(Joint::Neck) - rest.joint(Joint::Chest),
+            rest.joint(Joint::LeftShoulder) - rest.joint(Joint::RightShoulder),
+            w(Joint::Neck) - w(Joint::Chest),
+            w(Joint::LeftShoulder) - w(Joint::RightShoulder),
+        ),
+        _ => DQuat::IDENTITY,
+    }
+}
+
+/// The calibration a fit gives: device frame re-centred (origin under the pelvis), skeleton,
+/// mounts, and the checks in words.
+fn build(
+    basis: &Basis,
+    fit: &Fit,
+    actor_source: String,
+    sensor_map: &SensorMap,
+    stillness: &[(f64, f64); SITE_COUNT],
+    take_frames: usize,
+) -> Calibration {
+    let mut fit = fit.clone();
+    let pelvis = standing_world(basis, &fit)[point(Joint::Pelvis)];
+    fit.translation -= DVec3::new(pelvis.x, 0.0, pelvis.z);
+    let world = standing_world(basis, &fit);
+    let actor = rest_actor(&basis.given, &fit, &world);
+    let mounts = Site::ALL.map(|site| {
+        let (_, q) = basis.standing[site.index()];
+        let turn = standing_turn(site, &actor, &world);
+        let rotation = (turn.inverse() * fit.rotation * q).normalize();
+        let joint = point(site.segment(sensor_map.mount(site)));
+        MountCal {
+            rotation,
+            offset: -(rotation * fit.points[joint]),
+        }
+    });
+    let summary = FitSummary {
+        level: basis.mode == TransmitterMode::Level
+            || angle_deg(
+                fit.rotation.inverse() * DVec3::Y,
+                body_fit::nearest_axis(fit.rotation),
+            ) < 0.05,
+        tilt_sigma_deg: fit.tilt_sigma_deg,
+        heading_sigma_deg: fit.heading_sigma_deg,
+        take_frames,
+        stances: fit.stance_count,
+        bone_rms_cm: fit.bone_rms_m * 100.0,
+    };
+    let quality = report::assess(&basis.given, &world, stillness, sensor_map, &summary);
+    Calibration {
+        actor,
+        actor_source,
+        device_rotation: fit.rotation,
+        device_translation: fit.translation,
+        sensor_map: sensor_map.clone(),
+        mounts,
+        quality,
+        basis: Some(basis.clone()),
+        fit: summary,
     }
 }
 
@@ -353,104 +403,68 @@ impl Calibration {
         )
     }
 
-    pub fn to_json(&self) -> Value {
-        let sensors: Vec<Value> = Site::ALL
-            .iter()
-            .map(|&s| {
-                let m = self.mounts[s.index()];
-                json!({
-                    "site": s, "id": self.sensor_map.id(s), "mount": self.sensor_map.mount(s),
-                    "segment": s.segment(self.sensor_map.mount(s)).name(),
-                    "mount_rotation": quat_to_wxyz(m.rotation), "mount_offset": m.offset.to_array(),
-                })
-            })
-            .collect();
-        json!({
-            "format": "septet-calibration", "version": 1,
-            "actor_source": self.actor_source,
-            "actor": self.actor.to_json(),
-            "device_to_world": { "rotation": quat_to_wxyz(self.device_rotation), "translation": self.device_translation.to_array() },
-            "sensors": sensors,
-            "quality": self.quality.to_json(),
+    /// The calibration fitted again with what a take shows (device-frame tracks of this
+    /// calibration's sensors). A calibration without its standing readings (written before
+    /// the body fit) is returned as it is.
+    pub fn refine(&self, tracks: &Tracks) -> Calibration {
+        let Some(basis) = &self.basis else {
+            return self.clone();
+        };
+        if tracks.len() < 10 {
+            return self.clone();
+        }
+        // Stances, and the frames whose bones are near their standing place, are found with
+        // the joints where the standing fit puts them, then again where the fit with the take
+        // puts them.
+        let first = self.points_in_sensor_frames();
+        let mut cues = cues::from_tracks(tracks, cues::ankle_points(&first));
+        cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &first);
+        let mut fit =
+            fit_with_mode(basis, &cues, self.device_rotation, self.device_translation);
+        for _ in 0..2 {
+            let again = cues::from_tracks(tracks, cues::ankle_points(&fit.points));
+            cues.stances = again.stances;
+            cues.floor = again.floor;
+            cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &fit.points);
+            fit = fit_with_mode(basis, &cues, fit.rotation, fit.translation);
+        }
+        let mut basis = basis.clone();
+        basis.refined = true;
+        let stillness = std::array::from_fn(|k| {
+            (
+                self.quality.stillness_mm[k] / 1000.0,
+                self.quality.stillness_deg[k],
+            )
+        });
+        build(
+            &basis,
+            &fit,
+            self.actor_source.clone(),
+            &self.sensor_map,
+            &stillness,
+            cues.frames.len(),
+        )
+    }
+
+    /// Each fitted joint in its sensor's frame, as this calibration has it.
+    fn points_in_sensor_frames(&self) -> [DVec3; NP] {
+        std::array::from_fn(|k| {
+            let (site, joint) = POINTS[k];
+            let m = self.mounts[site.index()];
+            let seg = site.segment(self.sensor_map.mount(site));
+            // joint = sensor − r·offset, r = q·m⁻¹; another joint of the segment lies along
+            // the rest bone from it.
+            let rel = self.actor.joint(joint) - self.actor.joint(seg);
+            m.rotation.inverse() * (rel - m.offset)
         })
     }
 
-    pub fn write(&self, path: &Path) -> Result<()> {
+    pub fn write(&self, path: &std::path::Path) -> Result<()> {
         crate::atomic::write_json_atomic(path, &self.to_json())
     }
 
-    pub fn read(path: &Path) -> Result<Calibration> {
+    pub fn read(path: &std::path::Path) -> Result<Calibration> {
         crate::formats::json::read_document(path, Calibration::from_json)
-    }
-
-    pub fn from_json(v: &Value) -> std::result::Result<Calibration, String> {
-        if v.get("format").and_then(Value::as_str) != Some("septet-calibration") {
-            return Err(
-                "not a septet calibration (\"format\" must be \"septet-calibration\")".into(),
-            );
-        }
-        if v.get("version").and_then(Value::as_u64) != Some(1) {
-            return Err("calibration version is not 1".into());
-        }
-        let actor = Actor::from_json(v.get("actor").ok_or("no actor")?)
-            .map_err(|e| format!("actor: {e}"))?;
-        let d = v.get("device_to_world").ok_or("no device_to_world")?;
-        let device_rotation =
-            quat_from_wxyz(arr::<4>(d.get("rotation"), "device_to_world.rotation")?).normalize();
-        let device_translation = vec_from(arr::<3>(
-            d.get("translation"),
-            "device_to_world.translation",
-        )?);
-        let mut sensor_map = SensorMap::default();
-        let mut mounts = [MountCal {
-            rotation: DQuat::IDENTITY,
-            offset: DVec3::ZERO,
-        }; SITE_COUNT];
-        let sensors = v
-            .get("sensors")
-            .and_then(Value::as_array)
-            .ok_or("no sensors list")?;
-        let mut seen = [false; SITE_COUNT];
-        for s in sensors {
-            let site: Site = serde_json::from_value(s.get("site").cloned().unwrap_or(Value::Null))
-                .map_err(|e| format!("sensor site: {e}"))?;
-            let i = site.index();
-            seen[i] = true;
-            sensor_map.ids[i] = s
-                .get("id")
-                .and_then(Value::as_u64)
-                .filter(|x| (1..=16).contains(x))
-                .ok_or("sensor id must be 1..16")? as u8;
-            sensor_map.mounts[i] =
-                serde_json::from_value(s.get("mount").cloned().unwrap_or(json!("proximal")))
-                    .map_err(|e| format!("mount: {e}"))?;
-            mounts[i] = MountCal {
-                rotation: quat_from_wxyz(arr::<4>(s.get("mount_rotation"), "mount_rotation")?)
-                    .normalize(),
-                offset: vec_from(arr::<3>(s.get("mount_offset"), "mount_offset")?),
-            };
-        }
-        if let Some(k) = seen.iter().position(|s| !s) {
-            return Err(format!(
-                "no calibration for the {} sensor",
-                Site::ALL[k].name()
-            ));
-        }
-        let actor_source = v
-            .get("actor_source")
-            .and_then(Value::as_str)
-            .unwrap_or("")
-            .to_string();
-        let quality = Quality::from_json(v.get("quality"));
-        Ok(Calibration {
-            actor,
-            actor_source,
-            device_rotation,
-            device_translation,
-            sensor_map,
-            mounts,
-            quality,
-        })
     }
 
     /// Heading of the device frame's X axis in the world, degrees (for reports).
@@ -459,15 +473,15 @@ impl Calibration {
         x.x.atan2(x.z).to_degrees().rem_euclid(360.0)
     }
 
+    /// How far the device frame's nearest axis to vertical is from vertical, degrees.
     pub fn device_tilt_deg(&self) -> f64 {
-        angle_deg(self.device_rotation * DVec3::Z, -DVec3::Y)
+        angle_deg(
+            self.device_rotation.inverse() * DVec3::Y,
+            body_fit::nearest_axis(self.device_rotation),
+        )
     }
 
-    pub fn uses_mount(&self, site: Site) -> Mount {
+    pub fn uses_mount(&self, site: Site) -> crate::sensors::Mount {
         self.sensor_map.mount(site)
     }
-}
-
-fn arr<const N: usize>(v: Option<&Value>, what: &str) -> std::result::Result<[f64; N], String> {
-    crate::formats::json::numbers(v, what, &format!("{N} numbers"))
 }

@@ -1,8 +1,8 @@
 //! The pose check and quality summary of a calibration, in an operator's words.
 
-use super::strap_prior;
+use super::FitSummary;
+use super::body_fit::{NP, POINTS, point};
 use crate::actor::Actor;
-use crate::error::Result;
 use crate::math::angle_deg;
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::skeleton::Joint;
@@ -13,14 +13,17 @@ use serde_json::{Value, json};
 pub struct Quality {
     /// "good", "fair" or "poor".
     pub grade: String,
-    /// RMS distance between sensors and where their straps should be (cm).
+    /// RMS distance between the fitted joints and where the actor file puts them (cm).
     pub fit_rms_cm: f64,
+    /// Per sensor, the farthest of its joints from the actor file's place (cm).
     pub residual_cm: [f64; SITE_COUNT],
     /// Movement while standing (mm) and turning (degrees), per sensor.
     pub stillness_mm: [f64; SITE_COUNT],
     pub stillness_deg: [f64; SITE_COUNT],
     pub arm_from_vertical_deg: [f64; 2],
     pub leg_from_vertical_deg: [f64; 2],
+    /// How sure the device frame is, in words ("tilt ±0.3°, heading ±0.8°, level transmitter").
+    pub frame_text: String,
     pub warnings: Vec<String>,
     /// Problems that make the calibration unusable.
     pub blocking: Vec<String>,
@@ -28,9 +31,10 @@ pub struct Quality {
 
 pub fn grade_text(q: &Quality) -> String {
     let mut s = format!(
-        "quality: {} — sensors sit {:.1} cm RMS from their nominal straps; arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
+        "quality: {} — joints {:.1} cm RMS from the actor file; {}; arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
         q.grade,
         q.fit_rms_cm,
+        q.frame_text,
         q.arm_from_vertical_deg[0],
         q.arm_from_vertical_deg[1],
         q.leg_from_vertical_deg[0],
@@ -44,55 +48,83 @@ pub fn grade_text(q: &Quality) -> String {
     s
 }
 
-pub(super) fn assess(
-    actor: &Actor,
-    world: &[DVec3],
-    still: &[(f64, f64); SITE_COUNT],
-    map: &SensorMap,
-) -> Result<Quality> {
-    let h = actor.height_m;
-    let target = |s: Site| actor.joint(s.near_joint()) + strap_prior(s, h);
-    let joint_at = |s: Site| world[s.index()] - strap_prior(s, h);
-    let mut q = Quality::default();
-    for s in Site::ALL {
-        q.residual_cm[s.index()] = (world[s.index()] - target(s)).length() * 100.0;
-        q.stillness_mm[s.index()] = still[s.index()].0 * 1000.0;
-        q.stillness_deg[s.index()] = still[s.index()].1;
-    }
-    q.fit_rms_cm = (q.residual_cm.iter().map(|r| r * r).sum::<f64>() / SITE_COUNT as f64).sqrt();
-
-    // Left and right swapped: each limb sensor should be nearer its own side's joint.
+/// Left and right swapped: a limb sensor nearer the other side's limb than its own (world
+/// positions from a first rough fit, and where each sensor roughly belongs).
+pub(super) fn swapped(world: &[DVec3], spots: &[DVec3], map: &SensorMap) -> Option<String> {
     for (l, r) in [
         (Site::LeftWrist, Site::RightWrist),
         (Site::LeftAnkle, Site::RightAnkle),
     ] {
-        let own = (world[l.index()] - target(l)).length() + (world[r.index()] - target(r)).length();
-        let crossed =
-            (world[l.index()] - target(r)).length() + (world[r.index()] - target(l)).length();
+        let d = |a: Site, b: Site| (world[a.index()] - spots[b.index()]).length();
+        let own = d(l, l) + d(r, r);
+        let crossed = d(l, r) + d(r, l);
         if crossed < own * 0.7 {
-            q.blocking.push(format!(
-                "{} and {} look swapped: the left one is on the actor's right; swap their ids in the sensor map or the straps",
+            return Some(format!(
+                "{} and {} look swapped: the left one is on the actor's right; swap their ids in the session's sensor map (\"sensors\" in session.json) or swap the straps",
                 map.describe(l),
                 map.describe(r)
             ));
         }
     }
-    let (head, chest, hip) = (
-        world[Site::Head.index()],
-        world[Site::Chest.index()],
-        world[Site::Hip.index()],
-    );
-    if !(head.y > chest.y && chest.y > hip.y) {
+    None
+}
+
+fn frame_words(f: &FitSummary) -> String {
+    let transmitter = if f.level {
+        "transmitter level"
+    } else {
+        "transmitter tilted"
+    };
+    let from = if f.take_frames > 0 {
+        format!(
+            "from standing and {} frames of the take ({} stances)",
+            f.take_frames, f.stances
+        )
+    } else {
+        "from standing alone".to_string()
+    };
+    format!(
+        "device frame known to ±{:.1}° tilt and ±{:.1}° heading ({transmitter}, {from})",
+        f.tilt_sigma_deg, f.heading_sigma_deg
+    )
+}
+
+/// The checks on a fitted standing posture (`world`: each fitted joint's world place).
+pub(super) fn assess(
+    given: &Actor,
+    world: &[DVec3; NP],
+    still: &[(f64, f64); SITE_COUNT],
+    map: &SensorMap,
+    fit: &FitSummary,
+) -> Quality {
+    let w = |j: Joint| world[point(j)];
+    let mut q = Quality {
+        frame_text: frame_words(fit),
+        ..Quality::default()
+    };
+    let mut sq = 0.0;
+    for (k, (site, joint)) in POINTS.iter().enumerate() {
+        let r = (world[k] - given.joint(*joint)).length() * 100.0;
+        sq += r * r;
+        let slot = &mut q.residual_cm[site.index()];
+        *slot = slot.max(r);
+    }
+    q.fit_rms_cm = (sq / NP as f64).sqrt();
+    for s in Site::ALL {
+        q.stillness_mm[s.index()] = still[s.index()].0 * 1000.0;
+        q.stillness_deg[s.index()] = still[s.index()].1;
+    }
+    if !(w(Joint::Head).y > w(Joint::Chest).y && w(Joint::Chest).y > w(Joint::Pelvis).y) {
         q.blocking.push("the actor is not upright: the head, chest and hip sensors should be one above the other".into());
     }
-    for (k, (sh, site, side)) in [
-        (Joint::LeftShoulder, Site::LeftWrist, "left"),
-        (Joint::RightShoulder, Site::RightWrist, "right"),
+    for (k, (sh, wr, side)) in [
+        (Joint::LeftShoulder, Joint::LeftWrist, "left"),
+        (Joint::RightShoulder, Joint::RightWrist, "right"),
     ]
     .into_iter()
     .enumerate()
     {
-        let a = angle_deg(joint_at(site) - actor.joint(sh), -DVec3::Y);
+        let a = angle_deg(w(wr) - w(sh), -DVec3::Y);
         q.arm_from_vertical_deg[k] = a;
         if a > 25.0 {
             q.blocking.push(format!("the {side} arm is {a:.0}° from vertical: let both arms hang straight down, palms against the thighs"));
@@ -102,14 +134,14 @@ pub(super) fn assess(
             ));
         }
     }
-    for (k, (hp, site, side)) in [
-        (Joint::LeftHip, Site::LeftAnkle, "left"),
-        (Joint::RightHip, Site::RightAnkle, "right"),
+    for (k, (hp, an, side)) in [
+        (Joint::LeftHip, Joint::LeftAnkle, "left"),
+        (Joint::RightHip, Joint::RightAnkle, "right"),
     ]
     .into_iter()
     .enumerate()
     {
-        let a = angle_deg(joint_at(site) - actor.joint(hp), -DVec3::Y);
+        let a = angle_deg(w(an) - w(hp), -DVec3::Y);
         q.leg_from_vertical_deg[k] = a;
         if a > 20.0 {
             q.blocking.push(format!("the {side} leg is {a:.0}° from vertical: stand with the feet under the hips, legs straight"));
@@ -119,15 +151,7 @@ pub(super) fn assess(
             ));
         }
     }
-    let wrist_dy =
-        (world[Site::LeftWrist.index()].y - world[Site::RightWrist.index()].y).abs() * 100.0;
-    if wrist_dy > 5.0 {
-        q.warnings.push(format!(
-            "the wrists are {wrist_dy:.0} cm apart in height: the pose should be symmetric"
-        ));
-    }
-    let ankle_dy =
-        (world[Site::LeftAnkle.index()].y - world[Site::RightAnkle.index()].y).abs() * 100.0;
+    let ankle_dy = (w(Joint::LeftAnkle).y - w(Joint::RightAnkle).y).abs() * 100.0;
     if ankle_dy > 4.0 {
         q.warnings.push(format!(
             "the ankles are {ankle_dy:.0} cm apart in height: both feet should be flat on the floor"
@@ -137,13 +161,13 @@ pub(super) fn assess(
         let r = q.residual_cm[s.index()];
         if r > 25.0 {
             q.blocking.push(format!(
-                "{} is {r:.0} cm from where its strap should be: is it on the {}?",
+                "{} puts its joints {r:.0} cm from where the actor file has them: is it on the {}?",
                 map.describe(s),
                 s.name()
             ));
-        } else if r > 8.0 {
+        } else if r > 10.0 {
             q.warnings.push(format!(
-                "{} is {r:.0} cm from where its strap usually goes",
+                "{} puts its joints {r:.0} cm from where the actor file has them",
                 map.describe(s)
             ));
         }
@@ -155,6 +179,12 @@ pub(super) fn assess(
             ));
         }
     }
+    if fit.tilt_sigma_deg > 1.0 && !fit.level {
+        q.warnings.push(format!(
+            "the transmitter's tilt is known only to ±{:.1}°: a take with a few steps pins it (septet solve refines with the take)",
+            fit.tilt_sigma_deg
+        ));
+    }
     q.grade = if !q.blocking.is_empty() {
         "poor"
     } else if q.warnings.is_empty() && q.fit_rms_cm < 4.0 {
@@ -163,7 +193,7 @@ pub(super) fn assess(
         "fair"
     }
     .into();
-    Ok(q)
+    q
 }
 
 impl Quality {
@@ -184,6 +214,7 @@ impl Quality {
             "grade": self.grade, "fit_rms_cm": self.fit_rms_cm,
             "residual_cm": per(&self.residual_cm), "stillness_mm": per(&self.stillness_mm), "stillness_deg": per(&self.stillness_deg),
             "arm_from_vertical_deg": self.arm_from_vertical_deg, "leg_from_vertical_deg": self.leg_from_vertical_deg,
+            "device_frame": self.frame_text,
             "warnings": self.warnings,
         })
     }
@@ -192,6 +223,14 @@ impl Quality {
         let Some(v) = v else {
             return Quality::default();
         };
+        let per = |k: &str| -> [f64; SITE_COUNT] {
+            std::array::from_fn(|i| {
+                v.get(k)
+                    .and_then(|m| m.get(Site::ALL[i].name().replace(' ', "_")))
+                    .and_then(Value::as_f64)
+                    .unwrap_or(0.0)
+            })
+        };
         Quality {
             grade: v
                 .get("grade")
@@ -199,6 +238,14 @@ impl Quality {
                 .unwrap_or("unknown")
                 .into(),
             fit_rms_cm: v.get("fit_rms_cm").and_then(Value::as_f64).unwrap_or(0.0),
+            residual_cm: per("residual_cm"),
+            stillness_mm: per("stillness_mm"),
+            stillness_deg: per("stillness_deg"),
+            frame_text: v
+                .get("device_frame")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .into(),
             warnings: v
                 .get("warnings")
                 .and_then(Value::as_array)

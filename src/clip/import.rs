@@ -7,8 +7,8 @@
 use super::Clip;
 use crate::error::Result;
 use crate::math::rotation_arc;
-use crate::sim::clip_source::{BvhPose, ClipSource};
-use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
+use crate::formats::bvh_clip::{BvhPose, BvhClip};
+use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
@@ -26,8 +26,13 @@ const AIMED: [(Joint, Joint); 10] = [
     (Joint::RightKnee, Joint::RightAnkle),
 ];
 
-fn stands(src: &ClipSource, p: &BvhPose) -> bool {
-    let c = src.canonical(p);
+/// Every canonical joint of a pose: the file's, and the rest estimated as an actor file's are.
+fn canonical(src: &BvhClip, p: &BvhPose) -> PerJoint<DVec3> {
+    crate::actor::complete_standing(&src.mapped_joints(p), 1.7)
+}
+
+fn stands(src: &BvhClip, p: &BvhPose) -> bool {
+    let c = canonical(src, p);
     let dir = |a: Joint, b: Joint| (c[b.index()] - c[a.index()]).normalize_or_zero();
     [
         (Joint::LeftShoulder, Joint::LeftWrist),
@@ -41,7 +46,7 @@ fn stands(src: &ClipSource, p: &BvhPose) -> bool {
 }
 
 pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
-    let src = ClipSource::open(path, units)?;
+    let src = BvhClip::open(path, units)?;
     let rest = {
         let (pos, rot) = src.bvh.world_with(|j| {
             let (t, _) = src.bvh.local(j, 0);
@@ -60,13 +65,13 @@ pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
         src.standing_pose(0)
     };
     // Canonical standing joints; the clip keeps the file's own world frame.
-    let st = src.canonical(&standing);
+    let st = canonical(&src, &standing);
     let skeleton = Skeleton::from_standing(&st);
     let map = &src.map;
     let frames = (0..src.frame_count())
         .map(|f| {
             let pose = src.pose(f);
-            let pos = src.canonical(&pose);
+            let pos = canonical(&src, &pose);
             let mut world = [DQuat::IDENTITY; JOINT_COUNT];
             for j in Joint::ALL {
                 if let Some(m) = map.get(j) {

@@ -1,5 +1,6 @@
 //! File formats: parsers and writers with no maths beyond what the format needs.
 pub mod bvh;
+pub mod bvh_clip;
 pub mod bvh_map;
 pub mod bvh_write;
 pub mod json;

@@ -1,22 +1,38 @@
-//! The tracker simulator's sensor model: seven sensors strapped rigidly to the segments of a
-//! real clip (with the offsets and arbitrary rotations of real straps), seen from a transmitter
-//! whose frame is Z-down and turned away from the room, with optional tracker noise and faults.
-//! It yields device-frame samples; encoding them (mocap-csv file, pty protocols) is elsewhere.
+//! The tracker simulator's sensor model: seven sensors strapped to a real clip's body, seen
+//! from a transmitter, with the tracker's noise and faults if asked. It yields device-frame
+//! samples, the actor file an operator would have written and the ground truth; encoding the
+//! samples (mocap-csv file, pty protocols) is elsewhere.
+//!
+//! Every draw (seed) differs in what a calibration cannot know: the body's build
+//! (`body.rs`), where each strap sits and how it is turned (`straps.rs`), where the
+//! transmitter stands and how it is turned (`field.rs`). Real-world conditions add the standing
+//! posture as performed, sway and breathing (`posture.rs`), soft tissue (`tissue.rs`), metal
+//! bending the field and a tape-measured actor file. Nothing here is shared with the
+//! calibration: its numbers are this simulator's own.
 
-pub mod clip_source;
+pub mod body;
+pub mod faults;
+pub mod field;
+pub mod posture;
+pub mod straps;
+pub mod tissue;
 
 use crate::actor::Actor;
+use crate::formats::bvh_clip::{BvhClip, BvhPose};
 use crate::formats::mocap_csv::{Frame, Recording, Sample};
 use crate::math::Rng;
-use crate::sensors::{Mount, SITE_COUNT, SensorMap, Site};
+use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::skeleton::{Joint, PerJoint};
-use clip_source::{BvhPose, ClipSource};
-use glam::{DMat3, DQuat, DVec3};
+use field::{Metal, Transmitter};
+use glam::{DQuat, DVec3};
+use straps::{Placement, Strap};
+use tissue::Tissue;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Noise {
     None,
-    /// Flock of Birds class: position σ 1 mm per axis, orientation σ 0.3°.
+    /// Flock of Birds class: position σ 0.8 mm and orientation σ 0.25° per axis near the
+    /// transmitter, growing with distance.
     Fob,
     /// Fob noise plus position spikes, magnetic hemisphere flips and dropped samples.
     Spiky,
@@ -33,12 +49,29 @@ impl Noise {
     }
 }
 
+/// What the world adds beyond the tracker's noise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Conditions {
+    /// The standing posture exactly as DESIGN.md says, an exact actor file, sensors rigid
+    /// on their bones, an undistorted field.
+    Ideal,
+    /// The posture as performed, sway and breathing, soft tissue, metal nearby, an actor
+    /// file measured with a tape (about 1 cm per joint).
+    RealWorld,
+}
+
 #[derive(Clone, Debug)]
 pub struct SimOptions {
     pub rate: Option<f64>,
     pub noise: Noise,
     pub seed: u64,
     pub standing_seconds: f64,
+    pub conditions: Conditions,
+    pub placement: Placement,
+    /// σ per axis of the actor file's joints (m); None: 0 in ideal conditions, 6 mm in real.
+    pub actor_error_m: Option<f64>,
+    /// Vary the body's build per seed (on by default; off plays the clip's own body).
+    pub vary_build: bool,
 }
 
 impl Default for SimOptions {
@@ -48,44 +81,11 @@ impl Default for SimOptions {
             noise: Noise::None,
             seed: 1,
             standing_seconds: 3.0,
+            conditions: Conditions::Ideal,
+            placement: Placement::Wide,
+            actor_error_m: None,
+            vary_build: true,
         }
-    }
-}
-
-/// One sensor's strap: rigid with a BVH joint's frame.
-#[derive(Clone, Debug)]
-struct Strap {
-    bvh_joint: usize,
-    offset: DVec3,
-    rotation: DQuat,
-}
-
-/// Where the transmitter is: device frame → world.
-#[derive(Clone, Copy, Debug)]
-pub struct Transmitter {
-    pub rotation: DQuat,
-    pub origin: DVec3,
-}
-
-impl Transmitter {
-    /// A transmitter on a stand beside the capture area, Z down, X turned away from the
-    /// room (about 200° from the actor's facing), tilted a little as real stands are.
-    pub fn typical() -> Transmitter {
-        let heading = 200f64.to_radians();
-        let x = DVec3::new(heading.sin(), 0.0, heading.cos());
-        let z = -DVec3::Y;
-        let y = z.cross(x);
-        let tilt = DQuat::from_axis_angle(DVec3::new(1.0, 0.0, 1.0).normalize(), 2f64.to_radians());
-        let rotation = tilt * DQuat::from_mat3(&DMat3::from_cols(x, y, z));
-        Transmitter {
-            rotation,
-            origin: DVec3::new(0.45, 1.1, -0.6),
-        }
-    }
-
-    pub fn to_device(&self, p_world: DVec3, q_world: DQuat) -> (DVec3, DQuat) {
-        let inv = self.rotation.inverse();
-        (inv * (p_world - self.origin), (inv * q_world).normalize())
     }
 }
 
@@ -93,113 +93,164 @@ impl Transmitter {
 #[derive(Clone, Debug)]
 pub struct Truth {
     pub fps: f64,
+    /// Positions of the joints the clip has (others are zero and not scored).
     pub frames: Vec<PerJoint<DVec3>>,
-    /// Joints the clip really has (others are estimated and not scored).
+    /// Joints the clip really has.
     pub mapped: Vec<Joint>,
+    /// The true device → world rotation (what calibration should find).
+    pub device_rotation: DQuat,
+}
+
+/// BVH world (metres) → septet world: origin on the floor under the standing pelvis, the
+/// standing actor facing +Z.
+#[derive(Clone, Copy, Debug)]
+struct WorldFrame {
+    turn: DQuat,
+    anchor: DVec3,
+}
+
+impl WorldFrame {
+    fn of(src: &BvhClip, standing: &BvhPose) -> WorldFrame {
+        let at = |j: Joint| standing.joint(&src.map, j).expect("mapped joint");
+        let facing = (at(Joint::LeftHip) - at(Joint::RightHip)).cross(DVec3::Y);
+        let heading = facing.x.atan2(facing.z);
+        let pelvis = at(Joint::Pelvis);
+        WorldFrame {
+            turn: DQuat::from_rotation_y(-heading),
+            anchor: DVec3::new(pelvis.x, src.floor_y, pelvis.z),
+        }
+    }
+
+    fn point(&self, p: DVec3) -> DVec3 {
+        self.turn * (p - self.anchor)
+    }
 }
 
 pub struct Simulation {
-    pub src: ClipSource,
+    pub src: BvhClip,
     pub options: SimOptions,
     pub transmitter: Transmitter,
     pub sensor_map: SensorMap,
     straps: [Strap; SITE_COUNT],
+    ideal: BvhPose,
     standing: BvhPose,
-    /// BVH world (metres) minus this = septet world (origin on the floor under the pelvis).
-    shift: DVec3,
-}
-
-/// A uniformly random orientation (Shoemake): a strap can put a sensor any way round.
-fn random_rotation(rng: &mut Rng) -> DQuat {
-    let (u1, u2, u3) = (
-        rng.uniform(),
-        rng.uniform() * std::f64::consts::TAU,
-        rng.uniform() * std::f64::consts::TAU,
-    );
-    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    DQuat::from_xyzw(a * u2.sin(), a * u2.cos(), b * u3.sin(), b * u3.cos()).normalize()
+    world: WorldFrame,
+    sway: Option<posture::Sway>,
+    tissue: Option<Tissue>,
+    metal: Option<Metal>,
 }
 
 impl Simulation {
-    pub fn new(src: ClipSource, options: SimOptions) -> Simulation {
-        let mut rng = Rng::new(options.seed.wrapping_mul(7919).wrapping_add(17));
-        let standing = src.standing_pose(0);
-        let pelvis = standing.joint(&src.map, Joint::Pelvis).unwrap();
-        let shift = DVec3::new(pelvis.x, src.floor_y, pelvis.z);
-        let canon = src.canonical(&standing);
-        let at = |j: Joint| canon[j.index()];
-        let height = (at(Joint::Head).y - src.floor_y) / crate::actor::proportions::HEAD_Y;
-        let s = height / 1.75;
-        let sensor_map = SensorMap::default();
-        let straps = Site::ALL.map(|site| {
-            let near = at(site.near_joint());
-            // Where a strap puts each sensor on the skin, standing, facing +Z, left +X.
-            let lateral = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-                1.0
-            } else {
-                -1.0
-            };
-            let nominal = match site {
-                Site::Hip => DVec3::new(0.0, -0.03, -0.11),
-                Site::Chest => DVec3::new(0.0, 0.0, 0.11),
-                Site::Head => DVec3::new(0.0, 0.07, -0.10),
-                Site::LeftWrist | Site::RightWrist => DVec3::new(0.035 * lateral, 0.05, 0.0),
-                Site::LeftAnkle | Site::RightAnkle => DVec3::new(0.0, 0.09, 0.055),
-            } * s;
-            let place = near + nominal + rng.gauss_vec(0.008);
-            let rot_world = random_rotation(&mut rng);
-            let seg = src.map.get(site.segment(Mount::Proximal)).unwrap();
-            let w = standing.rot[seg.rotation];
-            let origin = standing.pos[seg.rotation];
-            Strap {
-                bvh_joint: seg.rotation,
-                offset: w.inverse() * (place - origin),
-                rotation: (w.inverse() * rot_world).normalize(),
-            }
-        });
+    pub fn new(src: BvhClip, options: SimOptions) -> Simulation {
+        // One random stream per part, so a draw's straps and transmitter are the same in
+        // ideal and real-world conditions.
+        let stream = |salt: u64| Rng::new(options.seed.wrapping_mul(7919).wrapping_add(salt));
+        let mut src = src;
+        if options.vary_build {
+            body::Build::draw(&mut stream(1)).apply(&mut src);
+        }
+        let ideal = src.standing_pose(0);
+        let mut rng = stream(2);
+        let straps =
+            Site::ALL.map(|site| straps::draw(&src, &ideal, site, options.placement, &mut rng));
+        let transmitter = Transmitter::draw(&mut stream(3));
+        let real = options.conditions == Conditions::RealWorld;
+        let standing = if real {
+            posture::performed(&src, &ideal, &mut stream(4))
+        } else {
+            ideal.clone()
+        };
         Simulation {
+            world: WorldFrame::of(&src, &standing),
+            sway: real.then(|| posture::Sway::draw(&mut stream(5))),
+            tissue: real.then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
+            metal: real.then(|| Metal::draw(&mut stream(7))),
             src,
             options,
-            transmitter: Transmitter::typical(),
-            sensor_map,
+            transmitter,
+            sensor_map: SensorMap::default(),
             straps,
+            ideal,
             standing,
-            shift,
         }
-    }
-
-    /// A sensor's world pose (septet world) in a BVH pose.
-    pub fn sensor_world(&self, pose: &BvhPose, site: Site) -> (DVec3, DQuat) {
-        let strap = &self.straps[site.index()];
-        let w = pose.rot[strap.bvh_joint];
-        let p = pose.pos[strap.bvh_joint] + w * strap.offset - self.shift;
-        (p, (w * strap.rotation).normalize())
     }
 
     fn sample_time(&self) -> f64 {
         1.0 / self.options.rate.unwrap_or(self.src.fps())
     }
 
-    /// The actor file an operator would have measured for this actor.
-    pub fn actor(&self) -> Actor {
-        let mut standing = self.src.canonical(&self.standing);
-        for p in standing.iter_mut() {
-            *p -= self.shift;
-        }
-        let head = standing[Joint::Head.index()].y;
-        Actor {
-            name: "simulated actor".into(),
-            height_m: head / crate::actor::proportions::HEAD_Y,
-            standing,
-        }
+    /// A sensor's world pose (septet world) in a BVH pose.
+    fn sensor_world(
+        &self,
+        pose: &BvhPose,
+        site: Site,
+        angles: Option<&tissue::Angles>,
+        breath: f64,
+    ) -> (DVec3, DQuat) {
+        let strap = &self.straps[site.index()];
+        let (offset, rotation) = match (&self.tissue, angles) {
+            (Some(t), Some(a)) => t.displace(site, strap, a, breath),
+            _ => (strap.offset, strap.rotation),
+        };
+        let w = pose.rot[strap.bvh_joint];
+        let p = pose.pos[strap.bvh_joint] + w * offset;
+        (
+            self.world.point(p),
+            (self.world.turn * w * rotation).normalize(),
+        )
     }
 
-    /// `seconds` of the actor standing still in the standing posture, from `t0_us`.
+    /// The actor's stature as a tape gives it: the top of the head (the head's end site, or
+    /// a head's length above the head joint).
+    fn stature(&self) -> f64 {
+        let head = self.ideal.joint(&self.src.map, Joint::Head).unwrap();
+        let top = self
+            .src
+            .map
+            .head_end
+            .map(|e| self.ideal.pos[e])
+            .filter(|t| t.y > head.y + 0.05)
+            .map_or(head.y + 0.12 * (head.y - self.src.floor_y) / 1.5, |t| t.y + 0.01);
+        top - self.src.floor_y
+    }
+
+    /// The actor file an operator would have written: the actor's joints in the standing
+    /// posture DESIGN.md describes (not as performed), measured with a tape in real-world
+    /// conditions.
+    pub fn actor(&self) -> Actor {
+        let real = self.options.conditions == Conditions::RealWorld;
+        let sigma = self
+            .options
+            .actor_error_m
+            .unwrap_or(if real { 0.006 } else { 0.0 });
+        let mut rng = Rng::new(self.options.seed.wrapping_mul(7919).wrapping_add(8));
+        let frame = WorldFrame::of(&self.src, &self.ideal);
+        let mut joints = serde_json::Map::new();
+        for j in Joint::ALL {
+            if let Some(p) = self.ideal.joint(&self.src.map, j) {
+                let p = frame.point(p) + rng.gauss_vec(sigma);
+                joints.insert(j.name().into(), serde_json::json!(p.to_array()));
+            }
+        }
+        let height = self.stature() + if real { rng.gauss() * 0.01 } else { 0.0 };
+        let doc = serde_json::json!({
+            "format": "septet-actor", "version": 1, "name": "simulated actor",
+            "height_m": height, "standing_joints": joints,
+        });
+        Actor::from_json(&doc).expect("the simulated actor is a valid actor file")
+    }
+
+    /// `seconds` of the actor standing in the standing posture (as performed, swaying and
+    /// breathing in real-world conditions), from `t0_us`.
     pub fn standing_recording(&self, t0_us: i64) -> Recording {
-        let n = (self.options.standing_seconds / self.sample_time())
-            .round()
-            .max(1.0) as usize;
-        let poses = vec![self.standing.clone(); n];
+        let dt = self.sample_time();
+        let n = (self.options.standing_seconds / dt).round().max(1.0) as usize;
+        let poses: Vec<BvhPose> = (0..n)
+            .map(|k| match &self.sway {
+                Some(s) => s.at(&self.src, &self.standing, k as f64 * dt),
+                None => self.standing.clone(),
+            })
+            .collect();
         self.record(&poses, t0_us, self.options.seed ^ 0x5151)
     }
 
@@ -208,44 +259,54 @@ impl Simulation {
         let dt = self.sample_time();
         let n = (self.src.duration() / dt).floor() as usize + 1;
         let poses: Vec<BvhPose> = (0..n).map(|k| self.src.pose_at(k as f64 * dt)).collect();
+        let mapped: Vec<Joint> = Joint::ALL
+            .into_iter()
+            .filter(|j| self.src.map.get(*j).is_some())
+            .collect();
         let frames = poses
             .iter()
             .map(|p| {
-                let mut c = self.src.canonical(p);
-                for v in c.iter_mut() {
-                    *v -= self.shift;
+                let mut c = [DVec3::ZERO; crate::skeleton::JOINT_COUNT];
+                for j in &mapped {
+                    c[j.index()] = self.world.point(p.joint(&self.src.map, *j).unwrap());
                 }
                 c
             })
-            .collect();
-        let mapped = Joint::ALL
-            .into_iter()
-            .filter(|j| self.src.map.get(*j).is_some())
             .collect();
         let truth = Truth {
             fps: 1.0 / dt,
             frames,
             mapped,
+            device_rotation: self.transmitter.rotation,
         };
         (self.record(&poses, t0_us, self.options.seed), truth)
     }
 
     fn record(&self, poses: &[BvhPose], t0_us: i64, seed: u64) -> Recording {
         let mut rng = Rng::new(seed);
-        let dt_us = (self.sample_time() * 1e6).round() as i64;
-        let mut faults = FaultState::default();
+        let dt = self.sample_time();
+        let dt_us = (dt * 1e6).round() as i64;
+        let mut faults = faults::FaultState::default();
         let frames = poses
             .iter()
             .enumerate()
             .map(|(k, pose)| {
+                let t = (t0_us as f64) * 1e-6 + k as f64 * dt;
+                let angles = self.tissue.as_ref().map(|t| t.angles(&self.src, pose));
+                let breath = self.sway.map_or(0.0, |s| s.breath_phase(t));
                 let samples = Site::ALL
                     .iter()
                     .filter_map(|&site| {
-                        let (p, q) = self.sensor_world(pose, site);
+                        let (p, q) = self.sensor_world(pose, site, angles.as_ref(), breath);
+                        let (p, q) = match &self.metal {
+                            Some(m) => m.distort(p, q),
+                            None => (p, q),
+                        };
+                        let (sigma_p, sigma_q) = self.transmitter.noise_at(p);
                         let (mut p, mut q) = self.transmitter.to_device(p, q);
                         if self.options.noise != Noise::None {
-                            p += rng.gauss_vec(0.001);
-                            q = (q * rng.small_rotation(0.3f64.to_radians())).normalize();
+                            p += rng.gauss_vec(sigma_p);
+                            q = (q * rng.small_rotation(sigma_q)).normalize();
                         }
                         if self.options.noise == Noise::Spiky {
                             p = faults.apply(site, p, &mut rng)?;
@@ -266,39 +327,9 @@ impl Simulation {
         let mut rec = Recording::new(frames);
         rec.meta.insert(
             "fps".into(),
-            format!("{}", (1.0 / self.sample_time() * 1000.0).round() / 1000.0),
+            format!("{}", (1.0 / dt * 1000.0).round() / 1000.0),
         );
         rec.meta.insert("device".into(), "sim".into());
         rec
-    }
-}
-
-/// Tracker faults of the spiky noise model, per sensor.
-#[derive(Default)]
-struct FaultState {
-    flip_left: [u32; SITE_COUNT],
-}
-
-impl FaultState {
-    /// The faulty reading of a true device position, or None for a dropped sample.
-    fn apply(&mut self, site: Site, p: DVec3, rng: &mut Rng) -> Option<DVec3> {
-        let i = site.index();
-        if self.flip_left[i] > 0 {
-            self.flip_left[i] -= 1;
-            // A magnetic hemisphere flip: the position comes out mirrored through the transmitter.
-            return Some(-p);
-        }
-        let r = rng.uniform();
-        if r < 0.004 {
-            None
-        } else if r < 0.007 {
-            let dir = rng.gauss_vec(1.0).normalize_or(DVec3::X);
-            Some(p + dir * rng.range(0.08, 0.4))
-        } else if r < 0.0085 {
-            self.flip_left[i] = 2 + (rng.next_u64() % 12) as u32;
-            Some(-p)
-        } else {
-            Some(p)
-        }
     }
 }

@@ -1,11 +1,12 @@
-//! A real BVH clip as the simulator's ground truth: world poses in metres, the canonical joints,
-//! and a constructed standing posture for the calibration recording.
+//! A BVH clip read for its motion: world poses in metres, where its canonical joints are, and
+//! the standing posture (DESIGN.md) built from one of its frames. Import and the simulator
+//! both start from it.
 
 use crate::error::{Error, Result};
 use crate::formats::bvh::Bvh;
 use crate::formats::bvh_map::BvhMap;
 use crate::math::{rotation_arc, rotation_from_two_axes};
-use crate::skeleton::{JOINT_COUNT, Joint, PerJoint};
+use crate::skeleton::{Joint, PerJoint};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
@@ -19,7 +20,8 @@ const UNIT_CANDIDATES: [(f64, &str); 5] = [
     (0.0254 / 0.45, "CMU units"),
 ];
 
-pub struct ClipSource {
+#[derive(Clone, Debug)]
+pub struct BvhClip {
     pub bvh: Bvh,
     pub map: BvhMap,
     /// Metres per file unit.
@@ -60,8 +62,8 @@ impl BvhPose {
     }
 }
 
-impl ClipSource {
-    pub fn open(path: &Path, units: Option<f64>) -> Result<ClipSource> {
+impl BvhClip {
+    pub fn open(path: &Path, units: Option<f64>) -> Result<BvhClip> {
         let bvh = Bvh::read(path)?;
         if bvh.frame_count() == 0 {
             return Err(Error::file(path, "the BVH clip has no frames"));
@@ -71,30 +73,73 @@ impl ClipSource {
             Some(s) => (s, "given"),
             None => guess_scale(&bvh, &map),
         };
-        let mut src = ClipSource {
+        let mut src = BvhClip {
             bvh,
             map,
             scale,
             unit_name,
             floor_y: 0.0,
         };
+        src.find_floor();
+        Ok(src)
+    }
+
+    /// The floor: below the lowest foot joint of the whole clip by what a toe joint sits above
+    /// the sole (about 2 cm).
+    pub fn find_floor(&mut self) {
         let mut floor = f64::MAX;
-        for f in 0..src.frame_count() {
-            let p = src.pose(f);
+        for f in 0..self.frame_count() {
+            let p = self.pose(f);
             for j in [
                 Joint::LeftAnkle,
                 Joint::RightAnkle,
                 Joint::LeftToe,
                 Joint::RightToe,
             ] {
-                if let Some(v) = p.joint(&src.map, j) {
+                if let Some(v) = p.joint(&self.map, j) {
                     floor = floor.min(v.y);
                 }
             }
         }
-        // Joint centres sit above the sole: a toe joint about 2 cm.
-        src.floor_y = floor - 0.02;
-        Ok(src)
+        self.floor_y = floor - 0.02;
+    }
+
+    /// How the clip's feet stand: the ankles' median height above the floor and the foot's
+    /// median pitch (radians, toe below ankle) over frames where an ankle is still; None
+    /// if the clip has no toes or never stands.
+    pub fn stance_feet(&self) -> Option<(f64, f64)> {
+        let (mut heights, mut pitches) = (Vec::new(), Vec::new());
+        let n = self.frame_count();
+        let dt = 1.0 / self.fps();
+        for (ankle, toe) in [
+            (Joint::LeftAnkle, Joint::LeftToe),
+            (Joint::RightAnkle, Joint::RightToe),
+        ] {
+            let (Some(a), Some(t)) = (self.map.get(ankle), self.map.get(toe)) else {
+                return None;
+            };
+            let mut previous: Option<DVec3> = None;
+            for f in 0..n {
+                let (pos, _) = self.bvh.world(f);
+                let (pa, pt) = (pos[a.position] * self.scale, pos[t.position] * self.scale);
+                if let Some(p) = previous
+                    && (pa - p).length() / dt < 0.05
+                {
+                    heights.push(pa.y - self.floor_y);
+                    let d = pt - pa;
+                    pitches.push((-d.y).atan2(DVec3::new(d.x, 0.0, d.z).length()));
+                }
+                previous = Some(pa);
+            }
+        }
+        if heights.is_empty() {
+            return None;
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        Some((median(&mut heights), median(&mut pitches)))
     }
 
     pub fn frame_count(&self) -> usize {
@@ -129,13 +174,9 @@ impl ClipSource {
         (self.frame_count() - 1) as f64 / self.fps()
     }
 
-    /// Canonical joint positions of a pose; unmapped optional joints are estimated.
-    pub fn canonical(&self, pose: &BvhPose) -> PerJoint<DVec3> {
-        let mut given: PerJoint<Option<DVec3>> = [None; JOINT_COUNT];
-        for j in Joint::ALL {
-            given[j.index()] = pose.joint(&self.map, j);
-        }
-        crate::actor::complete_standing(&given, 1.7)
+    /// Where the canonical joints the file has are in a pose (None for the ones it lacks).
+    pub fn mapped_joints(&self, pose: &BvhPose) -> PerJoint<Option<DVec3>> {
+        std::array::from_fn(|i| pose.joint(&self.map, Joint::ALL[i]))
     }
 
     /// The actor standing in the standing posture (DESIGN.md), built from `frame`'s pose
@@ -212,7 +253,9 @@ impl ClipSource {
             aim(&mut locals, head, head, end, DVec3::Y);
         }
         // Arms hang straight down; legs straight down; feet forward.
-        let foot_dir = DVec3::new(0.0, -0.35, 1.0).normalize();
+        let stance = self.stance_feet();
+        let pitch = stance.map_or(0.34, |(_, p)| p);
+        let foot_dir = DVec3::new(0.0, -pitch.sin(), pitch.cos());
         for (upper, lower, end, next, dir_end) in [
             (
                 Joint::LeftShoulder,
@@ -253,21 +296,32 @@ impl ClipSource {
         // Place: pelvis above where it was in `frame`, lowest foot joint on the floor.
         let here = self.pose(frame).pos[pelvis];
         let (pos, _) = world(&locals);
-        let lowest = [
-            Joint::LeftAnkle,
-            Joint::RightAnkle,
-            Joint::LeftToe,
-            Joint::RightToe,
-        ]
-        .iter()
-        .filter_map(|&j| m(j))
-        .map(|mm| pos[mm.position].y)
-        .fold(f64::MAX, f64::min);
-        let shift = DVec3::new(
-            here.x - pos[pelvis].x,
-            self.floor_y + 0.02 - lowest,
-            here.z - pos[pelvis].z,
-        );
+        // Feet as the clip stands on them: the ankles at their height in the clip's stances
+        // (else the lowest foot joint just above the floor).
+        let lift = match stance {
+            Some((height, _)) => {
+                let ankles = [Joint::LeftAnkle, Joint::RightAnkle]
+                    .iter()
+                    .filter_map(|&j| m(j))
+                    .map(|mm| pos[mm.position].y)
+                    .fold(0.0, |a, y| a + y / 2.0);
+                self.floor_y + height - ankles
+            }
+            None => {
+                let lowest = [
+                    Joint::LeftAnkle,
+                    Joint::RightAnkle,
+                    Joint::LeftToe,
+                    Joint::RightToe,
+                ]
+                .iter()
+                .filter_map(|&j| m(j))
+                .map(|mm| pos[mm.position].y)
+                .fold(f64::MAX, f64::min);
+                self.floor_y + 0.02 - lowest
+            }
+        };
+        let shift = DVec3::new(here.x - pos[pelvis].x, lift, here.z - pos[pelvis].z);
         locals[0].0 += shift;
         let (pos, rot) = world(&locals);
         BvhPose { pos, rot }
@@ -305,11 +359,11 @@ fn guess_scale(bvh: &Bvh, map: &BvhMap) -> (f64, &'static str) {
 mod tests {
     use super::*;
 
-    fn open(file: &str) -> ClipSource {
+    fn open(file: &str) -> BvhClip {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../shared/mocap")
             .join(file);
-        ClipSource::open(&path, None).unwrap()
+        BvhClip::open(&path, None).unwrap()
     }
 
     #[test]
@@ -331,8 +385,8 @@ mod tests {
         ] {
             let src = open(file);
             let s = src.standing_pose(0);
-            let c = src.canonical(&s);
-            let at = |j: Joint| c[j.index()];
+            let c = src.mapped_joints(&s);
+            let at = |j: Joint| c[j.index()].unwrap();
             assert!(
                 at(Joint::Head).y > at(Joint::Neck).y && at(Joint::Neck).y > at(Joint::Pelvis).y,
                 "{file}"

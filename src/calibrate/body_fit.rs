@@ -1,0 +1,581 @@
+//! The body fit: where the actor's joints sit in each sensor's own frame, the bone lengths and
+//! the device → world transform, found together from what the sensors show.
+//!
+//! Unknowns: the device rotation and translation, sixteen joint centres each fixed in one
+//! sensor's frame (hip sensor: pelvis and both hip centres; chest: chest, neck, shoulders;
+//! head: head joint; each forearm: elbow and wrist; each shin: knee and ankle) and nine bone
+//! lengths. What pins them:
+//! - the standing posture: each joint where the actor file puts it, within what a tape and an
+//!   actor standing as they do allow (centimetres; more at the hands);
+//! - the take: a bone between two sensors' joints (thigh, upper arm, neck) keeps its length in
+//!   every frame — functional joint centres, with no assumption about where a strap sits;
+//! - a sensor on a limb sits on its skin, a few centimetres from the bone;
+//! - each foot's stance: the ankle stays put while the shin turns over it, and every stance
+//!   is on the same floor (the tilt of the transmitter);
+//! - optionally, a level transmitter: one device axis vertical.
+//!
+//! Solved by damped Gauss–Newton with Huber weights on the take's rows (soft tissue and the
+//! clavicle make some frames lie).
+
+use super::lsq::{Normal, Row, huber};
+use crate::sensors::{SITE_COUNT, Site};
+use crate::skeleton::{Joint, PerJoint};
+use glam::{DMat3, DQuat, DVec3};
+
+/// The joint centres the fit places, each in the frame of the sensor that carries it.
+pub const POINTS: [(Site, Joint); 16] = [
+    (Site::Hip, Joint::Pelvis),
+    (Site::Hip, Joint::LeftHip),
+    (Site::Hip, Joint::RightHip),
+    (Site::Chest, Joint::Chest),
+    (Site::Chest, Joint::Neck),
+    (Site::Chest, Joint::LeftShoulder),
+    (Site::Chest, Joint::RightShoulder),
+    (Site::Head, Joint::Head),
+    (Site::LeftWrist, Joint::LeftElbow),
+    (Site::LeftWrist, Joint::LeftWrist),
+    (Site::RightWrist, Joint::RightElbow),
+    (Site::RightWrist, Joint::RightWrist),
+    (Site::LeftAnkle, Joint::LeftKnee),
+    (Site::LeftAnkle, Joint::LeftAnkle),
+    (Site::RightAnkle, Joint::RightKnee),
+    (Site::RightAnkle, Joint::RightAnkle),
+];
+pub const NP: usize = POINTS.len();
+
+/// Index of a joint in `POINTS`.
+pub fn point(j: Joint) -> usize {
+    POINTS.iter().position(|(_, p)| *p == j).expect("a fitted joint")
+}
+
+/// Bone lengths: (from, to) joints.
+pub const LENGTHS: [(Joint, Joint); 9] = [
+    (Joint::LeftHip, Joint::LeftKnee),
+    (Joint::RightHip, Joint::RightKnee),
+    (Joint::LeftKnee, Joint::LeftAnkle),
+    (Joint::RightKnee, Joint::RightAnkle),
+    (Joint::LeftShoulder, Joint::LeftElbow),
+    (Joint::RightShoulder, Joint::RightElbow),
+    (Joint::LeftElbow, Joint::LeftWrist),
+    (Joint::RightElbow, Joint::RightWrist),
+    (Joint::Neck, Joint::Head),
+];
+pub const NL: usize = LENGTHS.len();
+/// Lengths between two sensors' joints (measured by the take); the others lie within one
+/// sensor's frame.
+pub const ACROSS: [usize; 5] = [0, 1, 4, 5, 8];
+/// How far (degrees) each such bone may turn from standing, in its proximal sensor's frame,
+/// and still count.
+const ACROSS_LIMIT_DEG: [f64; 5] = [70.0, 70.0, 50.0, 50.0, 30.0];
+const WITHIN: [usize; 4] = [2, 3, 6, 7];
+const LEFT_RIGHT: [(usize, usize); 4] = [(0, 1), (2, 3), (4, 5), (6, 7)];
+
+const OMEGA: usize = 0;
+const TRANS: usize = 3;
+const PTS: usize = 6;
+const LENS: usize = PTS + 3 * NP;
+pub const NPARAM: usize = LENS + NL;
+
+/// What the standing posture and the actor file say, and how sure they are.
+#[derive(Clone, Debug)]
+pub struct Prior {
+    /// Each sensor's mean standing pose, device frame.
+    pub standing: [(DVec3, DQuat); SITE_COUNT],
+    /// The actor's joints standing (world), and each fitted joint's σ there (m).
+    pub joints: PerJoint<DVec3>,
+    pub joint_sigma: [f64; NP],
+    pub lengths: [f64; NL],
+    pub length_sigma: f64,
+}
+
+/// The take as the fit sees it: sensor poses (device frame) of chosen frames.
+#[derive(Clone, Debug, Default)]
+pub struct TakeCues {
+    pub frames: Vec<[(DVec3, DQuat); SITE_COUNT]>,
+    /// Per frame, which of the bones between sensors (`ACROSS` order) to use: only where the
+    /// limb is near its standing place, so the clavicle (raised arms), a bent neck chain or
+    /// hips that move on the pelvis do not bend the fit. Empty: every frame.
+    pub use_bone: Vec<[bool; ACROSS.len()]>,
+    /// Per ankle (left, right): runs of frames (indices into `frames_all`) where the foot
+    /// stands, with every frame of the run.
+    pub stances: [Vec<Vec<(DVec3, DQuat)>>; 2],
+    /// Where each foot's ankle stood in each stance (device frame), for the floor.
+    pub floor: [Vec<DVec3>; 2],
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Level {
+    /// Whatever the sensors say.
+    Free,
+    /// One device axis is vertical (within a spirit level's reading).
+    Level,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fit {
+    pub rotation: DQuat,
+    pub translation: DVec3,
+    pub points: [DVec3; NP],
+    pub lengths: [f64; NL],
+    /// σ of the device frame's tilt and heading (degrees), from the fit's covariance.
+    pub tilt_sigma_deg: f64,
+    pub heading_sigma_deg: f64,
+    /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
+    pub bone_rms_m: f64,
+    pub bone_rows: usize,
+    pub stance_count: usize,
+}
+
+/// How many independent frames a take's rows count as, however many there are.
+const TAKE_FRAMES: f64 = 30.0;
+/// σ of the rows (m, rad).
+const SIGMA_BONE: f64 = 0.008;
+const SIGMA_WITHIN: f64 = 0.002;
+const SIGMA_SYMMETRY: f64 = 0.01;
+const SIGMA_PIVOT: f64 = 0.004;
+const SIGMA_FLOOR: f64 = 0.01;
+/// Stances closer than this say nothing of the floor's slope.
+const FLOOR_BASELINE: f64 = 0.3;
+const SIGMA_LEVEL: f64 = 0.0035; // 0.2°
+/// A limb sensor's centre sits this far from the bone's axis (skin, flesh, the sensor's own
+/// half-thickness), give or take `SKIN_SIGMA`.
+const SKIN_FOREARM: f64 = 0.038;
+const SKIN_SHIN: f64 = 0.048;
+const SKIN_SIGMA: f64 = 0.015;
+
+fn skew_row(u: DVec3, a: usize) -> DVec3 {
+    // Row a of −[u]×: ∂(ω × u)/∂ω = −[u]×.
+    match a {
+        0 => DVec3::new(0.0, u.z, -u.y),
+        1 => DVec3::new(-u.z, 0.0, u.x),
+        _ => DVec3::new(u.y, -u.x, 0.0),
+    }
+}
+
+fn mat_row(m: &DMat3, a: usize) -> DVec3 {
+    m.row(a)
+}
+
+#[derive(Clone, Debug)]
+struct State {
+    rotation: DQuat,
+    translation: DVec3,
+    points: [DVec3; NP],
+    lengths: [f64; NL],
+}
+
+impl State {
+    fn apply(&self, dx: &[f64]) -> State {
+        let v = |i: usize| DVec3::new(dx[i], dx[i + 1], dx[i + 2]);
+        let mut s = self.clone();
+        s.rotation = (DQuat::from_scaled_axis(v(OMEGA)) * self.rotation).normalize();
+        s.translation += v(TRANS);
+        for (k, p) in s.points.iter_mut().enumerate() {
+            *p += v(PTS + 3 * k);
+        }
+        for (k, l) in s.lengths.iter_mut().enumerate() {
+            *l += dx[LENS + k];
+        }
+        s
+    }
+}
+
+/// The rows of a world-frame position `R·(p + Q·X) + t` of point `k` minus `target`, over σ.
+fn world_rows(s: &State, k: usize, pose: (DVec3, DQuat), target: DVec3, sigma: f64) -> [Row; 3] {
+    let q = DMat3::from_quat(pose.1);
+    let v = pose.0 + q * s.points[k];
+    let rv = s.rotation * v;
+    let w = rv + s.translation;
+    let rq = DMat3::from_quat(s.rotation) * q;
+    std::array::from_fn(|a| {
+        let mut row = Row::new(w[a] - target[a]);
+        let dw = skew_row(rv, a);
+        for b in 0..3 {
+            row = row.with(OMEGA + b, dw[b]);
+        }
+        row = row.with(TRANS + a, 1.0);
+        let dx = mat_row(&rq, a);
+        for b in 0..3 {
+            row = row.with(PTS + 3 * k + b, dx[b]);
+        }
+        row.scaled(1.0 / sigma)
+    })
+}
+
+/// |(p_a + Q_a X_a) − (p_b + Q_b X_b)| − L over σ.
+fn bone_row(s: &State, a: usize, pa: (DVec3, DQuat), b: usize, pb: (DVec3, DQuat), l: usize) -> Row {
+    let (qa, qb) = (DMat3::from_quat(pa.1), DMat3::from_quat(pb.1));
+    let d = (pa.0 + qa * s.points[a]) - (pb.0 + qb * s.points[b]);
+    let len = d.length().max(1e-9);
+    let u = d / len;
+    let (ga, gb) = (qa.transpose() * u, qb.transpose() * u);
+    let mut row = Row::new(len - s.lengths[l]);
+    for c in 0..3 {
+        row = row.with(PTS + 3 * a + c, ga[c]).with(PTS + 3 * b + c, -gb[c]);
+    }
+    row.with(LENS + l, -1.0).scaled(1.0 / SIGMA_BONE)
+}
+
+/// Distance of a sensor's own centre (its frame's origin) from the line through two joints of
+/// its segment, minus the expected skin depth, over σ (derivatives numerically).
+fn skin_row(s: &State, a: usize, b: usize, depth: f64) -> Row {
+    let dist = |pa: DVec3, pb: DVec3| {
+        let axis = pb - pa;
+        pa.cross(pb).length() / axis.length().max(1e-9)
+    };
+    let (pa, pb) = (s.points[a], s.points[b]);
+    let r0 = dist(pa, pb);
+    let mut row = Row::new(r0 - depth);
+    let h = 1e-6;
+    for c in 0..3 {
+        let mut e = DVec3::ZERO;
+        e[c] = h;
+        row = row
+            .with(PTS + 3 * a + c, (dist(pa + e, pb) - r0) / h)
+            .with(PTS + 3 * b + c, (dist(pa, pb + e) - r0) / h);
+    }
+    row.scaled(1.0 / SKIN_SIGMA)
+}
+
+/// The device axis nearest to the world's up as the rotation sees it (signed unit vector).
+pub fn nearest_axis(rotation: DQuat) -> DVec3 {
+    let up = rotation.inverse() * DVec3::Y;
+    let k = (0..3)
+        .max_by(|&i, &j| up[i].abs().total_cmp(&up[j].abs()))
+        .unwrap();
+    let mut e = DVec3::ZERO;
+    e[k] = up[k].signum();
+    e
+}
+
+fn level_rows(s: &State, axis: DVec3) -> [Row; 3] {
+    let f = |r: DQuat| (r.inverse() * DVec3::Y).cross(axis);
+    let r0 = f(s.rotation);
+    let h = 1e-7;
+    std::array::from_fn(|a| {
+        let mut row = Row::new(r0[a]);
+        for b in 0..3 {
+            let mut e = DVec3::ZERO;
+            e[b] = h;
+            let r1 = f((DQuat::from_scaled_axis(e) * s.rotation).normalize());
+            row = row.with(OMEGA + b, (r1[a] - r0[a]) / h);
+        }
+        row.scaled(1.0 / SIGMA_LEVEL)
+    })
+}
+
+fn mean_pose(run: &[(DVec3, DQuat)]) -> (DVec3, DMat3) {
+    let n = run.len() as f64;
+    let p = run.iter().map(|x| x.0).sum::<DVec3>() / n;
+    let mut m = DMat3::ZERO;
+    for x in run {
+        m += DMat3::from_quat(x.1);
+    }
+    (p, m * (1.0 / n))
+}
+
+struct Problem<'a> {
+    prior: &'a Prior,
+    cues: &'a TakeCues,
+    level: Option<DVec3>,
+}
+
+impl Problem<'_> {
+    /// Every row at a state, with its IRLS weight.
+    fn rows(&self, s: &State, mut each: impl FnMut(&Row, f64)) {
+        let on = |k: &str| std::env::var("SEPTET_CUES").map_or(true, |v| v.split(',').any(|x| x == k));
+        let pr = self.prior;
+        for (k, (site, joint)) in POINTS.iter().enumerate() {
+            let pose = pr.standing[site.index()];
+            for row in world_rows(s, k, pose, pr.joints[joint.index()], pr.joint_sigma[k]) {
+                each(&row, 1.0);
+            }
+        }
+        for l in 0..NL {
+            each(
+                &Row::new(s.lengths[l] - pr.lengths[l])
+                    .with(LENS + l, 1.0)
+                    .scaled(1.0 / pr.length_sigma),
+                1.0,
+            );
+        }
+        for (a, b) in LEFT_RIGHT {
+            each(
+                &Row::new(s.lengths[a] - s.lengths[b])
+                    .with(LENS + a, 1.0)
+                    .with(LENS + b, -1.0)
+                    .scaled(1.0 / SIGMA_SYMMETRY),
+                1.0,
+            );
+        }
+        for l in WITHIN {
+            let (ja, jb) = LENGTHS[l];
+            let (a, b) = (point(ja), point(jb));
+            let d = s.points[a] - s.points[b];
+            let len = d.length().max(1e-9);
+            let u = d / len;
+            let mut row = Row::new(len - s.lengths[l]).with(LENS + l, -1.0);
+            for c in 0..3 {
+                row = row.with(PTS + 3 * a + c, u[c]).with(PTS + 3 * b + c, -u[c]);
+            }
+            each(&row.scaled(1.0 / SIGMA_WITHIN), 1.0);
+        }
+        for (a, b, depth) in [
+            (Joint::LeftElbow, Joint::LeftWrist, SKIN_FOREARM),
+            (Joint::RightElbow, Joint::RightWrist, SKIN_FOREARM),
+            (Joint::LeftKnee, Joint::LeftAnkle, SKIN_SHIN),
+            (Joint::RightKnee, Joint::RightAnkle, SKIN_SHIN),
+        ] {
+            if !on("skin") { continue; }
+            each(&skin_row(s, point(a), point(b), depth), 1.0);
+        }
+        // The take: bones between sensors keep their length (the standing pose counts too).
+        let standing = [pr.standing];
+        // The take's frames are not independent evidence (the same motion, the same soft
+        // tissue, a model that is only nearly right): together they count as `TAKE_FRAMES`.
+        let take_weight = (TAKE_FRAMES / self.cues.frames.len().max(1) as f64).min(1.0);
+        for (f, frame) in standing.iter().chain(&self.cues.frames).enumerate() {
+            for (i, l) in ACROSS.into_iter().enumerate() {
+                let name = match l { 0 | 1 => "thigh", 4 | 5 => "arm", _ => "neck" };
+                if !on(name) { continue; }
+                if f > 0 && self.cues.use_bone.get(f - 1).is_some_and(|u| !u[i]) {
+                    continue;
+                }
+                let (ja, jb) = LENGTHS[l];
+                let (a, b) = (point(ja), point(jb));
+                let row = bone_row(
+                    s,
+                    a,
+                    frame[POINTS[a].0.index()],
+                    b,
+                    frame[POINTS[b].0.index()],
+                    l,
+                );
+                let w = huber(row.r, 2.0) * take_weight;
+                each(&row, w);
+            }
+        }
+        // Stances: the ankle stays put while the shin turns over it (device frame).
+        for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle].into_iter().enumerate() {
+            let k = point(ankle);
+            for run in self.cues.stances[side].iter().filter(|_| on("pivot")) {
+                let (pm, qm) = mean_pose(run);
+                let x = s.points[k];
+                for &(p, q) in run {
+                    let qq = DMat3::from_quat(q) - qm;
+                    let r = (p - pm) + qq * x;
+                    for a in 0..3 {
+                        let mut row = Row::new(r[a]);
+                        let g = qq.row(a);
+                        for c in 0..3 {
+                            row = row.with(PTS + 3 * k + c, g[c]);
+                        }
+                        let row = row.scaled(1.0 / SIGMA_PIVOT);
+                        let w = huber(row.r, 2.0) / (run.len() as f64).sqrt();
+                        each(&row, w);
+                    }
+                }
+            }
+        }
+        // One floor: two stances of one foot are at one height, however far apart.
+        if on("floor") {
+            for places in &self.cues.floor {
+                let pairs = places.len().saturating_sub(1).max(1) as f64;
+                for (i, a) in places.iter().enumerate() {
+                    for b in &places[i + 1..] {
+                        let d = *a - *b;
+                        if d.length() < FLOOR_BASELINE {
+                            continue;
+                        }
+                        let rd = s.rotation * d;
+                        let mut row = Row::new(rd.y);
+                        let g = skew_row(rd, 1);
+                        for c in 0..3 {
+                            row = row.with(OMEGA + c, g[c]);
+                        }
+                        let row = row.scaled(1.0 / SIGMA_FLOOR);
+                        let w = huber(row.r, 2.0) / pairs;
+                        each(&row, w);
+                    }
+                }
+            }
+        }
+        if let Some(axis) = self.level {
+            for row in level_rows(s, axis) {
+                each(&row, 1.0);
+            }
+        }
+    }
+
+    fn normal(&self, s: &State) -> Normal {
+        let mut n = Normal::new(NPARAM);
+        self.rows(s, |row, w| n.add(row, w));
+        n
+    }
+
+    fn cost(&self, s: &State) -> f64 {
+        let mut c = 0.0;
+        self.rows(s, |row, w| c += w * row.r * row.r);
+        c
+    }
+}
+
+/// The starting point: each joint exactly where the actor file puts it, seen through the
+/// device transform `rotation`, `translation`.
+fn initial(prior: &Prior, rotation: DQuat, translation: DVec3) -> State {
+    let points = std::array::from_fn(|k| {
+        let (site, joint) = POINTS[k];
+        let (p, q) = prior.standing[site.index()];
+        let device = rotation.inverse() * (prior.joints[joint.index()] - translation);
+        q.inverse() * (device - p)
+    });
+    State {
+        rotation,
+        translation,
+        points,
+        lengths: prior.lengths,
+    }
+}
+
+/// Runs the fit from a first guess of the device transform.
+pub fn fit(
+    prior: &Prior,
+    cues: &TakeCues,
+    rotation: DQuat,
+    translation: DVec3,
+    level: Level,
+) -> Fit {
+    let axis = match level {
+        Level::Level => Some(nearest_axis(rotation)),
+        Level::Free => None,
+    };
+    let problem = Problem {
+        prior,
+        cues,
+        level: axis,
+    };
+    let mut s = initial(prior, rotation, translation);
+    let mut lambda = 1e-3;
+    let mut cost = problem.cost(&s);
+    for _ in 0..40 {
+        let n = problem.normal(&s);
+        let Some(dx) = n.step(lambda) else {
+            lambda *= 10.0;
+            continue;
+        };
+        let trial = s.apply(&dx);
+        let c = problem.cost(&trial);
+        if c < cost {
+            let gain = (cost - c) / cost.max(1e-12);
+            s = trial;
+            cost = c;
+            lambda = (lambda * 0.3).max(1e-9);
+            if gain < 1e-7 {
+                break;
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e6 {
+                break;
+            }
+        }
+    }
+    summarise(&problem, s)
+}
+
+/// Which frames' bones are near their standing place, with the joints where `points` has
+/// them (see `TakeCues::use_bone`).
+pub fn bone_masks(
+    frames: &[[(DVec3, DQuat); SITE_COUNT]],
+    standing: &[(DVec3, DQuat); SITE_COUNT],
+    points: &[DVec3; NP],
+) -> Vec<[bool; ACROSS.len()]> {
+    // The bone in its proximal sensor's frame (for the neck: the head sensor's turn
+    // against the chest's).
+    let bone = |f: &[(DVec3, DQuat); SITE_COUNT], l: usize| -> DVec3 {
+        let (ja, jb) = LENGTHS[l];
+        let (a, b) = (point(ja), point(jb));
+        let (pa, pb) = (f[POINTS[a].0.index()], f[POINTS[b].0.index()]);
+        let far = pb.0 + pb.1 * points[b];
+        pa.1.inverse() * (far - pa.0) - points[a]
+    };
+    let turn = |f: &[(DVec3, DQuat); SITE_COUNT]| {
+        let c = f[Site::Chest.index()].1;
+        let h = f[Site::Head.index()].1;
+        c.inverse() * h
+    };
+    let rest: Vec<DVec3> = ACROSS.iter().map(|&l| bone(standing, l)).collect();
+    let rest_turn = turn(standing);
+    frames
+        .iter()
+        .map(|f| {
+            std::array::from_fn(|i| {
+                let l = ACROSS[i];
+                let angle = if LENGTHS[l].0 == Joint::Neck {
+                    crate::math::angle_between(turn(f), rest_turn).to_degrees()
+                } else {
+                    crate::math::angle_deg(bone(f, l), rest[i])
+                };
+                angle < ACROSS_LIMIT_DEG[i]
+            })
+        })
+        .collect()
+}
+
+fn summarise(problem: &Problem, s: State) -> Fit {
+    if std::env::var("SEPTET_DIAG_STANCE").is_ok() {
+        for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle].into_iter().enumerate() {
+            let k = point(ankle);
+            let hs: Vec<String> = problem.cues.stances[side].iter().map(|run| {
+                let (pm, qm) = mean_pose(run);
+                let w = s.rotation * (pm + qm * s.points[k]) + s.translation;
+                let spread = run.iter().map(|(p, q)| ((*p + *q * s.points[k]) - (pm + qm * s.points[k])).length()).fold(0.0, f64::max);
+                format!("{:.1}/{:.1}/{}", w.y * 100.0, spread * 100.0, run.len())
+            }).collect();
+            eprintln!("    stances {side}: {}", hs.join(" "));
+        }
+    }
+    if std::env::var("SEPTET_DIAG_POINTS").is_ok() {
+        let pr = problem.prior;
+        let v: Vec<String> = POINTS.iter().enumerate().map(|(k, (site, j))| {
+            let (p, q) = pr.standing[site.index()];
+            let w = s.rotation * (p + q * s.points[k]) + s.translation;
+            let d = w - pr.joints[j.index()];
+            format!("{}:{:.1},{:.1},{:.1}", j.name(), d.x * 100.0, d.y * 100.0, d.z * 100.0)
+        }).collect();
+        eprintln!("    points {}", v.join(" "));
+    }
+    let n = problem.normal(&s);
+    // ω is a world-frame small rotation: tilt is its x and z, heading its y.
+    let (tilt, heading) = match n.covariance() {
+        Some(c) => {
+            let var = |i: usize| c[(OMEGA + i) * NPARAM + OMEGA + i].max(0.0);
+            (
+                (var(0) + var(2)).sqrt().to_degrees(),
+                var(1).sqrt().to_degrees(),
+            )
+        }
+        None => (f64::INFINITY, f64::INFINITY),
+    };
+    let (mut sq, mut rows) = (0.0, 0usize);
+    for frame in &problem.cues.frames {
+        for l in ACROSS {
+            let (ja, jb) = LENGTHS[l];
+            let (a, b) = (point(ja), point(jb));
+            let r = bone_row(&s, a, frame[POINTS[a].0.index()], b, frame[POINTS[b].0.index()], l);
+            sq += (r.r * SIGMA_BONE).powi(2);
+            rows += 1;
+        }
+    }
+    Fit {
+        rotation: s.rotation,
+        translation: s.translation,
+        points: s.points,
+        lengths: s.lengths,
+        tilt_sigma_deg: tilt,
+        heading_sigma_deg: heading,
+        bone_rms_m: if rows > 0 { (sq / rows as f64).sqrt() } else { 0.0 },
+        bone_rows: rows,
+        stance_count: problem.cues.floor.iter().map(Vec::len).sum(),
+    }
+}

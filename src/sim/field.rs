@@ -1,0 +1,93 @@
+//! The transmitter and its magnetic field: where the transmitter stands and how it is turned
+//! (level or tilted, any heading, drawn per draw), the tracker's noise growing with distance
+//! from it, and a piece of metal nearby bending the field (real-world conditions).
+
+use crate::math::Rng;
+use glam::{DQuat, DVec3};
+
+/// Where the transmitter is: device frame → world.
+#[derive(Clone, Copy, Debug)]
+pub struct Transmitter {
+    pub rotation: DQuat,
+    pub origin: DVec3,
+}
+
+impl Transmitter {
+    /// On a stand or a table beside the capture area, 0.4–1.0 m from where the actor stands,
+    /// any heading, Z down (as Ascension mounts it) or up; half the time level (within a spirit
+    /// level's 0.2°), otherwise tilted 2–10°.
+    pub fn draw(rng: &mut Rng) -> Transmitter {
+        let heading = rng.range(0.0, std::f64::consts::TAU);
+        let x = DVec3::new(heading.sin(), 0.0, heading.cos());
+        let z = if rng.uniform() < 0.7 { -DVec3::Y } else { DVec3::Y };
+        let y = z.cross(x);
+        let level = glam::DMat3::from_cols(x, y, z);
+        let tilt_deg = if rng.uniform() < 0.5 {
+            rng.range(0.0, 0.2)
+        } else {
+            rng.range(2.0, 10.0)
+        };
+        let a = rng.range(0.0, std::f64::consts::TAU);
+        let tilt = DQuat::from_axis_angle(DVec3::new(a.sin(), 0.0, a.cos()), tilt_deg.to_radians());
+        let b = rng.range(0.0, std::f64::consts::TAU);
+        let r = rng.range(0.4, 1.0);
+        Transmitter {
+            rotation: (tilt * DQuat::from_mat3(&level)).normalize(),
+            origin: DVec3::new(r * b.sin(), rng.range(0.7, 1.4), r * b.cos()),
+        }
+    }
+
+    pub fn to_device(&self, p_world: DVec3, q_world: DQuat) -> (DVec3, DQuat) {
+        let inv = self.rotation.inverse();
+        (inv * (p_world - self.origin), (inv * q_world).normalize())
+    }
+
+    /// Noise of a Flock-class tracker at `p_world`: σ position (m per axis) and orientation
+    /// (rad per axis), 0.8 mm and 0.25° within 0.9 m, growing with the square of distance
+    /// beyond (the field falls with its cube), capped at 6 mm and 1.5°.
+    pub fn noise_at(&self, p_world: DVec3) -> (f64, f64) {
+        let r = (p_world - self.origin).length();
+        let grow = (r / 0.9).powi(2).max(1.0);
+        (
+            (0.0008 * grow).min(0.006),
+            (0.25f64 * grow).min(1.5).to_radians(),
+        )
+    }
+}
+
+/// Steel near the capture area: a dipole-shaped, static distortion of the measured field.
+#[derive(Clone, Copy, Debug)]
+pub struct Metal {
+    at: DVec3,
+    direction: DVec3,
+    /// Displacement (m) and turn (rad) 1 m from the metal.
+    shift_1m: f64,
+    turn_1m: f64,
+}
+
+impl Metal {
+    /// A steel object 1–2 m from the actor, at floor to table height; 4–12 mm and 0.3–1° of
+    /// error 1 m from it.
+    pub fn draw(rng: &mut Rng) -> Metal {
+        let a = rng.range(0.0, std::f64::consts::TAU);
+        let r = rng.range(1.0, 2.0);
+        Metal {
+            at: DVec3::new(r * a.sin(), rng.range(0.0, 0.8), r * a.cos()),
+            direction: rng.gauss_vec(1.0).normalize_or(DVec3::Y),
+            shift_1m: rng.range(0.004, 0.012),
+            turn_1m: rng.range(0.3, 1.0).to_radians(),
+        }
+    }
+
+    /// What the tracker reports for a true world pose near the metal.
+    pub fn distort(&self, p: DVec3, q: DQuat) -> (DVec3, DQuat) {
+        let d = p - self.at;
+        let r = d.length().max(0.3);
+        let u = d / d.length().max(1e-9);
+        let fall = r.powi(-3);
+        let k = self.direction;
+        let shift = (3.0 * u.dot(k) * u - k) * self.shift_1m * fall;
+        let turn = DQuat::from_scaled_axis(u.cross(k) * self.turn_1m * fall);
+        (p + shift, (turn * q).normalize())
+    }
+}
