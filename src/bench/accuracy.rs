@@ -111,12 +111,53 @@ pub fn run_sim(
     let calib = calibrate(&standing, &source, &map, "standing.csv")?;
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;
+    if std::env::var("SEPTET_DIAG_COST").is_ok() { eprintln!("standing-only frame error {:?} first guess {:?}", frame_error(&calib, &truth), calib.basis.as_ref().map(|b| { let mut c = calib.clone(); c.device_rotation = b.first_guess; frame_error(&c, &truth) })); }
     let calib = calib.refine(&tracks);
+    if std::env::var("SEPTET_DIAG_PTS").is_ok() {
+        let truth_st = sim.true_standing();
+        let fitted = calib.standing_joints().unwrap();
+        // Compare shapes: both relative to their pelvis, the fitted one turned by the device
+        // rotation's error so the frame's own error is left out.
+        let e = truth.device_rotation * calib.device_rotation.inverse();
+        let fp = fitted.iter().find(|(j, _)| *j == crate::skeleton::Joint::Pelvis).unwrap().1;
+        let tp = truth_st[0].unwrap();
+        let v: Vec<String> = fitted.iter().map(|(j, w)| {
+            let t = truth_st[j.index()].unwrap();
+            format!("{:.1}", ((e * (*w - fp)) - (t - tp)).length() * 100.0)
+        }).collect();
+        eprintln!("PTS {}", v.join(" "));
+    }
+    let calib = if std::env::var("SEPTET_ORACLE").is_ok() {
+        crate::calibrate::with_truth(&calib, truth.device_rotation, sim.transmitter.origin, &sim.true_standing()).unwrap()
+    } else {
+        calib
+    };
     let (tilt_deg, heading_deg) = frame_error(&calib, &truth);
     let (skeleton, poses, _) = solve_tracks(&calib, &tracks, [LimbPlane::default(); 4]);
     let solved = positions(&skeleton, &poses);
     // The take's first frame is the truth's first frame.
     let offset = ((tracks.t0_us - 20_000_000) as f64 * 1e-6 * truth.fps).round() as usize;
+    if std::env::var("SEPTET_DIAG").is_ok() {
+        let t = &truth.frames[offset.min(truth.frames.len())..];
+        let mut line = String::new();
+        for j in crate::skeleton::Joint::SCORED {
+            let n = solved.len().min(t.len());
+            let r = crate::skeleton::Joint::Pelvis.index();
+            let e: f64 = (0..n).map(|k| ((solved[k][j.index()] - solved[k][r]) - (t[k][j.index()] - t[k][r])).length()).sum::<f64>() / n as f64;
+            line.push_str(&format!(" {:.1}", e * 100.0));
+        }
+        // The same after the one rotation that best aligns the solved motion with the truth:
+        // what a perfect device frame would leave.
+        let r = crate::skeleton::Joint::Pelvis.index();
+        let n = solved.len().min(t.len());
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for k in 0..n { for j in crate::skeleton::Joint::SCORED { a.push(solved[k][j.index()] - solved[k][r]); b.push(t[k][j.index()] - t[k][r]); } }
+        let w = vec![1.0; a.len()];
+        let (q, _) = crate::calibrate::fit::rigid_fit(&a, &b, &w).unwrap();
+        let aligned: f64 = a.iter().zip(&b).map(|(x, y)| (q * *x - *y).length()).sum::<f64>() / a.len() as f64;
+        let raw: f64 = a.iter().zip(&b).map(|(x, y)| (*x - *y).length()).sum::<f64>() / a.len() as f64;
+        eprintln!("DIAG{line} raw {:.2} aligned {:.2}", raw * 100.0, aligned * 100.0);
+    }
     Ok(Run {
         accuracy: measure(&solved, &truth.frames[offset.min(truth.frames.len())..]),
         tilt_deg,
@@ -145,9 +186,14 @@ pub fn clips_in(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// The seed of draw `d` of clip `c`: each clip and draw its own body, straps and transmitter.
-pub fn seed(clip: usize, draw: usize) -> u64 {
-    1 + clip as u64 * 1000 + draw as u64
+/// The seed of draw `d` of a clip: each clip (by name, whatever else is run) and draw its own
+/// body, straps and transmitter.
+pub fn seed(name: &str, draw: usize) -> u64 {
+    // FNV-1a: stable across runs and machines.
+    let h = name
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    h.wrapping_add(draw as u64 * 7919)
 }
 
 /// Runs `jobs` on both cores, keeping their order.
@@ -255,14 +301,19 @@ pub fn run(
         opts.draws
     );
     let mut summaries = Vec::new();
-    for sc in scenarios {
+    let pick: Option<usize> = std::env::var("SEPTET_SCENARIO").ok().and_then(|v| v.parse().ok());
+    for (i, sc) in scenarios.iter().enumerate() {
+        if pick.is_some_and(|p| p != i) {
+            continue;
+        }
+        let only: Option<usize> = std::env::var("SEPTET_ONLY_DRAW").ok().and_then(|v| v.parse().ok());
         let jobs: Vec<(usize, usize)> = (0..clips.len())
-            .flat_map(|c| (0..opts.draws).map(move |d| (c, d)))
+            .flat_map(|c| (0..opts.draws).map(move |d| (c, only.unwrap_or(d))))
             .collect();
         let flat = parallel(jobs, |(c, d)| {
             let options = SimOptions {
                 noise: sc.noise,
-                seed: seed(c, d),
+                seed: seed(&names[c], d),
                 conditions: sc.conditions,
                 ..SimOptions::default()
             };
@@ -273,7 +324,7 @@ pub fn run(
         summaries.push((*sc, summarise(&names, &runs)));
     }
     if opts.sweeps {
-        sweeps(&sources, opts, out);
+        sweeps(&sources, &names, opts, out);
     }
     Ok(summaries)
 }
@@ -356,7 +407,7 @@ fn print_scenario(
 
 /// Error against how far straps sit from a conventional spot, and against how far the actor
 /// file's joints are from the actor's (ideal conditions otherwise, FOB noise, 3 draws).
-fn sweeps(sources: &[BvhClip], opts: &Options, out: &mut dyn std::io::Write) {
+fn sweeps(sources: &[BvhClip], names: &[String], opts: &Options, out: &mut dyn std::io::Write) {
     const DRAWS: usize = 3;
     let sweep = |label: &str, levels: &[f64], options: &(dyn Fn(f64, u64) -> SimOptions + Sync)| {
         let mut rows = Vec::new();
@@ -365,7 +416,7 @@ fn sweeps(sources: &[BvhClip], opts: &Options, out: &mut dyn std::io::Write) {
                 .flat_map(|c| (0..DRAWS).map(move |d| (c, d)))
                 .collect();
             let runs = parallel(jobs, |(c, d)| {
-                run_sim(&sources[c], options(level, seed(c, d)), false, &opts.filter).ok()
+                run_sim(&sources[c], options(level, seed(&names[c], d)), false, &opts.filter).ok()
             });
             let ok: Vec<Run> = runs.into_iter().flatten().collect();
             let a = combine(&ok.iter().map(|r| r.accuracy).collect::<Vec<_>>());

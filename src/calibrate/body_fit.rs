@@ -76,16 +76,32 @@ const PTS: usize = 6;
 const LENS: usize = PTS + 3 * NP;
 pub const NPARAM: usize = LENS + NL;
 
+/// What the standing posture and the actor file say of the body's shape: the world vector
+/// from one fitted joint to another (or a joint's world place, with no `from`), within σ.
+#[derive(Clone, Copy, Debug)]
+pub struct Shape {
+    pub from: Option<Joint>,
+    pub to: Joint,
+    pub vector: DVec3,
+    pub sigma: f64,
+}
+
 /// What the standing posture and the actor file say, and how sure they are.
 #[derive(Clone, Debug)]
 pub struct Prior {
     /// Each sensor's mean standing pose, device frame.
     pub standing: [(DVec3, DQuat); SITE_COUNT],
-    /// The actor's joints standing (world), and each fitted joint's σ there (m).
+    /// The actor's joints standing (world).
     pub joints: PerJoint<DVec3>,
-    pub joint_sigma: [f64; NP],
+    pub shape: Vec<Shape>,
+    /// Where straps usually go: a sensor's expected world offset from one of its segment's
+    /// joints, standing, within σ (wide: a tie-breaker where the take says nothing).
+    pub spots: Vec<(Joint, DVec3, f64)>,
     pub lengths: [f64; NL],
     pub length_sigma: f64,
+    /// A first guess of the device rotation and its σ (rad): what keeps the rotation from
+    /// wandering where nothing else pins it.
+    pub rotation: (DQuat, f64),
 }
 
 /// The take as the fit sees it: sensor poses (device frame) of chosen frames.
@@ -124,8 +140,13 @@ pub struct Fit {
     pub bone_rms_m: f64,
     pub bone_rows: usize,
     pub stance_count: usize,
+    /// RMS of the shape rows over their σ: how far the posture strays from the actor file
+    /// compared with what was allowed for.
+    pub shape_rms: f64,
 }
 
+/// How far (m, per axis) a joint may be from the sensor on its segment, a priori.
+const SIGMA_REACH: f64 = 0.2;
 /// How many independent frames a take's rows count as, however many there are.
 const TAKE_FRAMES: f64 = 30.0;
 /// σ of the rows (m, rad).
@@ -134,6 +155,10 @@ const SIGMA_WITHIN: f64 = 0.002;
 const SIGMA_SYMMETRY: f64 = 0.01;
 const SIGMA_PIVOT: f64 = 0.004;
 const SIGMA_FLOOR: f64 = 0.01;
+/// How far an ankle's height standing may be from the actor file's (m), and how many
+/// observations a take's stances count as together.
+const SIGMA_HEIGHT: f64 = 0.008;
+const STANCE_HEIGHTS: f64 = 3.0;
 /// Stances closer than this say nothing of the floor's slope.
 const FLOOR_BASELINE: f64 = 0.3;
 const SIGMA_LEVEL: f64 = 0.0035; // 0.2°
@@ -152,9 +177,6 @@ fn skew_row(u: DVec3, a: usize) -> DVec3 {
     }
 }
 
-fn mat_row(m: &DMat3, a: usize) -> DVec3 {
-    m.row(a)
-}
 
 #[derive(Clone, Debug)]
 struct State {
@@ -180,25 +202,52 @@ impl State {
     }
 }
 
-/// The rows of a world-frame position `R·(p + Q·X) + t` of point `k` minus `target`, over σ.
-fn world_rows(s: &State, k: usize, pose: (DVec3, DQuat), target: DVec3, sigma: f64) -> [Row; 3] {
+/// A fitted joint's world place `R·(p + Q·X) + t` in a pose, with its derivatives: the
+/// rows of −[R·v]× (by ω) and of R·Q (by X).
+fn world_point(s: &State, k: usize, pose: (DVec3, DQuat)) -> (DVec3, [DVec3; 3], DMat3) {
     let q = DMat3::from_quat(pose.1);
-    let v = pose.0 + q * s.points[k];
-    let rv = s.rotation * v;
-    let w = rv + s.translation;
-    let rq = DMat3::from_quat(s.rotation) * q;
+    let rv = s.rotation * (pose.0 + q * s.points[k]);
+    (
+        rv + s.translation,
+        std::array::from_fn(|a| skew_row(rv, a)),
+        DMat3::from_quat(s.rotation) * q,
+    )
+}
+
+/// The rows of a shape term: the standing world vector from one joint to another (or a
+/// joint's place) minus what the actor file says, over σ.
+fn shape_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], t: &Shape) -> [Row; 3] {
+    let k = point(t.to);
+    let (w, dw, dx) = world_point(s, k, standing[POINTS[k].0.index()]);
+    let from = t.from.map(|j| {
+        let f = point(j);
+        (f, world_point(s, f, standing[POINTS[f].0.index()]))
+    });
+    let base = from.map_or(DVec3::ZERO, |(_, (w0, _, _))| w0);
     std::array::from_fn(|a| {
-        let mut row = Row::new(w[a] - target[a]);
-        let dw = skew_row(rv, a);
-        for b in 0..3 {
-            row = row.with(OMEGA + b, dw[b]);
+        let mut row = Row::new(w[a] - base[a] - t.vector[a]);
+        let mut dom = dw[a];
+        if let Some((_, (_, dw0, _))) = from {
+            dom -= dw0[a];
         }
-        row = row.with(TRANS + a, 1.0);
-        let dx = mat_row(&rq, a);
         for b in 0..3 {
-            row = row.with(PTS + 3 * k + b, dx[b]);
+            row = row.with(OMEGA + b, dom[b]);
         }
-        row.scaled(1.0 / sigma)
+        if from.is_none() {
+            row = row.with(TRANS + a, 1.0);
+        }
+        let g = dx.row(a);
+        for b in 0..3 {
+            row = row.with(PTS + 3 * k + b, g[b]);
+        }
+        if let Some((f, (_, _, dx0))) = from {
+            let g0 = dx0.row(a);
+            for b in 0..3 {
+                // Two points of one sensor share a column: add, don't overwrite.
+                row.d.push((PTS + 3 * f + b, -g0[b]));
+            }
+        }
+        row.scaled(1.0 / t.sigma)
     })
 }
 
@@ -249,7 +298,7 @@ pub fn nearest_axis(rotation: DQuat) -> DVec3 {
 }
 
 fn level_rows(s: &State, axis: DVec3) -> [Row; 3] {
-    let f = |r: DQuat| (r.inverse() * DVec3::Y).cross(axis);
+    let f = |r: DQuat| r.inverse() * DVec3::Y - axis;
     let r0 = f(s.rotation);
     let h = 1e-7;
     std::array::from_fn(|a| {
@@ -285,10 +334,40 @@ impl Problem<'_> {
     fn rows(&self, s: &State, mut each: impl FnMut(&Row, f64)) {
         let on = |k: &str| std::env::var("SEPTET_CUES").map_or(true, |v| v.split(',').any(|x| x == k));
         let pr = self.prior;
-        for (k, (site, joint)) in POINTS.iter().enumerate() {
-            let pose = pr.standing[site.index()];
-            for row in world_rows(s, k, pose, pr.joints[joint.index()], pr.joint_sigma[k]) {
+        for t in &pr.shape {
+            for row in shape_rows(s, &pr.standing, t) {
                 each(&row, 1.0);
+            }
+        }
+        // A joint is near the sensor that carries it (a strap is on its segment): without this
+        // the device frame's origin and every joint could slide together.
+        for k in 0..NP {
+            for a in 0..3 {
+                each(
+                    &Row::new(s.points[k][a])
+                        .with(PTS + 3 * k + a, 1.0)
+                        .scaled(1.0 / SIGMA_REACH),
+                    1.0,
+                );
+            }
+        }
+        for &(joint, spot, sigma) in pr.spots.iter().filter(|_| on("spot")) {
+            // sensor − joint = −R·Q·X in the standing pose.
+            let k = point(joint);
+            let q = DMat3::from_quat(pr.standing[POINTS[k].0.index()].1);
+            let rv = s.rotation * (q * s.points[k]);
+            let rq = DMat3::from_quat(s.rotation) * q;
+            for a in 0..3 {
+                let mut row = Row::new(-rv[a] - spot[a]);
+                let g = skew_row(rv, a);
+                for b in 0..3 {
+                    row = row.with(OMEGA + b, -g[b]);
+                }
+                let h = rq.row(a);
+                for b in 0..3 {
+                    row = row.with(PTS + 3 * k + b, -h[b]);
+                }
+                each(&row.scaled(1.0 / sigma), 1.0);
             }
         }
         for l in 0..NL {
@@ -333,7 +412,8 @@ impl Problem<'_> {
         let standing = [pr.standing];
         // The take's frames are not independent evidence (the same motion, the same soft
         // tissue, a model that is only nearly right): together they count as `TAKE_FRAMES`.
-        let take_weight = (TAKE_FRAMES / self.cues.frames.len().max(1) as f64).min(1.0);
+        let tf: f64 = std::env::var("SEPTET_TF").ok().and_then(|v| v.parse().ok()).unwrap_or(TAKE_FRAMES);
+        let take_weight = (tf / self.cues.frames.len().max(1) as f64).min(1.0);
         for (f, frame) in standing.iter().chain(&self.cues.frames).enumerate() {
             for (i, l) in ACROSS.into_iter().enumerate() {
                 let name = match l { 0 | 1 => "thigh", 4 | 5 => "arm", _ => "neck" };
@@ -377,6 +457,25 @@ impl Problem<'_> {
                 }
             }
         }
+        // The floor is y = 0: a standing foot's ankle is at the actor file's ankle height, in
+        // the standing posture and in every stance.
+        if on("height") {
+            for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle].into_iter().enumerate() {
+                let k = point(ankle);
+                let h = pr.joints[ankle.index()].y;
+                let runs = &self.cues.stances[side];
+                let (p0, q0) = pr.standing[POINTS[k].0.index()];
+                let standing = (p0, DMat3::from_quat(q0));
+                let w_run = (STANCE_HEIGHTS / runs.len().max(1) as f64).min(1.0);
+                for (pose, w) in std::iter::once((standing, 1.0))
+                    .chain(runs.iter().map(|r| (mean_pose(r), w_run)))
+                {
+                    let row = height_row(s, k, pose, h);
+                    let w = w * huber(row.r, 2.0);
+                    each(&row, w);
+                }
+            }
+        }
         // One floor: two stances of one foot are at one height, however far apart.
         if on("floor") {
             for places in &self.cues.floor {
@@ -400,6 +499,15 @@ impl Problem<'_> {
                 }
             }
         }
+        {
+            let (r0, sigma) = pr.rotation;
+            let d = (s.rotation * r0.inverse()).normalize();
+            let d = if d.w < 0.0 { -d } else { d };
+            let v = d.to_scaled_axis();
+            for a in 0..3 {
+                each(&Row::new(v[a]).with(OMEGA + a, 1.0).scaled(1.0 / sigma), 1.0);
+            }
+        }
         if let Some(axis) = self.level {
             for row in level_rows(s, axis) {
                 each(&row, 1.0);
@@ -418,6 +526,19 @@ impl Problem<'_> {
         self.rows(s, |row, w| c += w * row.r * row.r);
         c
     }
+}
+
+/// The world height of point `k` at a (mean) sensor pose, minus `h`, over σ.
+fn height_row(s: &State, k: usize, pose: (DVec3, DMat3), h: f64) -> Row {
+    let rv = s.rotation * (pose.0 + pose.1 * s.points[k]);
+    let mut row = Row::new(rv.y + s.translation.y - h).with(TRANS + 1, 1.0);
+    let g = skew_row(rv, 1);
+    let rq = DMat3::from_quat(s.rotation) * pose.1;
+    let x = rq.row(1);
+    for c in 0..3 {
+        row = row.with(OMEGA + c, g[c]).with(PTS + 3 * k + c, x[c]);
+    }
+    row.scaled(1.0 / SIGMA_HEIGHT)
 }
 
 /// The starting point: each joint exactly where the actor file puts it, seen through the
@@ -479,6 +600,23 @@ pub fn fit(
                 break;
             }
         }
+    }
+    if std::env::var("SEPTET_DIAG_COST").is_ok() {
+        let s0 = initial(prior, rotation, translation);
+        for l in ACROSS {
+            let (ja, jb) = LENGTHS[l];
+            let (a, b) = (point(ja), point(jb));
+            let d: Vec<f64> = cues.frames.iter().map(|f| {
+                let (pa, pb) = (f[POINTS[a].0.index()], f[POINTS[b].0.index()]);
+                ((pa.0 + pa.1 * s0.points[a]) - (pb.0 + pb.1 * s0.points[b])).length()
+            }).collect();
+            let (pa, pb) = (prior.standing[POINTS[a].0.index()], prior.standing[POINTS[b].0.index()]);
+            let st = ((pa.0 + pa.1 * s0.points[a]) - (pb.0 + pb.1 * s0.points[b])).length();
+            if !d.is_empty() {
+                eprintln!("      {}-{} L {:.3} standing {st:.3}: min {:.3} max {:.3} |Xa| {:.2} |Xb| {:.2} first frame {:?} standing {:?}", ja.name(), jb.name(), s0.lengths[l], d.iter().cloned().fold(f64::MAX, f64::min), d.iter().cloned().fold(0.0, f64::max), s0.points[a].length(), s0.points[b].length(), cues.frames[0][POINTS[a].0.index()].0, pa.0);
+            }
+        }
+        eprintln!("    fit level={:?} cost {:.3} -> {:.3}; rotation moved {:.1}°", axis, problem.cost(&s0), cost, crate::math::angle_between(s0.rotation, s.rotation).to_degrees());
     }
     summarise(&problem, s)
 }
@@ -567,7 +705,16 @@ fn summarise(problem: &Problem, s: State) -> Fit {
             rows += 1;
         }
     }
+    let (mut shape_sq, mut count) = (0.0, 0usize);
+    for t in problem.prior.shape.iter().filter(|t| t.from.is_some()) {
+        for row in shape_rows(&s, &problem.prior.standing, t) {
+            shape_sq += row.r * row.r;
+            count += 1;
+        }
+    }
+    let shape_rms = (shape_sq / count.max(1) as f64).sqrt();
     Fit {
+        shape_rms,
         rotation: s.rotation,
         translation: s.translation,
         points: s.points,

@@ -47,6 +47,7 @@ impl Calibration {
                 .collect();
             json!({
                 "actor_given": b.given.to_json(), "measured": b.measured,
+                "first_guess_rotation": quat_to_wxyz(b.first_guess),
                 "standing_readings": standing, "transmitter": b.mode.name(), "refined_from_take": b.refined,
             })
         });
@@ -188,7 +189,9 @@ fn basis_from_json(b: &Value) -> Result<Basis, String> {
         .map(|s| TransmitterMode::parse(s).ok_or(format!("transmitter \"{s}\": auto, level or tilted")))
         .transpose()?
         .unwrap_or_default();
+    let first_guess = unit_quat(b.get("first_guess_rotation"), "first_guess_rotation")?;
     Ok(Basis {
+        first_guess,
         given,
         measured: b.get("measured").and_then(Value::as_bool).unwrap_or(true),
         standing,

@@ -111,40 +111,105 @@ pub struct Calibration {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Basis {
     pub given: Actor,
+    /// The device rotation from sensors put at their joints: where the fit starts.
+    pub first_guess: DQuat,
     pub measured: bool,
     pub standing: [(DVec3, DQuat); SITE_COUNT],
     pub mode: TransmitterMode,
     pub refined: bool,
 }
 
-/// How far a joint of the actor really stands from where the actor file says, beyond the
-/// file's own error: a performed posture moves the hands most (m).
-fn posture_sigma(j: Joint) -> f64 {
-    use Joint::*;
-    match j {
-        Pelvis | LeftHip | RightHip => 0.010,
-        Chest => 0.015,
-        LeftKnee | RightKnee | LeftAnkle | RightAnkle => 0.015,
-        Neck | LeftShoulder | RightShoulder => 0.02,
-        Head | LeftElbow | RightElbow => 0.025,
-        LeftWrist | RightWrist => 0.045,
-        _ => 0.02,
-    }
+/// The body's shape as the actor file gives it, bone by bone, with how far an actor's real
+/// standing posture strays from it (the σ of each bone's world vector, m): the trunk leans a
+/// little, arms hang a few degrees out, knees are soft. A bone's σ is its posture's, with the
+/// actor file's own error at both ends.
+const SHAPE: [(Joint, Joint, f64); 15] = [
+    (Joint::Pelvis, Joint::LeftHip, 0.008),
+    (Joint::Pelvis, Joint::RightHip, 0.008),
+    (Joint::Pelvis, Joint::Chest, 0.02),
+    (Joint::Chest, Joint::Neck, 0.012),
+    (Joint::Chest, Joint::LeftShoulder, 0.012),
+    (Joint::Chest, Joint::RightShoulder, 0.012),
+    (Joint::Neck, Joint::Head, 0.015),
+    (Joint::LeftShoulder, Joint::LeftElbow, 0.025),
+    (Joint::RightShoulder, Joint::RightElbow, 0.025),
+    (Joint::LeftElbow, Joint::LeftWrist, 0.025),
+    (Joint::RightElbow, Joint::RightWrist, 0.025),
+    (Joint::LeftHip, Joint::LeftKnee, 0.015),
+    (Joint::RightHip, Joint::RightKnee, 0.015),
+    (Joint::LeftKnee, Joint::LeftAnkle, 0.015),
+    (Joint::RightKnee, Joint::RightAnkle, 0.015),
+];
+
+/// Where a strap usually goes relative to the joint it sits next to, for a 1.75 m adult
+/// standing (facing +Z, left +X): sacrum behind the pelvis, sternum in front of the chest,
+/// back of the head, back of the distal forearm (outward, palms against the thighs), front of
+/// the distal shin. Only a tie-breaker (σ `SPOT_SIGMA`): the fit measures where they are.
+fn usual_spot(site: Site, height_m: f64) -> DVec3 {
+    let side = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
+        1.0
+    } else {
+        -1.0
+    };
+    height_m / 1.75
+        * match site {
+            Site::Hip => DVec3::new(0.0, -0.02, -0.10),
+            Site::Chest => DVec3::new(0.0, 0.0, 0.10),
+            Site::Head => DVec3::new(0.0, 0.06, -0.09),
+            Site::LeftWrist | Site::RightWrist => DVec3::new(0.03 * side, 0.04, 0.0),
+            Site::LeftAnkle | Site::RightAnkle => DVec3::new(0.0, 0.08, 0.05),
+        }
 }
+const SPOT_SIGMA: f64 = 0.06;
+
+/// How far the first guess of the device rotation (sensors at their joints) may be off.
+const FIRST_GUESS_SIGMA: f64 = 0.15;
+
+/// A relaxed arm is never quite straight: the forearm hangs this far forward of the upper
+/// arm's line (radians) when an actor stands "arms straight down".
+const RELAXED_ELBOW: f64 = 0.09;
 
 impl Basis {
-    fn prior(&self) -> Prior {
+    /// The prior, its shape σ scaled by `scale` (how far this actor's posture strays, as a
+    /// first fit measured it).
+    fn prior(&self, first_guess: DQuat, scale: f64) -> Prior {
         let tape = if self.measured { 0.01 } else { 0.04 };
         let j = &self.given.standing;
+        let vector = |a: Joint, b: Joint| {
+            let v = j[b.index()] - j[a.index()];
+            if matches!(a, Joint::LeftElbow | Joint::RightElbow) {
+                let axis = v.cross(DVec3::Z).normalize_or(DVec3::X);
+                DQuat::from_axis_angle(axis, RELAXED_ELBOW) * v
+            } else {
+                v
+            }
+        };
+        let mut shape: Vec<body_fit::Shape> = SHAPE
+            .iter()
+            .map(|&(a, b, sigma)| body_fit::Shape {
+                from: Some(a),
+                to: b,
+                vector: vector(a, b),
+                sigma: scale * (sigma * sigma + 2.0 * tape * tape).sqrt(),
+            })
+            .collect();
+        // Where the pelvis is only sets the world's origin.
+        shape.push(body_fit::Shape {
+            from: None,
+            to: Joint::Pelvis,
+            vector: j[Joint::Pelvis.index()],
+            sigma: 0.05,
+        });
         Prior {
             standing: self.standing,
             joints: *j,
-            joint_sigma: std::array::from_fn(|k| {
-                let s = posture_sigma(POINTS[k].1);
-                (s * s + tape * tape).sqrt()
-            }),
+            shape,
+            spots: Site::ALL
+                .map(|site| (site.near_joint(), usual_spot(site, self.given.height_m), SPOT_SIGMA))
+                .to_vec(),
             lengths: body_fit::LENGTHS.map(|(a, b)| (j[a.index()] - j[b.index()]).length()),
             length_sigma: if self.measured { 0.012 } else { 0.03 },
+            rotation: (first_guess, FIRST_GUESS_SIGMA),
         }
     }
 }
@@ -209,6 +274,7 @@ pub fn calibrate_with(
         return Err(fail(problem));
     }
     let basis = Basis {
+        first_guess: rotation,
         given,
         measured,
         standing: still.map(|s| (s.pos, s.rot)),
@@ -230,28 +296,42 @@ pub fn calibrate_with(
     Ok(calib)
 }
 
-/// Fits free, then level if asked or if the sensors cannot tell it from level.
+/// Fits twice: once with the posture's σ as a real actor needs them, then with them scaled to
+/// how far this actor's posture really strayed from the actor file (an actor who stood as
+/// the file says is held to it, so the take's cues cannot pull the joints off).
 fn fit_with_mode(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec3) -> Fit {
-    let level = || body_fit::fit(&basis.prior(), cues, rotation, translation, Level::Level);
+    let first = fit_level_mode(basis, cues, rotation, translation, 1.0);
+    let gain: f64 = std::env::var("SEPTET_GAIN").ok().and_then(|v| v.parse().ok()).unwrap_or(POSTURE_SCALE_GAIN);
+    let scale = (first.shape_rms * gain).clamp(0.25, 1.5);
+    fit_level_mode(basis, cues, first.rotation, first.translation, scale)
+}
+
+/// How the measured shape residual sets the posture σ for the second fit.
+const POSTURE_SCALE_GAIN: f64 = 1.2;
+
+/// Fits free, then level if asked or if the sensors cannot tell it from level.
+fn fit_level_mode(
+    basis: &Basis,
+    cues: &TakeCues,
+    rotation: DQuat,
+    translation: DVec3,
+    scale: f64,
+) -> Fit {
+    let prior = basis.prior(basis.first_guess, scale);
+    let run = |level, rotation, translation| {
+        body_fit::fit(&prior, cues, rotation, translation, level)
+    };
     match basis.mode {
-        TransmitterMode::Level => level(),
-        TransmitterMode::Tilted => {
-            body_fit::fit(&basis.prior(), cues, rotation, translation, Level::Free)
-        }
+        TransmitterMode::Level => run(Level::Level, rotation, translation),
+        TransmitterMode::Tilted => run(Level::Free, rotation, translation),
         TransmitterMode::Auto => {
-            let free = body_fit::fit(&basis.prior(), cues, rotation, translation, Level::Free);
+            let free = run(Level::Free, rotation, translation);
             let off = angle_deg(
                 free.rotation.inverse() * DVec3::Y,
                 body_fit::nearest_axis(free.rotation),
             );
             if off < 4.0 && off < (3.0 * free.tilt_sigma_deg).max(0.5) {
-                let mut l = body_fit::fit(
-                    &basis.prior(),
-                    cues,
-                    free.rotation,
-                    free.translation,
-                    Level::Level,
-                );
+                let mut l = run(Level::Level, free.rotation, free.translation);
                 // What the level fit knows of tilt is the transmitter's being level.
                 l.tilt_sigma_deg = l.tilt_sigma_deg.max(0.2);
                 l
@@ -260,6 +340,42 @@ fn fit_with_mode(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: D
             }
         }
     }
+}
+
+/// The calibration a perfect fit would give: the true device transform and the true
+/// standing joints (world) put into `calib`'s basis. For the accuracy benchmark's oracle,
+/// which separates the solver's own error from the calibration's.
+pub fn with_truth(
+    calib: &Calibration,
+    rotation: DQuat,
+    translation: DVec3,
+    joints: &PerJoint<Option<DVec3>>,
+) -> Option<Calibration> {
+    let basis = calib.basis.as_ref()?;
+    let points: [DVec3; NP] = std::array::from_fn(|k| {
+        let (site, joint) = POINTS[k];
+        let (p, q) = basis.standing[site.index()];
+        let j = joints[joint.index()].unwrap_or(basis.given.joint(joint));
+        q.inverse() * (rotation.inverse() * (j - translation) - p)
+    });
+    let lengths = body_fit::LENGTHS.map(|(a, b)| {
+        let w = |j: Joint| joints[j.index()].unwrap_or(basis.given.joint(j));
+        (w(a) - w(b)).length()
+    });
+    let fit = Fit {
+        rotation,
+        translation,
+        points,
+        lengths,
+        tilt_sigma_deg: 0.0,
+        heading_sigma_deg: 0.0,
+        bone_rms_m: 0.0,
+        bone_rows: 0,
+        stance_count: 0,
+        shape_rms: 0.0,
+    };
+    let stillness = [(0.0, 0.0); SITE_COUNT];
+    Some(build(basis, &fit, calib.actor_source.clone(), &calib.sensor_map, &stillness, 0))
 }
 
 /// The fitted joints' world places in the standing posture.
@@ -443,6 +559,22 @@ impl Calibration {
             &self.sensor_map,
             &stillness,
             cues.frames.len(),
+        )
+    }
+
+    /// Where this calibration puts each fitted joint in the standing posture (world).
+    pub fn standing_joints(&self) -> Option<Vec<(Joint, DVec3)>> {
+        let basis = self.basis.as_ref()?;
+        let x = self.points_in_sensor_frames();
+        Some(
+            POINTS
+                .iter()
+                .enumerate()
+                .map(|(k, (site, joint))| {
+                    let (p, q) = basis.standing[site.index()];
+                    (*joint, self.device_rotation * (p + q * x[k]) + self.device_translation)
+                })
+                .collect(),
         )
     }
 

@@ -66,13 +66,24 @@ pub struct Metal {
 }
 
 impl Metal {
-    /// A steel object 1–2 m from the actor, at floor to table height; 4–12 mm and 0.3–1° of
-    /// error 1 m from it.
-    pub fn draw(rng: &mut Rng) -> Metal {
-        let a = rng.range(0.0, std::f64::consts::TAU);
-        let r = rng.range(1.0, 2.0);
+    /// A steel object at floor to table height, 1–2 m beyond where the actor goes (`path`:
+    /// the pelvis's places on the floor); 4–12 mm and 0.3–1° of error 1 m from it.
+    pub fn draw(rng: &mut Rng, path: &[DVec3]) -> Metal {
+        let mut at = DVec3::ZERO;
+        for _ in 0..50 {
+            let a = rng.range(0.0, std::f64::consts::TAU);
+            let r = rng.range(1.0, 4.0);
+            at = DVec3::new(r * a.sin(), rng.range(0.0, 0.8), r * a.cos());
+            let nearest = path
+                .iter()
+                .map(|p| DVec3::new(p.x - at.x, 0.0, p.z - at.z).length())
+                .fold(f64::MAX, f64::min);
+            if nearest > 1.0 {
+                break;
+            }
+        }
         Metal {
-            at: DVec3::new(r * a.sin(), rng.range(0.0, 0.8), r * a.cos()),
+            at,
             direction: rng.gauss_vec(1.0).normalize_or(DVec3::Y),
             shift_1m: rng.range(0.004, 0.012),
             turn_1m: rng.range(0.3, 1.0).to_radians(),
@@ -82,7 +93,9 @@ impl Metal {
     /// What the tracker reports for a true world pose near the metal.
     pub fn distort(&self, p: DVec3, q: DQuat) -> (DVec3, DQuat) {
         let d = p - self.at;
-        let r = d.length().max(0.3);
+        // Near the metal the error saturates (a tracker there reports nonsense, and operators
+        // keep clear).
+        let r = d.length().max(0.7);
         let u = d / d.length().max(1e-9);
         let fall = r.powi(-3);
         let k = self.direction;

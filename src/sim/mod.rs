@@ -126,6 +126,16 @@ impl WorldFrame {
     }
 }
 
+/// Where the pelvis goes over the clip (septet world), a few places a second.
+fn pelvis_path(src: &BvhClip, world: &WorldFrame) -> Vec<DVec3> {
+    let step = ((src.fps() / 4.0) as usize).max(1);
+    (0..src.frame_count())
+        .step_by(step)
+        .filter_map(|f| src.pose(f).joint(&src.map, Joint::Pelvis))
+        .map(|p| world.point(p))
+        .collect()
+}
+
 pub struct Simulation {
     pub src: BvhClip,
     pub options: SimOptions,
@@ -155,16 +165,18 @@ impl Simulation {
             Site::ALL.map(|site| straps::draw(&src, &ideal, site, options.placement, &mut rng));
         let transmitter = Transmitter::draw(&mut stream(3));
         let real = options.conditions == Conditions::RealWorld;
-        let standing = if real {
+        let rw = |k: &str| real && std::env::var("SEPTET_RW").map_or(true, |v| v.split(',').any(|x| x == k));
+        let standing = if rw("posture") {
             posture::performed(&src, &ideal, &mut stream(4))
         } else {
             ideal.clone()
         };
+        let world = WorldFrame::of(&src, &standing);
         Simulation {
-            world: WorldFrame::of(&src, &standing),
-            sway: real.then(|| posture::Sway::draw(&mut stream(5))),
-            tissue: real.then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
-            metal: real.then(|| Metal::draw(&mut stream(7))),
+            world,
+            sway: rw("sway").then(|| posture::Sway::draw(&mut stream(5))),
+            tissue: rw("tissue").then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
+            metal: rw("metal").then(|| Metal::draw(&mut stream(7), &pelvis_path(&src, &world))),
             src,
             options,
             transmitter,
@@ -222,7 +234,7 @@ impl Simulation {
         let sigma = self
             .options
             .actor_error_m
-            .unwrap_or(if real { 0.006 } else { 0.0 });
+            .unwrap_or(if real && std::env::var("SEPTET_RW").map_or(true, |v| v.contains("tape")) { 0.006 } else { 0.0 });
         let mut rng = Rng::new(self.options.seed.wrapping_mul(7919).wrapping_add(8));
         let frame = WorldFrame::of(&self.src, &self.ideal);
         let mut joints = serde_json::Map::new();
@@ -238,6 +250,16 @@ impl Simulation {
             "height_m": height, "standing_joints": joints,
         });
         Actor::from_json(&doc).expect("the simulated actor is a valid actor file")
+    }
+
+    /// Where every joint the clip has really is in the standing posture as performed (septet
+    /// world): what a perfect calibration would find.
+    pub fn true_standing(&self) -> PerJoint<Option<DVec3>> {
+        std::array::from_fn(|i| {
+            self.standing
+                .joint(&self.src.map, Joint::ALL[i])
+                .map(|p| self.world.point(p))
+        })
     }
 
     /// `seconds` of the actor standing in the standing posture (as performed, swaying and
