@@ -112,6 +112,7 @@ pub fn run_sim(
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;
     if std::env::var("SEPTET_DIAG_COST").is_ok() { eprintln!("standing-only frame error {:?} first guess {:?}", frame_error(&calib, &truth), calib.basis.as_ref().map(|b| { let mut c = calib.clone(); c.device_rotation = b.first_guess; frame_error(&c, &truth) })); }
+    if std::env::var("SEPTET_DIAG_POP").is_ok() { eprintln!("repairs {:?}", tracks.repairs.map(|r| (r.flips, r.spikes, r.turn_spikes, r.filled))); }
     let calib = calib.refine(&tracks);
     if std::env::var("SEPTET_DIAG_PTS").is_ok() {
         let truth_st = sim.true_standing();
@@ -133,6 +134,17 @@ pub fn run_sim(
         calib
     };
     let (tilt_deg, heading_deg) = frame_error(&calib, &truth);
+    if std::env::var("SEPTET_DIAG_POP").is_ok() {
+        use crate::sensors::Site;
+        let j = crate::skeleton::Joint::RightKnee;
+        let site = Site::RightAnkle;
+        let m = calib.mounts[site.index()];
+        for k in 140..150 {
+            let (p, q) = calib.to_world(tracks.pos[site.index()][k], tracks.rot[site.index()][k]);
+            let knee = p - (q * m.rotation.inverse()) * m.offset;
+            eprintln!("RIGID k {k} sensor {:.3?} knee {:.3?} truth {:.3?}", p, knee, truth.frames[k][j.index()]);
+        }
+    }
     let (skeleton, poses, _) = solve_tracks(&calib, &tracks, [LimbPlane::default(); 4]);
     let solved = positions(&skeleton, &poses);
     // The take's first frame is the truth's first frame.

@@ -25,6 +25,9 @@ pub struct Accuracy {
     pub worst_jitter: f64,
 }
 
+/// Frames either side whose true steps a solved step is compared with.
+const POP_WINDOW: usize = 2;
+
 /// Joint groups whose jitter is judged together (both sides).
 const JITTER_GROUPS: [&[Joint]; 7] = [
     &[Joint::Neck, Joint::Head],
@@ -113,13 +116,20 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
     };
     acc.jitter_ratio = ratio(&all);
     acc.worst_jitter = JITTER_GROUPS.iter().map(|g| ratio(g)).fold(0.0, f64::max);
-    for k in 1..n {
-        for j in Joint::SCORED {
-            let i = j.index();
-            let rel = |p: &PerJoint<DVec3>| p[i] - p[root];
-            let step_s = (rel(&solved[k]) - rel(&solved[k - 1])).length();
-            let step_t = (rel(&truth[k]) - rel(&truth[k - 1])).length();
-            acc.pop_cm = acc.pop_cm.max((step_s - step_t) * 100.0);
+    // A pop is a step the truth did not make: a solved step beyond the largest true step of
+    // the frames around it (so smoothing over a glitch in the capture itself is not one).
+    let steps = |p: &[PerJoint<DVec3>], i: usize| -> Vec<f64> {
+        (1..n)
+            .map(|k| ((p[k][i] - p[k][root]) - (p[k - 1][i] - p[k - 1][root])).length())
+            .collect()
+    };
+    for j in Joint::SCORED {
+        let (s_steps, t_steps) = (steps(solved, j.index()), steps(truth, j.index()));
+        for (k, s) in s_steps.iter().enumerate() {
+            let lo = k.saturating_sub(POP_WINDOW);
+            let hi = (k + POP_WINDOW + 1).min(t_steps.len());
+            let t = t_steps[lo..hi].iter().cloned().fold(0.0, f64::max);
+            acc.pop_cm = acc.pop_cm.max((s - t) * 100.0);
         }
     }
     acc

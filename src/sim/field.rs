@@ -13,10 +13,11 @@ pub struct Transmitter {
 }
 
 impl Transmitter {
-    /// On a stand or a table beside the capture area, 0.4–1.0 m from where the actor stands,
-    /// any heading, Z down (as Ascension mounts it) or up; half the time level (within a spirit
-    /// level's 0.2°), otherwise tilted 2–10°.
-    pub fn draw(rng: &mut Rng) -> Transmitter {
+    /// On a stand or a table beside the capture area: 0.4–1.0 m from where the actor stands
+    /// to calibrate and at least 0.6 m from wherever the take goes (`path`: the pelvis's
+    /// places), any heading, Z down (as Ascension mounts it) or up; half the time level
+    /// (within a spirit level's 0.2°), otherwise tilted 2–10°.
+    pub fn draw(rng: &mut Rng, path: &[DVec3]) -> Transmitter {
         let heading = rng.range(0.0, std::f64::consts::TAU);
         let x = DVec3::new(heading.sin(), 0.0, heading.cos());
         let z = if rng.uniform() < 0.7 { -DVec3::Y } else { DVec3::Y };
@@ -29,11 +30,29 @@ impl Transmitter {
         };
         let a = rng.range(0.0, std::f64::consts::TAU);
         let tilt = DQuat::from_axis_angle(DVec3::new(a.sin(), 0.0, a.cos()), tilt_deg.to_radians());
-        let b = rng.range(0.0, std::f64::consts::TAU);
-        let r = rng.range(0.4, 1.0);
+        let height = rng.range(0.7, 1.4);
+        let clearance = |o: DVec3| {
+            path.iter()
+                .map(|p| DVec3::new(p.x - o.x, 0.0, p.z - o.z).length())
+                .fold(f64::MAX, f64::min)
+        };
+        let mut origin = DVec3::ZERO;
+        let mut best = -1.0;
+        for _ in 0..100 {
+            let b = rng.range(0.0, std::f64::consts::TAU);
+            let r = rng.range(0.4, 1.0);
+            let o = DVec3::new(r * b.sin(), height, r * b.cos());
+            let c = clearance(o);
+            if c > best {
+                (origin, best) = (o, c);
+            }
+            if c >= 0.6 {
+                break;
+            }
+        }
         Transmitter {
             rotation: (tilt * DQuat::from_mat3(&level)).normalize(),
-            origin: DVec3::new(r * b.sin(), rng.range(0.7, 1.4), r * b.cos()),
+            origin,
         }
     }
 

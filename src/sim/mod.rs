@@ -163,7 +163,6 @@ impl Simulation {
         let mut rng = stream(2);
         let straps =
             Site::ALL.map(|site| straps::draw(&src, &ideal, site, options.placement, &mut rng));
-        let transmitter = Transmitter::draw(&mut stream(3));
         let real = options.conditions == Conditions::RealWorld;
         let rw = |k: &str| real && std::env::var("SEPTET_RW").map_or(true, |v| v.split(',').any(|x| x == k));
         let standing = if rw("posture") {
@@ -172,11 +171,13 @@ impl Simulation {
             ideal.clone()
         };
         let world = WorldFrame::of(&src, &standing);
+        let path = pelvis_path(&src, &world);
+        let transmitter = Transmitter::draw(&mut stream(3), &path);
         Simulation {
             world,
             sway: rw("sway").then(|| posture::Sway::draw(&mut stream(5))),
             tissue: rw("tissue").then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
-            metal: rw("metal").then(|| Metal::draw(&mut stream(7), &pelvis_path(&src, &world))),
+            metal: rw("metal").then(|| Metal::draw(&mut stream(7), &path)),
             src,
             options,
             transmitter,
