@@ -52,9 +52,13 @@ pub enum Command {
         /// none, fob (σ 1 mm, 0.3°) or spiky (fob plus spikes, hemisphere flips, drops).
         #[arg(long, default_value = "none")]
         noise: String,
-        /// Seed of the strap placement and noise.
+        /// Seed of the body's build, the straps, the transmitter and the noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// ideal, or real (the posture as performed, sway, soft tissue, metal nearby, a
+        /// tape-measured actor file).
+        #[arg(long, value_enum, default_value_t = ConditionsArg::Ideal)]
+        conditions: ConditionsArg,
         /// Units of the written positions: m, cm, mm or in.
         #[arg(long, default_value = "m")]
         units: String,
@@ -122,6 +126,14 @@ pub enum Command {
         height: Option<f64>,
         #[arg(long)]
         out: PathBuf,
+        /// Which sensor id is on which site, e.g. left_wrist=5,right_wrist=4@hand (sites not
+        /// named keep their default id; @hand / @foot for a sensor on the hand or foot).
+        #[arg(long, value_parser = parse_sensor_map)]
+        sensors: Option<crate::sensors::SensorMap>,
+        /// Whether the transmitter stands level (one axis vertical): auto (level when the
+        /// sensors cannot tell it from level), level, or tilted.
+        #[arg(long, value_enum, default_value_t = Transmitter::Auto)]
+        transmitter: Transmitter,
     },
     /// Solve a take into a septet clip.
     Solve {
@@ -143,6 +155,10 @@ pub enum Command {
         /// Output frame rate (default: the take's).
         #[arg(long)]
         fps: Option<f64>,
+        /// Solve with the calibration as it is, without fitting it again to what the take
+        /// shows (joint centres, bone lengths, the floor).
+        #[arg(long)]
+        no_refine: bool,
     },
     /// Edit a clip without the TUI; the edits are carried in the written clip.
     Edit {
@@ -224,7 +240,52 @@ pub enum Command {
         /// accuracy: skip the sweeps against strap displacement and actor-file error.
         #[arg(long)]
         no_sweeps: bool,
+        /// accuracy: only the scenarios whose name contains this (e.g. "real world").
+        #[arg(long)]
+        scenario: Option<String>,
+        /// accuracy: solve with a perfect calibration (the true device frame and joints), to
+        /// see the solver's own error.
+        #[arg(long)]
+        oracle: bool,
     },
+}
+
+fn parse_sensor_map(s: &str) -> std::result::Result<crate::sensors::SensorMap, String> {
+    crate::sensors::SensorMap::parse(s)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Transmitter {
+    Auto,
+    Level,
+    Tilted,
+}
+
+impl Transmitter {
+    fn mode(self) -> crate::calibrate::TransmitterMode {
+        match self {
+            Transmitter::Auto => crate::calibrate::TransmitterMode::Auto,
+            Transmitter::Level => crate::calibrate::TransmitterMode::Level,
+            Transmitter::Tilted => crate::calibrate::TransmitterMode::Tilted,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConditionsArg {
+    /// The standing posture exactly as DESIGN.md says, an exact actor file, rigid sensors.
+    Ideal,
+    /// Posture as performed, sway, soft tissue, metal nearby, a tape-measured actor file.
+    Real,
+}
+
+impl From<ConditionsArg> for crate::sim::Conditions {
+    fn from(c: ConditionsArg) -> Self {
+        match c {
+            ConditionsArg::Ideal => crate::sim::Conditions::Ideal,
+            ConditionsArg::Real => crate::sim::Conditions::RealWorld,
+        }
+    }
 }
 
 fn parse_smooth(s: &str) -> Result<Smoothing> {
@@ -318,6 +379,7 @@ pub fn run(cli: Cli) -> Result<()> {
             rate,
             noise,
             seed,
+            conditions,
             units,
             pty,
             looping,
@@ -372,6 +434,7 @@ pub fn run(cli: Cli) -> Result<()> {
                             noise,
                             seed,
                             standing_seconds: standing.unwrap_or(0.0).max(0.01),
+                            conditions: conditions.into(),
                             ..SimOptions::default()
                         },
                     );
@@ -415,6 +478,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     rate,
                     noise,
                     seed,
+                    conditions: conditions.into(),
                     ..SimOptions::default()
                 },
                 units,
@@ -476,9 +540,17 @@ pub fn run(cli: Cli) -> Result<()> {
             actor,
             height,
             out,
+            sensors,
+            transmitter,
         } => {
             let source = pipeline::read_actor_source(actor.as_deref(), height)?;
-            let (_, notes) = pipeline::calibrate_file(&raw, &source, &out)?;
+            let (_, notes) = pipeline::calibrate_file(
+                &raw,
+                &source,
+                &out,
+                &sensors.unwrap_or_default(),
+                transmitter.mode(),
+            )?;
             for n in notes {
                 eprintln!("{n}");
             }
@@ -492,6 +564,7 @@ pub fn run(cli: Cli) -> Result<()> {
             planes,
             smooth,
             fps,
+            no_refine,
         } => {
             let mut plane_set = [LimbPlane::default(); 4];
             for p in &planes {
@@ -519,8 +592,18 @@ pub fn run(cli: Cli) -> Result<()> {
                 &calibration.display().to_string(),
                 plane_set,
                 &filter,
+                !no_refine,
             )?;
             progress.update(0.7);
+            if !no_refine
+                && let Some(used) = solved.report.get("calibration_used")
+                && let Ok(c) = crate::calibrate::Calibration::from_json(used)
+            {
+                progress.note(&format!(
+                    "calibration fitted again with the take: {}",
+                    pipeline::refine_summary(&c)
+                ));
+            }
             solved
                 .clip
                 .write_with_progress(&out, positions, &mut |p| progress.update(0.7 + 0.3 * p))?;
@@ -606,6 +689,8 @@ pub fn run(cli: Cli) -> Result<()> {
             smooth,
             draws,
             no_sweeps,
+            scenario,
+            oracle,
         } => {
             let filter = FilterOptions {
                 smooth: parse_smooth(&smooth)?,
@@ -629,6 +714,8 @@ pub fn run(cli: Cli) -> Result<()> {
                             draws: draws.max(1),
                             sweeps: !no_sweeps,
                             filter,
+                            oracle,
+                            only: scenario,
                         },
                         &mut out,
                     )?;

@@ -1,13 +1,13 @@
 //! The headless jobs as functions over files, shared by the command line, the TUI and tests.
 
 use crate::actor::Actor;
-use crate::calibrate::{ActorSource, Calibration, calibrate};
+use crate::calibrate::{ActorSource, Calibration};
 use crate::clip::Clip;
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, Tracks, clean};
+use crate::formats::bvh_clip::BvhClip;
 use crate::formats::mocap_csv::{Recording, Units};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
-use crate::formats::bvh_clip::BvhClip;
 use crate::sim::{SimOptions, Simulation, Truth};
 use crate::skeleton::Joint;
 use crate::solve::plane::{Limb, LimbPlane};
@@ -167,15 +167,13 @@ pub fn calibrate_file(
     raw: &Path,
     source: &ActorSource,
     out: &Path,
+    map: &SensorMap,
+    mode: crate::calibrate::TransmitterMode,
 ) -> Result<(Calibration, Vec<String>)> {
     let rec = read_raw(raw)?;
     let mut notes: Vec<String> = problems_summary(raw, &rec).into_iter().collect();
-    let calib = calibrate(
-        &rec,
-        source,
-        &SensorMap::default(),
-        &raw.display().to_string(),
-    )?;
+    let calib =
+        crate::calibrate::calibrate_with(&rec, source, map, &raw.display().to_string(), mode)?;
     calib.write(out)?;
     notes.push(format!(
         "calibrated from {} frames of {} with {}: device frame heading {:.1}°, tilt {:.1}°",
@@ -210,6 +208,9 @@ pub struct Solved {
     pub report: Value,
 }
 
+/// Solves a recording. With `refine`, the calibration is fitted again with what the take
+/// shows (joint centres, bone lengths, the floor) before solving, and the clip carries the
+/// calibration it was solved with (`solve.calibration_used`), so re-solves agree.
 pub fn solve_recording(
     rec: &Recording,
     raw_name: &str,
@@ -217,9 +218,17 @@ pub fn solve_recording(
     calib_path: &str,
     planes: [LimbPlane; 4],
     filter: &FilterOptions,
+    refine: bool,
 ) -> Result<Solved> {
     let tracks = clean(rec, &calib.sensor_map, filter)
         .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
+    let refined;
+    let calib = if refine {
+        refined = calib.refine(&tracks);
+        &refined
+    } else {
+        calib
+    };
     let (skeleton, poses, counts) = solve_tracks(calib, &tracks, planes);
     let name = Path::new(raw_name)
         .file_stem()
@@ -247,6 +256,7 @@ pub fn solve_recording(
         "flagged_frames": flagged.len(),
         "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),
         "planes": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(planes[l.index()]))).collect::<serde_json::Map<_, _>>(),
+        "calibration_used": calib.to_json(),
     });
     clip.extra.insert("solve".into(), report.clone());
     if !flagged.is_empty() {
@@ -257,6 +267,21 @@ pub fn solve_recording(
         tracks,
         report,
     })
+}
+
+/// The calibration a clip was solved with: the one it carries (`solve.calibration_used`),
+/// else `calib` fitted again with the take's `tracks`, as `septet solve` would.
+pub fn calibration_for(clip: &Clip, calib: &Calibration, tracks: &Tracks) -> Calibration {
+    clip.extra
+        .get("solve")
+        .and_then(|s| s.get("calibration_used"))
+        .and_then(|v| Calibration::from_json(v).ok())
+        .unwrap_or_else(|| calib.refine(tracks))
+}
+
+/// Words for stderr about what the calibration learnt from the take.
+pub fn refine_summary(calib: &Calibration) -> String {
+    crate::calibrate::grade_text(&calib.quality)
 }
 
 /// Words for stderr about what the solve repaired.

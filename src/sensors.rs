@@ -97,6 +97,27 @@ impl Site {
     pub fn is_limb(self) -> bool {
         self.index() >= 3
     }
+
+    pub fn is_arm(self) -> bool {
+        matches!(self, Site::LeftWrist | Site::RightWrist)
+    }
+
+    /// The site as files and the command line name it: `left_wrist`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Site::Hip => "hip",
+            Site::Chest => "chest",
+            Site::Head => "head",
+            Site::LeftWrist => "left_wrist",
+            Site::RightWrist => "right_wrist",
+            Site::LeftAnkle => "left_ankle",
+            Site::RightAnkle => "right_ankle",
+        }
+    }
+
+    pub fn from_key(key: &str) -> Option<Site> {
+        Site::ALL.into_iter().find(|s| s.key() == key)
+    }
 }
 
 /// Which device sensor id is on which site, and how limb sensors are mounted.
@@ -132,5 +153,157 @@ impl SensorMap {
     /// "sensor 5 (right wrist)".
     pub fn describe(&self, site: Site) -> String {
         format!("sensor {} ({})", self.id(site), site.name())
+    }
+
+    /// Parses `hip=1,chest=2,head=3,left_wrist=4,right_wrist=5,left_ankle=6,right_ankle=7`,
+    /// each limb optionally `@hand` or `@foot` (or `@forearm`, `@shin`: the default); sites
+    /// not named keep their default id.
+    pub fn parse(spec: &str) -> Result<SensorMap, String> {
+        let mut map = SensorMap::default();
+        let mut named = [false; SITE_COUNT];
+        for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (site, rest) = part.split_once('=').ok_or(format!(
+                "'{part}': expected SITE=ID[@hand|@foot], e.g. left_wrist=4@hand"
+            ))?;
+            let site = Site::from_key(site).ok_or(format!(
+                "'{site}': sites are {}",
+                Site::ALL.map(Site::key).join(", ")
+            ))?;
+            let (id, on) = rest
+                .split_once('@')
+                .map_or((rest, None), |(i, o)| (i, Some(o)));
+            let id: u8 = id
+                .trim()
+                .parse()
+                .ok()
+                .filter(|i| (1..=16).contains(i))
+                .ok_or(format!("'{rest}': a sensor id is 1 to 16"))?;
+            map.ids[site.index()] = id;
+            named[site.index()] = true;
+            if let Some(on) = on {
+                map.mounts[site.index()] = Mount::parse(site, on)?;
+            }
+        }
+        map.check()?;
+        Ok(map)
+    }
+
+    /// The spec `parse` reads back.
+    pub fn spec(&self) -> String {
+        Site::ALL
+            .iter()
+            .map(|&s| {
+                let on = match (s.is_limb(), self.mount(s)) {
+                    (true, Mount::Distal) if s.is_arm() => "@hand",
+                    (true, Mount::Distal) => "@foot",
+                    _ => "",
+                };
+                format!("{}={}{on}", s.key(), self.id(s))
+            })
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
+    /// Every site its own id.
+    fn check(&self) -> Result<(), String> {
+        for a in Site::ALL {
+            for b in Site::ALL.iter().filter(|b| b.index() > a.index()) {
+                if self.id(a) == self.id(*b) {
+                    return Err(format!(
+                        "sensor {} is given to both the {} and the {}",
+                        self.id(a),
+                        a.name(),
+                        b.name()
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The map as a session's `"sensors"` gives it: a spec string, or an object of site →
+    /// id or {"id": N, "on": "hand"}.
+    pub fn from_json(v: &serde_json::Value) -> Result<SensorMap, String> {
+        if let Some(spec) = v.as_str() {
+            return SensorMap::parse(spec);
+        }
+        let obj = v
+            .as_object()
+            .ok_or("\"sensors\" must be a map of site to id, e.g. {\"left_wrist\": 4}")?;
+        let mut parts = Vec::new();
+        for (site, entry) in obj {
+            let (id, on) = match entry {
+                serde_json::Value::Number(n) => (n.as_u64(), None),
+                serde_json::Value::Object(o) => (
+                    o.get("id").and_then(serde_json::Value::as_u64),
+                    o.get("on").and_then(serde_json::Value::as_str),
+                ),
+                _ => (None, None),
+            };
+            let id = id.ok_or(format!(
+                "sensors.{site}: give an id, e.g. 4 or {{\"id\": 4, \"on\": \"hand\"}}"
+            ))?;
+            parts.push(match on {
+                Some(on) => format!("{site}={id}@{on}"),
+                None => format!("{site}={id}"),
+            });
+        }
+        SensorMap::parse(&parts.join(","))
+    }
+}
+
+impl Mount {
+    fn parse(site: Site, on: &str) -> Result<Mount, String> {
+        match (site.is_limb(), site.is_arm(), on) {
+            (true, true, "forearm") | (true, false, "shin") => Ok(Mount::Proximal),
+            (true, true, "hand") | (true, false, "foot") => Ok(Mount::Distal),
+            _ => Err(format!(
+                "'@{on}': the {} sensor rides {}",
+                site.name(),
+                if !site.is_limb() {
+                    "its own segment only"
+                } else if site.is_arm() {
+                    "the forearm (default) or the hand"
+                } else {
+                    "the shin (default) or the foot"
+                }
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sensor_map_reads_back_and_names_what_is_wrong() {
+        let m = SensorMap::parse("left_wrist=5,right_wrist=4@hand").unwrap();
+        assert_eq!(m.id(Site::LeftWrist), 5);
+        assert_eq!(m.id(Site::RightWrist), 4);
+        assert_eq!(m.mount(Site::RightWrist), Mount::Distal);
+        assert_eq!(SensorMap::parse(&m.spec()).unwrap(), m);
+        let v = serde_json::json!({"left_ankle": {"id": 7, "on": "foot"}, "right_ankle": 6});
+        let j = SensorMap::from_json(&v).unwrap();
+        assert_eq!(
+            (j.id(Site::LeftAnkle), j.mount(Site::LeftAnkle)),
+            (7, Mount::Distal)
+        );
+        assert!(
+            SensorMap::parse("left_wrist=5")
+                .unwrap_err()
+                .contains("both")
+        );
+        assert!(
+            SensorMap::parse("hip=1@hand")
+                .unwrap_err()
+                .contains("own segment")
+        );
+        assert!(
+            SensorMap::parse("elbow=3")
+                .unwrap_err()
+                .contains("sites are")
+        );
+        assert!(SensorMap::parse("hip=17").unwrap_err().contains("1 to 16"));
     }
 }

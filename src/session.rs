@@ -23,6 +23,9 @@ pub struct Session {
     pub clips: Vec<PathBuf>,
     /// The tracker this session records from (`"device"` in session.json).
     pub device: Option<String>,
+    /// Which sensor id is on which site (`"sensors"` in session.json; the default map
+    /// without it).
+    pub sensor_map: crate::sensors::SensorMap,
     /// Problems met while opening (a bad calibration file, …), for the status line.
     pub warnings: Vec<String>,
 }
@@ -80,10 +83,22 @@ impl Session {
         let mut takes = list(&dir.join("takes"), "csv");
         takes.extend(take_dirs(&dir.join("takes")));
         takes.sort();
-        let device = std::fs::read_to_string(&meta_path)
+        let meta = std::fs::read_to_string(&meta_path)
             .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+        let device = meta
+            .as_ref()
             .and_then(|v| v.get("device").and_then(Value::as_str).map(String::from));
+        let sensor_map = match meta.as_ref().and_then(|v| v.get("sensors")) {
+            None => crate::sensors::SensorMap::default(),
+            Some(v) => crate::sensors::SensorMap::from_json(v).unwrap_or_else(|e| {
+                warnings.push(format!(
+                    "{}: \"sensors\": {e}; using the default map",
+                    meta_path.display()
+                ));
+                crate::sensors::SensorMap::default()
+            }),
+        };
         Ok(Session {
             dir: dir.to_path_buf(),
             name,
@@ -91,6 +106,7 @@ impl Session {
             takes,
             clips: list(&dir.join("clips"), "json"),
             device,
+            sensor_map,
             warnings,
         })
     }

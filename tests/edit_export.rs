@@ -282,7 +282,9 @@ fn importing_real_bvh_from_other_tools_keeps_their_joints() {
         let ours = positions(&clip);
         let mut worst = 0.0f64;
         for (k, pos) in ours.iter().enumerate() {
-            let truth = src.canonical(&src.pose(k));
+            let truth = src
+                .mapped_joints(&src.pose(k))
+                .map(|j| j.unwrap_or_default());
             for j in [
                 Joint::LeftWrist,
                 Joint::RightAnkle,

@@ -91,11 +91,15 @@ pub fn frame_error(calib: &Calibration, truth: &Truth) -> (f64, f64) {
 
 /// Runs one clip through one simulation: calibrate on the standing recording, refine and
 /// solve on the take.
+///
+/// With `oracle`, the calibration is replaced by the one a perfect fit would give (the true
+/// device frame and standing joints): what is left is the solver's own error.
 pub fn run_sim(
     src: &BvhClip,
     options: SimOptions,
     height_only: bool,
     filter: &FilterOptions,
+    oracle: bool,
 ) -> Result<Run> {
     let sim = Simulation::new(src.clone(), options);
     let standing = through_csv(&sim.standing_recording(5_000_000));
@@ -111,65 +115,42 @@ pub fn run_sim(
     let calib = calibrate(&standing, &source, &map, "standing.csv")?;
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;
-    if std::env::var("SEPTET_DIAG_COST").is_ok() { eprintln!("standing-only frame error {:?} first guess {:?}", frame_error(&calib, &truth), calib.basis.as_ref().map(|b| { let mut c = calib.clone(); c.device_rotation = b.first_guess; frame_error(&c, &truth) })); }
-    if std::env::var("SEPTET_DIAG_POP").is_ok() { eprintln!("repairs {:?}", tracks.repairs.map(|r| (r.flips, r.spikes, r.turn_spikes, r.filled))); }
     let calib = calib.refine(&tracks);
-    if std::env::var("SEPTET_DIAG_PTS").is_ok() {
-        let truth_st = sim.true_standing();
-        let fitted = calib.standing_joints().unwrap();
-        // Compare shapes: both relative to their pelvis, the fitted one turned by the device
-        // rotation's error so the frame's own error is left out.
-        let e = truth.device_rotation * calib.device_rotation.inverse();
-        let fp = fitted.iter().find(|(j, _)| *j == crate::skeleton::Joint::Pelvis).unwrap().1;
-        let tp = truth_st[0].unwrap();
-        let v: Vec<String> = fitted.iter().map(|(j, w)| {
-            let t = truth_st[j.index()].unwrap();
-            format!("{:.1}", ((e * (*w - fp)) - (t - tp)).length() * 100.0)
-        }).collect();
-        eprintln!("PTS {}", v.join(" "));
-    }
-    let calib = if std::env::var("SEPTET_ORACLE").is_ok() {
-        crate::calibrate::with_truth(&calib, truth.device_rotation, sim.transmitter.origin, &sim.true_standing()).unwrap()
+    let calib = if oracle {
+        crate::calibrate::with_truth(
+            &calib,
+            truth.device_rotation,
+            sim.transmitter.origin,
+            &sim.true_standing(),
+        )
+        .unwrap_or(calib)
     } else {
         calib
     };
     let (tilt_deg, heading_deg) = frame_error(&calib, &truth);
-    if std::env::var("SEPTET_DIAG_POP").is_ok() {
-        use crate::sensors::Site;
-        let j = crate::skeleton::Joint::RightKnee;
-        let site = Site::RightAnkle;
-        let m = calib.mounts[site.index()];
-        for k in 140..150 {
-            let (p, q) = calib.to_world(tracks.pos[site.index()][k], tracks.rot[site.index()][k]);
-            let knee = p - (q * m.rotation.inverse()) * m.offset;
-            eprintln!("RIGID k {k} sensor {:.3?} knee {:.3?} truth {:.3?}", p, knee, truth.frames[k][j.index()]);
-        }
+    if std::env::var("SEPTET_DIAG_PTS").is_ok() {
+        let truth_st = sim.true_standing();
+        let fitted = calib.standing_joints().unwrap();
+        let e = truth.device_rotation * calib.device_rotation.inverse();
+        let fp = fitted
+            .iter()
+            .find(|(j, _)| *j == crate::skeleton::Joint::Pelvis)
+            .unwrap()
+            .1;
+        let tp = truth_st[0].unwrap();
+        let v: Vec<String> = fitted
+            .iter()
+            .map(|(j, w)| {
+                let t = truth_st[j.index()].unwrap();
+                format!("{:.1}", ((e * (*w - fp)) - (t - tp)).length() * 100.0)
+            })
+            .collect();
+        eprintln!("PTS {}", v.join(" "));
     }
     let (skeleton, poses, _) = solve_tracks(&calib, &tracks, [LimbPlane::default(); 4]);
     let solved = positions(&skeleton, &poses);
     // The take's first frame is the truth's first frame.
     let offset = ((tracks.t0_us - 20_000_000) as f64 * 1e-6 * truth.fps).round() as usize;
-    if std::env::var("SEPTET_DIAG").is_ok() {
-        let t = &truth.frames[offset.min(truth.frames.len())..];
-        let mut line = String::new();
-        for j in crate::skeleton::Joint::SCORED {
-            let n = solved.len().min(t.len());
-            let r = crate::skeleton::Joint::Pelvis.index();
-            let e: f64 = (0..n).map(|k| ((solved[k][j.index()] - solved[k][r]) - (t[k][j.index()] - t[k][r])).length()).sum::<f64>() / n as f64;
-            line.push_str(&format!(" {:.1}", e * 100.0));
-        }
-        // The same after the one rotation that best aligns the solved motion with the truth:
-        // what a perfect device frame would leave.
-        let r = crate::skeleton::Joint::Pelvis.index();
-        let n = solved.len().min(t.len());
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        for k in 0..n { for j in crate::skeleton::Joint::SCORED { a.push(solved[k][j.index()] - solved[k][r]); b.push(t[k][j.index()] - t[k][r]); } }
-        let w = vec![1.0; a.len()];
-        let (q, _) = crate::calibrate::fit::rigid_fit(&a, &b, &w).unwrap();
-        let aligned: f64 = a.iter().zip(&b).map(|(x, y)| (q * *x - *y).length()).sum::<f64>() / a.len() as f64;
-        let raw: f64 = a.iter().zip(&b).map(|(x, y)| (*x - *y).length()).sum::<f64>() / a.len() as f64;
-        eprintln!("DIAG{line} raw {:.2} aligned {:.2}", raw * 100.0, aligned * 100.0);
-    }
     Ok(Run {
         accuracy: measure(&solved, &truth.frames[offset.min(truth.frames.len())..]),
         tilt_deg,
@@ -202,15 +183,17 @@ pub fn clips_in(dir: &Path) -> Vec<PathBuf> {
 /// body, straps and transmitter.
 pub fn seed(name: &str, draw: usize) -> u64 {
     // FNV-1a: stable across runs and machines.
-    let h = name
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    let h = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+    });
     h.wrapping_add(draw as u64 * 7919)
 }
 
 /// Runs `jobs` on both cores, keeping their order.
 fn parallel<T: Send, R: Send>(jobs: Vec<T>, work: impl Fn(T) -> R + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8);
     let queue = std::sync::Mutex::new(jobs.into_iter().enumerate().collect::<Vec<_>>());
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -235,6 +218,10 @@ pub struct Options {
     pub draws: usize,
     pub sweeps: bool,
     pub filter: FilterOptions,
+    /// Solve with a perfect calibration instead (the solver's own error).
+    pub oracle: bool,
+    /// Only scenarios whose name contains this.
+    pub only: Option<String>,
 }
 
 /// A scenario's figures over every clip and draw.
@@ -308,19 +295,26 @@ pub fn run(
     let _ = writeln!(
         out,
         "{} clips × {} draws; each draw its own build, straps (anywhere over the skin of the \
-         segment), transmitter (any heading, level or tilted 2–10°)",
+         segment), transmitter (any heading, level or tilted 2–10°){}",
         clips.len(),
-        opts.draws
+        opts.draws,
+        if opts.oracle {
+            "; solved with a perfect calibration (the solver's own error)"
+        } else {
+            ""
+        }
     );
     let mut summaries = Vec::new();
-    let pick: Option<usize> = std::env::var("SEPTET_SCENARIO").ok().and_then(|v| v.parse().ok());
-    for (i, sc) in scenarios.iter().enumerate() {
-        if pick.is_some_and(|p| p != i) {
+    for sc in scenarios {
+        if opts
+            .only
+            .as_ref()
+            .is_some_and(|o| !sc.name.contains(o.as_str()))
+        {
             continue;
         }
-        let only: Option<usize> = std::env::var("SEPTET_ONLY_DRAW").ok().and_then(|v| v.parse().ok());
         let jobs: Vec<(usize, usize)> = (0..clips.len())
-            .flat_map(|c| (0..opts.draws).map(move |d| (c, only.unwrap_or(d))))
+            .flat_map(|c| (0..opts.draws).map(move |d| (c, d)))
             .collect();
         let flat = parallel(jobs, |(c, d)| {
             let options = SimOptions {
@@ -329,7 +323,14 @@ pub fn run(
                 conditions: sc.conditions,
                 ..SimOptions::default()
             };
-            run_sim(&sources[c], options, sc.height_only, &opts.filter).map_err(|e| e.to_string())
+            run_sim(
+                &sources[c],
+                options,
+                sc.height_only,
+                &opts.filter,
+                opts.oracle,
+            )
+            .map_err(|e| e.to_string())
         });
         let runs: Vec<Vec<_>> = flat.chunks(opts.draws).map(|c| c.to_vec()).collect();
         print_scenario(out, sc, &names, &runs);
@@ -352,7 +353,10 @@ fn print_scenario(
         out,
         "| clip | frames | MPJPE cm (mean of draws) | worst draw cm | bone ° | jitter | worst joint jitter | worst pop cm | flips | tilt ° mean / max | heading ° mean / max |"
     );
-    let _ = writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        out,
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
     for (name, clip_runs) in names.iter().zip(runs) {
         let ok: Vec<&Run> = clip_runs.iter().filter_map(|r| r.as_ref().ok()).collect();
         if let Some(Err(e)) = clip_runs.iter().find(|r| r.is_err()) {
@@ -428,7 +432,8 @@ fn sweeps(sources: &[BvhClip], names: &[String], opts: &Options, out: &mut dyn s
                 .flat_map(|c| (0..DRAWS).map(move |d| (c, d)))
                 .collect();
             let runs = parallel(jobs, |(c, d)| {
-                run_sim(&sources[c], options(level, seed(&names[c], d)), false, &opts.filter).ok()
+                let options = options(level, seed(&names[c], d));
+                run_sim(&sources[c], options, false, &opts.filter, opts.oracle).ok()
             });
             let ok: Vec<Run> = runs.into_iter().flatten().collect();
             let a = combine(&ok.iter().map(|r| r.accuracy).collect::<Vec<_>>());

@@ -82,7 +82,7 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
             bone_sum += angle_deg(s[b.index()] - s[a.index()], t[b.index()] - t[a.index()]);
             bone_count += 1;
         }
-        for [r, m, e] in LIMBS {
+        for (li, [r, m, e]) in LIMBS.into_iter().enumerate() {
             let axis_t = (t[e.index()] - t[r.index()]).normalize_or_zero();
             let bend_t = perpendicular(t[m.index()] - t[r.index()], axis_t);
             // Only a bent limb has a side to bend to (about 20° of flexion or more).
@@ -94,6 +94,13 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
             let bend_s = perpendicular(s[m.index()] - s[r.index()], axis_s);
             if angle_deg(bend_s, bend_t) > 90.0 {
                 acc.flips += 1;
+                if std::env::var("SEPTET_DIAG_FLIP").is_ok() {
+                    eprintln!(
+                        "FLIP limb {li} frame {k} bend {:.0}° truth bend {:.1} cm",
+                        angle_deg(bend_s, bend_t),
+                        bend_t.length() * 100.0
+                    );
+                }
             }
         }
     }
@@ -109,10 +116,18 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
         }
         sum
     };
-    let all: Vec<Joint> = Joint::SCORED.iter().chain([Joint::Pelvis].iter()).copied().collect();
+    let all: Vec<Joint> = Joint::SCORED
+        .iter()
+        .chain([Joint::Pelvis].iter())
+        .copied()
+        .collect();
     let ratio = |joints: &[Joint]| {
         let jt = jerk(truth, joints);
-        if jt > 0.0 { jerk(solved, joints) / jt } else { 1.0 }
+        if jt > 0.0 {
+            jerk(solved, joints) / jt
+        } else {
+            1.0
+        }
     };
     acc.jitter_ratio = ratio(&all);
     acc.worst_jitter = JITTER_GROUPS.iter().map(|g| ratio(g)).fold(0.0, f64::max);

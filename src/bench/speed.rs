@@ -3,8 +3,8 @@
 use crate::calibrate::{ActorSource, calibrate};
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, clean};
-use crate::sensors::{SITE_COUNT, SensorMap};
 use crate::formats::bvh_clip::BvhClip;
+use crate::sensors::{SITE_COUNT, SensorMap};
 use crate::sim::{SimOptions, Simulation};
 use crate::solve::plane::LimbPlane;
 use crate::solve::{SensorPose, Solver};

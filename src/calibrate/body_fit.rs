@@ -45,7 +45,10 @@ pub const NP: usize = POINTS.len();
 
 /// Index of a joint in `POINTS`.
 pub fn point(j: Joint) -> usize {
-    POINTS.iter().position(|(_, p)| *p == j).expect("a fitted joint")
+    POINTS
+        .iter()
+        .position(|(_, p)| *p == j)
+        .expect("a fitted joint")
 }
 
 /// Bone lengths: (from, to) joints.
@@ -94,14 +97,14 @@ pub struct Prior {
     /// The actor's joints standing (world).
     pub joints: PerJoint<DVec3>,
     pub shape: Vec<Shape>,
-    /// Where straps usually go: a sensor's expected world offset from one of its segment's
-    /// joints, standing, within σ (wide: a tie-breaker where the take says nothing).
-    pub spots: Vec<(Joint, DVec3, f64)>,
     pub lengths: [f64; NL],
     pub length_sigma: f64,
     /// A first guess of the device rotation and its σ (rad): what keeps the rotation from
     /// wandering where nothing else pins it.
     pub rotation: (DQuat, f64),
+    /// Sites whose sensor rides the hand or foot (the session's sensor map): their limb's
+    /// elbow or knee is not fixed in the sensor's frame, so no row of the take uses it.
+    pub distal: [bool; SITE_COUNT],
 }
 
 /// The take as the fit sees it: sensor poses (device frame) of chosen frames.
@@ -143,6 +146,8 @@ pub struct Fit {
     /// RMS of the shape rows over their σ: how far the posture strays from the actor file
     /// compared with what was allowed for.
     pub shape_rms: f64,
+    /// The fit's final cost (sum of squared rows over their σ, with their weights).
+    pub cost: f64,
 }
 
 /// How far (m, per axis) a joint may be from the sensor on its segment, a priori.
@@ -155,10 +160,6 @@ const SIGMA_WITHIN: f64 = 0.002;
 const SIGMA_SYMMETRY: f64 = 0.01;
 const SIGMA_PIVOT: f64 = 0.004;
 const SIGMA_FLOOR: f64 = 0.01;
-/// How far an ankle's height standing may be from the actor file's (m), and how many
-/// observations a take's stances count as together.
-const SIGMA_HEIGHT: f64 = 0.008;
-const STANCE_HEIGHTS: f64 = 3.0;
 /// Stances closer than this say nothing of the floor's slope.
 const FLOOR_BASELINE: f64 = 0.3;
 const SIGMA_LEVEL: f64 = 0.0035; // 0.2°
@@ -176,7 +177,6 @@ fn skew_row(u: DVec3, a: usize) -> DVec3 {
         _ => DVec3::new(u.y, -u.x, 0.0),
     }
 }
-
 
 #[derive(Clone, Debug)]
 struct State {
@@ -252,7 +252,14 @@ fn shape_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], t: &Shape) -> 
 }
 
 /// |(p_a + Q_a X_a) − (p_b + Q_b X_b)| − L over σ.
-fn bone_row(s: &State, a: usize, pa: (DVec3, DQuat), b: usize, pb: (DVec3, DQuat), l: usize) -> Row {
+fn bone_row(
+    s: &State,
+    a: usize,
+    pa: (DVec3, DQuat),
+    b: usize,
+    pb: (DVec3, DQuat),
+    l: usize,
+) -> Row {
     let (qa, qb) = (DMat3::from_quat(pa.1), DMat3::from_quat(pb.1));
     let d = (pa.0 + qa * s.points[a]) - (pb.0 + qb * s.points[b]);
     let len = d.length().max(1e-9);
@@ -260,7 +267,9 @@ fn bone_row(s: &State, a: usize, pa: (DVec3, DQuat), b: usize, pb: (DVec3, DQuat
     let (ga, gb) = (qa.transpose() * u, qb.transpose() * u);
     let mut row = Row::new(len - s.lengths[l]);
     for c in 0..3 {
-        row = row.with(PTS + 3 * a + c, ga[c]).with(PTS + 3 * b + c, -gb[c]);
+        row = row
+            .with(PTS + 3 * a + c, ga[c])
+            .with(PTS + 3 * b + c, -gb[c]);
     }
     row.with(LENS + l, -1.0).scaled(1.0 / SIGMA_BONE)
 }
@@ -332,7 +341,6 @@ struct Problem<'a> {
 impl Problem<'_> {
     /// Every row at a state, with its IRLS weight.
     fn rows(&self, s: &State, mut each: impl FnMut(&Row, f64)) {
-        let on = |k: &str| std::env::var("SEPTET_CUES").map_or(true, |v| v.split(',').any(|x| x == k));
         let pr = self.prior;
         for t in &pr.shape {
             for row in shape_rows(s, &pr.standing, t) {
@@ -349,25 +357,6 @@ impl Problem<'_> {
                         .scaled(1.0 / SIGMA_REACH),
                     1.0,
                 );
-            }
-        }
-        for &(joint, spot, sigma) in pr.spots.iter().filter(|_| on("spot")) {
-            // sensor − joint = −R·Q·X in the standing pose.
-            let k = point(joint);
-            let q = DMat3::from_quat(pr.standing[POINTS[k].0.index()].1);
-            let rv = s.rotation * (q * s.points[k]);
-            let rq = DMat3::from_quat(s.rotation) * q;
-            for a in 0..3 {
-                let mut row = Row::new(-rv[a] - spot[a]);
-                let g = skew_row(rv, a);
-                for b in 0..3 {
-                    row = row.with(OMEGA + b, -g[b]);
-                }
-                let h = rq.row(a);
-                for b in 0..3 {
-                    row = row.with(PTS + 3 * k + b, -h[b]);
-                }
-                each(&row.scaled(1.0 / sigma), 1.0);
             }
         }
         for l in 0..NL {
@@ -387,7 +376,8 @@ impl Problem<'_> {
                 1.0,
             );
         }
-        for l in WITHIN {
+        let rigid = |j: Joint| !pr.distal[POINTS[point(j)].0.index()];
+        for l in WITHIN.into_iter().filter(|&l| rigid(LENGTHS[l].0)) {
             let (ja, jb) = LENGTHS[l];
             let (a, b) = (point(ja), point(jb));
             let d = s.points[a] - s.points[b];
@@ -404,24 +394,26 @@ impl Problem<'_> {
             (Joint::RightElbow, Joint::RightWrist, SKIN_FOREARM),
             (Joint::LeftKnee, Joint::LeftAnkle, SKIN_SHIN),
             (Joint::RightKnee, Joint::RightAnkle, SKIN_SHIN),
-        ] {
-            if !on("skin") { continue; }
+        ]
+        .into_iter()
+        .filter(|(a, _, _)| rigid(*a))
+        {
             each(&skin_row(s, point(a), point(b), depth), 1.0);
         }
         // The take: bones between sensors keep their length (the standing pose counts too).
         let standing = [pr.standing];
         // The take's frames are not independent evidence (the same motion, the same soft
         // tissue, a model that is only nearly right): together they count as `TAKE_FRAMES`.
-        let tf: f64 = std::env::var("SEPTET_TF").ok().and_then(|v| v.parse().ok()).unwrap_or(TAKE_FRAMES);
-        let take_weight = (tf / self.cues.frames.len().max(1) as f64).min(1.0);
+        let take_weight = (TAKE_FRAMES / self.cues.frames.len().max(1) as f64).min(1.0);
         for (f, frame) in standing.iter().chain(&self.cues.frames).enumerate() {
             for (i, l) in ACROSS.into_iter().enumerate() {
-                let name = match l { 0 | 1 => "thigh", 4 | 5 => "arm", _ => "neck" };
-                if !on(name) { continue; }
                 if f > 0 && self.cues.use_bone.get(f - 1).is_some_and(|u| !u[i]) {
                     continue;
                 }
                 let (ja, jb) = LENGTHS[l];
+                if !rigid(ja) || !rigid(jb) {
+                    continue;
+                }
                 let (a, b) = (point(ja), point(jb));
                 let row = bone_row(
                     s,
@@ -436,9 +428,12 @@ impl Problem<'_> {
             }
         }
         // Stances: the ankle stays put while the shin turns over it (device frame).
-        for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle].into_iter().enumerate() {
+        for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle]
+            .into_iter()
+            .enumerate()
+        {
             let k = point(ankle);
-            for run in self.cues.stances[side].iter().filter(|_| on("pivot")) {
+            for run in &self.cues.stances[side] {
                 let (pm, qm) = mean_pose(run);
                 let x = s.points[k];
                 for &(p, q) in run {
@@ -457,27 +452,8 @@ impl Problem<'_> {
                 }
             }
         }
-        // The floor is y = 0: a standing foot's ankle is at the actor file's ankle height, in
-        // the standing posture and in every stance.
-        if on("height") {
-            for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle].into_iter().enumerate() {
-                let k = point(ankle);
-                let h = pr.joints[ankle.index()].y;
-                let runs = &self.cues.stances[side];
-                let (p0, q0) = pr.standing[POINTS[k].0.index()];
-                let standing = (p0, DMat3::from_quat(q0));
-                let w_run = (STANCE_HEIGHTS / runs.len().max(1) as f64).min(1.0);
-                for (pose, w) in std::iter::once((standing, 1.0))
-                    .chain(runs.iter().map(|r| (mean_pose(r), w_run)))
-                {
-                    let row = height_row(s, k, pose, h);
-                    let w = w * huber(row.r, 2.0);
-                    each(&row, w);
-                }
-            }
-        }
         // One floor: two stances of one foot are at one height, however far apart.
-        if on("floor") {
+        {
             for places in &self.cues.floor {
                 let pairs = places.len().saturating_sub(1).max(1) as f64;
                 for (i, a) in places.iter().enumerate() {
@@ -505,7 +481,10 @@ impl Problem<'_> {
             let d = if d.w < 0.0 { -d } else { d };
             let v = d.to_scaled_axis();
             for a in 0..3 {
-                each(&Row::new(v[a]).with(OMEGA + a, 1.0).scaled(1.0 / sigma), 1.0);
+                each(
+                    &Row::new(v[a]).with(OMEGA + a, 1.0).scaled(1.0 / sigma),
+                    1.0,
+                );
             }
         }
         if let Some(axis) = self.level {
@@ -526,19 +505,6 @@ impl Problem<'_> {
         self.rows(s, |row, w| c += w * row.r * row.r);
         c
     }
-}
-
-/// The world height of point `k` at a (mean) sensor pose, minus `h`, over σ.
-fn height_row(s: &State, k: usize, pose: (DVec3, DMat3), h: f64) -> Row {
-    let rv = s.rotation * (pose.0 + pose.1 * s.points[k]);
-    let mut row = Row::new(rv.y + s.translation.y - h).with(TRANS + 1, 1.0);
-    let g = skew_row(rv, 1);
-    let rq = DMat3::from_quat(s.rotation) * pose.1;
-    let x = rq.row(1);
-    for c in 0..3 {
-        row = row.with(OMEGA + c, g[c]).with(PTS + 3 * k + c, x[c]);
-    }
-    row.scaled(1.0 / SIGMA_HEIGHT)
 }
 
 /// The starting point: each joint exactly where the actor file puts it, seen through the
@@ -601,23 +567,6 @@ pub fn fit(
             }
         }
     }
-    if std::env::var("SEPTET_DIAG_COST").is_ok() {
-        let s0 = initial(prior, rotation, translation);
-        for l in ACROSS {
-            let (ja, jb) = LENGTHS[l];
-            let (a, b) = (point(ja), point(jb));
-            let d: Vec<f64> = cues.frames.iter().map(|f| {
-                let (pa, pb) = (f[POINTS[a].0.index()], f[POINTS[b].0.index()]);
-                ((pa.0 + pa.1 * s0.points[a]) - (pb.0 + pb.1 * s0.points[b])).length()
-            }).collect();
-            let (pa, pb) = (prior.standing[POINTS[a].0.index()], prior.standing[POINTS[b].0.index()]);
-            let st = ((pa.0 + pa.1 * s0.points[a]) - (pb.0 + pb.1 * s0.points[b])).length();
-            if !d.is_empty() {
-                eprintln!("      {}-{} L {:.3} standing {st:.3}: min {:.3} max {:.3} |Xa| {:.2} |Xb| {:.2} first frame {:?} standing {:?}", ja.name(), jb.name(), s0.lengths[l], d.iter().cloned().fold(f64::MAX, f64::min), d.iter().cloned().fold(0.0, f64::max), s0.points[a].length(), s0.points[b].length(), cues.frames[0][POINTS[a].0.index()].0, pa.0);
-            }
-        }
-        eprintln!("    fit level={:?} cost {:.3} -> {:.3}; rotation moved {:.1}°", axis, problem.cost(&s0), cost, crate::math::angle_between(s0.rotation, s.rotation).to_degrees());
-    }
     summarise(&problem, s)
 }
 
@@ -661,28 +610,6 @@ pub fn bone_masks(
 }
 
 fn summarise(problem: &Problem, s: State) -> Fit {
-    if std::env::var("SEPTET_DIAG_STANCE").is_ok() {
-        for (side, ankle) in [Joint::LeftAnkle, Joint::RightAnkle].into_iter().enumerate() {
-            let k = point(ankle);
-            let hs: Vec<String> = problem.cues.stances[side].iter().map(|run| {
-                let (pm, qm) = mean_pose(run);
-                let w = s.rotation * (pm + qm * s.points[k]) + s.translation;
-                let spread = run.iter().map(|(p, q)| ((*p + *q * s.points[k]) - (pm + qm * s.points[k])).length()).fold(0.0, f64::max);
-                format!("{:.1}/{:.1}/{}", w.y * 100.0, spread * 100.0, run.len())
-            }).collect();
-            eprintln!("    stances {side}: {}", hs.join(" "));
-        }
-    }
-    if std::env::var("SEPTET_DIAG_POINTS").is_ok() {
-        let pr = problem.prior;
-        let v: Vec<String> = POINTS.iter().enumerate().map(|(k, (site, j))| {
-            let (p, q) = pr.standing[site.index()];
-            let w = s.rotation * (p + q * s.points[k]) + s.translation;
-            let d = w - pr.joints[j.index()];
-            format!("{}:{:.1},{:.1},{:.1}", j.name(), d.x * 100.0, d.y * 100.0, d.z * 100.0)
-        }).collect();
-        eprintln!("    points {}", v.join(" "));
-    }
     let n = problem.normal(&s);
     // ω is a world-frame small rotation: tilt is its x and z, heading its y.
     let (tilt, heading) = match n.covariance() {
@@ -700,7 +627,14 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         for l in ACROSS {
             let (ja, jb) = LENGTHS[l];
             let (a, b) = (point(ja), point(jb));
-            let r = bone_row(&s, a, frame[POINTS[a].0.index()], b, frame[POINTS[b].0.index()], l);
+            let r = bone_row(
+                &s,
+                a,
+                frame[POINTS[a].0.index()],
+                b,
+                frame[POINTS[b].0.index()],
+                l,
+            );
             sq += (r.r * SIGMA_BONE).powi(2);
             rows += 1;
         }
@@ -714,6 +648,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
     }
     let shape_rms = (shape_sq / count.max(1) as f64).sqrt();
     Fit {
+        cost: n.cost,
         shape_rms,
         rotation: s.rotation,
         translation: s.translation,
@@ -721,7 +656,11 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         lengths: s.lengths,
         tilt_sigma_deg: tilt,
         heading_sigma_deg: heading,
-        bone_rms_m: if rows > 0 { (sq / rows as f64).sqrt() } else { 0.0 },
+        bone_rms_m: if rows > 0 {
+            (sq / rows as f64).sqrt()
+        } else {
+            0.0
+        },
         bone_rows: rows,
         stance_count: problem.cues.floor.iter().map(Vec::len).sum(),
     }

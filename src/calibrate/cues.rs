@@ -40,7 +40,9 @@ pub fn from_tracks(tracks: &Tracks, ankle_points: [DVec3; 2]) -> TakeCues {
         cues.floor[side] = runs
             .iter()
             .map(|run| {
-                run.iter().map(|(p, q)| *p + *q * ankle_points[side]).sum::<DVec3>()
+                run.iter()
+                    .map(|(p, q)| *p + *q * ankle_points[side])
+                    .sum::<DVec3>()
                     / run.len() as f64
             })
             .collect();

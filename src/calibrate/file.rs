@@ -126,7 +126,11 @@ impl Calibration {
         let quality = Quality::from_json(v.get("quality"));
         let basis = match v.get("basis") {
             None | Some(Value::Null) => None,
-            Some(b) => Some(basis_from_json(b).map_err(|e| format!("basis: {e}"))?),
+            Some(b) => {
+                let mut basis = basis_from_json(b).map_err(|e| format!("basis: {e}"))?;
+                basis.map = sensor_map.clone();
+                Some(basis)
+            }
         };
         let f = v.get("fit");
         let num = |k: &str| {
@@ -186,11 +190,14 @@ fn basis_from_json(b: &Value) -> Result<Basis, String> {
     let mode = b
         .get("transmitter")
         .and_then(Value::as_str)
-        .map(|s| TransmitterMode::parse(s).ok_or(format!("transmitter \"{s}\": auto, level or tilted")))
+        .map(|s| {
+            TransmitterMode::parse(s).ok_or(format!("transmitter \"{s}\": auto, level or tilted"))
+        })
         .transpose()?
         .unwrap_or_default();
     let first_guess = unit_quat(b.get("first_guess_rotation"), "first_guess_rotation")?;
     Ok(Basis {
+        map: SensorMap::default(),
         first_guess,
         given,
         measured: b.get("measured").and_then(Value::as_bool).unwrap_or(true),

@@ -145,7 +145,10 @@ mod tests {
             n.add(&Row::new(-y).with(0, 1.0).with(1, x), 1.0);
         }
         let s = n.step(0.0).unwrap();
-        assert!((s[0] - 1.0).abs() < 1e-12 && (s[1] - 2.0).abs() < 1e-12, "{s:?}");
+        assert!(
+            (s[0] - 1.0).abs() < 1e-12 && (s[1] - 2.0).abs() < 1e-12,
+            "{s:?}"
+        );
         let c = n.covariance().unwrap();
         // (JᵀJ)⁻¹ of [[3,3],[3,5]] is [[5,-3],[-3,3]]/6.
         assert!((c[0] - 5.0 / 6.0).abs() < 1e-12 && (c[1] + 0.5).abs() < 1e-12);

@@ -111,6 +111,8 @@ pub struct Calibration {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Basis {
     pub given: Actor,
+    /// Which sensor is where (and on the hand or foot instead of the forearm or shin).
+    pub map: SensorMap,
     /// The device rotation from sensors put at their joints: where the fit starts.
     pub first_guess: DQuat,
     pub measured: bool,
@@ -140,27 +142,6 @@ const SHAPE: [(Joint, Joint, f64); 15] = [
     (Joint::LeftKnee, Joint::LeftAnkle, 0.015),
     (Joint::RightKnee, Joint::RightAnkle, 0.015),
 ];
-
-/// Where a strap usually goes relative to the joint it sits next to, for a 1.75 m adult
-/// standing (facing +Z, left +X): sacrum behind the pelvis, sternum in front of the chest,
-/// back of the head, back of the distal forearm (outward, palms against the thighs), front of
-/// the distal shin. Only a tie-breaker (σ `SPOT_SIGMA`): the fit measures where they are.
-fn usual_spot(site: Site, height_m: f64) -> DVec3 {
-    let side = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-        1.0
-    } else {
-        -1.0
-    };
-    height_m / 1.75
-        * match site {
-            Site::Hip => DVec3::new(0.0, -0.02, -0.10),
-            Site::Chest => DVec3::new(0.0, 0.0, 0.10),
-            Site::Head => DVec3::new(0.0, 0.06, -0.09),
-            Site::LeftWrist | Site::RightWrist => DVec3::new(0.03 * side, 0.04, 0.0),
-            Site::LeftAnkle | Site::RightAnkle => DVec3::new(0.0, 0.08, 0.05),
-        }
-}
-const SPOT_SIGMA: f64 = 0.06;
 
 /// How far the first guess of the device rotation (sensors at their joints) may be off.
 const FIRST_GUESS_SIGMA: f64 = 0.15;
@@ -204,19 +185,17 @@ impl Basis {
             standing: self.standing,
             joints: *j,
             shape,
-            spots: Site::ALL
-                .map(|site| (site.near_joint(), usual_spot(site, self.given.height_m), SPOT_SIGMA))
-                .to_vec(),
             lengths: body_fit::LENGTHS.map(|(a, b)| (j[a.index()] - j[b.index()]).length()),
             length_sigma: if self.measured { 0.012 } else { 0.03 },
             rotation: (first_guess, FIRST_GUESS_SIGMA),
+            distal: Site::ALL.map(|s| self.map.mount(s) == crate::sensors::Mount::Distal),
         }
     }
 }
 
 /// Where a sensor roughly is, for a first guess of the device frame: at its trunk joint, or
 /// on the distal half of its limb segment.
-fn rough_spot(actor: &Actor, site: Site) -> DVec3 {
+pub(crate) fn rough_spot(actor: &Actor, site: Site) -> DVec3 {
     let at = |j: Joint| actor.joint(j);
     match site {
         Site::LeftWrist => at(Joint::LeftElbow).lerp(at(Joint::LeftWrist), 0.7),
@@ -246,16 +225,6 @@ pub fn calibrate_with(
     mode: TransmitterMode,
 ) -> Result<Calibration> {
     let fail = |m: String| Error::failed(format!("{raw_name}: {m}"));
-    if let Some(site) = Site::ALL
-        .into_iter()
-        .find(|s| sensor_map.mount(*s) != crate::sensors::Mount::Proximal)
-    {
-        return Err(fail(format!(
-            "{} rides the hand or foot: calibration handles sensors on the forearms and shins only",
-            sensor_map.describe(site)
-        )));
-    }
-    let still = standing::readings(rec, sensor_map).map_err(fail)?;
     let (given, actor_source, measured) = match source {
         ActorSource::File(a) => ((**a).clone(), format!("actor file ({})", a.name), true),
         ActorSource::Height(h) => (
@@ -264,24 +233,32 @@ pub fn calibrate_with(
             false,
         ),
     };
-    let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
-    let spots: Vec<DVec3> = Site::ALL.iter().map(|&s| rough_spot(&given, s)).collect();
-    let weights = [0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0];
-    let (rotation, translation) = fit::rigid_fit(&device, &spots, &weights)
-        .ok_or_else(|| fail("the sensors lie on a line: cannot find the device frame".into()))?;
-    let rough: Vec<DVec3> = device.iter().map(|p| rotation * *p + translation).collect();
-    if let Some(problem) = report::swapped(&rough, &spots, sensor_map) {
-        return Err(fail(problem));
+    let (basis, fit, still) =
+        standing_fit(rec, &given, measured, sensor_map, mode).map_err(fail)?;
+    {
+        // Is another assignment of the ids a far better body? (A swap of two wrist sensors
+        // can still make a body of sorts.) The few assignments that put the sensors nearest
+        // their sites are fitted in full.
+        let rough = |m: &SensorMap| rough_fit(rec, &given, m).map_or(f64::MAX, |(_, _, r)| r);
+        let mut others: Vec<(f64, SensorMap)> = report::other_maps(sensor_map)
+            .into_iter()
+            .skip(1)
+            // The map read as an actor facing the other way is the map itself.
+            .filter(|m| report::facing_flipped(m) != *sensor_map)
+            .map(|m| (rough(&m), m))
+            .collect();
+        others.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let best = others
+            .into_iter()
+            .take(SWAP_CANDIDATES)
+            .filter_map(|(_, m)| Some((standing_fit(rec, &given, measured, &m, mode).ok()?, m)))
+            .min_by(|a, b| a.0.1.cost.total_cmp(&b.0.1.cost));
+        if let Some(((_, f, _), m)) = best
+            && f.cost < 0.5 * fit.cost
+        {
+            return Err(fail(report::swap_advice(sensor_map, &m)));
+        }
     }
-    let basis = Basis {
-        first_guess: rotation,
-        given,
-        measured,
-        standing: still.map(|s| (s.pos, s.rot)),
-        mode,
-        refined: false,
-    };
-    let fit = fit_with_mode(&basis, &TakeCues::default(), rotation, translation);
     let calib = build(
         &basis,
         &fit,
@@ -296,13 +273,62 @@ pub fn calibrate_with(
     Ok(calib)
 }
 
+type StandingFit = (Basis, Fit, [standing::Still; SITE_COUNT]);
+
+/// The standing posture alone, fitted with the sensors where `map` says they are.
+fn standing_fit(
+    rec: &Recording,
+    given: &Actor,
+    measured: bool,
+    map: &SensorMap,
+    mode: TransmitterMode,
+) -> std::result::Result<StandingFit, String> {
+    let still = standing::readings(rec, map)?;
+    let (rotation, translation, _) = rough_fit(rec, given, map)?;
+    let basis = Basis {
+        first_guess: rotation,
+        map: map.clone(),
+        given: given.clone(),
+        measured,
+        standing: still.map(|s| (s.pos, s.rot)),
+        mode,
+        refined: false,
+    };
+    let fit = fit_with_mode(&basis, &TakeCues::default(), rotation, translation);
+    Ok((basis, fit, still))
+}
+
+/// The device frame from the sensors put where they roughly are (their joints, the distal
+/// half of their limbs), and the residual (m).
+fn rough_fit(
+    rec: &Recording,
+    given: &Actor,
+    map: &SensorMap,
+) -> std::result::Result<(DQuat, DVec3, f64), String> {
+    let still = standing::readings(rec, map)?;
+    let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
+    let spots: Vec<DVec3> = Site::ALL.iter().map(|&s| rough_spot(given, s)).collect();
+    let weights = [0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0];
+    let (r, t) = fit::rigid_fit(&device, &spots, &weights)
+        .ok_or("the sensors lie on a line: cannot find the device frame")?;
+    let residual = device
+        .iter()
+        .zip(&spots)
+        .map(|(p, q)| (r * *p + t - *q).length_squared())
+        .sum::<f64>()
+        .sqrt();
+    Ok((r, t, residual))
+}
+
+/// How many other assignments of the sensor ids a calibration fits in full.
+const SWAP_CANDIDATES: usize = 4;
+
 /// Fits twice: once with the posture's σ as a real actor needs them, then with them scaled to
 /// how far this actor's posture really strayed from the actor file (an actor who stood as
 /// the file says is held to it, so the take's cues cannot pull the joints off).
 fn fit_with_mode(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec3) -> Fit {
     let first = fit_level_mode(basis, cues, rotation, translation, 1.0);
-    let gain: f64 = std::env::var("SEPTET_GAIN").ok().and_then(|v| v.parse().ok()).unwrap_or(POSTURE_SCALE_GAIN);
-    let scale = (first.shape_rms * gain).clamp(0.25, 1.5);
+    let scale = (first.shape_rms * POSTURE_SCALE_GAIN).clamp(0.25, 1.5);
     fit_level_mode(basis, cues, first.rotation, first.translation, scale)
 }
 
@@ -318,9 +344,8 @@ fn fit_level_mode(
     scale: f64,
 ) -> Fit {
     let prior = basis.prior(basis.first_guess, scale);
-    let run = |level, rotation, translation| {
-        body_fit::fit(&prior, cues, rotation, translation, level)
-    };
+    let run =
+        |level, rotation, translation| body_fit::fit(&prior, cues, rotation, translation, level);
     match basis.mode {
         TransmitterMode::Level => run(Level::Level, rotation, translation),
         TransmitterMode::Tilted => run(Level::Free, rotation, translation),
@@ -373,9 +398,17 @@ pub fn with_truth(
         bone_rows: 0,
         stance_count: 0,
         shape_rms: 0.0,
+        cost: 0.0,
     };
     let stillness = [(0.0, 0.0); SITE_COUNT];
-    Some(build(basis, &fit, calib.actor_source.clone(), &calib.sensor_map, &stillness, 0))
+    Some(build(
+        basis,
+        &fit,
+        calib.actor_source.clone(),
+        &calib.sensor_map,
+        &stillness,
+        0,
+    ))
 }
 
 /// The fitted joints' world places in the standing posture.
@@ -441,7 +474,11 @@ fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
 /// How each sensor's segment was turned, standing, from its rest pose: the forearm and shin
 /// as their fitted joints show; the trunk segments as they stood (their rest is how they
 /// stood).
-fn standing_turn(site: Site, rest: &Actor, world: &[DVec3; NP]) -> DQuat {
+fn standing_turn(site: Site, map: &SensorMap, rest: &Actor, world: &[DVec3; NP]) -> DQuat {
+    if map.mount(site) == crate::sensors::Mount::Distal {
+        // A hand or foot: its rest is how it stood.
+        return DQuat::IDENTITY;
+    }
     let w = |j: Joint| world[point(j)];
     let seg = |a: Joint, b: Joint| rotation_arc(rest.joint(b) - rest.joint(a), w(b) - w(a));
     match site {
@@ -476,7 +513,7 @@ fn build(
     let actor = rest_actor(&basis.given, &fit, &world);
     let mounts = Site::ALL.map(|site| {
         let (_, q) = basis.standing[site.index()];
-        let turn = standing_turn(site, &actor, &world);
+        let turn = standing_turn(site, sensor_map, &actor, &world);
         let rotation = (turn.inverse() * fit.rotation * q).normalize();
         let joint = point(site.segment(sensor_map.mount(site)));
         MountCal {
@@ -535,8 +572,7 @@ impl Calibration {
         let first = self.points_in_sensor_frames();
         let mut cues = cues::from_tracks(tracks, cues::ankle_points(&first));
         cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &first);
-        let mut fit =
-            fit_with_mode(basis, &cues, self.device_rotation, self.device_translation);
+        let mut fit = fit_with_mode(basis, &cues, self.device_rotation, self.device_translation);
         for _ in 0..2 {
             let again = cues::from_tracks(tracks, cues::ankle_points(&fit.points));
             cues.stances = again.stances;
@@ -572,7 +608,10 @@ impl Calibration {
                 .enumerate()
                 .map(|(k, (site, joint))| {
                     let (p, q) = basis.standing[site.index()];
-                    (*joint, self.device_rotation * (p + q * x[k]) + self.device_translation)
+                    (
+                        *joint,
+                        self.device_rotation * (p + q * x[k]) + self.device_translation,
+                    )
                 })
                 .collect(),
         )
@@ -615,5 +654,52 @@ impl Calibration {
 
     pub fn uses_mount(&self, site: Site) -> crate::sensors::Mount {
         self.sensor_map.mount(site)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::bvh_clip::BvhClip;
+    use crate::sim::{SimOptions, Simulation};
+
+    fn sim(seed: u64) -> Simulation {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap/bandai_namco/dataset-1_walk-back_normal_001.bvh");
+        Simulation::new(
+            BvhClip::open(&path, None).unwrap(),
+            SimOptions {
+                seed,
+                ..SimOptions::default()
+            },
+        )
+    }
+
+    #[test]
+    fn swapped_sensors_are_found_and_the_right_map_named() {
+        for seed in 1..4 {
+            let sim = sim(seed);
+            let rec = sim.standing_recording(0);
+            let actor = ActorSource::File(Box::new(sim.actor()));
+            let map = SensorMap::default();
+            calibrate(&rec, &actor, &map, "standing").expect("the right map calibrates");
+            for (a, b) in [
+                (Site::LeftWrist, Site::RightWrist),
+                (Site::LeftWrist, Site::LeftAnkle),
+                (Site::Hip, Site::Chest),
+            ] {
+                let mut wrong = map.clone();
+                wrong.ids.swap(a.index(), b.index());
+                let e = calibrate(&rec, &actor, &wrong, "standing")
+                    .unwrap_err()
+                    .to_string();
+                assert!(
+                    e.contains("swapped") && e.contains(&map.spec()),
+                    "seed {seed}, {} and {} swapped: {e}",
+                    a.name(),
+                    b.name()
+                );
+            }
+        }
     }
 }

@@ -13,7 +13,8 @@ use serde_json::{Value, json};
 pub struct Quality {
     /// "good", "fair" or "poor".
     pub grade: String,
-    /// RMS distance between the fitted joints and where the actor file puts them (cm).
+    /// RMS distance between the fitted joints and where the actor file puts them, both
+    /// relative to the pelvis (cm).
     pub fit_rms_cm: f64,
     /// Per sensor, the farthest of its joints from the actor file's place (cm).
     pub residual_cm: [f64; SITE_COUNT],
@@ -31,7 +32,7 @@ pub struct Quality {
 
 pub fn grade_text(q: &Quality) -> String {
     let mut s = format!(
-        "quality: {} — joints {:.1} cm RMS from the actor file; {}; arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
+        "quality: {} — joints {:.1} cm RMS from the actor file's; {}; arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
         q.grade,
         q.fit_rms_cm,
         q.frame_text,
@@ -48,25 +49,76 @@ pub fn grade_text(q: &Quality) -> String {
     s
 }
 
-/// Left and right swapped: a limb sensor nearer the other side's limb than its own (world
-/// positions from a first rough fit, and where each sensor roughly belongs).
-pub(super) fn swapped(world: &[DVec3], spots: &[DVec3], map: &SensorMap) -> Option<String> {
+/// Every way of giving the trunk sensors' ids among the trunk sites and the limb sensors'
+/// among the limb sites, the map's own first.
+pub(super) fn other_maps(map: &SensorMap) -> Vec<SensorMap> {
+    let mut out = Vec::new();
+    for trunk in permutations(&[0, 1, 2]) {
+        for limbs in permutations(&[3, 4, 5, 6]) {
+            let mut m = map.clone();
+            for (site, &from) in trunk.iter().chain(&limbs).enumerate() {
+                m.ids[site] = map.ids[from];
+                m.mounts[site] = map.mounts[from];
+            }
+            out.push(m);
+        }
+    }
+    out
+}
+
+fn permutations(items: &[usize]) -> Vec<Vec<usize>> {
+    if items.len() <= 1 {
+        return vec![items.to_vec()];
+    }
+    let mut out = Vec::new();
+    for (k, &first) in items.iter().enumerate() {
+        let rest: Vec<usize> = items
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .map(|(_, v)| *v)
+            .collect();
+        for mut p in permutations(&rest) {
+            p.insert(0, first);
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// The map with both left–right pairs crossed: the same standing sensors read as an actor
+/// facing the other way, which a standing posture alone cannot tell apart.
+pub(super) fn facing_flipped(map: &SensorMap) -> SensorMap {
+    let mut m = map.clone();
     for (l, r) in [
         (Site::LeftWrist, Site::RightWrist),
         (Site::LeftAnkle, Site::RightAnkle),
     ] {
-        let d = |a: Site, b: Site| (world[a.index()] - spots[b.index()]).length();
-        let own = d(l, l) + d(r, r);
-        let crossed = d(l, r) + d(r, l);
-        if crossed < own * 0.7 {
-            return Some(format!(
-                "{} and {} look swapped: the left one is on the actor's right; swap their ids in the session's sensor map (\"sensors\" in session.json) or swap the straps",
-                map.describe(l),
-                map.describe(r)
-            ));
-        }
+        m.ids.swap(l.index(), r.index());
+        m.mounts.swap(l.index(), r.index());
     }
-    None
+    m
+}
+
+/// What to tell the operator about a likely swap: the map that fits, and the one that fits
+/// as well with the actor facing the other way.
+pub(super) fn swap_advice(map: &SensorMap, likely: &SensorMap) -> String {
+    let words = |m: &SensorMap| -> String {
+        Site::ALL
+            .iter()
+            .filter(|s| map.id(**s) != m.id(**s))
+            .map(|s| format!("sensor {} on the {}", m.id(*s), s.name()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let flipped = facing_flipped(likely);
+    format!(
+        "the sensors look swapped, either {} (--sensors {}) or {} (--sensors {}); a standing posture cannot tell which: check the straps, then calibrate with the right map (or set \"sensors\" in session.json)",
+        words(likely),
+        likely.spec(),
+        words(&flipped),
+        flipped.spec()
+    )
 }
 
 fn frame_words(f: &FitSummary) -> String {
@@ -102,9 +154,11 @@ pub(super) fn assess(
         frame_text: frame_words(fit),
         ..Quality::default()
     };
+    // Shape, not place: each joint against the actor file's, both from their pelvis.
+    let origin = world[point(Joint::Pelvis)] - given.joint(Joint::Pelvis);
     let mut sq = 0.0;
     for (k, (site, joint)) in POINTS.iter().enumerate() {
-        let r = (world[k] - given.joint(*joint)).length() * 100.0;
+        let r = (world[k] - origin - given.joint(*joint)).length() * 100.0;
         sq += r * r;
         let slot = &mut q.residual_cm[site.index()];
         *slot = slot.max(r);
@@ -231,6 +285,9 @@ impl Quality {
                     .unwrap_or(0.0)
             })
         };
+        let pair = |x: Option<&Value>| -> [f64; 2] {
+            crate::formats::json::numbers::<2>(x, "", "").unwrap_or([0.0; 2])
+        };
         Quality {
             grade: v
                 .get("grade")
@@ -241,6 +298,8 @@ impl Quality {
             residual_cm: per("residual_cm"),
             stillness_mm: per("stillness_mm"),
             stillness_deg: per("stillness_deg"),
+            arm_from_vertical_deg: pair(v.get("arm_from_vertical_deg")),
+            leg_from_vertical_deg: pair(v.get("leg_from_vertical_deg")),
             frame_text: v
                 .get("device_frame")
                 .and_then(Value::as_str)

@@ -67,7 +67,6 @@ pub fn still_reading(rec: &Recording, id: u8) -> Option<Still> {
     })
 }
 
-
 /// Every sensor's standing reading, checked: all present, a person's size, standing still.
 pub fn readings(rec: &Recording, map: &SensorMap) -> Result<[Still; SITE_COUNT], String> {
     if rec.frames.is_empty() {

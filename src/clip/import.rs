@@ -6,8 +6,8 @@
 
 use super::Clip;
 use crate::error::Result;
+use crate::formats::bvh_clip::{BvhClip, BvhPose};
 use crate::math::rotation_arc;
-use crate::formats::bvh_clip::{BvhPose, BvhClip};
 use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use std::path::Path;

@@ -271,6 +271,7 @@ fn adaptive_smooth(
     if n < 4 {
         return;
     }
+    let noise = local_noise_m(pos, fps);
     let (mut p_slow, mut r_slow) = (pos.to_vec(), rot.to_vec());
     smooth(slow, &mut p_slow, &mut r_slow);
     smooth(fast, pos, rot);
@@ -280,8 +281,11 @@ fn adaptive_smooth(
             let v = (p_slow[b] - p_slow[a]).length() * fps / (b - a).max(1) as f64;
             let turn =
                 crate::math::angle_between(r_slow[a], r_slow[b]) * fps / (b - a).max(1) as f64;
+            // Where the tracker is noisier (far from the transmitter) it takes faster motion
+            // before the light smoothing is worth its noise.
+            let fast_speed = FAST_SPEED * (noise[k] / NOISE_REF_M).max(1.0).powf(0.65);
             // A turn of 1 rad/s moves a point 0.3 m out by 0.3 m/s.
-            ((v + 0.3 * turn) / FAST_SPEED).min(1.0).powi(2)
+            ((v + 0.3 * turn) / fast_speed).min(1.0).powi(2)
         })
         .collect();
     weight.filtfilt(&mut w);
@@ -290,6 +294,43 @@ fn adaptive_smooth(
         pos[k] = p_slow[k].lerp(pos[k], a);
         rot[k] = r_slow[k].slerp(rot[k], a).normalize();
     }
+}
+
+/// The noise the light smoothing is tuned to (m per axis); noisier stretches need faster
+/// motion to get it.
+const NOISE_REF_M: f64 = 0.001;
+
+/// The position noise around each frame (m per axis): the median third difference over about
+/// a second, which motion barely raises at tracker rates and white noise raises by √20·σ.
+fn local_noise_m(pos: &[DVec3], fps: f64) -> Vec<f64> {
+    let n = pos.len();
+    let d: Vec<f64> = pos
+        .windows(4)
+        .flat_map(|w| (w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]).abs().to_array())
+        .collect();
+    if d.is_empty() {
+        return vec![0.0; n];
+    }
+    let half = ((0.5 * fps) as usize).max(4) * 3;
+    let step = ((0.1 * fps) as usize).max(1);
+    let at = |k: usize| {
+        let c = (3 * k).min(d.len() - 1);
+        let mut win: Vec<f64> = d[c.saturating_sub(half)..(c + half).min(d.len())].to_vec();
+        let mid = win.len() / 2;
+        let (_, m, _) = win.select_nth_unstable_by(mid, f64::total_cmp);
+        *m / (0.6745 * 20f64.sqrt())
+    };
+    let knots: Vec<(usize, f64)> = (0..n).step_by(step).map(|k| (k, at(k))).collect();
+    (0..n)
+        .map(|k| {
+            let i = (k / step).min(knots.len() - 1);
+            let (k0, v0) = knots[i];
+            match knots.get(i + 1) {
+                Some(&(k1, v1)) => v0 + (v1 - v0) * (k - k0) as f64 / (k1 - k0) as f64,
+                None => v0,
+            }
+        })
+        .collect()
 }
 
 /// Frame indices that start a segment: 0, every frame some sensor jumps to faster than any

@@ -20,7 +20,11 @@ impl Transmitter {
     pub fn draw(rng: &mut Rng, path: &[DVec3]) -> Transmitter {
         let heading = rng.range(0.0, std::f64::consts::TAU);
         let x = DVec3::new(heading.sin(), 0.0, heading.cos());
-        let z = if rng.uniform() < 0.7 { -DVec3::Y } else { DVec3::Y };
+        let z = if rng.uniform() < 0.7 {
+            -DVec3::Y
+        } else {
+            DVec3::Y
+        };
         let y = z.cross(x);
         let level = glam::DMat3::from_cols(x, y, z);
         let tilt_deg = if rng.uniform() < 0.5 {
@@ -63,13 +67,14 @@ impl Transmitter {
 
     /// Noise of a Flock-class tracker at `p_world`: σ position (m per axis) and orientation
     /// (rad per axis), 0.8 mm and 0.25° within 0.9 m, growing with the square of distance
-    /// beyond (the field falls with its cube), capped at 6 mm and 1.5°.
+    /// beyond (the field falls with its cube), capped at 4 mm and 1° (an Extended Range
+    /// Transmitter's working range).
     pub fn noise_at(&self, p_world: DVec3) -> (f64, f64) {
         let r = (p_world - self.origin).length();
         let grow = (r / 0.9).powi(2).max(1.0);
         (
-            (0.0008 * grow).min(0.006),
-            (0.25f64 * grow).min(1.5).to_radians(),
+            (0.0008 * grow).min(0.004),
+            (0.25f64 * grow).min(1.0).to_radians(),
         )
     }
 }

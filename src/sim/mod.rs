@@ -164,8 +164,7 @@ impl Simulation {
         let straps =
             Site::ALL.map(|site| straps::draw(&src, &ideal, site, options.placement, &mut rng));
         let real = options.conditions == Conditions::RealWorld;
-        let rw = |k: &str| real && std::env::var("SEPTET_RW").map_or(true, |v| v.split(',').any(|x| x == k));
-        let standing = if rw("posture") {
+        let standing = if real {
             posture::performed(&src, &ideal, &mut stream(4))
         } else {
             ideal.clone()
@@ -175,9 +174,9 @@ impl Simulation {
         let transmitter = Transmitter::draw(&mut stream(3), &path);
         Simulation {
             world,
-            sway: rw("sway").then(|| posture::Sway::draw(&mut stream(5))),
-            tissue: rw("tissue").then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
-            metal: rw("metal").then(|| Metal::draw(&mut stream(7), &path)),
+            sway: real.then(|| posture::Sway::draw(&mut stream(5))),
+            tissue: real.then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
+            metal: real.then(|| Metal::draw(&mut stream(7), &path)),
             src,
             options,
             transmitter,
@@ -223,7 +222,9 @@ impl Simulation {
             .head_end
             .map(|e| self.ideal.pos[e])
             .filter(|t| t.y > head.y + 0.05)
-            .map_or(head.y + 0.12 * (head.y - self.src.floor_y) / 1.5, |t| t.y + 0.01);
+            .map_or(head.y + 0.12 * (head.y - self.src.floor_y) / 1.5, |t| {
+                t.y + 0.01
+            });
         top - self.src.floor_y
     }
 
@@ -235,7 +236,7 @@ impl Simulation {
         let sigma = self
             .options
             .actor_error_m
-            .unwrap_or(if real && std::env::var("SEPTET_RW").map_or(true, |v| v.contains("tape")) { 0.006 } else { 0.0 });
+            .unwrap_or(if real { 0.006 } else { 0.0 });
         let mut rng = Rng::new(self.options.seed.wrapping_mul(7919).wrapping_add(8));
         let frame = WorldFrame::of(&self.src, &self.ideal);
         let mut joints = serde_json::Map::new();

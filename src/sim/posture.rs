@@ -19,11 +19,15 @@ pub fn rotate_subtree(clip: &BvhClip, pose: &mut BvhPose, joint: usize, about: D
             inside[j] = inside[p];
         }
     }
-    for j in 0..n {
-        if inside[j] {
-            pose.pos[j] = about + turn * (pose.pos[j] - about);
-            pose.rot[j] = (turn * pose.rot[j]).normalize();
-        }
+    for ((p, r), _) in pose
+        .pos
+        .iter_mut()
+        .zip(pose.rot.iter_mut())
+        .zip(&inside)
+        .filter(|(_, inside)| **inside)
+    {
+        *p = about + turn * (*p - about);
+        *r = (turn * *r).normalize();
     }
 }
 
@@ -82,9 +86,21 @@ pub fn performed(clip: &BvhClip, ideal: &BvhPose, rng: &mut Rng) -> BvhPose {
     ] {
         let k = deg(rng.range(0.0, 4.0));
         let h = at(clip, &pose, hip);
-        rotate_subtree(clip, &mut pose, bvh_joint(clip, hip), h, tilt(down, DVec3::Z, k / 2.0));
+        rotate_subtree(
+            clip,
+            &mut pose,
+            bvh_joint(clip, hip),
+            h,
+            tilt(down, DVec3::Z, k / 2.0),
+        );
         let kn = at(clip, &pose, knee);
-        rotate_subtree(clip, &mut pose, bvh_joint(clip, knee), kn, tilt(down, DVec3::Z, -k));
+        rotate_subtree(
+            clip,
+            &mut pose,
+            bvh_joint(clip, knee),
+            kn,
+            tilt(down, DVec3::Z, -k),
+        );
     }
     // The trunk leans a little forward, back or sideways; the head is not level.
     let base = trunk_base(clip);
@@ -96,8 +112,18 @@ pub fn performed(clip: &BvhClip, ideal: &BvhPose, rng: &mut Rng) -> BvhPose {
     turn_joint(clip, &mut pose, neck, nod);
     // Arms a few degrees out and a little forward or back; elbows a little bent.
     for (shoulder, elbow, wrist, out) in [
-        (Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist, DVec3::X),
-        (Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist, -DVec3::X),
+        (
+            Joint::LeftShoulder,
+            Joint::LeftElbow,
+            Joint::LeftWrist,
+            DVec3::X,
+        ),
+        (
+            Joint::RightShoulder,
+            Joint::RightElbow,
+            Joint::RightWrist,
+            -DVec3::X,
+        ),
     ] {
         let s = at(clip, &pose, shoulder);
         let upper = (at(clip, &pose, elbow) - s).normalize();
@@ -116,11 +142,16 @@ pub fn performed(clip: &BvhClip, ideal: &BvhPose, rng: &mut Rng) -> BvhPose {
         tilt(DVec3::Y, horizontal(rng), deg(rng.range(0.3, 2.0))),
     );
     // Feet back on the floor.
-    let lowest = [Joint::LeftAnkle, Joint::RightAnkle, Joint::LeftToe, Joint::RightToe]
-        .into_iter()
-        .filter_map(|j| pose.joint(&clip.map, j))
-        .map(|p| p.y)
-        .fold(f64::MAX, f64::min);
+    let lowest = [
+        Joint::LeftAnkle,
+        Joint::RightAnkle,
+        Joint::LeftToe,
+        Joint::RightToe,
+    ]
+    .into_iter()
+    .filter_map(|j| pose.joint(&clip.map, j))
+    .map(|p| p.y)
+    .fold(f64::MAX, f64::min);
     let lift = DVec3::Y * (clip.floor_y + 0.02 - lowest);
     for p in pose.pos.iter_mut() {
         *p += lift;

@@ -80,7 +80,10 @@ pub fn draw(
     let frame_rot = standing.rot[seg.rotation];
     let frame_pos = standing.pos[seg.rotation];
     let (place, axis) = match limb_joints(site) {
-        None => (torso_place(at(site.near_joint()), site, placement, rng), None),
+        None => (
+            torso_place(at(site.near_joint()), site, placement, rng),
+            None,
+        ),
         Some((prox, dist)) => {
             let (a, b) = (at(prox), at(dist));
             (limb_place(a, b, site, placement, rng), Some((a, b)))
@@ -91,12 +94,7 @@ pub fn draw(
         bvh_joint: seg.rotation,
         offset: inv * (place - frame_pos),
         rotation: (inv * random_rotation(rng)).normalize(),
-        axis: axis.map(|(a, b)| {
-            (
-                (inv * (b - a)).normalize(),
-                inv * (a - frame_pos),
-            )
-        }),
+        axis: axis.map(|(a, b)| ((inv * (b - a)).normalize(), inv * (a - frame_pos))),
     }
 }
 
@@ -121,7 +119,8 @@ fn torso_place(joint: DVec3, site: Site, placement: Placement, rng: &mut Rng) ->
             // Over the skin: along the sphere about the joint by an arc of d.
             let r = nominal.length();
             let radial = nominal / r;
-            let tangent = crate::math::perpendicular(rng.gauss_vec(1.0), radial).normalize_or(DVec3::X);
+            let tangent =
+                crate::math::perpendicular(rng.gauss_vec(1.0), radial).normalize_or(DVec3::X);
             let angle = d / r;
             joint + (radial * angle.cos() + tangent * angle.sin()) * r
         }
@@ -150,7 +149,11 @@ fn limb_place(prox: DVec3, dist: DVec3, site: Site, placement: Placement, rng: &
     let (f, around) = match placement {
         Placement::Wide => (rng.range(0.5, 0.92), rng.range(0.0, std::f64::consts::TAU)),
         Placement::Displaced(d) => {
-            let (f0, dir0) = if arm { (0.85, lateral) } else { (0.75, DVec3::Z) };
+            let (f0, dir0) = if arm {
+                (0.85, lateral)
+            } else {
+                (0.75, DVec3::Z)
+            };
             let a0 = dir0.dot(side).atan2(dir0.dot(front));
             let psi = rng.range(0.0, std::f64::consts::TAU);
             let f = (f0 + d * psi.cos() / along.length()).clamp(0.3, 0.98);

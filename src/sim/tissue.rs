@@ -102,7 +102,12 @@ pub struct Tissue {
     breath: DVec3,
 }
 
-fn draw_site(rng: &mut Rng, n: usize, cm_per_rad: (f64, f64), deg_per_rad: (f64, f64)) -> SiteArtefact {
+fn draw_site(
+    rng: &mut Rng,
+    n: usize,
+    cm_per_rad: (f64, f64),
+    deg_per_rad: (f64, f64),
+) -> SiteArtefact {
     let dir = |rng: &mut Rng, lo: f64, hi: f64| {
         rng.gauss_vec(1.0).normalize_or(DVec3::X) * rng.range(lo, hi)
     };

@@ -349,11 +349,6 @@ impl Solver {
                 ) * bend;
             }
             let sol = c.ik.solve_in_plane(root, end_s, axis, bend);
-            if std::env::var("SEPTET_DIAG_SOLVE").is_ok() && k == 3 {
-                let mid = middle_s.unwrap_or(DVec3::ZERO);
-                eprintln!("SOLVE2 mid {:.3?} end {:.3?} hint {:.3?} bend {:.3?}", mid, end_s, hint, bend);
-                eprintln!("SOLVE d {:.3} reach {:.3} clamped {} |root-mid| {:.3} l1 {:.3} perp {:.3} knee_ik-knee_s {:.3} bend·prev {:.2} root {:.3?}", (end_s - root).length(), c.ik.l1 + c.ik.l2, sol.clamped, (mid - root).length(), c.ik.l1, perpendicular(mid - root, axis).length(), (sol.middle - mid).length(), self.previous_bend[k].map_or(1.0, |p| p.dot(sol.bend)), root);
-            }
             self.previous_bend[k] = Some(sol.bend);
             flags.clamped[k] = sol.clamped;
 

@@ -346,7 +346,10 @@ impl App {
 
     /// Re-solves the frames whose plane choice changed from `before`.
     fn replan(&mut self, before: &[PlaneEdit]) {
-        let (Some(cal), Some(l)) = (self.session.calibration.clone(), self.loaded.as_mut()) else {
+        let Some(l) = self.loaded.as_mut() else {
+            return;
+        };
+        let Some(cal) = l.calibration.clone() else {
             return;
         };
         if l.raw.is_empty() || l.raw.len() != l.edited.len() {
@@ -900,7 +903,7 @@ impl App {
         crate::calibrate::calibrate(
             &rec,
             &source,
-            &crate::sensors::SensorMap::default(),
+            &self.session.sensor_map,
             "the standing recording",
         )
         .map_err(|e| e.to_string())
@@ -964,10 +967,15 @@ impl App {
             return;
         }
         let _ = actor;
-        match self
-            .actor_source()
-            .and_then(|s| crate::pipeline::calibrate_file(&standing, &s, &out))
-        {
+        match self.actor_source().and_then(|s| {
+            crate::pipeline::calibrate_file(
+                &standing,
+                &s,
+                &out,
+                &self.session.sensor_map,
+                crate::calibrate::TransmitterMode::Auto,
+            )
+        }) {
             Ok((cal, _)) => {
                 self.status = format!(
                     "calibrated: {} (saved {})",

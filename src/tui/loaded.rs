@@ -24,8 +24,10 @@ pub struct Loaded {
     pub edited: Edited,
     /// The raw sensors from the take (world), when the session has the take.
     pub ghost: Vec<[DVec3; SITE_COUNT]>,
-    /// Raw sensor poses (world) to re-solve plane edits from.
+    /// Raw sensor poses (world) to re-solve plane edits from, and the calibration the clip
+    /// was solved with.
     pub(super) raw: Vec<[SensorPose; SITE_COUNT]>,
+    pub(super) calibration: Option<Calibration>,
     pub health: Vec<String>,
 }
 
@@ -51,6 +53,7 @@ pub fn load(
         edited: Edited::new(clip, edits),
         ghost: vec![],
         raw: vec![],
+        calibration: None,
         health: vec![],
     };
     let mut note = None;
@@ -108,6 +111,7 @@ fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
     ) else {
         return;
     };
+    let cal = crate::pipeline::calibration_for(&l.edited.base, cal, &tracks);
     let n = l.edited.len().min(tracks.len());
     for k in 0..n {
         let world: [SensorPose; SITE_COUNT] =
@@ -120,6 +124,7 @@ fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
         l.ghost.clear();
         l.raw.clear();
     }
+    l.calibration = Some(cal.clone());
     for s in Site::ALL {
         let r = tracks.repairs[s.index()];
         l.health.push(format!(

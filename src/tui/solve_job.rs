@@ -46,6 +46,7 @@ impl SolveJob {
                 "calib.json",
                 [LimbPlane::default(); 4],
                 &FilterOptions::default(),
+                true,
             )?;
             set(0.7);
             // The clip carries the take's name (solve_recording names it after the take),
