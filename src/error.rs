@@ -64,6 +64,25 @@ pub fn describe_io(err: &std::io::Error) -> String {
     }
 }
 
+/// Text from a file or the command line made safe to print: control characters (an escape
+/// sequence in a file name would reach the terminal) shown as `\u{1b}`, and at most `max`
+/// characters, the rest elided.
+pub fn quote(s: &str, max: usize) -> String {
+    let mut out = String::new();
+    for (k, c) in s.chars().enumerate() {
+        if k == max {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.message())

@@ -77,9 +77,10 @@ struct Tokens<'a> {
 }
 
 impl<'a> Tokens<'a> {
-    fn new(text: &'a str) -> Self {
+    /// The tokens of `lines` (numbered from 1).
+    fn new(lines: &[&'a str]) -> Self {
         let mut items = Vec::new();
-        for (n, line) in text.lines().enumerate() {
+        for (n, line) in lines.iter().enumerate() {
             for tok in line.split_whitespace() {
                 items.push((n + 1, tok));
             }
@@ -105,6 +106,12 @@ impl<'a> Tokens<'a> {
     }
 }
 
+/// At most a few characters of a token from a file, control characters escaped, for a
+/// message (a binary file must not spill onto the terminal).
+fn quote(s: &str) -> String {
+    crate::error::quote(s, 24)
+}
+
 impl Bvh {
     pub fn read(path: &Path) -> Result<Bvh> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
@@ -112,12 +119,25 @@ impl Bvh {
         Bvh::parse(&text).map_err(|(line, msg)| Error::line(path, line, msg))
     }
 
-    /// Parses BVH text; an error carries the line it was found on.
+    /// Parses BVH text; an error carries the line it was found on. The hierarchy is read as
+    /// tokens; the motion section line by line, every row exactly one frame of
+    /// `channel_count` numbers (a short or long row is an error naming its line). A row count
+    /// that disagrees with `Frames:` is kept as it is and reported in `warnings`.
     pub fn parse(text: &str) -> std::result::Result<Bvh, (usize, String)> {
-        let mut t = Tokens::new(text);
+        let lines: Vec<&str> = text.lines().collect();
+        // The header ends with the line that says "Frame Time:"; motion rows follow it.
+        let header_end = lines
+            .iter()
+            .position(|l| {
+                let mut w = l.split_whitespace();
+                w.next().is_some_and(|a| a.eq_ignore_ascii_case("Frame"))
+                    && w.next().is_some_and(|b| b.eq_ignore_ascii_case("Time:"))
+            })
+            .map_or(lines.len(), |k| k + 1);
+        let mut t = Tokens::new(&lines[..header_end]);
         match t.next() {
             Some(s) if s.eq_ignore_ascii_case("HIERARCHY") => {}
-            Some(s) => return Err((1, format!("expected HIERARCHY, found '{s}'"))),
+            Some(s) => return Err((1, format!("expected HIERARCHY, found '{}'", quote(s)))),
             None => return Err((1, "empty file: expected HIERARCHY".into())),
         }
         let mut joints = Vec::new();
@@ -127,7 +147,7 @@ impl Bvh {
             other => {
                 return Err((
                     t.line(),
-                    format!("expected ROOT, found '{}'", other.unwrap_or("end of file")),
+                    format!("expected ROOT, found '{}'", quote(other.unwrap_or("end of file"))),
                 ));
             }
         }
@@ -142,7 +162,7 @@ impl Bvh {
                     t.line(),
                     format!(
                         "expected MOTION, found '{}'",
-                        other.unwrap_or("end of file")
+                        quote(other.unwrap_or("end of file"))
                     ),
                 ));
             }
@@ -164,24 +184,51 @@ impl Bvh {
                 line,
                 "Frame Time: needs a positive number of seconds".to_string(),
             ))?;
-        let mut values = Vec::with_capacity(frames * channel_count);
-        let mut warnings = Vec::new();
-        while values.len() < frames * channel_count {
-            let line = t.line();
-            match t.next() {
-                None => break,
-                Some(s) => match s.parse::<f64>() {
-                    Ok(v) if v.is_finite() => values.push(v),
-                    _ => return Err((line, format!("bad number '{s}' in the motion data"))),
-                },
-            }
+        if let Some(extra) = t.next() {
+            return Err((t.line(), format!("unexpected '{}' after Frame Time:", quote(extra))));
         }
-        let complete = values.len().checked_div(channel_count).unwrap_or(frames);
-        if complete < frames {
+        if channel_count == 0 {
+            return Err((line, "the hierarchy has no CHANNELS: there is no motion to read".into()));
+        }
+        // Room for what the file holds, never for what its header claims.
+        let rows = &lines[header_end..];
+        let mut values = Vec::with_capacity(frames.min(rows.len()) * channel_count);
+        let mut warnings = Vec::new();
+        let mut read = 0usize;
+        for (k, row) in rows.iter().enumerate() {
+            let n = header_end + k + 1;
+            if row.trim().is_empty() {
+                continue;
+            }
+            if read == frames {
+                let extra = rows[k..].iter().filter(|r| !r.trim().is_empty()).count();
+                warnings.push(format!(
+                    "line {n}: the motion section has {extra} row(s) beyond the {frames} frames its header counts; they are ignored"
+                ));
+                break;
+            }
+            let before = values.len();
+            for tok in row.split_whitespace() {
+                match tok.parse::<f64>() {
+                    Ok(v) if v.is_finite() => values.push(v),
+                    _ => return Err((n, format!("bad number '{}' in the motion data", quote(tok)))),
+                }
+            }
+            let got = values.len() - before;
+            if got != channel_count {
+                return Err((
+                    n,
+                    format!(
+                        "a motion row has {got} numbers; the hierarchy's channels make {channel_count}"
+                    ),
+                ));
+            }
+            read += 1;
+        }
+        if read < frames {
             warnings.push(format!(
-                "the motion section is truncated: {complete} of {frames} frames are complete; the rest is ignored"
+                "the motion section is truncated: the header counts {frames} frames, the file has {read}"
             ));
-            values.truncate(complete * channel_count);
         }
         Ok(Bvh {
             joints,
@@ -410,11 +457,29 @@ mod tests {
     }
 
     #[test]
-    fn truncated_motion_keeps_complete_frames() {
+    fn a_row_short_of_numbers_is_an_error_naming_its_line() {
+        // The last row lost a number: not a shifted frame, an error at line 20.
         let text = SMALL.trim_end().rsplit_once(' ').unwrap().0;
-        let b = Bvh::parse(text).unwrap();
+        let (line, msg) = Bvh::parse(text).unwrap_err();
+        assert_eq!(line, 20, "{msg}");
+        assert!(msg.contains("8 numbers") && msg.contains("make 9"), "{msg}");
+        let long = SMALL.replace("1 2 3 0 0 0 0 0 0", "1 2 3 0 0 0 0 0 0 7");
+        assert_eq!(Bvh::parse(&long).unwrap_err().0, 19);
+    }
+
+    #[test]
+    fn a_frame_count_that_disagrees_with_the_rows_is_reported() {
+        let fewer = SMALL.replace("Frames: 2", "Frames: 343");
+        let b = Bvh::parse(&fewer).unwrap();
+        assert_eq!(b.frame_count(), 2);
+        assert!(b.warnings[0].contains("343") && b.warnings[0].contains("has 2"), "{:?}", b.warnings);
+        let more = SMALL.replace("Frames: 2", "Frames: 1");
+        let b = Bvh::parse(&more).unwrap();
         assert_eq!(b.frame_count(), 1);
-        assert_eq!(b.warnings.len(), 1);
+        assert!(b.warnings[0].contains("beyond"), "{:?}", b.warnings);
+        // A header that claims a billion frames costs nothing.
+        let huge = SMALL.replace("Frames: 2", "Frames: 1000000000");
+        assert_eq!(Bvh::parse(&huge).unwrap().frame_count(), 2);
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! mocap-csv v1 (DESIGN.md): raw samples in the device frame, one per line, grouped into frames
 //! by `t_us`. The reader never panics: a bad line is counted with its number and skipped, and
-//! only a bad header (unknown units) stops it. Also used as a line protocol.
+//! only a bad header (unknown units) stops it. Files are read a line at a time, each line at
+//! most `MAX_LINE` bytes (a longer one is skipped and named, never held in memory). Also used
+//! as a line protocol.
 
 use crate::error::{Error, Result};
 use glam::{DQuat, DVec3};
@@ -111,9 +113,15 @@ impl Recording {
     }
 
     pub fn read(path: &Path) -> Result<Recording> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let text = String::from_utf8_lossy(&bytes);
-        parse(&text).map_err(|p| Error::line(path, p.line, p.message))
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        if file.metadata().is_ok_and(|m| m.is_dir()) {
+            return Err(Error::file(path, "is a folder, not a mocap-csv file"));
+        }
+        read_from(std::io::BufReader::with_capacity(1 << 16, file))
+            .map_err(|e| match e {
+                ReadError::Io(e) => Error::io(path, e),
+                ReadError::Line(p) => Error::line(path, p.line, p.message),
+            })
     }
 
     /// Writes the recording as mocap-csv v1 in `units`, atomically.
@@ -174,33 +182,45 @@ pub fn checksum(body: &str) -> String {
     format!("*{:02X}", body.bytes().fold(0u8, |a, b| a ^ b))
 }
 
+/// A number field: finite, or None.
+fn number(s: &str) -> Option<f64> {
+    fast_float2::parse::<f64, _>(s).ok().filter(|x| x.is_finite())
+}
+
 /// Decodes one data line (no comment, no header) with positions in `scale` metres per unit.
 pub fn parse_line(line: &str, scale: f64) -> std::result::Result<Line, String> {
     let body = strip_checksum(line.trim_end_matches(['\r', '\n']))?;
-    let fields: Vec<&str> = body.split(',').map(str::trim).collect();
-    if fields.len() != 9 {
+    let mut fields = [""; 9];
+    let mut count = 0usize;
+    for f in body.split(',') {
+        if count < 9 {
+            fields[count] = f.trim();
+        }
+        count += 1;
+    }
+    if count != 9 {
         return Err(format!(
-            "expected 9 fields (t_us,sensor,x,y,z,qw,qx,qy,qz), found {}",
-            fields.len()
+            "expected 9 fields (t_us,sensor,x,y,z,qw,qx,qy,qz), found {count}"
         ));
     }
-    let t_us: i64 = fields[0]
-        .parse()
-        .map_err(|_| format!("t_us '{}' is not a whole number of microseconds", fields[0]))?;
+    let shown = |s: &str| crate::error::quote(s, 24);
+    let t_us: i64 = fields[0].parse().map_err(|_| {
+        format!(
+            "t_us '{}' is not a whole number of microseconds",
+            shown(fields[0])
+        )
+    })?;
     let sensor: u8 = fields[1]
         .parse()
         .ok()
         .filter(|s| (1..=16).contains(s))
-        .ok_or_else(|| format!("sensor '{}' is not an id from 1 to 16", fields[1]))?;
+        .ok_or_else(|| format!("sensor '{}' is not an id from 1 to 16", shown(fields[1])))?;
     let mut v = [0.0f64; 7];
     const NAMES: [&str; 7] = ["x", "y", "z", "qw", "qx", "qy", "qz"];
     for (k, slot) in v.iter_mut().enumerate() {
         let s = fields[k + 2];
-        *slot = s
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("{} '{s}' is not a finite number", NAMES[k]))?;
+        *slot = number(s)
+            .ok_or_else(|| format!("{} '{}' is not a finite number", NAMES[k], shown(s)))?;
     }
     let q = DQuat::from_xyzw(v[4], v[5], v[6], v[3]);
     let norm = q.length();
@@ -228,83 +248,192 @@ fn parse_meta(comment: &str) -> BTreeMap<String, String> {
         .collect()
 }
 
-/// Parses a whole mocap-csv text. Err only for a header that makes the data meaningless.
-pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
-    let mut meta = BTreeMap::new();
-    let mut units = Units::Metres;
-    let mut frames: Vec<Frame> = Vec::new();
-    let mut problems = Vec::new();
-    let mut seen_data = false;
-    for (n, raw) in text.split('\n').enumerate() {
-        let line_no = n + 1;
-        let line = raw.trim_end_matches('\r');
+/// The longest line a reader takes (bytes); a longer one is skipped and reported.
+pub const MAX_LINE: usize = 4096;
+
+/// Builds a recording line by line.
+#[derive(Default)]
+struct Parser {
+    meta: BTreeMap<String, String>,
+    units: Option<Units>,
+    frames: Vec<Frame>,
+    problems: Vec<LineProblem>,
+    seen_data: bool,
+}
+
+impl Parser {
+    /// Takes line `line_no` (without its newline). Err only for a header that makes the data
+    /// meaningless.
+    fn line(&mut self, line_no: usize, line: &str) -> std::result::Result<(), LineProblem> {
+        let line = line.trim_end_matches('\r');
         if line.trim().is_empty() {
-            continue;
+            return Ok(());
         }
         if let Some(comment) = line.strip_prefix('#') {
-            if !seen_data && frames.is_empty() && meta.is_empty() {
-                meta = parse_meta(comment);
-                if let Some(u) = meta.get("units") {
-                    units = Units::parse(u).ok_or_else(|| LineProblem {
-                        line: line_no,
-                        message: format!("unknown units '{u}': expected m, cm, mm or in"),
-                    })?;
-                }
-                if let Some(v) = comment
-                    .split_whitespace()
-                    .nth(1)
-                    .filter(|_| comment.contains("mocap-csv"))
-                    && v != "v1"
-                {
-                    return Err(LineProblem {
-                        line: line_no,
-                        message: format!("mocap-csv {v} is not supported (v1 is)"),
-                    });
-                }
+            if !self.seen_data && self.frames.is_empty() && self.meta.is_empty() {
+                self.header(line_no, comment)?;
             }
-            continue;
+            return Ok(());
         }
-        if !seen_data && line.trim_start().starts_with("t_us") {
-            seen_data = true;
-            continue;
+        if !self.seen_data && line.trim_start().starts_with("t_us") {
+            self.seen_data = true;
+            return Ok(());
         }
-        seen_data = true;
-        match parse_line(line, units.scale()) {
-            Err(message) => problems.push(LineProblem {
-                line: line_no,
-                message,
-            }),
-            Ok(l) => match frames.last_mut() {
+        self.seen_data = true;
+        let scale = self.units.unwrap_or(Units::Metres).scale();
+        match parse_line(line, scale) {
+            Err(message) => self.problem(line_no, message),
+            Ok(l) => match self.frames.last_mut() {
                 Some(f) if f.t_us == l.t_us => {
                     if f.get(l.sample.sensor).is_some() {
-                        problems.push(LineProblem {
-                            line: line_no,
-                            message: format!(
-                                "sensor {} appears twice at t_us {}",
-                                l.sample.sensor, l.t_us
-                            ),
-                        });
+                        let message = format!(
+                            "sensor {} appears twice at t_us {}",
+                            l.sample.sensor, l.t_us
+                        );
+                        self.problem(line_no, message);
                     } else {
                         f.samples.push(l.sample);
                     }
                 }
-                Some(f) if l.t_us < f.t_us => problems.push(LineProblem {
-                    line: line_no,
-                    message: format!("t_us {} goes back in time (after {})", l.t_us, f.t_us),
-                }),
-                _ => frames.push(Frame {
-                    t_us: l.t_us,
-                    samples: vec![l.sample],
-                }),
+                Some(f) if l.t_us < f.t_us => {
+                    let message = format!("t_us {} goes back in time (after {})", l.t_us, f.t_us);
+                    self.problem(line_no, message);
+                }
+                _ => {
+                    let mut samples = Vec::with_capacity(7);
+                    samples.push(l.sample);
+                    self.frames.push(Frame {
+                        t_us: l.t_us,
+                        samples,
+                    });
+                }
             },
         }
+        Ok(())
     }
-    Ok(Recording {
-        meta,
-        units,
-        frames,
-        problems,
-    })
+
+    fn header(&mut self, line_no: usize, comment: &str) -> std::result::Result<(), LineProblem> {
+        self.meta = parse_meta(comment);
+        if let Some(u) = self.meta.get("units") {
+            self.units = Some(Units::parse(u).ok_or_else(|| LineProblem {
+                line: line_no,
+                message: format!(
+                    "unknown units '{}': expected m, cm, mm or in",
+                    crate::error::quote(u, 16)
+                ),
+            })?);
+        }
+        if let Some(v) = comment
+            .split_whitespace()
+            .nth(1)
+            .filter(|_| comment.contains("mocap-csv"))
+            && v != "v1"
+        {
+            return Err(LineProblem {
+                line: line_no,
+                message: format!(
+                    "mocap-csv {} is not supported (v1 is)",
+                    crate::error::quote(v, 16)
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    fn problem(&mut self, line: usize, message: String) {
+        self.problems.push(LineProblem { line, message });
+    }
+
+    fn finish(self) -> Recording {
+        Recording {
+            meta: self.meta,
+            units: self.units.unwrap_or(Units::Metres),
+            frames: self.frames,
+            problems: self.problems,
+        }
+    }
+}
+
+/// Parses a whole mocap-csv text. Err only for a header that makes the data meaningless.
+pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
+    let mut p = Parser::default();
+    for (n, raw) in text.split('\n').enumerate() {
+        if raw.len() > MAX_LINE {
+            p.problem(n + 1, format!("the line is longer than {MAX_LINE} bytes"));
+            continue;
+        }
+        p.line(n + 1, raw)?;
+    }
+    Ok(p.finish())
+}
+
+/// Why reading stopped.
+#[derive(Debug)]
+pub enum ReadError {
+    Io(std::io::Error),
+    Line(LineProblem),
+}
+
+/// Reads mocap-csv from a stream a line at a time (at most `MAX_LINE` bytes of a line are
+/// ever held).
+pub fn read_from(mut r: impl std::io::BufRead) -> std::result::Result<Recording, ReadError> {
+    let mut p = Parser::default();
+    let mut buf = Vec::with_capacity(256);
+    let mut line_no = 0usize;
+    loop {
+        buf.clear();
+        let (more, too_long) = read_bounded_line(&mut r, &mut buf, MAX_LINE).map_err(ReadError::Io)?;
+        if !more {
+            break;
+        }
+        line_no += 1;
+        if too_long {
+            p.problem(line_no, format!("the line is longer than {MAX_LINE} bytes"));
+            continue;
+        }
+        match std::str::from_utf8(&buf) {
+            Ok(line) => p.line(line_no, line).map_err(ReadError::Line)?,
+            Err(_) => p.problem(line_no, "the line is not UTF-8 text".into()),
+        }
+    }
+    Ok(p.finish())
+}
+
+/// Reads one line (without its newline) into `buf`, keeping at most `max` bytes of it.
+/// Returns (a line was there, it was longer than `max`).
+pub fn read_bounded_line(
+    r: &mut impl std::io::BufRead,
+    buf: &mut Vec<u8>,
+    max: usize,
+) -> std::io::Result<(bool, bool)> {
+    let (mut any, mut too_long) = (false, false);
+    loop {
+        let chunk = match r.fill_buf() {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if chunk.is_empty() {
+            return Ok((any, too_long));
+        }
+        any = true;
+        let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+            Some(i) => (i, true),
+            None => (chunk.len(), false),
+        };
+        if !too_long {
+            if buf.len() + take > max {
+                too_long = true;
+                buf.clear();
+            } else {
+                buf.extend_from_slice(&chunk[..take]);
+            }
+        }
+        r.consume(if done { take + 1 } else { take });
+        if done {
+            return Ok((true, too_long));
+        }
+    }
 }
 
 #[cfg(test)]
@@ -390,5 +519,28 @@ mod tests {
             let cut = (rng.next_u64() as usize) % (bytes.len() + 1);
             let _ = parse(&String::from_utf8_lossy(&bytes[..cut]));
         }
+    }
+
+    #[test]
+    fn a_line_too_long_is_skipped_and_named_without_holding_it() {
+        let mut text = String::from("# mocap-csv v1 units=m\n");
+        text.push_str(&"9".repeat(3 * MAX_LINE));
+        text.push_str("\n1000000,1,0,0,0,1,0,0,0\n");
+        let rec = read_from(std::io::BufReader::with_capacity(64, text.as_bytes())).unwrap();
+        assert_eq!(rec.frames.len(), 1, "the good line after it is read");
+        assert_eq!(rec.problems.len(), 1);
+        assert_eq!(rec.problems[0].line, 2);
+        assert!(rec.problems[0].message.contains("longer than"), "{:?}", rec.problems);
+        // The same through the in-memory parser.
+        let rec = parse(&text).unwrap();
+        assert_eq!((rec.frames.len(), rec.problems[0].line), (1, 2));
+    }
+
+    #[test]
+    fn bytes_from_a_binary_file_are_quoted_short_and_escaped() {
+        let rec = parse("\u{1b}]0;PWNED\u{7}xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx,1,0,0,0,1,0,0,0\n").unwrap();
+        let m = &rec.problems[0].message;
+        assert!(!m.contains('\u{1b}') && !m.contains('\u{7}'), "{m:?}");
+        assert!(m.chars().count() < 120, "{m}");
     }
 }
