@@ -243,6 +243,9 @@ pub enum Command {
         /// accuracy: only the scenarios whose name contains this (e.g. "real world").
         #[arg(long)]
         scenario: Option<String>,
+        /// pipeline: minutes of take to make and run through every stage.
+        #[arg(long, default_value_t = 60.0)]
+        minutes: f64,
         /// accuracy: solve with a perfect calibration (the true device frame and joints), to
         /// see the solver's own error.
         #[arg(long)]
@@ -580,13 +583,13 @@ pub fn run(cli: Cli) -> Result<()> {
             // Reading, filtering and solving, then writing: a line on a terminal for long takes.
             let mut progress =
                 crate::progress::Progress::new(&format!("solving {}", raw.display()));
-            let rec = pipeline::read_raw(&raw)?;
+            let rec = pipeline::read_columns(&raw)?;
             progress.update(0.3);
-            if let Some(s) = pipeline::problems_summary(&raw, &rec) {
+            if let Some(s) = pipeline::problems_summary(&raw, &rec.problems) {
                 progress.note(&s);
             }
             let solved = pipeline::solve_recording(
-                &rec,
+                rec,
                 &raw.display().to_string(),
                 &calib,
                 &calibration.display().to_string(),
@@ -691,6 +694,7 @@ pub fn run(cli: Cli) -> Result<()> {
             no_sweeps,
             scenario,
             oracle,
+            minutes,
         } => {
             let filter = FilterOptions {
                 smooth: parse_smooth(&smooth)?,
@@ -726,6 +730,14 @@ pub fn run(cli: Cli) -> Result<()> {
                 "latency" => crate::bench::devices::latency(30.0, &mut std::io::stdout()),
                 "tui" => crate::bench::tui::run(&mut std::io::stdout()),
                 "edit" => crate::bench::edit::run(&mut std::io::stdout()),
+                "pipeline" => {
+                    let clip = clips
+                        .iter()
+                        .find(|c| c.ends_with("cmu_mb/01_01.bvh"))
+                        .or(clips.first())
+                        .ok_or_else(|| Error::failed("no .bvh clip found"))?;
+                    crate::bench::pipeline::run(clip, minutes, &mut std::io::stdout())
+                }
                 _ => Err(Error::usage(format!(
                     "bench {what}: choose accuracy or speed"
                 ))),

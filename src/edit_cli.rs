@@ -172,7 +172,12 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
     .map_err(|m| Error::file(&raw_path, m))?;
     let calib = crate::pipeline::calibration_for(clip, &calib, &tracks);
     let raw = (0..tracks.len().min(clip.frames.len()))
-        .map(|k| std::array::from_fn(|s| calib.to_world(tracks.pos[s][k], tracks.rot[s][k])))
+        .map(|k| {
+            std::array::from_fn(|s| {
+                let (p, q) = tracks.pose(s, k);
+                calib.to_world(p, q)
+            })
+        })
         .collect();
     Ok((calib, raw))
 }

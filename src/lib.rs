@@ -18,6 +18,7 @@ pub mod formats;
 pub mod health;
 pub mod journal;
 pub mod math;
+pub mod par;
 pub mod pipeline;
 pub mod progress;
 pub mod record;

@@ -4,9 +4,9 @@ use crate::actor::Actor;
 use crate::calibrate::{ActorSource, Calibration};
 use crate::clip::Clip;
 use crate::error::{Error, Result};
-use crate::filter::{FilterOptions, Tracks, clean};
+use crate::filter::{FilterOptions, Tracks};
 use crate::formats::bvh_clip::BvhClip;
-use crate::formats::mocap_csv::{Recording, Units};
+use crate::formats::mocap_csv::{Columns, LineProblem, Recording, Units};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::sim::{SimOptions, Simulation, Truth};
 use crate::skeleton::Joint;
@@ -129,36 +129,63 @@ pub fn read_raw(path: &Path) -> Result<Recording> {
         Recording::read(path)?
     };
     if rec.frames.is_empty() {
-        let why = if rec.problems.is_empty() {
-            "no samples (empty file)".to_string()
-        } else {
-            format!(
-                "no usable samples: {} bad lines, the first at line {}: {}",
-                rec.problems.len(),
-                rec.problems[0].line,
-                rec.problems[0].message
-            )
-        };
-        return Err(Error::file(path, why));
+        return Err(no_samples(path, &rec.problems, &rec.meta));
     }
     Ok(rec)
 }
 
+/// [`read_raw`] into columns (an hour-long take is read this way: compact, per sensor).
+pub fn read_columns(path: &Path) -> Result<Columns> {
+    let file = if crate::journal::is_take(path) {
+        path.join("samples.csv")
+    } else {
+        path.to_path_buf()
+    };
+    let cols = Columns::read(&file)?;
+    if cols.is_empty() {
+        return Err(no_samples(path, &cols.problems, &cols.meta));
+    }
+    Ok(cols)
+}
+
+/// Why a file gave no samples, in words.
+fn no_samples(
+    path: &Path,
+    problems: &[LineProblem],
+    meta: &std::collections::BTreeMap<String, String>,
+) -> Error {
+    let empty = std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0);
+    let why = match problems.first() {
+        Some(p) => format!(
+            "no usable samples: {} bad line(s), the first at line {}: {}",
+            problems.len(),
+            p.line,
+            p.message
+        ),
+        None if empty => "an empty file: no samples".to_string(),
+        None if !meta.is_empty() => {
+            "no samples: the file has a header but no data lines".to_string()
+        }
+        None => "no samples: the file holds only comments or blank lines".to_string(),
+    };
+    Error::file(path, why)
+}
+
 /// Summary of a recording's bad lines for stderr (at most a few, with line numbers).
-pub fn problems_summary(path: &Path, rec: &Recording) -> Option<String> {
-    if rec.problems.is_empty() {
+pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String> {
+    if problems.is_empty() {
         return None;
     }
     let mut s = format!(
         "{}: {} malformed line(s) skipped",
         path.display(),
-        rec.problems.len()
+        problems.len()
     );
-    for p in rec.problems.iter().take(5) {
+    for p in problems.iter().take(5) {
         s.push_str(&format!("\n  {}:{}: {}", path.display(), p.line, p.message));
     }
-    if rec.problems.len() > 5 {
-        s.push_str(&format!("\n  … and {} more", rec.problems.len() - 5));
+    if problems.len() > 5 {
+        s.push_str(&format!("\n  … and {} more", problems.len() - 5));
     }
     Some(s)
 }
@@ -171,7 +198,7 @@ pub fn calibrate_file(
     mode: crate::calibrate::TransmitterMode,
 ) -> Result<(Calibration, Vec<String>)> {
     let rec = read_raw(raw)?;
-    let mut notes: Vec<String> = problems_summary(raw, &rec).into_iter().collect();
+    let mut notes: Vec<String> = problems_summary(raw, &rec.problems).into_iter().collect();
     let calib =
         crate::calibrate::calibrate_with(&rec, source, map, &raw.display().to_string(), mode)?;
     calib.write(out)?;
@@ -212,7 +239,7 @@ pub struct Solved {
 /// shows (joint centres, bone lengths, the floor) before solving, and the clip carries the
 /// calibration it was solved with (`solve.calibration_used`), so re-solves agree.
 pub fn solve_recording(
-    rec: &Recording,
+    rec: Columns,
     raw_name: &str,
     calib: &Calibration,
     calib_path: &str,
@@ -220,7 +247,7 @@ pub fn solve_recording(
     filter: &FilterOptions,
     refine: bool,
 ) -> Result<Solved> {
-    let tracks = clean(rec, &calib.sensor_map, filter)
+    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)
         .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
     let refined;
     let calib = if refine {

@@ -189,29 +189,9 @@ pub fn seed(name: &str, draw: usize) -> u64 {
     h.wrapping_add(draw as u64 * 7919)
 }
 
-/// Runs `jobs` on both cores, keeping their order.
+/// Runs `jobs` on every core, keeping their order.
 fn parallel<T: Send, R: Send>(jobs: Vec<T>, work: impl Fn(T) -> R + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8);
-    let queue = std::sync::Mutex::new(jobs.into_iter().enumerate().collect::<Vec<_>>());
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| {
-                loop {
-                    let Some((k, job)) = queue.lock().unwrap().pop() else {
-                        break;
-                    };
-                    let r = work(job);
-                    results.lock().unwrap().push((k, r));
-                }
-            });
-        }
-    });
-    let mut r = results.into_inner().unwrap();
-    r.sort_by_key(|(k, _)| *k);
-    r.into_iter().map(|(_, r)| r).collect()
+    crate::par::map(jobs, 8, work)
 }
 
 pub struct Options {

@@ -3,5 +3,6 @@ pub mod accuracy;
 pub mod devices;
 pub mod edit;
 pub mod metrics;
+pub mod pipeline;
 pub mod speed;
 pub mod tui;

@@ -48,7 +48,12 @@ pub fn run(clips: &[PathBuf], out: &mut dyn std::io::Write) -> Result<()> {
     .map_err(Error::failed)?;
     let mut solver = Solver::new(&calib, [LimbPlane::default(); 4]);
     let frames: Vec<[SensorPose; SITE_COUNT]> = (0..tracks.len())
-        .map(|k| std::array::from_fn(|s| solver.to_world(tracks.pos[s][k], tracks.rot[s][k])))
+        .map(|k| {
+            std::array::from_fn(|s| {
+                let (p, q) = tracks.pose(s, k);
+                solver.to_world(p, q)
+            })
+        })
         .collect();
     let target: usize = 120 * 600;
     let loops = target.div_ceil(frames.len());

@@ -7,8 +7,10 @@ use crate::sensors::{SITE_COUNT, Site};
 use crate::skeleton::Joint;
 use glam::{DQuat, DVec3};
 
-/// At most this many frames feed the bone rows.
-const MAX_FRAMES: usize = 600;
+/// At most this many frames feed the bone rows, and this many stances of each foot the
+/// pivot and floor rows (an hour's walk has thousands; the floor rows go by pairs).
+const MAX_FRAMES: usize = 400;
+const MAX_STANCES: usize = 48;
 /// An ankle slower than this (m/s) for at least `MIN_STANCE_S` stands.
 const STANCE_SPEED: f64 = 0.06;
 const MIN_STANCE_S: f64 = 0.12;
@@ -17,7 +19,7 @@ const MAX_STANCE_S: f64 = 1.5;
 const SAMPLES_PER_STANCE: usize = 12;
 
 fn pose_at(tracks: &Tracks, site: Site, k: usize) -> (DVec3, DQuat) {
-    (tracks.pos[site.index()][k], tracks.rot[site.index()][k])
+    tracks.pose(site.index(), k)
 }
 
 /// Frames spread evenly over the take, and the stances of each ankle whose place in its
@@ -36,7 +38,14 @@ pub fn from_tracks(tracks: &Tracks, ankle_points: [DVec3; 2]) -> TakeCues {
         floor: [Vec::new(), Vec::new()],
     };
     for (side, site) in [Site::LeftAnkle, Site::RightAnkle].into_iter().enumerate() {
-        let runs = stances(tracks, site, ankle_points[side]);
+        let mut runs = stances(tracks, site, ankle_points[side]);
+        if runs.len() > MAX_STANCES {
+            // Evenly through the take, so the floor is seen wherever the actor went.
+            let step = runs.len() as f64 / MAX_STANCES as f64;
+            runs = (0..MAX_STANCES)
+                .map(|k| runs[(k as f64 * step) as usize].clone())
+                .collect();
+        }
         cues.floor[side] = runs
             .iter()
             .map(|run| {

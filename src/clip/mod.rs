@@ -27,20 +27,49 @@ pub struct Clip {
     pub extra: Map<String, Value>,
 }
 
+/// The clip format's precision (digits after the point): times in seconds, positions in
+/// metres (root, offsets, world positions), quaternion components.
+pub const TIME_DIGITS: u32 = 9;
+pub const POSITION_DIGITS: u32 = 5;
+pub const QUAT_DIGITS: u32 = 6;
+
+fn push_key(buf: &mut Vec<u8>, name: &str) {
+    buf.push(b'"');
+    buf.extend_from_slice(name.as_bytes());
+    buf.extend_from_slice(b"\":");
+}
+
+fn push_vec(buf: &mut Vec<u8>, v: DVec3) {
+    buf.push(b'[');
+    for (n, x) in [v.x, v.y, v.z].into_iter().enumerate() {
+        if n > 0 {
+            buf.push(b',');
+        }
+        crate::formats::number::push_fixed(buf, x, POSITION_DIGITS, true);
+    }
+    buf.push(b']');
+}
+
+/// `x` as the clip file will say it: rounded to `digits` decimals.
 fn round(x: f64, digits: i32) -> f64 {
-    let k = 10f64.powi(digits);
-    (x * k).round() / k
+    use crate::formats::number::{scaled, unscaled};
+    match scaled(x, digits as u32) {
+        Some(n) => unscaled(n, digits as u32),
+        None => x,
+    }
 }
 
 fn round_vec(v: DVec3) -> DVec3 {
-    DVec3::new(round(v.x, 7), round(v.y, 7), round(v.z, 7))
+    let d = POSITION_DIGITS as i32;
+    DVec3::new(round(v.x, d), round(v.y, d), round(v.z, d))
 }
 
 /// The quaternion as written: scalar non-negative, 9 digits.
 fn round_quat(q: DQuat) -> DQuat {
     let q = if q.w < 0.0 { -q } else { q };
     let [w, x, y, z] = quat_to_wxyz(q);
-    quat_from_wxyz([round(w, 9), round(x, 9), round(y, 9), round(z, 9)])
+    let d = QUAT_DIGITS as i32;
+    quat_from_wxyz([round(w, d), round(x, d), round(y, d), round(z, d)])
 }
 
 fn vec_json(v: DVec3) -> Value {
@@ -140,47 +169,110 @@ impl Clip {
         json!({ "joints": joints })
     }
 
-    /// Frame `k` straight to `w`, without building a JSON tree (an hour of frames is 60
-    /// million numbers). Rotations are rounded before FK, so the written positions agree with
-    /// what any reader computes from the written rotations. Rust prints an f64 in its shortest
-    /// form that reads back exactly, and rounded values are finite.
-    fn write_frame(
-        &self,
-        w: &mut dyn std::io::Write,
-        k: usize,
-        positions: bool,
-    ) -> std::io::Result<()> {
+    /// Frame `k` as JSON text appended to `buf`, without building a JSON tree (an hour of
+    /// frames is 60 million numbers). Rotations are rounded before FK, so the written
+    /// positions agree with what any reader computes from the written rotations; numbers are
+    /// written at the clip format's fixed precision (`docs/clip-format.md`).
+    fn format_frame(&self, buf: &mut Vec<u8>, k: usize, positions: bool) {
+        use crate::formats::number::push_fixed;
         let pose = &self.frames[k];
         let rounded = Pose {
             root: round_vec(pose.root),
             rotations: pose.rotations.map(round_quat),
         };
-        let r = rounded.root;
-        write!(
-            w,
-            "{{\"t\":{},\"root\":[{},{},{}],\"rotations\":{{",
-            round(self.times[k], 9),
-            r.x,
-            r.y,
-            r.z
-        )?;
+        let num = |buf: &mut Vec<u8>, x: f64, d: u32| push_fixed(buf, x, d, true);
+        buf.extend_from_slice(b"{\"t\":");
+        num(buf, self.times[k], TIME_DIGITS);
+        buf.extend_from_slice(b",\"root\":");
+        push_vec(buf, rounded.root);
+        buf.extend_from_slice(b",\"rotations\":{");
         for (i, j) in Joint::ALL.iter().enumerate() {
+            if i > 0 {
+                buf.push(b',');
+            }
+            push_key(buf, j.name());
             let [a, b, c, d] = quat_to_wxyz(rounded.rotations[j.index()]);
-            let comma = if i > 0 { "," } else { "" };
-            write!(w, "{comma}\"{}\":[{a},{b},{c},{d}]", j.name())?;
+            buf.push(b'[');
+            for (n, x) in [a, b, c, d].into_iter().enumerate() {
+                if n > 0 {
+                    buf.push(b',');
+                }
+                num(buf, x, QUAT_DIGITS);
+            }
+            buf.push(b']');
         }
-        w.write_all(b"}")?;
+        buf.push(b'}');
         if positions {
             let wp = rounded.forward(&self.skeleton);
-            w.write_all(b",\"positions\":{")?;
+            buf.extend_from_slice(b",\"positions\":{");
             for (i, j) in Joint::ALL.iter().enumerate() {
-                let p = round_vec(wp.positions[j.index()]);
-                let comma = if i > 0 { "," } else { "" };
-                write!(w, "{comma}\"{}\":[{},{},{}]", j.name(), p.x, p.y, p.z)?;
+                if i > 0 {
+                    buf.push(b',');
+                }
+                push_key(buf, j.name());
+                push_vec(buf, wp.positions[j.index()]);
             }
-            w.write_all(b"}")?;
+            buf.push(b'}');
         }
-        w.write_all(b"}")
+        buf.push(b'}');
+    }
+
+    /// The frames array's elements, comma-separated, formatted on every core a block at a
+    /// time and written in order.
+    fn write_frames(
+        &self,
+        w: &mut dyn std::io::Write,
+        positions: bool,
+        progress: &mut dyn FnMut(f64),
+    ) -> std::io::Result<()> {
+        const BLOCK: usize = 2048;
+        let n = self.frames.len();
+        let blocks = n.div_ceil(BLOCK);
+        let format_block = |b: usize| {
+            let mut buf = Vec::with_capacity(BLOCK * if positions { 2600 } else { 1400 });
+            for k in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                if k > 0 {
+                    buf.push(b',');
+                }
+                self.format_frame(&mut buf, k, positions);
+            }
+            buf
+        };
+        let workers = std::thread::available_parallelism()
+            .map_or(1, |p| p.get())
+            .clamp(1, 4)
+            .min(blocks);
+        if workers <= 1 {
+            for b in 0..blocks {
+                w.write_all(&format_block(b))?;
+                progress(b as f64 / blocks.max(1) as f64);
+            }
+            return Ok(());
+        }
+        std::thread::scope(|s| {
+            let mut inboxes = Vec::new();
+            for i in 0..workers {
+                let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(2);
+                inboxes.push(rx);
+                let format_block = &format_block;
+                s.spawn(move || {
+                    for b in (i..blocks).step_by(workers) {
+                        if tx.send(format_block(b)).is_err() {
+                            return;
+                        }
+                    }
+                });
+            }
+            for b in 0..blocks {
+                let buf = inboxes[b % workers]
+                    .recv()
+                    .map_err(|_| std::io::Error::other("a formatting thread stopped"))?;
+                // On a write error the inboxes drop with this function, which stops the workers.
+                w.write_all(&buf)?;
+                progress(b as f64 / blocks as f64);
+            }
+            Ok(())
+        })
     }
 
     /// Everything but the frames.
@@ -235,16 +327,7 @@ impl Clip {
         let open = head.strip_suffix('}').unwrap_or(&head);
         let sep = if open.ends_with('{') { "" } else { "," };
         write!(w, "{open}{sep}\"frames\":[")?;
-        let n = self.frames.len();
-        for k in 0..n {
-            if k > 0 {
-                w.write_all(b",")?;
-            }
-            self.write_frame(w, k, positions)?;
-            if k % 4096 == 0 {
-                progress(k as f64 / n.max(1) as f64);
-            }
-        }
+        self.write_frames(w, positions, progress)?;
         w.write_all(b"]}\n")?;
         progress(1.0);
         Ok(())
@@ -351,10 +434,13 @@ mod tests {
             assert_eq!(back.extra, clip.extra);
             for (k, (a, b)) in clip.frames.iter().zip(&back.frames).enumerate() {
                 assert!((clip.times[k] - back.times[k]).abs() < 1e-9);
-                assert!((a.root - b.root).length() < 1e-6, "frame {k} root");
+                // Within the format's stated precision (docs/clip-format.md).
+                let half = 0.5 * 10f64.powi(-(POSITION_DIGITS as i32)) * 3f64.sqrt();
+                assert!((a.root - b.root).length() <= half, "frame {k} root");
                 for j in 0..JOINT_COUNT {
+                    let step = 10f64.powi(-(QUAT_DIGITS as i32));
                     let d = a.rotations[j].dot(b.rotations[j]).abs();
-                    assert!(d > 1.0 - 1e-12, "frame {k} joint {j}");
+                    assert!(d > 1.0 - step, "frame {k} joint {j}");
                 }
             }
             // The positions written are the forward kinematics of the rotations written.
@@ -371,11 +457,82 @@ mod tests {
                         p[2].as_f64().unwrap(),
                     );
                     assert!(
-                        (w - fk.positions[j.index()]).length() < 1e-6,
-                        "{}",
+                        (w - fk.positions[j.index()]).length() < 1e-4,
+                        "{}: the contract's 0.1 mm",
                         j.name()
                     );
                 }
+            }
+        }
+    }
+
+    /// The slow way: a serde_json tree of the rounded values, as the writer used to build it.
+    fn slow_frame(clip: &Clip, k: usize, positions: bool) -> Value {
+        let pose = &clip.frames[k];
+        let rounded = Pose {
+            root: round_vec(pose.root),
+            rotations: pose.rotations.map(round_quat),
+        };
+        let rot: Map<String, Value> = Joint::ALL
+            .iter()
+            .map(|j| {
+                (
+                    j.name().to_string(),
+                    json!(quat_to_wxyz(rounded.rotations[j.index()])),
+                )
+            })
+            .collect();
+        let mut f = json!({ "t": round(clip.times[k], TIME_DIGITS as i32), "root": rounded.root.to_array(), "rotations": rot });
+        if positions {
+            let wp = rounded.forward(&clip.skeleton);
+            let pos: Map<String, Value> = Joint::ALL
+                .iter()
+                .map(|j| {
+                    (
+                        j.name().to_string(),
+                        json!(round_vec(wp.positions[j.index()]).to_array()),
+                    )
+                })
+                .collect();
+            f["positions"] = Value::Object(pos);
+        }
+        f
+    }
+
+    /// The same tree with the same numbers (1 and 1.0 alike).
+    fn same_numbers(a: &Value, b: &Value) -> bool {
+        match (a, b) {
+            (Value::Number(x), Value::Number(y)) => x.as_f64() == y.as_f64(),
+            (Value::Array(x), Value::Array(y)) => {
+                x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_numbers(p, q))
+            }
+            (Value::Object(x), Value::Object(y)) => {
+                x.len() == y.len()
+                    && x.iter()
+                        .all(|(k, v)| y.get(k).is_some_and(|w| same_numbers(v, w)))
+            }
+            _ => a == b,
+        }
+    }
+
+    #[test]
+    fn the_fast_writer_writes_the_slow_writers_numbers() {
+        let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+        let mut clip = Clip::read(&demo).unwrap();
+        // Frames enough for several blocks on several threads.
+        let frames: Vec<Pose> = (0..5000)
+            .map(|k| clip.frames[k % clip.frames.len()])
+            .collect();
+        clip = Clip::new("long", clip.fps, clip.skeleton.clone(), frames);
+        for positions in [false, true] {
+            let fast = clip.to_json(positions);
+            let frames = fast["frames"].as_array().unwrap();
+            assert_eq!(frames.len(), 5000);
+            for (k, f) in frames.iter().enumerate() {
+                assert!(
+                    same_numbers(f, &slow_frame(&clip, k, positions)),
+                    "frame {k}: {f}"
+                );
             }
         }
     }

@@ -6,10 +6,10 @@
 pub mod butterworth;
 pub mod one_euro;
 
-use crate::formats::mocap_csv::Recording;
+use crate::formats::mocap_csv::{Columns, Recording};
 use crate::math::{angle_between, same_hemisphere};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
-use glam::{DQuat, DVec3};
+use glam::{DQuat, DVec3, Quat, Vec3};
 
 /// How the cleaned tracks are smoothed (offline, zero-phase).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,13 +61,15 @@ pub struct SensorRepairs {
     pub smoothed: bool,
 }
 
-/// Evenly spaced tracks of the seven sensors, device frame, metres.
+/// Evenly spaced tracks of the seven sensors, device frame, metres. Stored in single
+/// precision (an hour is 3 million poses; f32 keeps 0.3 µm at 3 m and 1e-7 of a rotation),
+/// handed out in double precision.
 #[derive(Clone, Debug)]
 pub struct Tracks {
     pub fps: f64,
     pub t0_us: i64,
-    pub pos: [Vec<DVec3>; SITE_COUNT],
-    pub rot: [Vec<DQuat>; SITE_COUNT],
+    pos: [Vec<Vec3>; SITE_COUNT],
+    rot: [Vec<Quat>; SITE_COUNT],
     /// Frames where at least one sensor was filled in.
     pub filled: Vec<bool>,
     pub repairs: [SensorRepairs; SITE_COUNT],
@@ -82,6 +84,30 @@ impl Tracks {
     pub fn is_empty(&self) -> bool {
         self.filled.is_empty()
     }
+
+    /// Sensor `site`'s (index in `Site::ALL`) pose at frame `k`.
+    #[inline]
+    pub fn pose(&self, site: usize, k: usize) -> (DVec3, DQuat) {
+        (self.pos[site][k].as_dvec3(), self.rot[site][k].as_dquat())
+    }
+
+    /// Tracks from double-precision ones (tests, the benchmarks).
+    pub fn from_poses(
+        fps: f64,
+        pos: [Vec<DVec3>; SITE_COUNT],
+        rot: [Vec<DQuat>; SITE_COUNT],
+    ) -> Tracks {
+        let len = pos[0].len();
+        Tracks {
+            fps,
+            t0_us: 0,
+            pos: pos.map(|p| p.iter().map(|v| v.as_vec3()).collect()),
+            rot: rot.map(|r| r.iter().map(|q| q.as_quat()).collect()),
+            filled: vec![false; len],
+            repairs: [SensorRepairs::default(); SITE_COUNT],
+            rejected_lines: 0,
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -95,9 +121,14 @@ struct Raw {
 
 /// Median spacing of frame times in seconds.
 pub fn median_period(frames: &[crate::formats::mocap_csv::Frame]) -> Option<f64> {
-    let mut d: Vec<i64> = frames
+    median_spacing(&frames.iter().map(|f| f.t_us).collect::<Vec<_>>())
+}
+
+/// Median spacing of increasing times (µs), in seconds.
+pub fn median_spacing(times: &[i64]) -> Option<f64> {
+    let mut d: Vec<i64> = times
         .windows(2)
-        .map(|w| w[1].t_us - w[0].t_us)
+        .map(|w| w[1] - w[0])
         .filter(|d| *d > 0)
         .collect();
     if d.is_empty() {
@@ -109,116 +140,165 @@ pub fn median_period(frames: &[crate::formats::mocap_csv::Frame]) -> Option<f64>
 
 /// Cleans and resamples a recording. Err names the sensor that cannot be used.
 pub fn clean(rec: &Recording, map: &SensorMap, opts: &FilterOptions) -> Result<Tracks, String> {
-    if rec.frames.is_empty() {
+    clean_columns(Columns::from_recording(rec), map, opts)
+}
+
+/// Sensor `site`'s samples, and whether its track is there at all.
+fn raw_of(cols: &mut Columns, id: u8, t0_us: i64) -> Vec<Raw> {
+    let column = cols
+        .by_sensor
+        .get_mut(id as usize)
+        .map(std::mem::take)
+        .unwrap_or_default();
+    column
+        .iter()
+        .map(|r| {
+            let (pos, rot) = r.pose();
+            Raw {
+                t: (r.t_us - t0_us) as f64 * 1e-6,
+                pos,
+                rot,
+                bad_pos: false,
+                bad_rot: false,
+            }
+        })
+        .collect()
+}
+
+/// [`clean`] of columns, which it consumes: each sensor's samples are let go once its track
+/// is made, so an hour's take never sits in memory twice.
+pub fn clean_columns(
+    mut cols: Columns,
+    map: &SensorMap,
+    opts: &FilterOptions,
+) -> Result<Tracks, String> {
+    let (Some(&t0_us), Some(&t_last)) = (cols.frame_times.first(), cols.frame_times.last()) else {
         return Err("no samples".into());
-    }
+    };
     let period = opts
         .fps
         .map(|f| 1.0 / f)
-        .or_else(|| rec.fps().map(|f| 1.0 / f))
-        .or_else(|| median_period(&rec.frames))
+        .or_else(|| cols.fps().map(|f| 1.0 / f))
+        .or_else(|| median_spacing(&cols.frame_times))
         .unwrap_or(1.0 / 120.0);
-    let t0_us = rec.frames[0].t_us;
-    let t_end = (rec.frames.last().unwrap().t_us - t0_us) as f64 * 1e-6;
+    let t_end = (t_last - t0_us) as f64 * 1e-6;
+    let frames = t_end / period;
+    if frames.is_nan() || frames >= MAX_FRAMES as f64 {
+        return Err(format!(
+            "the take spans {t_end:.0} s at {:.0} Hz: more than {MAX_FRAMES} frames (is a t_us off?)",
+            1.0 / period
+        ));
+    }
     // Rounded: sample clocks tick in whole microseconds, so k·period drifts from them a little.
     let len = (t_end / period).round() as usize + 1;
-    let mut tracks = Tracks {
-        fps: 1.0 / period,
-        t0_us,
-        pos: std::array::from_fn(|_| Vec::with_capacity(len)),
-        rot: std::array::from_fn(|_| Vec::with_capacity(len)),
-        filled: vec![false; len],
-        repairs: [SensorRepairs::default(); SITE_COUNT],
-        rejected_lines: rec.problems.len(),
-    };
-    for site in Site::ALL {
-        let id = map.id(site);
-        let mut raw: Vec<Raw> = rec
-            .frames
-            .iter()
-            .filter_map(|f| {
-                f.get(id).map(|s| Raw {
-                    t: (f.t_us - t0_us) as f64 * 1e-6,
-                    pos: s.pos,
-                    rot: s.rot,
-                    bad_pos: false,
-                    bad_rot: false,
-                })
-            })
-            .collect();
+    let rejected_lines = cols.problems.len();
+    let jobs: Vec<(Site, Vec<Raw>)> = Site::ALL
+        .iter()
+        .map(|&site| (site, raw_of(&mut cols, map.id(site), t0_us)))
+        .collect();
+    drop(cols);
+    // Each sensor on its own, on every core.
+    let per_site = crate::par::map(jobs, SITE_COUNT, |(site, mut raw)| {
         if raw.is_empty() {
             return Err(format!("{} has no samples", map.describe(site)));
         }
-        let rep = &mut tracks.repairs[site.index()];
-        rep.samples = raw.len();
-        undo_flips(&mut raw, rep);
+        let mut rep = SensorRepairs {
+            samples: raw.len(),
+            ..SensorRepairs::default()
+        };
+        undo_flips(&mut raw, &mut rep);
         for _ in 0..2 {
-            mark_spikes(&mut raw, period, rep);
+            mark_spikes(&mut raw, period, &mut rep);
         }
         let (p, q, filled, gap) = resample(&raw, len, period);
+        drop(raw);
         rep.filled = filled.iter().filter(|f| **f).count();
         rep.longest_gap_s = gap;
+        Ok((p, q, filled, rep))
+    });
+    let mut tracks = Tracks {
+        fps: 1.0 / period,
+        t0_us,
+        pos: std::array::from_fn(|_| Vec::new()),
+        rot: std::array::from_fn(|_| Vec::new()),
+        filled: vec![false; len],
+        repairs: [SensorRepairs::default(); SITE_COUNT],
+        rejected_lines,
+    };
+    for (site, result) in Site::ALL.into_iter().zip(per_site) {
+        let (p, q, filled, rep) = result?;
         for (k, f) in filled.iter().enumerate() {
             tracks.filled[k] |= *f;
         }
+        tracks.repairs[site.index()] = rep;
         tracks.pos[site.index()] = p;
         tracks.rot[site.index()] = q;
     }
-    match opts.smooth {
-        Smoothing::Off => {}
-        Smoothing::Fixed(hz) => {
-            let f = butterworth::Biquad::low_pass(hz, tracks.fps);
-            for_each_segment(&mut tracks, period, |pos, rot| smooth(&f, pos, rot));
-        }
-        Smoothing::Auto => {
-            let fps = tracks.fps;
-            let slow = butterworth::Biquad::low_pass(SLOW_HZ, fps);
-            let fast = butterworth::Biquad::low_pass(FAST_HZ.min(0.3 * fps), fps);
-            let weight = butterworth::Biquad::low_pass(2.0, fps);
-            let mut noisy = [false; SITE_COUNT];
-            for site in Site::ALL {
-                let i = site.index();
-                noisy[i] = noise_mm(&tracks.pos[i]) > NOISE_FLOOR_MM
-                    || noise_deg(&tracks.rot[i]) > NOISE_FLOOR_DEG;
-                tracks.repairs[i].smoothed = noisy[i];
+    smooth_tracks(&mut tracks, period, opts.smooth);
+    Ok(tracks)
+}
+
+/// The longest take a clean makes tracks for (frames): ten hours at 120 Hz. Beyond it the
+/// times are wrong, not the take long (a `t_us` jumping to 9·10¹⁸ would ask for petabytes).
+pub const MAX_FRAMES: usize = 10 * 3600 * 120;
+
+/// The offline smoothing, sensor by sensor within the take's segments, on every core.
+fn smooth_tracks(tracks: &mut Tracks, period: f64, smoothing: Smoothing) {
+    if smoothing == Smoothing::Off {
+        return;
+    }
+    let fps = tracks.fps;
+    let cuts = teleports(tracks, period);
+    let jobs: Vec<(usize, Vec<Vec3>, Vec<Quat>)> = (0..SITE_COUNT)
+        .map(|i| {
+            (
+                i,
+                std::mem::take(&mut tracks.pos[i]),
+                std::mem::take(&mut tracks.rot[i]),
+            )
+        })
+        .collect();
+    let done = crate::par::map(jobs, SITE_COUNT, |(i, pos32, rot32)| {
+        let mut pos: Vec<DVec3> = pos32.iter().map(|v| v.as_dvec3()).collect();
+        let mut rot: Vec<DQuat> = rot32.iter().map(|q| q.as_dquat()).collect();
+        drop((pos32, rot32));
+        let mut smoothed = false;
+        match smoothing {
+            Smoothing::Off => {}
+            Smoothing::Fixed(hz) => {
+                let f = butterworth::Biquad::low_pass(hz, fps);
+                for w in cuts.windows(2) {
+                    smooth(&f, &mut pos[w[0]..w[1]], &mut rot[w[0]..w[1]]);
+                }
+                smoothed = true;
             }
-            let cuts = teleports(&tracks, period);
-            for w in cuts.windows(2) {
-                for site in Site::ALL {
-                    let i = site.index();
-                    if noisy[i] {
+            Smoothing::Auto => {
+                if noise_mm(&pos) > NOISE_FLOOR_MM || noise_deg(&rot) > NOISE_FLOOR_DEG {
+                    let slow = butterworth::Biquad::low_pass(SLOW_HZ, fps);
+                    let fast = butterworth::Biquad::low_pass(FAST_HZ.min(0.3 * fps), fps);
+                    let weight = butterworth::Biquad::low_pass(2.0, fps);
+                    for w in cuts.windows(2) {
                         adaptive_smooth(
                             &slow,
                             &fast,
                             &weight,
                             fps,
-                            &mut tracks.pos[i][w[0]..w[1]],
-                            &mut tracks.rot[i][w[0]..w[1]],
+                            &mut pos[w[0]..w[1]],
+                            &mut rot[w[0]..w[1]],
                         );
                     }
+                    smoothed = true;
                 }
             }
         }
-    }
-    Ok(tracks)
-}
-
-fn for_each_segment(
-    tracks: &mut Tracks,
-    period: f64,
-    mut f: impl FnMut(&mut [DVec3], &mut [DQuat]),
-) {
-    // Smooth within segments: a jump no body makes (a clip's first frame in T-pose, a take
-    // spliced together) is kept, not smeared over its neighbours.
-    let cuts = teleports(tracks, period);
-    for w in cuts.windows(2) {
-        for site in Site::ALL {
-            let i = site.index();
-            f(
-                &mut tracks.pos[i][w[0]..w[1]],
-                &mut tracks.rot[i][w[0]..w[1]],
-            );
-        }
+        let pos: Vec<Vec3> = pos.iter().map(|v| v.as_vec3()).collect();
+        let rot: Vec<Quat> = rot.iter().map(|q| q.as_quat()).collect();
+        (i, pos, rot, smoothed)
+    });
+    for (i, pos, rot, smoothed) in done {
+        tracks.pos[i] = pos;
+        tracks.rot[i] = rot;
+        tracks.repairs[i].smoothed = smoothed && smoothing == Smoothing::Auto;
     }
 }
 
@@ -337,7 +417,7 @@ fn local_noise_m(pos: &[DVec3], fps: f64) -> Vec<f64> {
 /// body part moves (15 m/s), and the end.
 fn teleports(tracks: &Tracks, period: f64) -> Vec<usize> {
     let mut cuts = vec![0];
-    let limit = (15.0 * period).max(0.3);
+    let limit = (15.0 * period).max(0.3) as f32;
     for k in 1..tracks.len() {
         if (0..SITE_COUNT).any(|s| (tracks.pos[s][k] - tracks.pos[s][k - 1]).length() > limit) {
             cuts.push(k);
@@ -411,7 +491,7 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
     }
 }
 
-type Resampled = (Vec<DVec3>, Vec<DQuat>, Vec<bool>, f64);
+type Resampled = (Vec<Vec3>, Vec<Quat>, Vec<bool>, f64);
 
 /// Samples at `k·period`: linear in position, slerp in orientation, held past the ends.
 fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
@@ -437,8 +517,8 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
         if near > 0.5 * period {
             longest = longest.max(near * 2.0);
         }
-        pos.push(p);
-        rot.push(q);
+        pos.push(p.as_vec3());
+        rot.push(q.as_quat());
     }
     (pos, rot, filled, longest)
 }
@@ -561,7 +641,7 @@ mod tests {
         for s in 0..3 {
             for k in 0..300 {
                 assert!(
-                    (t.pos[s][k] - smooth_path(k)).length() < 1e-3,
+                    (t.pose(s, k).0 - smooth_path(k)).length() < 1e-3,
                     "sensor {s} frame {k}"
                 );
             }

@@ -147,7 +147,10 @@ impl Bvh {
             other => {
                 return Err((
                     t.line(),
-                    format!("expected ROOT, found '{}'", quote(other.unwrap_or("end of file"))),
+                    format!(
+                        "expected ROOT, found '{}'",
+                        quote(other.unwrap_or("end of file"))
+                    ),
                 ));
             }
         }
@@ -185,10 +188,16 @@ impl Bvh {
                 "Frame Time: needs a positive number of seconds".to_string(),
             ))?;
         if let Some(extra) = t.next() {
-            return Err((t.line(), format!("unexpected '{}' after Frame Time:", quote(extra))));
+            return Err((
+                t.line(),
+                format!("unexpected '{}' after Frame Time:", quote(extra)),
+            ));
         }
         if channel_count == 0 {
-            return Err((line, "the hierarchy has no CHANNELS: there is no motion to read".into()));
+            return Err((
+                line,
+                "the hierarchy has no CHANNELS: there is no motion to read".into(),
+            ));
         }
         // Room for what the file holds, never for what its header claims.
         let rows = &lines[header_end..];
@@ -211,7 +220,9 @@ impl Bvh {
             for tok in row.split_whitespace() {
                 match tok.parse::<f64>() {
                     Ok(v) if v.is_finite() => values.push(v),
-                    _ => return Err((n, format!("bad number '{}' in the motion data", quote(tok)))),
+                    _ => {
+                        return Err((n, format!("bad number '{}' in the motion data", quote(tok))));
+                    }
                 }
             }
             let got = values.len() - before;
@@ -472,7 +483,11 @@ mod tests {
         let fewer = SMALL.replace("Frames: 2", "Frames: 343");
         let b = Bvh::parse(&fewer).unwrap();
         assert_eq!(b.frame_count(), 2);
-        assert!(b.warnings[0].contains("343") && b.warnings[0].contains("has 2"), "{:?}", b.warnings);
+        assert!(
+            b.warnings[0].contains("343") && b.warnings[0].contains("has 2"),
+            "{:?}",
+            b.warnings
+        );
         let more = SMALL.replace("Frames: 2", "Frames: 1");
         let b = Bvh::parse(&more).unwrap();
         assert_eq!(b.frame_count(), 1);

@@ -10,8 +10,9 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Units {
+    #[default]
     Metres,
     Centimetres,
     Millimetres,
@@ -113,15 +114,7 @@ impl Recording {
     }
 
     pub fn read(path: &Path) -> Result<Recording> {
-        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        if file.metadata().is_ok_and(|m| m.is_dir()) {
-            return Err(Error::file(path, "is a folder, not a mocap-csv file"));
-        }
-        read_from(std::io::BufReader::with_capacity(1 << 16, file))
-            .map_err(|e| match e {
-                ReadError::Io(e) => Error::io(path, e),
-                ReadError::Line(p) => Error::line(path, p.line, p.message),
-            })
+        read_path(path, Recording::new(Vec::new()))
     }
 
     /// Writes the recording as mocap-csv v1 in `units`, atomically.
@@ -148,6 +141,138 @@ impl Recording {
             }
         }
         Ok(())
+    }
+}
+
+/// One sensor's sample as `Columns` keep it: single precision (0.3 µm at 3 m; the file has
+/// 1 µm), 40 bytes where a `Sample` in a `Frame` costs 64 and an allocation per frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RawSample {
+    pub t_us: i64,
+    pub pos: [f32; 3],
+    /// `[w, x, y, z]`, unit.
+    pub rot: [f32; 4],
+}
+
+impl RawSample {
+    pub fn pose(&self) -> (DVec3, DQuat) {
+        let [x, y, z] = self.pos.map(f64::from);
+        let [w, a, b, c] = self.rot.map(f64::from);
+        (
+            DVec3::new(x, y, z),
+            DQuat::from_xyzw(a, b, c, w).normalize(),
+        )
+    }
+}
+
+/// A recording kept per sensor (what an hour-long solve reads: three million samples).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Columns {
+    pub meta: BTreeMap<String, String>,
+    pub units: Units,
+    /// Samples by sensor id (index 0 unused), in time order.
+    pub by_sensor: Vec<Vec<RawSample>>,
+    /// Each frame's `t_us`, in order.
+    pub frame_times: Vec<i64>,
+    pub problems: Vec<LineProblem>,
+}
+
+impl Columns {
+    pub fn fps(&self) -> Option<f64> {
+        self.meta
+            .get("fps")
+            .and_then(|s| s.parse().ok())
+            .filter(|f: &f64| *f > 0.0)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.frame_times.is_empty()
+    }
+
+    pub fn read(path: &Path) -> Result<Columns> {
+        read_path(path, Columns::default())
+    }
+
+    pub fn from_recording(rec: &Recording) -> Columns {
+        let mut c = Columns {
+            meta: rec.meta.clone(),
+            units: rec.units,
+            problems: rec.problems.clone(),
+            ..Columns::default()
+        };
+        for f in &rec.frames {
+            c.new_frame(f.t_us);
+            for s in &f.samples {
+                c.sample(f.t_us, s);
+            }
+        }
+        c
+    }
+}
+
+/// Where a parser's frames and samples go.
+trait Sink {
+    fn new_frame(&mut self, t_us: i64);
+    fn sample(&mut self, t_us: i64, s: &Sample);
+    fn finish(
+        self,
+        meta: BTreeMap<String, String>,
+        units: Units,
+        problems: Vec<LineProblem>,
+    ) -> Self;
+}
+
+impl Sink for Recording {
+    fn new_frame(&mut self, t_us: i64) {
+        self.frames.push(Frame {
+            t_us,
+            samples: Vec::with_capacity(7),
+        });
+    }
+
+    fn sample(&mut self, _: i64, s: &Sample) {
+        if let Some(f) = self.frames.last_mut() {
+            f.samples.push(*s);
+        }
+    }
+
+    fn finish(
+        mut self,
+        meta: BTreeMap<String, String>,
+        units: Units,
+        problems: Vec<LineProblem>,
+    ) -> Self {
+        (self.meta, self.units, self.problems) = (meta, units, problems);
+        self
+    }
+}
+
+impl Sink for Columns {
+    fn new_frame(&mut self, t_us: i64) {
+        self.frame_times.push(t_us);
+    }
+
+    fn sample(&mut self, t_us: i64, s: &Sample) {
+        let id = s.sensor as usize;
+        if self.by_sensor.len() <= id {
+            self.by_sensor.resize_with(id + 1, Vec::new);
+        }
+        let q = s.rot;
+        self.by_sensor[id].push(RawSample {
+            t_us,
+            pos: s.pos.to_array().map(|v| v as f32),
+            rot: [q.w, q.x, q.y, q.z].map(|v| v as f32),
+        });
+    }
+
+    fn finish(
+        mut self,
+        meta: BTreeMap<String, String>,
+        units: Units,
+        problems: Vec<LineProblem>,
+    ) -> Self {
+        (self.meta, self.units, self.problems) = (meta, units, problems);
+        self
     }
 }
 
@@ -184,7 +309,9 @@ pub fn checksum(body: &str) -> String {
 
 /// A number field: finite, or None.
 fn number(s: &str) -> Option<f64> {
-    fast_float2::parse::<f64, _>(s).ok().filter(|x| x.is_finite())
+    fast_float2::parse::<f64, _>(s)
+        .ok()
+        .filter(|x| x.is_finite())
 }
 
 /// Decodes one data line (no comment, no header) with positions in `scale` metres per unit.
@@ -251,17 +378,29 @@ fn parse_meta(comment: &str) -> BTreeMap<String, String> {
 /// The longest line a reader takes (bytes); a longer one is skipped and reported.
 pub const MAX_LINE: usize = 4096;
 
-/// Builds a recording line by line.
-#[derive(Default)]
-struct Parser {
+/// Builds a recording (or columns) line by line.
+struct Parser<S> {
+    sink: S,
     meta: BTreeMap<String, String>,
     units: Option<Units>,
-    frames: Vec<Frame>,
     problems: Vec<LineProblem>,
     seen_data: bool,
+    /// The frame being filled: its `t_us` and the sensors it has (a bit per id).
+    frame: Option<(i64, u32)>,
 }
 
-impl Parser {
+impl<S: Sink> Parser<S> {
+    fn new(sink: S) -> Parser<S> {
+        Parser {
+            sink,
+            meta: BTreeMap::new(),
+            units: None,
+            problems: Vec::new(),
+            seen_data: false,
+            frame: None,
+        }
+    }
+
     /// Takes line `line_no` (without its newline). Err only for a header that makes the data
     /// meaningless.
     fn line(&mut self, line_no: usize, line: &str) -> std::result::Result<(), LineProblem> {
@@ -270,7 +409,7 @@ impl Parser {
             return Ok(());
         }
         if let Some(comment) = line.strip_prefix('#') {
-            if !self.seen_data && self.frames.is_empty() && self.meta.is_empty() {
+            if !self.seen_data && self.frame.is_none() && self.meta.is_empty() {
                 self.header(line_no, comment)?;
             }
             return Ok(());
@@ -283,31 +422,32 @@ impl Parser {
         let scale = self.units.unwrap_or(Units::Metres).scale();
         match parse_line(line, scale) {
             Err(message) => self.problem(line_no, message),
-            Ok(l) => match self.frames.last_mut() {
-                Some(f) if f.t_us == l.t_us => {
-                    if f.get(l.sample.sensor).is_some() {
-                        let message = format!(
-                            "sensor {} appears twice at t_us {}",
-                            l.sample.sensor, l.t_us
-                        );
+            Ok(l) => {
+                let bit = 1u32 << l.sample.sensor;
+                match self.frame {
+                    Some((t, ref mut seen)) if t == l.t_us => {
+                        if *seen & bit != 0 {
+                            let message = format!(
+                                "sensor {} appears twice at t_us {}",
+                                l.sample.sensor, l.t_us
+                            );
+                            self.problem(line_no, message);
+                        } else {
+                            *seen |= bit;
+                            self.sink.sample(l.t_us, &l.sample);
+                        }
+                    }
+                    Some((t, _)) if l.t_us < t => {
+                        let message = format!("t_us {} goes back in time (after {t})", l.t_us);
                         self.problem(line_no, message);
-                    } else {
-                        f.samples.push(l.sample);
+                    }
+                    _ => {
+                        self.frame = Some((l.t_us, bit));
+                        self.sink.new_frame(l.t_us);
+                        self.sink.sample(l.t_us, &l.sample);
                     }
                 }
-                Some(f) if l.t_us < f.t_us => {
-                    let message = format!("t_us {} goes back in time (after {})", l.t_us, f.t_us);
-                    self.problem(line_no, message);
-                }
-                _ => {
-                    let mut samples = Vec::with_capacity(7);
-                    samples.push(l.sample);
-                    self.frames.push(Frame {
-                        t_us: l.t_us,
-                        samples,
-                    });
-                }
-            },
+            }
         }
         Ok(())
     }
@@ -344,19 +484,15 @@ impl Parser {
         self.problems.push(LineProblem { line, message });
     }
 
-    fn finish(self) -> Recording {
-        Recording {
-            meta: self.meta,
-            units: self.units.unwrap_or(Units::Metres),
-            frames: self.frames,
-            problems: self.problems,
-        }
+    fn finish(self) -> S {
+        let units = self.units.unwrap_or(Units::Metres);
+        self.sink.finish(self.meta, units, self.problems)
     }
 }
 
 /// Parses a whole mocap-csv text. Err only for a header that makes the data meaningless.
 pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
-    let mut p = Parser::default();
+    let mut p = Parser::new(Recording::new(Vec::new()));
     for (n, raw) in text.split('\n').enumerate() {
         if raw.len() > MAX_LINE {
             p.problem(n + 1, format!("the line is longer than {MAX_LINE} bytes"));
@@ -374,15 +510,32 @@ pub enum ReadError {
     Line(LineProblem),
 }
 
+/// Reads a file into a recording or columns, naming the file (and line) in errors.
+fn read_path<S: Sink>(path: &Path, sink: S) -> Result<S> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    if file.metadata().is_ok_and(|m| m.is_dir()) {
+        return Err(Error::file(path, "is a folder, not a mocap-csv file"));
+    }
+    read_into(std::io::BufReader::with_capacity(1 << 16, file), sink).map_err(|e| match e {
+        ReadError::Io(e) => Error::io(path, e),
+        ReadError::Line(p) => Error::line(path, p.line, p.message),
+    })
+}
+
 /// Reads mocap-csv from a stream a line at a time (at most `MAX_LINE` bytes of a line are
 /// ever held).
-pub fn read_from(mut r: impl std::io::BufRead) -> std::result::Result<Recording, ReadError> {
-    let mut p = Parser::default();
+pub fn read_from(r: impl std::io::BufRead) -> std::result::Result<Recording, ReadError> {
+    read_into(r, Recording::new(Vec::new()))
+}
+
+fn read_into<S: Sink>(mut r: impl std::io::BufRead, sink: S) -> std::result::Result<S, ReadError> {
+    let mut p = Parser::new(sink);
     let mut buf = Vec::with_capacity(256);
     let mut line_no = 0usize;
     loop {
         buf.clear();
-        let (more, too_long) = read_bounded_line(&mut r, &mut buf, MAX_LINE).map_err(ReadError::Io)?;
+        let (more, too_long) =
+            read_bounded_line(&mut r, &mut buf, MAX_LINE).map_err(ReadError::Io)?;
         if !more {
             break;
         }
@@ -530,7 +683,11 @@ mod tests {
         assert_eq!(rec.frames.len(), 1, "the good line after it is read");
         assert_eq!(rec.problems.len(), 1);
         assert_eq!(rec.problems[0].line, 2);
-        assert!(rec.problems[0].message.contains("longer than"), "{:?}", rec.problems);
+        assert!(
+            rec.problems[0].message.contains("longer than"),
+            "{:?}",
+            rec.problems
+        );
         // The same through the in-memory parser.
         let rec = parse(&text).unwrap();
         assert_eq!((rec.frames.len(), rec.problems[0].line), (1, 2));
@@ -538,7 +695,8 @@ mod tests {
 
     #[test]
     fn bytes_from_a_binary_file_are_quoted_short_and_escaped() {
-        let rec = parse("\u{1b}]0;PWNED\u{7}xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx,1,0,0,0,1,0,0,0\n").unwrap();
+        let rec = parse("\u{1b}]0;PWNED\u{7}xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx,1,0,0,0,1,0,0,0\n")
+            .unwrap();
         let m = &rec.problems[0].message;
         assert!(!m.contains('\u{1b}') && !m.contains('\u{7}'), "{m:?}");
         assert!(m.chars().count() < 120, "{m}");

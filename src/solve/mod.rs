@@ -405,8 +405,10 @@ pub fn solve_tracks(
         ..Default::default()
     };
     for k in 0..tracks.len() {
-        let sensors: [SensorPose; SITE_COUNT] =
-            std::array::from_fn(|s| solver.to_world(tracks.pos[s][k], tracks.rot[s][k]));
+        let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
+            let (p, q) = tracks.pose(s, k);
+            solver.to_world(p, q)
+        });
         let (pose, flags) = solver.solve(&sensors);
         for (c, f) in counts.clamped.iter_mut().zip(flags.clamped) {
             *c += f as usize;

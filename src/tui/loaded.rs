@@ -114,8 +114,10 @@ fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
     let cal = crate::pipeline::calibration_for(&l.edited.base, cal, &tracks);
     let n = l.edited.len().min(tracks.len());
     for k in 0..n {
-        let world: [SensorPose; SITE_COUNT] =
-            std::array::from_fn(|s| cal.to_world(tracks.pos[s][k], tracks.rot[s][k]));
+        let world: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
+            let (p, q) = tracks.pose(s, k);
+            cal.to_world(p, q)
+        });
         l.ghost.push(world.map(|w| w.0));
         l.raw.push(world);
     }

@@ -37,10 +37,10 @@ impl SolveJob {
     ) -> SolveJob {
         let (t, c) = (take.clone(), clip.clone());
         let job = Job::spawn(move |set| {
-            let rec = crate::pipeline::read_raw(&t)?;
+            let rec = crate::pipeline::read_columns(&t)?;
             set(0.3);
             let solved = crate::pipeline::solve_recording(
-                &rec,
+                rec,
                 &t.display().to_string(),
                 &calibration,
                 "calib.json",
