@@ -588,7 +588,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if let Some(s) = pipeline::problems_summary(&raw, &rec.problems) {
                 progress.note(&s);
             }
-            let solved = pipeline::solve_recording(
+            let prepared = pipeline::prepare(
                 rec,
                 &raw.display().to_string(),
                 &calib,
@@ -597,29 +597,24 @@ pub fn run(cli: Cli) -> Result<()> {
                 &filter,
                 !no_refine,
             )?;
-            progress.update(0.7);
-            if !no_refine
-                && let Some(used) = solved.report.get("calibration_used")
-                && let Ok(c) = crate::calibrate::Calibration::from_json(used)
-            {
+            progress.update(0.4);
+            if !no_refine {
                 progress.note(&format!(
                     "calibration fitted again with the take: {}",
-                    pipeline::refine_summary(&c)
+                    pipeline::refine_summary(&prepared.calib)
                 ));
             }
-            solved
-                .clip
-                .write_with_progress(&out, positions, &mut |p| progress.update(0.7 + 0.3 * p))?;
+            prepared.solve_to_file(&out, positions, &mut |p| progress.update(0.4 + 0.6 * p))?;
             progress.finish();
             eprintln!(
                 "{}",
-                pipeline::repairs_summary(&solved.tracks, &calib.sensor_map)
+                pipeline::repairs_summary(&prepared.tracks, &calib.sensor_map)
             );
             eprintln!(
-                "wrote {} ({} frames at {:.1} fps)",
+                "wrote {} ({} frames at {} fps)",
                 out.display(),
-                solved.clip.frames.len(),
-                solved.clip.fps
+                prepared.tracks.len(),
+                crate::error::fps_words(prepared.tracks.fps)
             );
             Ok(())
         }

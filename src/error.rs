@@ -83,6 +83,16 @@ pub fn quote(s: &str, max: usize) -> String {
     out
 }
 
+/// A frame rate in words without float noise: "120", "29.97".
+pub fn fps_words(fps: f64) -> String {
+    let r = (fps * 1000.0).round() / 1000.0;
+    if r.fract() == 0.0 {
+        format!("{r:.0}")
+    } else {
+        format!("{r}")
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.message())

@@ -11,7 +11,7 @@ use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::sim::{SimOptions, Simulation, Truth};
 use crate::skeleton::Joint;
 use crate::solve::plane::{Limb, LimbPlane};
-use crate::solve::solve_tracks;
+use crate::solve::{SensorPose, solve_tracks};
 use serde_json::{Value, json};
 use std::path::Path;
 
@@ -235,9 +235,162 @@ pub struct Solved {
     pub report: Value,
 }
 
-/// Solves a recording. With `refine`, the calibration is fitted again with what the take
-/// shows (joint centres, bone lengths, the floor) before solving, and the clip carries the
-/// calibration it was solved with (`solve.calibration_used`), so re-solves agree.
+/// A take ready to solve: cleaned tracks and the calibration to solve them with (fitted
+/// again with what the take shows when asked).
+pub struct Prepared {
+    pub tracks: Tracks,
+    pub calib: Calibration,
+    pub name: String,
+    planes: [LimbPlane; 4],
+    raw_name: String,
+    calib_path: String,
+    smoothing: String,
+}
+
+/// Cleans a recording and, with `refine`, fits the calibration again with the take.
+pub fn prepare(
+    rec: Columns,
+    raw_name: &str,
+    calib: &Calibration,
+    calib_path: &str,
+    planes: [LimbPlane; 4],
+    filter: &FilterOptions,
+    refine: bool,
+) -> Result<Prepared> {
+    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)
+        .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
+    let calib = if refine {
+        calib.refine(&tracks)
+    } else {
+        calib.clone()
+    };
+    let name = Path::new(raw_name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or("take".into());
+    Ok(Prepared {
+        tracks,
+        calib,
+        name,
+        planes,
+        raw_name: raw_name.into(),
+        calib_path: calib_path.into(),
+        smoothing: match filter.smooth {
+            crate::filter::Smoothing::Auto => "auto".into(),
+            crate::filter::Smoothing::Off => "off".into(),
+            crate::filter::Smoothing::Fixed(hz) => format!("{hz} Hz"),
+        },
+    })
+}
+
+impl Prepared {
+    /// What the clip says of its solve (the `solve` field), with the solver's counts.
+    fn report(&self, counts: &crate::solve::SolveCounts) -> Value {
+        let (tracks, calib, planes) = (&self.tracks, &self.calib, &self.planes);
+        let sensors: Vec<Value> = Site::ALL
+            .iter()
+            .map(|s| {
+                let r = tracks.repairs[s.index()];
+                json!({ "site": s, "id": calib.sensor_map.id(*s), "samples": r.samples, "spikes": r.spikes, "flips": r.flips,
+                        "orientation_spikes": r.turn_spikes, "filled": r.filled, "longest_gap_s": r.longest_gap_s, "smoothed": r.smoothed })
+            })
+            .collect();
+        json!({
+            "source": self.raw_name, "calibration": self.calib_path, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
+            "smoothing": self.smoothing, "sensors": sensors,
+            "flagged_frames": tracks.filled.iter().filter(|f| **f).count(),
+            "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),
+            "planes": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(planes[l.index()]))).collect::<serde_json::Map<_, _>>(),
+            "calibration_used": calib.to_json(),
+        })
+    }
+
+    fn flagged(&self) -> Option<Value> {
+        let flagged: Vec<usize> = (0..self.tracks.len())
+            .filter(|&k| self.tracks.filled[k])
+            .collect();
+        (!flagged.is_empty()).then(|| json!(flagged))
+    }
+
+    /// The solved clip, in memory.
+    pub fn solve(self) -> Solved {
+        let (skeleton, poses, counts) = solve_tracks(&self.calib, &self.tracks, self.planes);
+        let report = self.report(&counts);
+        let mut clip = Clip::new(&self.name, self.tracks.fps, skeleton, poses);
+        clip.extra.insert("solve".into(), report.clone());
+        if let Some(f) = self.flagged() {
+            clip.extra.insert("flagged_frames".into(), f);
+        }
+        Solved {
+            clip,
+            tracks: self.tracks,
+            report,
+        }
+    }
+
+    /// Solves straight into the clip file at `out` (atomically), a block of frames at a time
+    /// while earlier blocks are formatted and written: an hour's poses are never all in
+    /// memory. The `solve` report comes after the frames (its counts are known then).
+    pub fn solve_to_file(
+        &self,
+        out: &Path,
+        positions: bool,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Value> {
+        let mut solver = crate::solve::Solver::new(&self.calib, self.planes);
+        let skeleton = solver.skeleton.clone();
+        let fps = self.tracks.fps;
+        let counts = std::sync::Mutex::new(crate::solve::SolveCounts {
+            frames: self.tracks.len(),
+            ..Default::default()
+        });
+        let doc = crate::clip::write::Document {
+            head: crate::clip::head_fields(&self.name, fps, &skeleton),
+            skeleton: &skeleton,
+            frames: self.tracks.len(),
+            positions,
+        };
+        let tracks = &self.tracks;
+        let frames = |start: usize, end: usize, block: &mut crate::clip::write::Block| {
+            let mut clamped = [0usize; 4];
+            for k in start..end {
+                let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
+                    let (p, q) = tracks.pose(s, k);
+                    solver.to_world(p, q)
+                });
+                let (pose, flags) = solver.solve(&sensors);
+                for (c, f) in clamped.iter_mut().zip(flags.clamped) {
+                    *c += f as usize;
+                }
+                block.times.push(k as f64 / fps);
+                block.poses.push(pose);
+            }
+            if let Ok(mut c) = counts.lock() {
+                for (a, b) in c.clamped.iter_mut().zip(clamped) {
+                    *a += b;
+                }
+            }
+        };
+        let report = std::cell::RefCell::new(Value::Null);
+        let trailer = || {
+            let counts = counts.lock().map(|c| *c).unwrap_or_default();
+            let r = self.report(&counts);
+            *report.borrow_mut() = r.clone();
+            let mut m = serde_json::Map::new();
+            m.insert("solve".into(), r);
+            if let Some(f) = self.flagged() {
+                m.insert("flagged_frames".into(), f);
+            }
+            m
+        };
+        crate::atomic::write_atomic(out, |w| {
+            crate::clip::write::write(w, &doc, frames, trailer, progress)
+        })?;
+        Ok(report.into_inner())
+    }
+}
+
+/// Solves a recording (see [`prepare`]) into a clip in memory.
 pub fn solve_recording(
     rec: Columns,
     raw_name: &str,
@@ -247,53 +400,7 @@ pub fn solve_recording(
     filter: &FilterOptions,
     refine: bool,
 ) -> Result<Solved> {
-    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)
-        .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
-    let refined;
-    let calib = if refine {
-        refined = calib.refine(&tracks);
-        &refined
-    } else {
-        calib
-    };
-    let (skeleton, poses, counts) = solve_tracks(calib, &tracks, planes);
-    let name = Path::new(raw_name)
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or("take".into());
-    let mut clip = Clip::new(&name, tracks.fps, skeleton, poses);
-    let sensors: Vec<Value> = Site::ALL
-        .iter()
-        .map(|s| {
-            let r = tracks.repairs[s.index()];
-            json!({ "site": s, "id": calib.sensor_map.id(*s), "samples": r.samples, "spikes": r.spikes, "flips": r.flips,
-                    "orientation_spikes": r.turn_spikes, "filled": r.filled, "longest_gap_s": r.longest_gap_s, "smoothed": r.smoothed })
-        })
-        .collect();
-    let flagged: Vec<usize> = tracks
-        .filled
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| **f)
-        .map(|(k, _)| k)
-        .collect();
-    let report = json!({
-        "source": raw_name, "calibration": calib_path, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
-        "smoothing": format!("{:?}", filter.smooth), "sensors": sensors,
-        "flagged_frames": flagged.len(),
-        "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),
-        "planes": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(planes[l.index()]))).collect::<serde_json::Map<_, _>>(),
-        "calibration_used": calib.to_json(),
-    });
-    clip.extra.insert("solve".into(), report.clone());
-    if !flagged.is_empty() {
-        clip.extra.insert("flagged_frames".into(), json!(flagged));
-    }
-    Ok(Solved {
-        clip,
-        tracks,
-        report,
-    })
+    Ok(prepare(rec, raw_name, calib, calib_path, planes, filter, refine)?.solve())
 }
 
 /// The calibration a clip was solved with: the one it carries (`solve.calibration_used`),

@@ -6,6 +6,7 @@ pub mod import;
 pub mod interp;
 mod read;
 pub mod reduce;
+pub mod write;
 
 use crate::error::Result;
 use crate::formats::json::numbers;
@@ -33,13 +34,13 @@ pub const TIME_DIGITS: u32 = 9;
 pub const POSITION_DIGITS: u32 = 5;
 pub const QUAT_DIGITS: u32 = 6;
 
-fn push_key(buf: &mut Vec<u8>, name: &str) {
+pub(crate) fn push_key(buf: &mut Vec<u8>, name: &str) {
     buf.push(b'"');
     buf.extend_from_slice(name.as_bytes());
     buf.extend_from_slice(b"\":");
 }
 
-fn push_vec(buf: &mut Vec<u8>, v: DVec3) {
+pub(crate) fn push_vec(buf: &mut Vec<u8>, v: DVec3) {
     buf.push(b'[');
     for (n, x) in [v.x, v.y, v.z].into_iter().enumerate() {
         if n > 0 {
@@ -51,7 +52,7 @@ fn push_vec(buf: &mut Vec<u8>, v: DVec3) {
 }
 
 /// `x` as the clip file will say it: rounded to `digits` decimals.
-fn round(x: f64, digits: i32) -> f64 {
+pub(crate) fn round(x: f64, digits: i32) -> f64 {
     use crate::formats::number::{scaled, unscaled};
     match scaled(x, digits as u32) {
         Some(n) => unscaled(n, digits as u32),
@@ -59,13 +60,13 @@ fn round(x: f64, digits: i32) -> f64 {
     }
 }
 
-fn round_vec(v: DVec3) -> DVec3 {
+pub(crate) fn round_vec(v: DVec3) -> DVec3 {
     let d = POSITION_DIGITS as i32;
     DVec3::new(round(v.x, d), round(v.y, d), round(v.z, d))
 }
 
 /// The quaternion as written: scalar non-negative, 9 digits.
-fn round_quat(q: DQuat) -> DQuat {
+pub(crate) fn round_quat(q: DQuat) -> DQuat {
     let q = if q.w < 0.0 { -q } else { q };
     let [w, x, y, z] = quat_to_wxyz(q);
     let d = QUAT_DIGITS as i32;
@@ -75,6 +76,25 @@ fn round_quat(q: DQuat) -> DQuat {
 fn vec_json(v: DVec3) -> Value {
     let v = round_vec(v);
     json!([v.x, v.y, v.z])
+}
+
+fn skeleton_json(skeleton: &Skeleton) -> Value {
+    let joints: Vec<Value> = Joint::ALL
+        .iter()
+        .map(|j| json!({ "name": j.name(), "parent": j.parent().map(Joint::name), "offset": vec_json(skeleton.offset(*j)) }))
+        .collect();
+    json!({ "joints": joints })
+}
+
+/// The fields every clip file starts with.
+pub fn head_fields(name: &str, fps: f64, skeleton: &Skeleton) -> Map<String, Value> {
+    let mut v = Map::new();
+    v.insert("format".into(), json!("septet-clip"));
+    v.insert("version".into(), json!(1));
+    v.insert("name".into(), json!(name));
+    v.insert("fps".into(), json!(fps));
+    v.insert("skeleton".into(), skeleton_json(skeleton));
+    v
 }
 
 /// Frame `i` of a clip file: its time and pose (rotations must be unit quaternions; joints
@@ -162,127 +182,12 @@ impl Clip {
     }
 
     pub fn skeleton_json(&self) -> Value {
-        let joints: Vec<Value> = Joint::ALL
-            .iter()
-            .map(|j| json!({ "name": j.name(), "parent": j.parent().map(Joint::name), "offset": vec_json(self.skeleton.offset(*j)) }))
-            .collect();
-        json!({ "joints": joints })
-    }
-
-    /// Frame `k` as JSON text appended to `buf`, without building a JSON tree (an hour of
-    /// frames is 60 million numbers). Rotations are rounded before FK, so the written
-    /// positions agree with what any reader computes from the written rotations; numbers are
-    /// written at the clip format's fixed precision (`docs/clip-format.md`).
-    fn format_frame(&self, buf: &mut Vec<u8>, k: usize, positions: bool) {
-        use crate::formats::number::push_fixed;
-        let pose = &self.frames[k];
-        let rounded = Pose {
-            root: round_vec(pose.root),
-            rotations: pose.rotations.map(round_quat),
-        };
-        let num = |buf: &mut Vec<u8>, x: f64, d: u32| push_fixed(buf, x, d, true);
-        buf.extend_from_slice(b"{\"t\":");
-        num(buf, self.times[k], TIME_DIGITS);
-        buf.extend_from_slice(b",\"root\":");
-        push_vec(buf, rounded.root);
-        buf.extend_from_slice(b",\"rotations\":{");
-        for (i, j) in Joint::ALL.iter().enumerate() {
-            if i > 0 {
-                buf.push(b',');
-            }
-            push_key(buf, j.name());
-            let [a, b, c, d] = quat_to_wxyz(rounded.rotations[j.index()]);
-            buf.push(b'[');
-            for (n, x) in [a, b, c, d].into_iter().enumerate() {
-                if n > 0 {
-                    buf.push(b',');
-                }
-                num(buf, x, QUAT_DIGITS);
-            }
-            buf.push(b']');
-        }
-        buf.push(b'}');
-        if positions {
-            let wp = rounded.forward(&self.skeleton);
-            buf.extend_from_slice(b",\"positions\":{");
-            for (i, j) in Joint::ALL.iter().enumerate() {
-                if i > 0 {
-                    buf.push(b',');
-                }
-                push_key(buf, j.name());
-                push_vec(buf, wp.positions[j.index()]);
-            }
-            buf.push(b'}');
-        }
-        buf.push(b'}');
-    }
-
-    /// The frames array's elements, comma-separated, formatted on every core a block at a
-    /// time and written in order.
-    fn write_frames(
-        &self,
-        w: &mut dyn std::io::Write,
-        positions: bool,
-        progress: &mut dyn FnMut(f64),
-    ) -> std::io::Result<()> {
-        const BLOCK: usize = 2048;
-        let n = self.frames.len();
-        let blocks = n.div_ceil(BLOCK);
-        let format_block = |b: usize| {
-            let mut buf = Vec::with_capacity(BLOCK * if positions { 2600 } else { 1400 });
-            for k in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                if k > 0 {
-                    buf.push(b',');
-                }
-                self.format_frame(&mut buf, k, positions);
-            }
-            buf
-        };
-        let workers = std::thread::available_parallelism()
-            .map_or(1, |p| p.get())
-            .clamp(1, 4)
-            .min(blocks);
-        if workers <= 1 {
-            for b in 0..blocks {
-                w.write_all(&format_block(b))?;
-                progress(b as f64 / blocks.max(1) as f64);
-            }
-            return Ok(());
-        }
-        std::thread::scope(|s| {
-            let mut inboxes = Vec::new();
-            for i in 0..workers {
-                let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(2);
-                inboxes.push(rx);
-                let format_block = &format_block;
-                s.spawn(move || {
-                    for b in (i..blocks).step_by(workers) {
-                        if tx.send(format_block(b)).is_err() {
-                            return;
-                        }
-                    }
-                });
-            }
-            for b in 0..blocks {
-                let buf = inboxes[b % workers]
-                    .recv()
-                    .map_err(|_| std::io::Error::other("a formatting thread stopped"))?;
-                // On a write error the inboxes drop with this function, which stops the workers.
-                w.write_all(&buf)?;
-                progress(b as f64 / blocks as f64);
-            }
-            Ok(())
-        })
+        skeleton_json(&self.skeleton)
     }
 
     /// Everything but the frames.
     fn head_json(&self) -> Map<String, Value> {
-        let mut v = Map::new();
-        v.insert("format".into(), json!("septet-clip"));
-        v.insert("version".into(), json!(1));
-        v.insert("name".into(), json!(self.name));
-        v.insert("fps".into(), json!(self.fps));
-        v.insert("skeleton".into(), self.skeleton_json());
+        let mut v = head_fields(&self.name, self.fps, &self.skeleton);
         for (k, x) in &self.extra {
             v.insert(k.clone(), x.clone());
         }
@@ -321,16 +226,17 @@ impl Clip {
         positions: bool,
         progress: &mut dyn FnMut(f64),
     ) -> std::io::Result<()> {
-        let head = serde_json::to_string(&Value::Object(self.head_json()))
-            .map_err(std::io::Error::other)?;
-        // The head object without its closing brace, then the frames array.
-        let open = head.strip_suffix('}').unwrap_or(&head);
-        let sep = if open.ends_with('{') { "" } else { "," };
-        write!(w, "{open}{sep}\"frames\":[")?;
-        self.write_frames(w, positions, progress)?;
-        w.write_all(b"]}\n")?;
-        progress(1.0);
-        Ok(())
+        let frames = |start: usize, end: usize, block: &mut write::Block| {
+            block.times.extend_from_slice(&self.times[start..end]);
+            block.poses.extend_from_slice(&self.frames[start..end]);
+        };
+        let doc = write::Document {
+            head: self.head_json(),
+            skeleton: &self.skeleton,
+            frames: self.frames.len(),
+            positions,
+        };
+        write::write(w, &doc, frames, Map::new, progress)
     }
 
     /// Reads a clip file, a frame at a time (see `clip/read.rs`): an hour of frames never sits

@@ -7,7 +7,7 @@ pub mod butterworth;
 pub mod one_euro;
 
 use crate::formats::mocap_csv::{Columns, Recording};
-use crate::math::{angle_between, same_hemisphere};
+use crate::math::same_hemisphere;
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use glam::{DQuat, DVec3, Quat, Vec3};
 
@@ -322,8 +322,11 @@ fn noise_deg(rot: &[DQuat]) -> f64 {
     let mut d: Vec<f64> = rot
         .windows(4)
         .map(|w| {
+            // The step between neighbouring samples as a rotation vector; small, so twice
+            // the vector part of the relative quaternion (no trigonometry).
             let v = |a: DQuat, b: DQuat| {
-                (a.inverse() * crate::math::same_hemisphere(b, a)).to_scaled_axis()
+                let d = a.inverse() * crate::math::same_hemisphere(b, a);
+                2.0 * DVec3::new(d.x, d.y, d.z)
             };
             let (v1, v2, v3) = (v(w[0], w[1]), v(w[1], w[2]), v(w[2], w[3]));
             (v3 - 2.0 * v2 + v1).length()
@@ -359,8 +362,9 @@ fn adaptive_smooth(
         .map(|k| {
             let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
             let v = (p_slow[b] - p_slow[a]).length() * fps / (b - a).max(1) as f64;
-            let turn =
-                crate::math::angle_between(r_slow[a], r_slow[b]) * fps / (b - a).max(1) as f64;
+            // Small angle: 2·|vector part| of the relative turn (no trigonometry).
+            let d = r_slow[a].inverse() * r_slow[b];
+            let turn = 2.0 * DVec3::new(d.x, d.y, d.z).length() * fps / (b - a).max(1) as f64;
             // Where the tracker is noisier (far from the transmitter) it takes faster motion
             // before the light smoothing is worth its noise.
             let fast_speed = FAST_SPEED * (noise[k] / NOISE_REF_M).max(1.0).powf(0.65);
@@ -372,7 +376,7 @@ fn adaptive_smooth(
     for k in 0..n {
         let a = w[k].clamp(0.0, 1.0);
         pos[k] = p_slow[k].lerp(pos[k], a);
-        rot[k] = r_slow[k].slerp(rot[k], a).normalize();
+        rot[k] = nlerp(r_slow[k], rot[k], a);
     }
 }
 
@@ -477,18 +481,29 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
             rep.spikes += 1;
         }
     }
+    // An orientation spike: more than 25° from between its neighbours, which agree with each
+    // other better than with it. Compared as |q·r| = cos(angle/2), no trigonometry: this runs
+    // on every sample of an hour's take.
+    let cos_half_25 = (12.5f64).to_radians().cos();
     let good_rot: Vec<usize> = (0..n).filter(|&i| !raw[i].bad_rot).collect();
     for w in good_rot.windows(3) {
         let (a, i, b) = (raw[w[0]], raw[w[1]], raw[w[2]]);
         let u = ((i.t - a.t) / (b.t - a.t).max(1e-9)).clamp(0.0, 1.0);
-        let mid = a.rot.slerp(b.rot, u);
-        let d = angle_between(i.rot, mid).to_degrees();
-        let ab = angle_between(a.rot, b.rot);
-        if d > 25.0 && ab < angle_between(i.rot, a.rot).min(angle_between(i.rot, b.rot)) {
+        let mid = nlerp(a.rot, b.rot, u);
+        let cos = |p: DQuat, q: DQuat| p.dot(q).abs();
+        if cos(i.rot, mid) < cos_half_25 && cos(a.rot, b.rot) > cos(i.rot, a.rot).max(cos(i.rot, b.rot)) {
             raw[w[1]].bad_rot = true;
             rep.turn_spikes += 1;
         }
     }
+}
+
+/// Normalised linear interpolation of two rotations (same hemisphere): as good as slerp for
+/// the small turns between neighbouring samples, without its trigonometry.
+#[inline]
+fn nlerp(a: DQuat, b: DQuat, u: f64) -> DQuat {
+    let b = same_hemisphere(b, a);
+    (a * (1.0 - u) + b * u).normalize()
 }
 
 type Resampled = (Vec<Vec3>, Vec<Quat>, Vec<bool>, f64);
@@ -505,13 +520,15 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
     for k in 0..len {
         let t = k as f64 * period;
         let (p, np) = interpolate(&pos_keep, &mut ip, t, |r| r.pos, |a, b, u| a.lerp(b, u));
-        let (q, nq) = interpolate(
-            &rot_keep,
-            &mut iq,
-            t,
-            |r| r.rot,
-            |a, b, u| a.slerp(b, u).normalize(),
-        );
+        let (q, nq) = interpolate(&rot_keep, &mut iq, t, |r| r.rot, |a, b, u| {
+            // Between samples a few hundredths of a second apart nlerp is slerp; across a gap
+            // (a turn of tens of degrees) slerp keeps the pace even.
+            if a.dot(b).abs() > 0.99 {
+                nlerp(a, b, u)
+            } else {
+                a.slerp(b, u).normalize()
+            }
+        });
         let near = np.min(nq);
         filled.push(near > 0.5 * period);
         if near > 0.5 * period {
