@@ -10,7 +10,9 @@ pub mod write;
 
 use crate::error::Result;
 use crate::formats::json::numbers;
-use crate::math::{quat_from_wxyz, quat_to_wxyz, vec_from};
+#[cfg(test)]
+use crate::math::quat_to_wxyz;
+use crate::math::{quat_from_wxyz, vec_from};
 use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use serde_json::{Map, Value, json};
@@ -40,6 +42,7 @@ pub(crate) fn push_key(buf: &mut Vec<u8>, name: &str) {
     buf.extend_from_slice(b"\":");
 }
 
+/// A vector, already rounded to the format's precision (or not: it is rounded as written).
 pub(crate) fn push_vec(buf: &mut Vec<u8>, v: DVec3) {
     buf.push(b'[');
     for (n, x) in [v.x, v.y, v.z].into_iter().enumerate() {
@@ -66,6 +69,7 @@ pub(crate) fn round_vec(v: DVec3) -> DVec3 {
 }
 
 /// The quaternion as written: scalar non-negative, 9 digits.
+#[cfg(test)]
 pub(crate) fn round_quat(q: DQuat) -> DQuat {
     let q = if q.w < 0.0 { -q } else { q };
     let [w, x, y, z] = quat_to_wxyz(q);

@@ -4,10 +4,11 @@
 //! producer called block by block in order, so an hour's poses never need to be in memory at
 //! once (`septet solve` solves each block as it is asked for).
 
-use super::{POSITION_DIGITS, QUAT_DIGITS, TIME_DIGITS, push_key, push_vec, round_quat, round_vec};
-use crate::formats::number::push_fixed;
-use crate::math::quat_to_wxyz;
-use crate::skeleton::{Joint, Pose, Skeleton};
+use super::{QUAT_DIGITS, TIME_DIGITS, push_key, push_vec, round_vec};
+use crate::formats::number::{push_fixed, push_scaled, scaled, unscaled};
+use crate::math::{quat_from_wxyz, quat_to_wxyz};
+use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
+use glam::DQuat;
 use serde_json::{Map, Value};
 use std::io::Write;
 use std::sync::mpsc::sync_channel;
@@ -30,35 +31,51 @@ pub struct Document<'a> {
     pub positions: bool,
 }
 
-/// One frame as JSON text appended to `buf`. Rotations are rounded before FK, so the written
-/// positions agree with what any reader computes from the written rotations.
+/// One frame as JSON text appended to `buf`. Every number is rounded to the format's
+/// precision once, as an integer that is both written and (for the positions' FK) read back
+/// as the f64 a reader gets, so the written positions agree with the written rotations.
 fn format_frame(buf: &mut Vec<u8>, t: f64, pose: &Pose, skeleton: &Skeleton, positions: bool) {
-    let rounded = Pose {
-        root: round_vec(pose.root),
-        rotations: pose.rotations.map(round_quat),
-    };
     buf.extend_from_slice(b"{\"t\":");
     push_fixed(buf, t, TIME_DIGITS, true);
     buf.extend_from_slice(b",\"root\":");
-    push_vec(buf, rounded.root);
+    let root = round_vec(pose.root);
+    push_vec(buf, root);
     buf.extend_from_slice(b",\"rotations\":{");
+    let mut rounded = [DQuat::IDENTITY; JOINT_COUNT];
     for (i, j) in Joint::ALL.iter().enumerate() {
         if i > 0 {
             buf.push(b',');
         }
         push_key(buf, j.name());
+        let q = pose.rotations[j.index()];
+        let q = if q.w < 0.0 { -q } else { q };
+        let mut parts = [0.0; 4];
         buf.push(b'[');
-        for (n, x) in quat_to_wxyz(rounded.rotations[j.index()]).into_iter().enumerate() {
+        for (n, x) in quat_to_wxyz(q).into_iter().enumerate() {
             if n > 0 {
                 buf.push(b',');
             }
-            push_fixed(buf, x, QUAT_DIGITS, true);
+            match scaled(x, QUAT_DIGITS) {
+                Some(v) => {
+                    push_scaled(buf, v, QUAT_DIGITS, true);
+                    parts[n] = unscaled(v, QUAT_DIGITS);
+                }
+                None => {
+                    push_fixed(buf, x, QUAT_DIGITS, true);
+                    parts[n] = x;
+                }
+            }
         }
         buf.push(b']');
+        rounded[j.index()] = quat_from_wxyz(parts);
     }
     buf.push(b'}');
     if positions {
-        let wp = rounded.forward(skeleton);
+        let wp = Pose {
+            root,
+            rotations: rounded,
+        }
+        .forward(skeleton);
         buf.extend_from_slice(b",\"positions\":{");
         for (i, j) in Joint::ALL.iter().enumerate() {
             if i > 0 {
@@ -70,7 +87,6 @@ fn format_frame(buf: &mut Vec<u8>, t: f64, pose: &Pose, skeleton: &Skeleton, pos
         buf.push(b'}');
     }
     buf.push(b'}');
-    debug_assert!(POSITION_DIGITS <= 9);
 }
 
 /// Writes the document: `frames(start, end, block)` fills the block with frames
@@ -82,7 +98,8 @@ pub fn write(
     trailer: impl FnOnce() -> Map<String, Value>,
     progress: &mut dyn FnMut(f64),
 ) -> std::io::Result<()> {
-    let head = serde_json::to_string(&Value::Object(doc.head.clone())).map_err(std::io::Error::other)?;
+    let head =
+        serde_json::to_string(&Value::Object(doc.head.clone())).map_err(std::io::Error::other)?;
     // The head object without its closing brace, then the frames array.
     let open = head.strip_suffix('}').unwrap_or(&head);
     let sep = if open.ends_with('{') { "" } else { "," };

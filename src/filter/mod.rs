@@ -491,7 +491,9 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
         let u = ((i.t - a.t) / (b.t - a.t).max(1e-9)).clamp(0.0, 1.0);
         let mid = nlerp(a.rot, b.rot, u);
         let cos = |p: DQuat, q: DQuat| p.dot(q).abs();
-        if cos(i.rot, mid) < cos_half_25 && cos(a.rot, b.rot) > cos(i.rot, a.rot).max(cos(i.rot, b.rot)) {
+        if cos(i.rot, mid) < cos_half_25
+            && cos(a.rot, b.rot) > cos(i.rot, a.rot).max(cos(i.rot, b.rot))
+        {
             raw[w[1]].bad_rot = true;
             rep.turn_spikes += 1;
         }
@@ -520,15 +522,21 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
     for k in 0..len {
         let t = k as f64 * period;
         let (p, np) = interpolate(&pos_keep, &mut ip, t, |r| r.pos, |a, b, u| a.lerp(b, u));
-        let (q, nq) = interpolate(&rot_keep, &mut iq, t, |r| r.rot, |a, b, u| {
-            // Between samples a few hundredths of a second apart nlerp is slerp; across a gap
-            // (a turn of tens of degrees) slerp keeps the pace even.
-            if a.dot(b).abs() > 0.99 {
-                nlerp(a, b, u)
-            } else {
-                a.slerp(b, u).normalize()
-            }
-        });
+        let (q, nq) = interpolate(
+            &rot_keep,
+            &mut iq,
+            t,
+            |r| r.rot,
+            |a, b, u| {
+                // Between samples a few hundredths of a second apart nlerp is slerp; across a gap
+                // (a turn of tens of degrees) slerp keeps the pace even.
+                if a.dot(b).abs() > 0.99 {
+                    nlerp(a, b, u)
+                } else {
+                    a.slerp(b, u).normalize()
+                }
+            },
+        );
         let near = np.min(nq);
         filled.push(near > 0.5 * period);
         if near > 0.5 * period {

@@ -189,8 +189,17 @@ impl Columns {
         self.frame_times.is_empty()
     }
 
+    /// Reads a file into columns; a big one in as many pieces as there are cores, each
+    /// parsed on its own and joined in order (an hour's take is 3 million lines).
     pub fn read(path: &Path) -> Result<Columns> {
-        read_path(path, Columns::default())
+        let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(8);
+        if size < PARALLEL_FROM || threads < 2 {
+            return read_path(path, Columns::default());
+        }
+        read_in_pieces(path, size, threads)
     }
 
     pub fn from_recording(rec: &Recording) -> Columns {
@@ -307,6 +316,54 @@ pub fn checksum(body: &str) -> String {
     format!("*{:02X}", body.bytes().fold(0u8, |a, b| a ^ b))
 }
 
+/// The common line, read straight from its bytes: nine plain fields, no checksum, every
+/// number good. None for anything else (then `parse_line` reads it and says what is wrong).
+fn fast_line(line: &[u8], scale: f64) -> Option<Line> {
+    if line.last() == Some(&b'\r') || line.contains(&b'*') {
+        return None;
+    }
+    let mut fields = line.split(|&b| b == b',');
+    let int = |f: &[u8]| -> Option<i64> {
+        let (neg, digits) = match f.first() {
+            Some(b'-') => (true, &f[1..]),
+            _ => (false, f),
+        };
+        if digits.is_empty() || digits.len() > 18 || !digits.iter().all(u8::is_ascii_digit) {
+            return None;
+        }
+        let v = digits.iter().fold(0i64, |a, d| a * 10 + (d - b'0') as i64);
+        Some(if neg { -v } else { v })
+    };
+    let t_us = int(fields.next()?)?;
+    let sensor = int(fields.next()?)?;
+    if !(1..=16).contains(&sensor) {
+        return None;
+    }
+    let mut v = [0.0f64; 7];
+    for slot in v.iter_mut() {
+        let f = fields.next()?;
+        *slot = fast_float2::parse::<f64, _>(f)
+            .ok()
+            .filter(|x| x.is_finite())?;
+    }
+    if fields.next().is_some() {
+        return None;
+    }
+    let q = DQuat::from_xyzw(v[4], v[5], v[6], v[3]);
+    let norm = q.length();
+    if !(0.9..=1.1).contains(&norm) {
+        return None;
+    }
+    Some(Line {
+        t_us,
+        sample: Sample {
+            sensor: sensor as u8,
+            pos: DVec3::new(v[0], v[1], v[2]) * scale,
+            rot: q / norm,
+        },
+    })
+}
+
 /// A number field: finite, or None.
 fn number(s: &str) -> Option<f64> {
     fast_float2::parse::<f64, _>(s)
@@ -419,37 +476,62 @@ impl<S: Sink> Parser<S> {
             return Ok(());
         }
         self.seen_data = true;
-        let scale = self.units.unwrap_or(Units::Metres).scale();
-        match parse_line(line, scale) {
+        match parse_line(line, self.scale()) {
             Err(message) => self.problem(line_no, message),
-            Ok(l) => {
-                let bit = 1u32 << l.sample.sensor;
-                match self.frame {
-                    Some((t, ref mut seen)) if t == l.t_us => {
-                        if *seen & bit != 0 {
-                            let message = format!(
-                                "sensor {} appears twice at t_us {}",
-                                l.sample.sensor, l.t_us
-                            );
-                            self.problem(line_no, message);
-                        } else {
-                            *seen |= bit;
-                            self.sink.sample(l.t_us, &l.sample);
-                        }
-                    }
-                    Some((t, _)) if l.t_us < t => {
-                        let message = format!("t_us {} goes back in time (after {t})", l.t_us);
-                        self.problem(line_no, message);
-                    }
-                    _ => {
-                        self.frame = Some((l.t_us, bit));
-                        self.sink.new_frame(l.t_us);
-                        self.sink.sample(l.t_us, &l.sample);
-                    }
-                }
-            }
+            Ok(l) => self.data(line_no, l),
         }
         Ok(())
+    }
+
+    fn scale(&self) -> f64 {
+        self.units.unwrap_or(Units::Metres).scale()
+    }
+
+    /// Takes raw line `line_no`: a plain data line straight from its bytes, anything else as
+    /// text.
+    fn raw_line(&mut self, line_no: usize, bytes: &[u8]) -> std::result::Result<(), LineProblem> {
+        if self.seen_data
+            && bytes.first().is_some_and(u8::is_ascii_digit)
+            && let Some(l) = fast_line(bytes, self.scale())
+        {
+            self.data(line_no, l);
+            return Ok(());
+        }
+        match std::str::from_utf8(bytes) {
+            Ok(line) => self.line(line_no, line),
+            Err(_) => {
+                self.problem(line_no, "the line is not UTF-8 text".into());
+                Ok(())
+            }
+        }
+    }
+
+    /// A decoded data line into its frame.
+    fn data(&mut self, line_no: usize, l: Line) {
+        let bit = 1u32 << l.sample.sensor;
+        match self.frame {
+            Some((t, ref mut seen)) if t == l.t_us => {
+                if *seen & bit != 0 {
+                    let message = format!(
+                        "sensor {} appears twice at t_us {}",
+                        l.sample.sensor, l.t_us
+                    );
+                    self.problem(line_no, message);
+                } else {
+                    *seen |= bit;
+                    self.sink.sample(l.t_us, &l.sample);
+                }
+            }
+            Some((t, _)) if l.t_us < t => {
+                let message = format!("t_us {} goes back in time (after {t})", l.t_us);
+                self.problem(line_no, message);
+            }
+            _ => {
+                self.frame = Some((l.t_us, bit));
+                self.sink.new_frame(l.t_us);
+                self.sink.sample(l.t_us, &l.sample);
+            }
+        }
     }
 
     fn header(&mut self, line_no: usize, comment: &str) -> std::result::Result<(), LineProblem> {
@@ -510,6 +592,80 @@ pub enum ReadError {
     Line(LineProblem),
 }
 
+/// Files smaller than this (bytes) are read in one piece.
+const PARALLEL_FROM: u64 = 8 << 20;
+
+/// Where the line after byte `at` of the file starts.
+fn next_line_start(file: &mut std::fs::File, at: u64) -> std::io::Result<u64> {
+    use std::io::{BufRead, Seek};
+    file.seek(std::io::SeekFrom::Start(at))?;
+    let mut r = std::io::BufReader::new(file);
+    let mut skipped = Vec::new();
+    let n = r.read_until(b'\n', &mut skipped)?;
+    Ok(at + n as u64)
+}
+
+fn read_in_pieces(path: &Path, size: u64, pieces: usize) -> Result<Columns> {
+    use std::io::{Read, Seek};
+    let io = |e| Error::io(path, e);
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut bounds = vec![0u64];
+    for k in 1..pieces {
+        let at = next_line_start(&mut file, size * k as u64 / pieces as u64).map_err(io)?;
+        if at > *bounds.last().unwrap_or(&0) && at < size {
+            bounds.push(at);
+        }
+    }
+    bounds.push(size);
+    // The first piece reads the header; the others take its units.
+    let first_len = bounds[1] - bounds[0];
+    let parse_piece = |k: usize, head: Option<(&BTreeMap<String, String>, Option<Units>)>| {
+        let mut f = std::fs::File::open(path)?;
+        f.seek(std::io::SeekFrom::Start(bounds[k]))?;
+        let r = std::io::BufReader::with_capacity(1 << 16, f.take(bounds[k + 1] - bounds[k]));
+        let mut p = Parser::new(Columns::default());
+        if let Some((meta, units)) = head {
+            (p.meta, p.units, p.seen_data) = (meta.clone(), units, true);
+        }
+        Ok::<_, std::io::Error>(read_lines(r, p))
+    };
+    let first = parse_piece(0, None).map_err(io)?;
+    let (first, first_lines) = first.map_err(|e| match e {
+        ReadError::Io(e) => Error::io(path, e),
+        ReadError::Line(p) => Error::line(path, p.line, p.message),
+    })?;
+    debug_assert!(first_len > 0);
+    let (meta, units) = (first.meta.clone(), first.units);
+    let rest = crate::par::map((1..bounds.len() - 1).collect(), pieces, |k| {
+        parse_piece(k, Some((&meta, units)))
+    });
+    let mut cols = first.finish();
+    let mut lines = first_lines;
+    for piece in rest {
+        let (p, n) = piece.map_err(io)?.map_err(|e| match e {
+            ReadError::Io(e) => Error::io(path, e),
+            ReadError::Line(p) => Error::line(path, p.line + lines, p.message),
+        })?;
+        let part = p.finish();
+        // A frame the cut fell inside is one frame.
+        let skip = usize::from(part.frame_times.first() == cols.frame_times.last());
+        cols.frame_times
+            .extend_from_slice(&part.frame_times[skip..]);
+        if cols.by_sensor.len() < part.by_sensor.len() {
+            cols.by_sensor.resize_with(part.by_sensor.len(), Vec::new);
+        }
+        for (id, column) in part.by_sensor.into_iter().enumerate() {
+            cols.by_sensor[id].extend(column);
+        }
+        cols.problems.extend(part.problems.into_iter().map(|mut q| {
+            q.line += lines;
+            q
+        }));
+        lines += n;
+    }
+    Ok(cols)
+}
+
 /// Reads a file into a recording or columns, naming the file (and line) in errors.
 fn read_path<S: Sink>(path: &Path, sink: S) -> Result<S> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -528,8 +684,15 @@ pub fn read_from(r: impl std::io::BufRead) -> std::result::Result<Recording, Rea
     read_into(r, Recording::new(Vec::new()))
 }
 
-fn read_into<S: Sink>(mut r: impl std::io::BufRead, sink: S) -> std::result::Result<S, ReadError> {
-    let mut p = Parser::new(sink);
+fn read_into<S: Sink>(r: impl std::io::BufRead, sink: S) -> std::result::Result<S, ReadError> {
+    Ok(read_lines(r, Parser::new(sink))?.0.finish())
+}
+
+/// Feeds every line of `r` to `p`; the parser and how many lines there were.
+fn read_lines<S: Sink>(
+    mut r: impl std::io::BufRead,
+    mut p: Parser<S>,
+) -> std::result::Result<(Parser<S>, usize), ReadError> {
     let mut buf = Vec::with_capacity(256);
     let mut line_no = 0usize;
     loop {
@@ -544,12 +707,9 @@ fn read_into<S: Sink>(mut r: impl std::io::BufRead, sink: S) -> std::result::Res
             p.problem(line_no, format!("the line is longer than {MAX_LINE} bytes"));
             continue;
         }
-        match std::str::from_utf8(&buf) {
-            Ok(line) => p.line(line_no, line).map_err(ReadError::Line)?,
-            Err(_) => p.problem(line_no, "the line is not UTF-8 text".into()),
-        }
+        p.raw_line(line_no, &buf).map_err(ReadError::Line)?;
     }
-    Ok(p.finish())
+    Ok((p, line_no))
 }
 
 /// Reads one line (without its newline) into `buf`, keeping at most `max` bytes of it.
@@ -672,6 +832,33 @@ mod tests {
             let cut = (rng.next_u64() as usize) % (bytes.len() + 1);
             let _ = parse(&String::from_utf8_lossy(&bytes[..cut]));
         }
+    }
+
+    #[test]
+    fn a_big_file_read_in_pieces_is_the_file_read_whole() {
+        let mut text =
+            String::from("# mocap-csv v1 units=cm fps=120\nt_us,sensor,x,y,z,qw,qx,qy,qz\n");
+        let mut n = 0;
+        while text.len() < (PARALLEL_FROM as usize) * 3 / 2 {
+            for s in 1..=7 {
+                text.push_str(&format!("{},{s},{}.5,-2,3,1,0,0,0\n", n * 8333, n % 97));
+            }
+            if n == 4000 {
+                text.push_str("garbage line\n");
+            }
+            n += 1;
+        }
+        text.push_str("also, garbage\n");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.csv");
+        std::fs::write(&path, &text).unwrap();
+        let whole = read_path(&path, Columns::default()).unwrap();
+        let pieces = read_in_pieces(&path, text.len() as u64, 3).unwrap();
+        assert_eq!(pieces, whole);
+        assert_eq!(pieces.frame_times.len(), n);
+        assert_eq!(pieces.problems.len(), 2);
+        assert_eq!(pieces.problems[1].line, text.lines().count());
+        assert_eq!(pieces.by_sensor[3][5].pos, [0.055, -0.02, 0.03]);
     }
 
     #[test]
