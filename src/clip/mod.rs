@@ -101,6 +101,50 @@ pub fn head_fields(name: &str, fps: f64, skeleton: &Skeleton) -> Map<String, Val
     v
 }
 
+/// The canonical joints a clip's skeleton lists (a bit per joint).
+pub(crate) fn listed_joints(head: &Map<String, Value>) -> u32 {
+    head.get("skeleton")
+        .and_then(|s| s.get("joints"))
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .filter_map(|j| {
+            j.get("name")
+                .and_then(Value::as_str)
+                .and_then(Joint::from_name)
+        })
+        .fold(0, |m, j| m | 1 << j.index())
+}
+
+/// How far a frame's `t` may be from where the clip's rate puts it (a share of a period): a
+/// clip's frames are evenly spaced, and a missing, doubled or shuffled frame is an error.
+pub const TIME_TOLERANCE: f64 = 0.01;
+
+/// Checks that `times` start anywhere and step by one period each.
+pub fn check_times(times: &[f64], fps: f64) -> std::result::Result<(), String> {
+    let Some(&t0) = times.first() else {
+        return Ok(());
+    };
+    let period = 1.0 / fps;
+    for (k, &t) in times.iter().enumerate() {
+        let want = t0 + k as f64 * period;
+        if (t - want).abs() > TIME_TOLERANCE * period + 1e-9 {
+            let what = match k.checked_sub(1).map(|p| t - times[p]) {
+                Some(d) if d <= 0.0 => "does not come after the frame before it".to_string(),
+                Some(d) if d > 1.5 * period => format!(
+                    "comes {:.1} frames after the one before it: a frame is missing",
+                    d / period
+                ),
+                _ => "is off the clip's even spacing".to_string(),
+            };
+            return Err(format!(
+                "frames[{k}].t is {t} s, where {fps} fps puts frame {k} at {want:.6} s: it {what}"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Frame `i` of a clip file: its time and pose (rotations must be unit quaternions; joints
 /// septet does not know are skipped, missing ones stay at identity).
 pub(crate) fn frame_from_json(i: usize, f: &Value) -> std::result::Result<(f64, Pose), String> {
@@ -265,6 +309,7 @@ impl Clip {
             clip.times.push(t);
             clip.frames.push(pose);
         }
+        check_times(&clip.times, clip.fps)?;
         Ok(clip)
     }
 

@@ -3,9 +3,9 @@
 //! into a pose before the next is read, so an hour-long clip costs its poses, not a JSON tree
 //! ten times their size. Errors name the file and the line.
 
-use super::{Clip, frame_from_json};
+use super::Clip;
 use crate::error::{Error, Result};
-use crate::skeleton::Pose;
+use crate::skeleton::{JOINT_COUNT, Joint, Pose};
 use serde::de::{self, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde_json::{Map, Value};
 use std::fmt;
@@ -26,12 +26,30 @@ pub fn read_streaming(path: &Path, progress: &mut dyn FnMut(f64)) -> Result<Clip
         .deserialize(&mut de)
         .and_then(|d| de.end().map(|_| d))
         .map_err(|e| Error::line(path, e.line(), clean(&e)))?;
+    let listed = super::listed_joints(&parts.head);
     let mut clip =
         Clip::header_from_json(&Value::Object(parts.head)).map_err(|m| Error::file(path, m))?;
     let Some(frames) = parts.frames else {
         return Err(Error::file(path, "no frames"));
     };
-    (clip.times, clip.frames) = frames;
+    let (times, poses, given) = frames;
+    // Every frame gives a rotation for every joint the skeleton lists.
+    if let Some((k, g)) = given
+        .iter()
+        .enumerate()
+        .find(|(_, g)| **g & listed != listed)
+    {
+        let j = Joint::ALL
+            .into_iter()
+            .find(|j| listed & !g & (1 << j.index()) != 0)
+            .map_or("", Joint::name);
+        return Err(Error::file(
+            path,
+            format!("frames[{k}].rotations has no {j}, a joint of the skeleton"),
+        ));
+    }
+    (clip.times, clip.frames) = (times, poses);
+    super::check_times(&clip.times, clip.fps).map_err(|m| Error::file(path, m))?;
     Ok(clip)
 }
 
@@ -70,7 +88,7 @@ fn clean(e: &serde_json::Error) -> String {
 
 struct Parts {
     head: Map<String, Value>,
-    frames: Option<(Vec<f64>, Vec<Pose>)>,
+    frames: Option<FramesRead>,
 }
 
 struct Document;
@@ -105,8 +123,11 @@ impl<'de> Visitor<'de> for Document {
 
 struct Frames;
 
+/// The frames' times and poses, and for each frame the joints it gave a rotation for.
+type FramesRead = (Vec<f64>, Vec<Pose>, Vec<u32>);
+
 impl<'de> DeserializeSeed<'de> for Frames {
-    type Value = (Vec<f64>, Vec<Pose>);
+    type Value = FramesRead;
     fn deserialize<D: de::Deserializer<'de>>(
         self,
         d: D,
@@ -116,7 +137,7 @@ impl<'de> DeserializeSeed<'de> for Frames {
 }
 
 impl<'de> Visitor<'de> for Frames {
-    type Value = (Vec<f64>, Vec<Pose>);
+    type Value = FramesRead;
 
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str("frames: an array of frame objects")
@@ -126,13 +147,199 @@ impl<'de> Visitor<'de> for Frames {
         self,
         mut seq: A,
     ) -> std::result::Result<Self::Value, A::Error> {
-        let (mut times, mut poses) = (Vec::new(), Vec::new());
-        while let Some(frame) = seq.next_element::<Value>()? {
-            let (t, pose) = frame_from_json(poses.len(), &frame).map_err(de::Error::custom)?;
+        let (mut times, mut poses, mut given) = (Vec::new(), Vec::new(), Vec::new());
+        while let Some((t, pose, g)) = seq.next_element_seed(FrameSeed(poses.len()))? {
             times.push(t);
             poses.push(pose);
+            given.push(g);
         }
-        Ok((times, poses))
+        Ok((times, poses, given))
+    }
+}
+
+/// One frame, straight into a pose (no JSON tree): `t`, `root` and every joint's rotation are
+/// required; `positions` and fields septet does not know are skipped.
+struct FrameSeed(usize);
+
+impl<'de> DeserializeSeed<'de> for FrameSeed {
+    type Value = (f64, Pose, u32);
+    fn deserialize<D: de::Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<Self::Value, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for FrameSeed {
+    type Value = (f64, Pose, u32);
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(
+            f,
+            "frames[{}]: an object with t, root and rotations",
+            self.0
+        )
+    }
+
+    fn visit_map<A: MapAccess<'de>>(
+        self,
+        mut map: A,
+    ) -> std::result::Result<Self::Value, A::Error> {
+        let i = self.0;
+        let (mut t, mut root, mut rotations) = (None, None, None);
+        while let Some(key) = map.next_key_seed(FrameKeySeed)? {
+            match key {
+                FrameKey::T => t = Some(map.next_value::<f64>()?),
+                FrameKey::Root => {
+                    root = Some(map.next_value::<[f64; 3]>().map_err(|_| {
+                        de::Error::custom(format!("frames[{i}]: root must be [x, y, z]"))
+                    })?)
+                }
+                FrameKey::Rotations => rotations = Some(map.next_value_seed(Rotations(i))?),
+                FrameKey::Other => {
+                    map.next_value::<de::IgnoredAny>()?;
+                }
+            }
+        }
+        let t = t
+            .filter(|t| t.is_finite())
+            .ok_or_else(|| de::Error::custom(format!("frames[{i}]: no t")))?;
+        let root = root
+            .filter(|r| r.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| de::Error::custom(format!("frames[{i}]: no root")))?;
+        let rotations: [Option<glam::DQuat>; JOINT_COUNT] =
+            rotations.ok_or_else(|| de::Error::custom(format!("frames[{i}]: no rotations")))?;
+        // Which joints the frame gives: checked against the skeleton once it is known.
+        let mut given = 0u32;
+        let mut out = [glam::DQuat::IDENTITY; JOINT_COUNT];
+        for (k, r) in rotations.iter().enumerate() {
+            if let Some(q) = r {
+                out[k] = *q;
+                given |= 1 << k;
+            }
+        }
+        Ok((
+            t,
+            Pose {
+                root: glam::DVec3::from_array(root),
+                rotations: out,
+            },
+            given,
+        ))
+    }
+}
+
+enum FrameKey {
+    T,
+    Root,
+    Rotations,
+    Other,
+}
+
+/// Reads a frame field's name.
+struct FrameKeySeed;
+
+impl<'de> DeserializeSeed<'de> for FrameKeySeed {
+    type Value = FrameKey;
+    fn deserialize<D: de::Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<FrameKey, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for FrameKeySeed {
+    type Value = FrameKey;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a frame field name")
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<FrameKey, E> {
+        Ok(match v {
+            "t" => FrameKey::T,
+            "root" => FrameKey::Root,
+            "rotations" => FrameKey::Rotations,
+            _ => FrameKey::Other,
+        })
+    }
+}
+
+/// A frame's rotations by joint name (names septet does not know are skipped).
+struct Rotations(usize);
+
+impl<'de> DeserializeSeed<'de> for Rotations {
+    type Value = [Option<glam::DQuat>; JOINT_COUNT];
+    fn deserialize<D: de::Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<Self::Value, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for Rotations {
+    type Value = [Option<glam::DQuat>; JOINT_COUNT];
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(
+            f,
+            "frames[{}].rotations: an object of joint → [w, x, y, z]",
+            self.0
+        )
+    }
+
+    fn visit_map<A: MapAccess<'de>>(
+        self,
+        mut map: A,
+    ) -> std::result::Result<Self::Value, A::Error> {
+        let i = self.0;
+        let mut out = [None; JOINT_COUNT];
+        while let Some(joint) = map.next_key_seed(JointKey)? {
+            let Some(joint) = joint else {
+                map.next_value::<de::IgnoredAny>()?;
+                continue;
+            };
+            let c = map.next_value::<[f64; 4]>().map_err(|_| {
+                de::Error::custom(format!(
+                    "frames[{i}].rotations.{} must be [w, x, y, z]",
+                    joint.name()
+                ))
+            })?;
+            let q = crate::math::quat_from_wxyz(c);
+            let n = q.length();
+            if !(0.9..1.1).contains(&n) {
+                return Err(de::Error::custom(format!(
+                    "frames[{i}].rotations.{} is not a unit quaternion",
+                    joint.name()
+                )));
+            }
+            out[joint.index()] = Some(q / n);
+        }
+        Ok(out)
+    }
+}
+
+/// A joint name as a map key, without allocating it.
+struct JointKey;
+
+impl<'de> DeserializeSeed<'de> for JointKey {
+    type Value = Option<Joint>;
+    fn deserialize<D: de::Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<Option<Joint>, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for JointKey {
+    type Value = Option<Joint>;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a joint name")
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Option<Joint>, E> {
+        Ok(Joint::from_name(v))
     }
 }
 

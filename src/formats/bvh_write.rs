@@ -5,6 +5,7 @@
 
 use crate::clip::Clip;
 use crate::error::{Error, Result};
+use crate::formats::number::push_fixed;
 use crate::skeleton::Joint;
 use glam::{DQuat, EulerRot};
 use std::collections::HashMap;
@@ -136,12 +137,9 @@ impl BvhOptions {
 }
 
 fn num(x: f64) -> String {
-    let s = format!("{x:.6}");
-    if s == "-0.000000" {
-        "0.000000".into()
-    } else {
-        s
-    }
+    let mut b = Vec::with_capacity(16);
+    push_fixed(&mut b, x, 6, false);
+    String::from_utf8(b).unwrap_or_default()
 }
 
 fn children(j: Joint) -> Vec<Joint> {
@@ -241,21 +239,36 @@ pub fn write_bvh_with_progress(
         }
     }
     walk(Joint::Pelvis, &mut order);
-    let mut line = String::new();
-    let n = clip.frames.len().max(1);
-    for (i, f) in clip.frames.iter().enumerate() {
-        if i % 4096 == 0 {
-            progress(i as f64 / n as f64);
+    // Motion rows: numbers at BVH's customary six decimals, formatted as integers (no float
+    // formatting), a block of frames at a time on every core, written in order.
+    const BLOCK: usize = 2048;
+    let n = clip.frames.len();
+    let blocks = n.div_ceil(BLOCK);
+    let format_block = |b: usize| {
+        let mut buf = Vec::with_capacity(BLOCK * (order.len() + 1) * 3 * 12);
+        for f in &clip.frames[b * BLOCK..((b + 1) * BLOCK).min(n)] {
+            let r = f.root * k;
+            for (i, x) in [r.x, r.y, r.z].into_iter().enumerate() {
+                if i > 0 {
+                    buf.push(b' ');
+                }
+                push_fixed(&mut buf, x, 6, false);
+            }
+            for j in &order {
+                let (a, b, c) = euler_deg(f.rotations[j.index()], opt.order);
+                for x in [a, b, c] {
+                    buf.push(b' ');
+                    push_fixed(&mut buf, x, 6, false);
+                }
+            }
+            buf.push(b'\n');
         }
-        line.clear();
-        let r = f.root * k;
-        line.push_str(&format!("{} {} {}", num(r.x), num(r.y), num(r.z)));
-        for j in &order {
-            let (a, b, c) = euler_deg(f.rotations[j.index()], opt.order);
-            line.push_str(&format!(" {} {} {}", num(a), num(b), num(c)));
-        }
-        writeln!(w, "{line}")?;
-    }
+        buf
+    };
+    crate::par::ordered(blocks, 4, format_block, |b, buf| {
+        progress(b as f64 / blocks.max(1) as f64);
+        w.write_all(&buf)
+    })?;
     progress(1.0);
     Ok(())
 }
