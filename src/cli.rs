@@ -190,20 +190,24 @@ pub enum Command {
         /// Also write world positions of the unedited frames.
         #[arg(long)]
         positions: bool,
+        /// Clear the trim first (a --trim otherwise narrows the one the clip has).
+        #[arg(long)]
+        untrim: bool,
         #[arg(long)]
         out: PathBuf,
     },
     /// Export a clip with its edits applied: septet-clip JSON or BVH.
     Export {
         clip: PathBuf,
-        #[arg(long, default_value = "json")]
-        format: String,
+        /// json or bvh (default: from the --out file's extension).
+        #[arg(long)]
+        format: Option<String>,
         #[arg(long)]
         fps: Option<f64>,
         /// Bone-name map (TOML: [bones] pelvis = "Hips" …, optional order and units).
         #[arg(long)]
         bones: Option<PathBuf>,
-        /// Only A..B seconds of the edited clip.
+        /// Only A..B seconds, on the clip's timeline (inside its trim).
         #[arg(long)]
         range: Option<String>,
         /// BVH rotation order (default ZXY).
@@ -218,6 +222,10 @@ pub enum Command {
     /// Import a BVH clip from another tool as a septet clip.
     Import {
         bvh: PathBuf,
+        /// The file's units: m, cm, mm, in, cmu, or metres per unit (default: guessed from
+        /// the figure's proportions, and said).
+        #[arg(long)]
+        units: Option<String>,
         #[arg(long)]
         out: PathBuf,
     },
@@ -474,7 +482,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let out = out
                 .ok_or_else(|| Error::usage("--out DIR is needed to write the simulated files"))?;
             let clip = clip.ok_or_else(|| Error::usage("--clip FILE.bvh is needed"))?;
-            let msg = pipeline::simulate_to_dir(
+            let msg = crate::sim::files::simulate_to_dir(
                 &clip,
                 &out,
                 SimOptions {
@@ -629,9 +637,11 @@ pub fn run(cli: Cli) -> Result<()> {
             reduce,
             fps,
             positions,
+            untrim,
             out,
         } => {
             let args = crate::edit_cli::EditArgs {
+                untrim,
                 trim,
                 keys,
                 interp,
@@ -668,15 +678,29 @@ pub fn run(cli: Cli) -> Result<()> {
             eprintln!("{}", crate::edit_cli::export(&clip, &args, &out)?);
             Ok(())
         }
-        Command::Import { bvh, out } => {
-            let clip = crate::clip::import::import_bvh(&bvh, None)?;
+        Command::Import { bvh, units, out } => {
+            let metres_per_unit = units
+                .map(|u| {
+                    crate::formats::bvh_clip::parse_units(&u).ok_or_else(|| {
+                        Error::usage(format!(
+                            "--units {u}: choose m, cm, mm, in, cmu or metres per unit"
+                        ))
+                    })
+                })
+                .transpose()?;
+            let opt = crate::clip::import::ImportOptions { metres_per_unit };
+            let clip = crate::clip::import::import_bvh(&bvh, &opt)?;
+            for w in crate::clip::import::warnings(&clip) {
+                eprintln!("warning: {}: {w}", bvh.display());
+            }
             clip.write(&out, true)?;
             eprintln!(
-                "imported {} frames at {} fps from {} into {}",
-                clip.frames.len(),
-                clip.fps,
+                "imported {} at {} fps from {} into {}, {}",
+                crate::clip::timeline::frames_words(clip.frames.len()),
+                crate::error::fps_words(clip.fps),
                 bvh.display(),
-                out.display()
+                out.display(),
+                crate::clip::import::units_words(&clip)
             );
             Ok(())
         }

@@ -3,12 +3,16 @@
 
 use crate::calibrate::Calibration;
 use crate::clip::Clip;
-use crate::clip::edit::{Edited, Edits, FilterEdit, FilterKind, Group, Key, PlaneEdit};
+use crate::clip::bvh_write::{BvhOptions, RotationOrder, write_clip_with_progress};
+use crate::clip::edit::{
+    Edited, Edits, FilterEdit, FilterKind, Group, Key, ONE_EURO_BETA, ONE_EURO_MIN_CUTOFF_HZ,
+};
 use crate::clip::interp::Interp;
 use crate::clip::reduce::reduce;
+use crate::clip::timeline::{Timeline, frames_words, seconds_words};
+use crate::error::fps_words;
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, clean};
-use crate::formats::bvh_write::{BvhOptions, RotationOrder, write_clip_with_progress};
 use crate::solve::plane::parse_plane_arg;
 use crate::solve::{SensorPose, resolve_with_planes};
 use std::path::{Path, PathBuf};
@@ -24,6 +28,8 @@ pub struct EditArgs {
     pub reduce: Option<String>,
     pub fps: Option<f64>,
     pub positions: bool,
+    /// Clear the trim before `trim` applies (a trim otherwise narrows the one there).
+    pub untrim: bool,
 }
 
 /// "A..B" in seconds.
@@ -38,26 +44,40 @@ pub fn parse_range(s: &str, what: &str) -> Result<(f64, f64)> {
         a.trim().parse().map_err(|_| bad())?,
         b.trim().parse().map_err(|_| bad())?,
     );
-    if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+    if !(a.is_finite() && b.is_finite() && a >= 0.0) {
         return Err(bad());
+    }
+    if b < a {
+        return Err(Error::usage(format!(
+            "{what} {s} is reversed: give FROM..TO with FROM first"
+        )));
+    }
+    if b == a {
+        return Err(Error::usage(format!(
+            "{what} {s} is empty: give FROM..TO with TO after FROM"
+        )));
     }
     Ok((a, b))
 }
 
-fn frame(t: f64, fps: f64, n: usize) -> usize {
-    ((t * fps).round() as usize).min(n.saturating_sub(1))
+/// The frames of an optional "@A..B" on the clip's timeline (all it keeps without one).
+fn frames_of(range: Option<&str>, what: &str, timeline: &Timeline) -> Result<(usize, usize)> {
+    match range {
+        Some(r) => {
+            let what = format!("{what}@{r}");
+            timeline
+                .range(parse_range(r, &what)?, &what)
+                .map_err(Error::usage)
+        }
+        None => Ok(timeline.all()),
+    }
 }
 
 /// "butterworth:6", "one-euro:1.0:0.5", "spikes:20", each optionally "@A..B".
-pub fn parse_filter(s: &str, fps: f64, n: usize) -> Result<FilterEdit> {
+pub fn parse_filter(s: &str, timeline: &Timeline) -> Result<FilterEdit> {
     let (spec, range) = s.split_once('@').map_or((s, None), |(a, b)| (a, Some(b)));
-    let (from, to) = match range {
-        Some(r) => {
-            let (a, b) = parse_range(r, "--filter")?;
-            (frame(a, fps, n), frame(b, fps, n))
-        }
-        None => (0, n.saturating_sub(1)),
-    };
+    let (from, to) = frames_of(range, &format!("--filter {spec}"), timeline)?;
+    let fps = timeline.fps;
     let parts: Vec<&str> = spec.split(':').collect();
     let num = |i: usize, default: f64| -> Result<f64> {
         match parts.get(i) {
@@ -71,13 +91,24 @@ pub fn parse_filter(s: &str, fps: f64, n: usize) -> Result<FilterEdit> {
                 }),
         }
     };
+    let below_nyquist = |hz: f64| -> Result<f64> {
+        if hz >= 0.5 * fps {
+            return Err(Error::usage(format!(
+                "--filter {s}: {} Hz is at or above half the clip's rate ({} fps); give less than {} Hz",
+                crate::error::fps_words(hz),
+                crate::error::fps_words(fps),
+                crate::error::fps_words(0.5 * fps)
+            )));
+        }
+        Ok(hz)
+    };
     let filter = match parts[0] {
         "butterworth" => FilterKind::Butterworth {
-            cutoff_hz: num(1, 6.0)?,
+            cutoff_hz: below_nyquist(num(1, 6.0)?)?,
         },
         "one-euro" | "one_euro" => FilterKind::OneEuro {
-            min_cutoff_hz: num(1, 1.5)?,
-            beta: num(2, 0.5)?,
+            min_cutoff_hz: below_nyquist(num(1, ONE_EURO_MIN_CUTOFF_HZ)?)?,
+            beta: num(2, ONE_EURO_BETA)?,
         },
         "spikes" => FilterKind::Spikes {
             threshold_deg: num(1, 20.0)?,
@@ -171,63 +202,101 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
     )
     .map_err(|m| Error::file(&raw_path, m))?;
     let calib = crate::pipeline::calibration_for(clip, &calib, &tracks);
-    let raw = (0..tracks.len().min(clip.frames.len()))
-        .map(|k| {
-            std::array::from_fn(|s| {
-                let (p, q) = tracks.pose(s, k);
-                calib.to_world(p, q)
-            })
-        })
-        .collect();
+    let raw = crate::pipeline::raw_for_clip(clip, &calib, &tracks).ok_or_else(|| {
+        Error::file(
+            input,
+            format!(
+                "plane edits need the raw take frame for frame: {} holds {} at {} fps, the clip {} at {} fps (resampled since it was solved?)",
+                raw_path.display(),
+                frames_words(tracks.len()),
+                fps_words(tracks.fps),
+                frames_words(clip.frames.len()),
+                fps_words(clip.fps)
+            ),
+        )
+    })?;
     Ok((calib, raw))
 }
 
-pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
-    let mut clip = Clip::read(input)?;
-    let mut notes = Vec::new();
-    if let Some(fps) = args.fps {
-        if !(fps > 0.0 && fps <= 1000.0) {
-            return Err(Error::usage(format!(
-                "--fps {fps}: give frames per second between 0 and 1000"
-            )));
-        }
-        clip = clip.resample(fps);
-        notes.push(format!(
-            "resampled to {fps} fps: {} frames",
-            clip.frames.len()
+/// A clip that has frames, or an error naming it: every job that needs frames asks.
+fn require_frames(clip: &Clip, input: &Path, job: &str) -> Result<()> {
+    if clip.frames.is_empty() {
+        return Err(Error::file(
+            input,
+            format!("the clip has no frames: nothing to {job}"),
         ));
     }
-    let (fps, n) = (clip.fps, clip.frames.len());
-    let edits = match clip.extra.get("edits") {
-        Some(v) => Edits::from_json(v, fps, n).map_err(|m| Error::file(input, m))?,
-        None => Edits::default(),
-    };
-    let mut edited = Edited::new(clip.clone(), edits);
-    let interp = match &args.interp {
-        None => Interp::Cubic,
-        Some(s) => Interp::parse(s).ok_or_else(|| {
-            Error::usage(format!(
-                "--interp {s}: choose step, linear, slerp, cubic or ease"
-            ))
-        })?,
-    };
-    let group = match &args.group {
-        None => Group::All,
-        Some(s) => Group::parse(s).ok_or_else(|| {
-            Error::usage(format!(
-                "--group {s}: choose all, trunk, left_arm, right_arm, left_leg, right_leg"
-            ))
-        })?,
-    };
+    Ok(())
+}
+
+fn edits_of(clip: &Clip, input: &Path) -> Result<Edits> {
+    match clip.extra.get("edits") {
+        Some(v) => {
+            Edits::from_json(v, clip.fps, clip.frames.len()).map_err(|m| Error::file(input, m))
+        }
+        None => Ok(Edits::default()),
+    }
+}
+
+fn parse_choice<T>(
+    arg: &Option<String>,
+    default: T,
+    parse: fn(&str) -> Option<T>,
+    what: &str,
+    choices: &str,
+) -> Result<T> {
+    match arg {
+        None => Ok(default),
+        Some(s) => parse(s).ok_or_else(|| Error::usage(format!("{what} {s}: choose {choices}"))),
+    }
+}
+
+pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
+    let interp = parse_choice(
+        &args.interp,
+        Interp::Cubic,
+        Interp::parse,
+        "--interp",
+        "step, linear, slerp, cubic or ease",
+    )?;
+    let group = parse_choice(
+        &args.group,
+        Group::All,
+        Group::parse,
+        "--group",
+        "all, trunk, left_arm, right_arm, left_leg, right_leg",
+    )?;
+    let mut clip = Clip::read(input)?;
+    require_frames(&clip, input, "edit")?;
+    let mut notes = Vec::new();
+    if let Some(fps) = args.fps {
+        check_fps(fps)?;
+        clip = clip.resample(fps);
+        notes.push(format!(
+            "resampled to {} fps: {}",
+            fps_words(fps),
+            frames_words(clip.frames.len())
+        ));
+    }
+    let n = clip.frames.len();
+    let mut edited = Edited::new(clip.clone(), edits_of(&clip, input)?);
+    if args.untrim {
+        edited.apply(|e| e.trim = None);
+    }
+    // Each argument is on the clip's one timeline; a trim narrows what the later ones may name.
     if let Some(t) = &args.trim {
-        let (a, b) = parse_range(t, "--trim")?;
-        edited.apply(|e| e.trim = Some((frame(a, fps, n), frame(b, fps, n))));
+        let what = format!("--trim {t}");
+        let range = edited
+            .timeline()
+            .trim(parse_range(t, "--trim")?, &what)
+            .map_err(Error::usage)?;
+        edited.apply(|e| e.trim = Some(range));
     }
     for t in &args.keys {
-        if !(t.is_finite() && *t >= 0.0) {
-            return Err(Error::usage(format!("--key {t}: give a time in seconds")));
-        }
-        let f = frame(*t, fps, n);
+        let f = edited
+            .timeline()
+            .frame(*t, &format!("--key {t}"))
+            .map_err(Error::usage)?;
         edited.apply(|e| {
             e.keys.push(Key {
                 frame: f,
@@ -237,10 +306,11 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         });
     }
     for spec in &args.filters {
-        let f = parse_filter(spec, fps, n)?;
+        let f = parse_filter(spec, &edited.timeline())?;
         edited.apply(|e| e.filters.push(f));
     }
     if !args.planes.is_empty() {
+        let timeline = edited.timeline();
         let mut new = Vec::new();
         for spec in &args.planes {
             let (p, range) = spec
@@ -248,40 +318,25 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
                 .map_or((spec.as_str(), None), |(a, b)| (a, Some(b)));
             let (limb, plane) =
                 parse_plane_arg(p).map_err(|m| Error::usage(format!("--plane {m}")))?;
-            let (from, to) = match range {
-                Some(r) => {
-                    let (a, b) = parse_range(r, "--plane")?;
-                    (frame(a, fps, n), frame(b, fps, n))
-                }
-                None => (0, n.saturating_sub(1)),
-            };
-            new.push(PlaneEdit {
-                limb,
-                plane,
-                from,
-                to,
-            });
+            let (from, to) = frames_of(range, &format!("--plane {p}"), &timeline)?;
+            new.push((limb, plane, from, to));
         }
-        edited.apply(|e| e.planes.extend(new));
+        edited.apply(|e| {
+            for (limb, plane, from, to) in new {
+                e.set_plane(limb, plane, from, to);
+            }
+        });
         let (calib, raw) = raw_for(&clip, input)?;
-        if raw.len() != n {
-            return Err(Error::file(
-                input,
-                format!(
-                    "plane edits need the raw take frame for frame: the take has {} frames, the clip {n}",
-                    raw.len()
-                ),
-            ));
-        }
         edited.replace_base_frames(resolve_with_planes(
             &calib,
             &clip.skeleton,
             &raw,
             &edited.edits.planes,
-            fps,
+            clip.fps,
         ));
         notes.push(format!(
-            "re-solved {n} frames with {} plane edit(s)",
+            "re-solved {} with {} plane edit(s)",
+            frames_words(n),
             edited.edits.planes.len()
         ));
     }
@@ -293,7 +348,8 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         let keys = r.keys.len();
         edited.apply(|e| e.keys = r.keys.clone());
         notes.push(format!(
-            "key reduction: {keys} keys for {n} frames ({:.1} %), worst error {:.2} cm{}",
+            "key reduction: {keys} keys for {} ({:.1} %), worst error {:.2} cm{}",
+            frames_words(n),
             100.0 * keys as f64 / n.max(1) as f64,
             r.max_cm,
             deg.map_or(String::new(), |_| format!(", {:.2}°", r.max_deg))
@@ -306,18 +362,31 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         edited.edits.keys.len(),
         edited.edits.filters.len(),
         edited.edits.planes.len(),
-        if edited.edits.trim.is_some() {
-            ", trim"
-        } else {
-            ""
+        match edited.kept() {
+            Some((a, b)) if edited.edits.trim.is_some() => format!(
+                ", trim {}..{}",
+                fps_words(edited.timeline().seconds(a)),
+                seconds_words(edited.timeline().seconds(b))
+            ),
+            _ => String::new(),
         }
     ));
     Ok(notes)
 }
 
+fn check_fps(fps: f64) -> Result<()> {
+    if !(fps > 0.0 && fps <= 1000.0) {
+        return Err(Error::usage(format!(
+            "--fps {fps}: give frames per second between 0 and 1000"
+        )));
+    }
+    Ok(())
+}
+
 #[derive(Debug, Default)]
 pub struct ExportArgs {
-    pub format: String,
+    /// json or bvh; None: from the output file's extension.
+    pub format: Option<String>,
     pub fps: Option<f64>,
     pub bones: Option<PathBuf>,
     pub range: Option<String>,
@@ -327,23 +396,76 @@ pub struct ExportArgs {
 
 /// A clip file, or a BVH imported on the fly.
 pub fn read_any(input: &Path) -> Result<Clip> {
-    if input
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-    {
-        crate::clip::import::import_bvh(input, None)
+    if is_bvh(input) {
+        crate::clip::import::import_bvh(input, &crate::clip::import::ImportOptions::default())
     } else {
         Clip::read(input)
     }
 }
 
-pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
-    // Every option is checked before the (possibly long) work starts.
-    let json = match args.format.as_str() {
-        "json" => true,
-        "bvh" => false,
-        f => return Err(Error::usage(format!("--format {f}: choose json or bvh"))),
+fn is_bvh(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExportFormat {
+    Json,
+    Bvh,
+}
+
+/// The format an export writes: the output file's extension says it, `--format` may say it
+/// too, and the two must agree.
+pub fn export_format(given: Option<&str>, out: &Path) -> Result<ExportFormat> {
+    let parse = |f: &str| match f.to_ascii_lowercase().as_str() {
+        "json" => Some(ExportFormat::Json),
+        "bvh" => Some(ExportFormat::Bvh),
+        _ => None,
     };
+    let by_name = out.extension().and_then(|e| e.to_str()).and_then(parse);
+    let named = out.display();
+    match (given, by_name) {
+        (Some(f), by_name) => {
+            let f = parse(f)
+                .ok_or_else(|| Error::usage(format!("--format {f}: choose json or bvh")))?;
+            match by_name {
+                Some(b) if b != f => Err(Error::usage(format!(
+                    "--format {} but --out {named} is named as {}: make them agree",
+                    format_name(f),
+                    format_name(b)
+                ))),
+                _ => Ok(f),
+            }
+        }
+        (None, Some(f)) => Ok(f),
+        (None, None) => Err(Error::usage(format!(
+            "--out {named}: name the file .json or .bvh, or give --format json|bvh"
+        ))),
+    }
+}
+
+fn format_name(f: ExportFormat) -> &'static str {
+    match f {
+        ExportFormat::Json => "json",
+        ExportFormat::Bvh => "bvh",
+    }
+}
+
+/// The BVH options from the command line; refused for JSON, which has none of them.
+fn bvh_options(args: &ExportArgs, format: ExportFormat) -> Result<BvhOptions> {
+    if format == ExportFormat::Json {
+        for (given, name) in [
+            (args.bones.is_some(), "--bones"),
+            (args.order.is_some(), "--order"),
+            (args.units.is_some(), "--units"),
+        ] {
+            if given {
+                return Err(Error::usage(format!(
+                    "{name} applies to BVH only: septet-clip JSON is always metres and quaternions"
+                )));
+            }
+        }
+    }
     let mut opt = BvhOptions::default();
     if let Some(m) = &args.bones {
         opt = BvhOptions::read_map(m, opt)?;
@@ -359,59 +481,52 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
         Some("m") => opt.units_per_metre = 1.0,
         Some(u) => return Err(Error::usage(format!("--units {u}: use cm or m"))),
     }
-    if let Some(fps) = args.fps
-        && !(fps > 0.0 && fps <= 1000.0)
-    {
-        return Err(Error::usage(format!(
-            "--fps {fps}: give frames per second between 0 and 1000"
-        )));
+    Ok(opt)
+}
+
+pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
+    // Every option is checked before the (possibly long) work starts.
+    let format = export_format(args.format.as_deref(), out)?;
+    let opt = bvh_options(args, format)?;
+    if let Some(fps) = args.fps {
+        check_fps(fps)?;
     }
     let range = args
         .range
         .as_deref()
-        .map(|r| parse_range(r, "--range"))
+        .map(|r| parse_range(r, "--range").map(|x| (r, x)))
         .transpose()?;
     // Reading is 40 % of the work, applying the edits 20 %, writing 40 %.
     let mut progress = crate::progress::Progress::new(&format!("exporting {}", out.display()));
-    let clip = if input
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-    {
+    let clip = if is_bvh(input) {
         read_any(input)?
     } else {
         Clip::read_with_progress(input, &mut |p| progress.update(0.4 * p))?
     };
-    let edits = match clip.extra.get("edits") {
-        Some(v) => {
-            Edits::from_json(v, clip.fps, clip.frames.len()).map_err(|m| Error::file(input, m))?
-        }
-        None => Edits::default(),
+    require_frames(&clip, input, "export")?;
+    let edited = Edited::new(clip.clone(), edits_of(&clip, input)?);
+    // A range is on the clip's timeline, inside what the trim keeps.
+    let (a, b) = match range {
+        Some((text, r)) => edited
+            .timeline()
+            .range(r, &format!("--range {text}"))
+            .map_err(Error::usage)?,
+        None => edited.kept().expect("the clip has frames"),
     };
-    let mut rendered =
-        Edited::new(clip, edits).render_with_progress(&mut |p| progress.update(0.4 + 0.2 * p));
-    if let Some((a, b)) = range {
-        let n = rendered.frames.len();
-        let (fa, fb) = (frame(a, rendered.fps, n), frame(b, rendered.fps, n));
-        rendered.frames = rendered.frames[fa..=fb].to_vec();
-        rendered.times = (0..rendered.frames.len())
-            .map(|k| k as f64 / rendered.fps)
-            .collect();
-    }
+    let mut rendered = edited.render_range(a, b, &mut |p| progress.update(0.4 + 0.2 * p));
     if let Some(fps) = args.fps {
         rendered = rendered.resample(fps);
     }
-    rendered.extra.remove("edits");
     let mut writing = |p: f64| progress.update(0.6 + 0.4 * p);
-    if json {
-        rendered.write_with_progress(out, true, &mut writing)?;
-    } else {
-        write_clip_with_progress(&rendered, out, &opt, &mut writing)?;
+    match format {
+        ExportFormat::Json => rendered.write_with_progress(out, true, &mut writing)?,
+        ExportFormat::Bvh => write_clip_with_progress(&rendered, out, &opt, &mut writing)?,
     }
     progress.finish();
     Ok(format!(
-        "exported {} frames at {} fps to {}",
-        rendered.frames.len(),
-        (rendered.fps * 1000.0).round() / 1000.0,
+        "exported {} at {} fps to {}",
+        frames_words(rendered.frames.len()),
+        fps_words(rendered.fps),
         out.display()
     ))
 }

@@ -21,6 +21,7 @@ pub mod math;
 pub mod par;
 pub mod pipeline;
 pub mod progress;
+pub mod rate;
 pub mod record;
 pub mod render;
 pub mod sensors;

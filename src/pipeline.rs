@@ -5,121 +5,12 @@ use crate::calibrate::{ActorSource, Calibration};
 use crate::clip::Clip;
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, Tracks};
-use crate::formats::bvh_clip::BvhClip;
-use crate::formats::mocap_csv::{Columns, LineProblem, Recording, Units};
+use crate::formats::mocap_csv::{Columns, LineProblem, Recording};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
-use crate::sim::{SimOptions, Simulation, Truth};
-use crate::skeleton::Joint;
 use crate::solve::plane::{Limb, LimbPlane};
 use crate::solve::{SensorPose, solve_tracks};
 use serde_json::{Value, json};
 use std::path::Path;
-
-/// Writes the simulator's outputs into `dir`: standing.csv, take.csv, actor.json, truth.json.
-pub fn simulate_to_dir(
-    clip: &Path,
-    dir: &Path,
-    options: SimOptions,
-    units: Units,
-) -> Result<String> {
-    let src = BvhClip::open(clip, None)?;
-    let unit_name = src.unit_name;
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let sim = Simulation::new(src, options);
-    sim.standing_recording(5_000_000)
-        .write(&dir.join("standing.csv"), units)?;
-    let (take, truth) = sim.take(20_000_000);
-    take.write(&dir.join("take.csv"), units)?;
-    sim.actor().write(&dir.join("actor.json"))?;
-    write_truth(&dir.join("truth.json"), &truth, clip)?;
-    Ok(format!(
-        "{}: {} frames at {:.1} Hz ({}), {} s standing; wrote standing.csv, take.csv, actor.json, truth.json to {}",
-        clip.display(),
-        take.frames.len(),
-        truth.fps,
-        unit_name,
-        sim.options.standing_seconds,
-        dir.display()
-    ))
-}
-
-fn write_truth(path: &Path, truth: &Truth, clip: &Path) -> Result<()> {
-    let frames: Vec<Value> = truth
-        .frames
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            let pos: serde_json::Map<String, Value> = truth
-                .mapped
-                .iter()
-                .map(|j| {
-                    (
-                        j.name().to_string(),
-                        json!(p[j.index()].to_array().map(|c| (c * 1e6).round() / 1e6)),
-                    )
-                })
-                .collect();
-            json!({ "t": k as f64 / truth.fps, "positions": pos })
-        })
-        .collect();
-    let v = json!({
-        "format": "septet-truth", "version": 1, "source": clip.display().to_string(), "fps": truth.fps,
-        "device_to_world_rotation": crate::math::quat_to_wxyz(truth.device_rotation),
-        "joints": truth.mapped.iter().map(|j| j.name()).collect::<Vec<_>>(), "frames": frames,
-    });
-    crate::atomic::write_json_atomic(path, &v)
-}
-
-/// Reads a truth.json back into per-frame canonical positions (missing joints at zero).
-pub fn read_truth(path: &Path) -> Result<Truth> {
-    crate::formats::json::read_document(path, truth_from_json)
-}
-
-fn truth_from_json(v: &Value) -> std::result::Result<Truth, String> {
-    let fps = v.get("fps").and_then(Value::as_f64).ok_or("no fps")?;
-    let mapped: Vec<Joint> = v
-        .get("joints")
-        .and_then(Value::as_array)
-        .map(|a| {
-            a.iter()
-                .filter_map(|n| n.as_str().and_then(Joint::from_name))
-                .collect()
-        })
-        .unwrap_or_default();
-    let frames = v
-        .get("frames")
-        .and_then(Value::as_array)
-        .ok_or("no frames")?
-        .iter()
-        .map(|f| {
-            let mut p = [glam::DVec3::ZERO; crate::skeleton::JOINT_COUNT];
-            for j in &mapped {
-                if let Some(a) = f
-                    .pointer(&format!("/positions/{}", j.name()))
-                    .and_then(Value::as_array)
-                {
-                    let c: Vec<f64> = a.iter().filter_map(Value::as_f64).collect();
-                    if c.len() == 3 {
-                        p[j.index()] = glam::DVec3::new(c[0], c[1], c[2]);
-                    }
-                }
-            }
-            p
-        })
-        .collect();
-    let device_rotation = crate::formats::json::numbers::<4>(
-        v.get("device_to_world_rotation"),
-        "device_to_world_rotation",
-        "[w, x, y, z]",
-    )
-    .map(crate::math::quat_from_wxyz)?;
-    Ok(Truth {
-        fps,
-        frames,
-        mapped,
-        device_rotation,
-    })
-}
 
 /// Reads raw samples from a mocap-csv file or a recorded take folder.
 pub fn read_raw(path: &Path) -> Result<Recording> {
@@ -411,6 +302,37 @@ pub fn calibration_for(clip: &Clip, calib: &Calibration, tracks: &Tracks) -> Cal
         .and_then(|s| s.get("calibration_used"))
         .and_then(|v| Calibration::from_json(v).ok())
         .unwrap_or_else(|| calib.refine(tracks))
+}
+
+/// The world sensor poses of each of the clip's frames, from the take it was solved from
+/// (`tracks`, cleaned at the clip's rate) and the calibration it was solved with; a clip cut
+/// from a longer one starts at the take's frame `solve.first_frame`. None when the take does
+/// not hold the clip's frames (another take, or a clip resampled since).
+pub fn raw_for_clip(
+    clip: &Clip,
+    calib: &Calibration,
+    tracks: &Tracks,
+) -> Option<Vec<[SensorPose; SITE_COUNT]>> {
+    let first = clip
+        .extra
+        .get("solve")
+        .and_then(|s| s.get("first_frame"))
+        .and_then(Value::as_u64)
+        .unwrap_or(0) as usize;
+    let n = clip.frames.len();
+    if first + n > tracks.len() || (tracks.fps - clip.fps).abs() > 1e-6 * clip.fps {
+        return None;
+    }
+    Some(
+        (first..first + n)
+            .map(|k| {
+                std::array::from_fn(|s| {
+                    let (p, q) = tracks.pose(s, k);
+                    calib.to_world(p, q)
+                })
+            })
+            .collect(),
+    )
 }
 
 /// Words for stderr about what the calibration learnt from the take.

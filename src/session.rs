@@ -124,11 +124,28 @@ impl Session {
     }
 
     /// The raw take a clip was solved from, if the session has it.
-    pub fn take_for(&self, clip_name: &str) -> Option<PathBuf> {
-        self.takes
-            .iter()
-            .find(|t| t.file_stem().is_some_and(|s| s == clip_name))
-            .cloned()
+    /// The session's take a clip was solved from: the one its `solve.source` names, else the
+    /// one named like the clip.
+    pub fn take_for(&self, clip: &crate::clip::Clip) -> Option<PathBuf> {
+        let source = clip
+            .extra
+            .get("solve")
+            .and_then(|s| s.get("source"))
+            .and_then(|v| v.as_str())
+            .map(PathBuf::from);
+        let by_source = source.and_then(|src| {
+            let name = src.file_name()?.to_owned();
+            self.takes
+                .iter()
+                .find(|t| t.file_name() == Some(&name))
+                .cloned()
+        });
+        by_source.or_else(|| {
+            self.takes
+                .iter()
+                .find(|t| t.file_stem().is_some_and(|s| s == clip.name.as_str()))
+                .cloned()
+        })
     }
 
     /// A fresh take folder name under takes/.

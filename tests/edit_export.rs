@@ -219,7 +219,7 @@ fn headless_edits_are_carried_applied_on_export_and_valid() {
     );
     let r = d.path().join("range.bvh");
     ok(&sh(&format!(
-        "export {} --format bvh --range 0.5..1.5 --units m --out {}",
+        "export {} --format bvh --range 1.5..2.5 --units m --out {}",
         p(&e2),
         p(&r)
     )));
@@ -261,42 +261,118 @@ fn key_reduction_reports_and_keeps_the_error_bound() {
     validate(&[&out, &x]);
 }
 
+/// World joint positions by the third-party reader bvhio, in file units, by joint name.
+fn bvhio_positions(bvh: &Path) -> (Vec<String>, Vec<Vec<glam::DVec3>>) {
+    let out = Command::new(python::python())
+        .arg(manifest("tests/tools/bvh_positions.py"))
+        .arg(bvh)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "bvhio: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names = v["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    let frames = v["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            f.as_array()
+                .unwrap()
+                .iter()
+                .map(|q| {
+                    let c = |i: usize| q[i].as_f64().unwrap();
+                    glam::DVec3::new(c(0), c(1), c(2))
+                })
+                .collect()
+        })
+        .collect();
+    (names, frames)
+}
+
 #[test]
 fn importing_real_bvh_from_other_tools_keeps_their_joints() {
-    let d = tempfile::tempdir().unwrap();
-    // Where the file has joints the canonical skeleton folds away (CMU's two neck joints, the
+    // Checked against bvhio, which reads the files on its own, with the joint names written
+    // out here per file (not septet's bone mapping) and the units given with --units.
+    // Where a file has joints the canonical skeleton folds away (CMU's two neck joints, the
     // 3dsMax release's collar/lower-back pairs) a few mm remain; 02_01 also moves its hip
     // joints on the pelvis (LHipJoint turns up to 9°), which the canonical skeleton cannot:
     // the ankle ends up to ~1.5 cm off there.
-    for (bvh, tol_mm) in [
-        ("cmu_mb/12_01.bvh", 3.0),
-        ("bandai_namco/dataset-1_walk_normal_001.bvh", 1.0),
-        ("cmu_max/131_03.bvh", 5.0),
-        ("cmu_mb/02_01.bvh", 20.0),
+    let cmu = [
+        "Hips",
+        "LeftHand",
+        "RightFoot",
+        "Head",
+        "LeftLeg",
+        "RightForeArm",
+    ];
+    let bandai = [
+        "Hips",
+        "Hand_L",
+        "Foot_R",
+        "Head",
+        "LowerLeg_L",
+        "LowerArm_R",
+    ];
+    let max = [
+        "Hips",
+        "LeftWrist",
+        "RightAnkle",
+        "Head",
+        "LeftKnee",
+        "RightElbow",
+    ];
+    let ours = [
+        Joint::Pelvis,
+        Joint::LeftWrist,
+        Joint::RightAnkle,
+        Joint::Head,
+        Joint::LeftKnee,
+        Joint::RightElbow,
+    ];
+    let d = tempfile::tempdir().unwrap();
+    for (bvh, units, metres, names, tol_mm) in [
+        ("cmu_mb/12_01.bvh", "cmu", 0.0254 / 0.45, cmu, 3.0),
+        (
+            "bandai_namco/dataset-1_walk_normal_001.bvh",
+            "cm",
+            0.01,
+            bandai,
+            1.0,
+        ),
+        ("cmu_max/131_03.bvh", "cmu", 0.0254 / 0.45, max, 5.0),
+        ("cmu_mb/02_01.bvh", "cmu", 0.0254 / 0.45, cmu, 20.0),
     ] {
         let out = d.path().join("imp.json");
-        ok(&sh(&format!("import {} --out {}", p(&mocap(bvh)), p(&out))));
+        let said = ok(&sh(&format!(
+            "import {} --units {units} --out {}",
+            p(&mocap(bvh)),
+            p(&out)
+        )));
+        assert!(said.contains("in the units given"), "{said}");
         validate(&[&out]);
         let clip = Clip::read(&out).unwrap();
-        let src = septet::formats::bvh_clip::BvhClip::open(&mocap(bvh), None).unwrap();
-        let ours = positions(&clip);
+        let (theirs_names, theirs) = bvhio_positions(&mocap(bvh));
+        assert_eq!(theirs.len(), clip.frames.len(), "{bvh}: frame count");
+        let at = |n: &str| theirs_names.iter().position(|x| x == n).unwrap();
         let mut worst = 0.0f64;
-        for (k, pos) in ours.iter().enumerate() {
-            let truth = src
-                .mapped_joints(&src.pose(k))
-                .map(|j| j.unwrap_or_default());
-            for j in [
-                Joint::LeftWrist,
-                Joint::RightAnkle,
-                Joint::Head,
-                Joint::LeftKnee,
-                Joint::RightElbow,
-            ] {
-                let rel = |p: &septet::skeleton::PerJoint<glam::DVec3>| {
-                    p[j.index()] - p[Joint::Pelvis.index()]
-                };
-                worst = worst.max((rel(pos) - rel(&truth)).length());
+        for (k, pos) in positions(&clip).iter().enumerate() {
+            let hips = theirs[k][at(names[0])] * metres;
+            for (j, name) in ours.iter().zip(names).skip(1) {
+                let t = theirs[k][at(name)] * metres - hips;
+                let o = pos[j.index()] - pos[Joint::Pelvis.index()];
+                worst = worst.max((t - o).length());
             }
+            // The root where the file puts it, in the file's world frame.
+            worst = worst.max((hips - pos[Joint::Pelvis.index()]).length());
         }
         eprintln!("{bvh}: {:.2} mm", worst * 1000.0);
         assert!(worst * 1000.0 < tol_mm, "{bvh}: {:.2} mm", worst * 1000.0);

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use septet::bench::metrics::{Accuracy, measure};
 use septet::clip::Clip;
-use septet::pipeline::read_truth;
+use septet::sim::files::read_truth;
 use std::path::Path;
 
 /// simulate → calibrate → solve through the real binary, scored against truth.json.

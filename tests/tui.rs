@@ -228,9 +228,10 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     }
     let undone = &all(&app);
     assert!(
-        // The re-solve matches the file's frames to their 9-digit rounding.
-        (before[175][e] - undone[175][e]).length() < 1e-6,
-        "undo restores the solve"
+        // The re-solve matches the file's frames to their rounding (0.01 mm, 1e-6).
+        (before[175][e] - undone[175][e]).length() < 2e-5,
+        "undo restores the solve: {:e} m",
+        (before[175][e] - undone[175][e]).length()
     );
 }
 
@@ -324,5 +325,99 @@ fn switching_clips_keeps_unsaved_edits() {
         "the key was saved with {}: {}",
         first.display(),
         app.status
+    );
+}
+
+#[test]
+fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.seek(60.0);
+    app.update(Action::MarkIn);
+    app.seek(180.0);
+    app.update(Action::MarkOut);
+    app.update(Action::SwivelPlus);
+    app.update(Action::Save);
+    let path = d.path().join("clips/walk.json");
+    let saved = septet::clip::Clip::read(&path).unwrap();
+    let edits = &saved.extra["edits"];
+    assert!(edits["trim"].is_null(), "marks are not a trim: {edits}");
+    assert_eq!(edits["marks"], serde_json::json!([0.5, 1.5]));
+    // Exported headless, the saved clip is whole.
+    let x = d.path().join("x.json");
+    let said = common::ok(&common::sh(&format!(
+        "export {} --out {}",
+        common::p(&path),
+        common::p(&x)
+    )));
+    assert!(said.contains("exported 343 frames"), "{said}");
+    // Reopened, the marks come back as the selection.
+    let app2 = App::new(
+        Session::open(d.path()).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    );
+    assert_eq!(
+        (app2.marks.mark_in, app2.marks.mark_out),
+        (Some(60), Some(180))
+    );
+}
+
+#[test]
+fn repeated_plane_changes_over_a_range_replace_each_other() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.seek(60.0);
+    app.update(Action::MarkIn);
+    app.seek(180.0);
+    app.update(Action::MarkOut);
+    for a in [
+        Action::CyclePlane,
+        Action::CyclePlane,
+        Action::SwivelPlus,
+        Action::SwivelPlus,
+        Action::SwivelMinus,
+    ] {
+        app.update(a);
+    }
+    let planes = &app.edits().unwrap().planes;
+    assert_eq!(planes.len(), 1, "one edit for one range: {planes:?}");
+    assert_eq!(planes[0].plane.swivel_deg, 5.0);
+    // Back to the default over the range: no edit left at all; undo walks back one press.
+    app.update(Action::CyclePlane);
+    app.update(Action::SwivelMinus);
+    assert!(app.edits().unwrap().planes.is_empty(), "{:?}", app.edits());
+    app.update(Action::Undo);
+    assert_eq!(app.edits().unwrap().planes[0].plane.swivel_deg, 5.0);
+}
+
+#[test]
+fn a_clip_made_with_t_keeps_its_link_to_the_take() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.seek(100.0);
+    app.update(Action::MarkIn);
+    app.seek(250.0);
+    app.update(Action::MarkOut);
+    app.update(Action::Trim);
+    let made = d.path().join("clips/walk_100-250.json");
+    let c = septet::clip::Clip::read(&made).unwrap();
+    assert_eq!(c.extra["solve"]["first_frame"], serde_json::json!(100));
+    assert!(c.extra["solve"]["source"].is_string(), "the take is named");
+    let k = app.session.clips.iter().position(|p| *p == made).unwrap();
+    app.open_clip(k).unwrap();
+    let l = app.loaded.as_ref().unwrap();
+    assert_eq!(l.edited.len(), 151);
+    assert_eq!(l.ghost.len(), 151, "the sensor ghost shows: {}", app.status);
+    // The ghost is the take's frames 100.. : its first frame is frame 100 of the whole take.
+    let before = app.positions_at(75).unwrap();
+    app.update(Action::SwivelPlus);
+    app.update(Action::SwivelPlus);
+    let after = app.positions_at(75).unwrap();
+    let e = septet::skeleton::Joint::LeftElbow.index();
+    assert!(
+        (before[e] - after[e]).length() > 0.01,
+        "a plane edit on the new clip re-solves from the take"
     );
 }

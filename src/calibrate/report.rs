@@ -31,11 +31,16 @@ pub struct Quality {
 }
 
 pub fn grade_text(q: &Quality) -> String {
+    // The device frame's words are known only once calibrated from a standing capture.
+    let frame = if q.frame_text.is_empty() {
+        String::new()
+    } else {
+        format!("{}; ", q.frame_text)
+    };
     let mut s = format!(
-        "quality: {} — joints {:.1} cm RMS from the actor file's; {}; arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
+        "quality: {} — joints {:.1} cm RMS from the actor file's; {frame}arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
         q.grade,
         q.fit_rms_cm,
-        q.frame_text,
         q.arm_from_vertical_deg[0],
         q.arm_from_vertical_deg[1],
         q.leg_from_vertical_deg[0],

@@ -9,9 +9,21 @@ use crate::filter::butterworth::Biquad;
 use crate::filter::one_euro::{OneEuroParams, OneEuroQuat, OneEuroVec3};
 use crate::math::{angle_between, same_hemisphere};
 use crate::skeleton::{JOINT_COUNT, Joint, Pose};
+pub use crate::solve::plane::PlaneEdit;
 use crate::solve::plane::{Limb, LimbPlane};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
+
+/// The offline One Euro filter's defaults (`--filter one-euro` with no numbers), chosen on
+/// seven real clips (walks, a kick, a dash) run forward and back: clean motion moves 1.4 mm
+/// on average and 2.4 cm at worst (the paper's live defaults, 1.5 Hz and 0.5, moved it 26
+/// cm), while 0.3° and 2 mm of jitter per joint comes down from 6.4 to 3.7 mm RMS. The test
+/// `the_default_one_euro_filter_leaves_clean_motion_alone` keeps them so.
+pub const ONE_EURO_MIN_CUTOFF_HZ: f64 = 2.0;
+pub const ONE_EURO_BETA: f64 = 20.0;
+/// The speed estimate's own cutoff: 5 Hz lets the cutoff rise as a kick starts (1 Hz, the
+/// paper's, lags it by a tenth of a second).
+const ONE_EURO_D_CUTOFF_HZ: f64 = 5.0;
 
 /// Which joints a keyframe holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -104,14 +116,6 @@ pub struct FilterEdit {
     pub to: usize,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PlaneEdit {
-    pub limb: Limb,
-    pub plane: LimbPlane,
-    pub from: usize,
-    pub to: usize,
-}
-
 /// Everything a user edits (frame indices of the solved clip).
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct Edits {
@@ -123,6 +127,10 @@ pub struct Edits {
     pub filters: Vec<FilterEdit>,
     #[serde(default)]
     pub planes: Vec<PlaneEdit>,
+    /// The TUI's in and out marks: a selection carried so a reopened clip shows it, never a
+    /// trim (export ignores them).
+    #[serde(default)]
+    pub marks: Option<(usize, usize)>,
 }
 
 impl Edits {
@@ -134,23 +142,34 @@ impl Edits {
             "keys": self.keys.iter().map(|k| serde_json::json!({ "t": t(k.frame), "interp": k.interp, "group": k.group })).collect::<Vec<_>>(),
             "filters": self.filters.iter().map(|f| serde_json::json!({ "filter": f.filter, "from": t(f.from), "to": t(f.to) })).collect::<Vec<_>>(),
             "planes": self.planes.iter().map(|p| serde_json::json!({ "limb": p.limb, "mode": p.plane.mode, "swivel_deg": p.plane.swivel_deg, "from": t(p.from), "to": t(p.to) })).collect::<Vec<_>>(),
+            "marks": self.marks.map(|(a, b)| [t(a), t(b)]),
         })
     }
 
     /// Reads edits back; unknown fields are ignored, malformed entries reported.
     pub fn from_json(v: &serde_json::Value, fps: f64, frames: usize) -> Result<Edits, String> {
         use serde_json::Value;
-        let last = frames.saturating_sub(1);
+        let whole = super::timeline::Timeline::new(fps, frames, None);
+        // Times on the clip's own axis: one past the last frame is an error, not clamped.
         let f = |x: Option<&Value>, what: &str| -> Result<usize, String> {
             let t = x
                 .and_then(Value::as_f64)
-                .filter(|t| t.is_finite() && *t >= 0.0)
                 .ok_or(format!("edits: {what} must be seconds"))?;
-            Ok(((t * fps).round() as usize).min(last))
+            whole.frame(t, &format!("edits: {what} {t}"))
+        };
+        let range = |a: Option<&Value>, b: Option<&Value>, what: &str| {
+            let (a, b) = (f(a, what)?, f(b, what)?);
+            if b < a {
+                return Err(format!("edits: {what} is reversed"));
+            }
+            Ok((a, b))
         };
         let mut e = Edits::default();
         if let Some(a) = v.get("trim").and_then(Value::as_array) {
-            e.trim = Some((f(a.first(), "trim")?, f(a.get(1), "trim")?));
+            e.trim = Some(range(a.first(), a.get(1), "trim")?);
+        }
+        if let Some(a) = v.get("marks").and_then(Value::as_array) {
+            e.marks = Some(range(a.first(), a.get(1), "marks")?);
         }
         for k in v
             .get("keys")
@@ -177,11 +196,8 @@ impl Edits {
         {
             let filter = serde_json::from_value(x.get("filter").cloned().unwrap_or(Value::Null))
                 .map_err(|e| format!("edits: filter: {e}"))?;
-            e.filters.push(FilterEdit {
-                filter,
-                from: f(x.get("from"), "filter from")?,
-                to: f(x.get("to"), "filter to")?,
-            });
+            let (from, to) = range(x.get("from"), x.get("to"), "filter range")?;
+            e.filters.push(FilterEdit { filter, from, to });
         }
         for p in v
             .get("planes")
@@ -194,15 +210,67 @@ impl Edits {
             let mode = serde_json::from_value(p.get("mode").cloned().unwrap_or(Value::Null))
                 .map_err(|e| format!("edits: plane mode: {e}"))?;
             let swivel_deg = p.get("swivel_deg").and_then(Value::as_f64).unwrap_or(0.0);
+            let (from, to) = range(p.get("from"), p.get("to"), "plane range")?;
             e.planes.push(PlaneEdit {
                 limb,
                 plane: LimbPlane { mode, swivel_deg },
-                from: f(p.get("from"), "plane from")?,
-                to: f(p.get("to"), "plane to")?,
+                from,
+                to,
             });
         }
         e.keys.sort_by_key(|k| k.frame);
         Ok(e)
+    }
+
+    /// Sets `limb`'s plane over `from..=to`. Earlier choices for the limb wholly inside the
+    /// range are replaced, not stacked (pressing a key eight times leaves one edit), and a
+    /// choice that only restores the default where nothing else applies leaves no edit.
+    pub fn set_plane(&mut self, limb: Limb, plane: LimbPlane, from: usize, to: usize) {
+        self.planes
+            .retain(|e| !(e.limb == limb && e.from >= from && e.to <= to));
+        let overlaps = self
+            .planes
+            .iter()
+            .any(|e| e.limb == limb && e.from <= to && e.to >= from);
+        if plane != LimbPlane::default() || overlaps {
+            self.planes.push(PlaneEdit {
+                limb,
+                plane,
+                from,
+                to,
+            });
+        }
+    }
+
+    /// The edits that touch frames `a..=b`, cut at its ends and moved onto the axis of a clip
+    /// whose first frame is `a`. Marks are left behind (they were a selection in the other).
+    pub fn excerpt(&self, a: usize, b: usize) -> Edits {
+        let cut = |from: usize, to: usize| {
+            (from <= b && to >= a).then(|| (from.max(a) - a, to.min(b) - a))
+        };
+        Edits {
+            trim: self.trim.and_then(|(f, t)| cut(f, t)),
+            keys: self
+                .keys
+                .iter()
+                .filter(|k| (a..=b).contains(&k.frame))
+                .map(|k| Key {
+                    frame: k.frame - a,
+                    ..*k
+                })
+                .collect(),
+            filters: self
+                .filters
+                .iter()
+                .filter_map(|f| cut(f.from, f.to).map(|(from, to)| FilterEdit { from, to, ..*f }))
+                .collect(),
+            planes: self
+                .planes
+                .iter()
+                .filter_map(|p| cut(p.from, p.to).map(|(from, to)| PlaneEdit { from, to, ..*p }))
+                .collect(),
+            marks: None,
+        }
     }
 
     pub fn plane_at(&self, limb: Limb, k: usize) -> LimbPlane {
@@ -413,17 +481,36 @@ impl Edited {
         self.render_with_progress(&mut |_| {})
     }
 
+    /// The frames the trim keeps (None for a clip with no frames).
+    pub fn kept(&self) -> Option<(usize, usize)> {
+        let last = self.len().checked_sub(1)?;
+        let (a, b) = self.edits.trim.unwrap_or((0, last));
+        Some((a.min(last), b.min(last)))
+    }
+
+    /// The time axis edits on this clip are on.
+    pub fn timeline(&self) -> super::timeline::Timeline {
+        super::timeline::Timeline::new(self.base.fps, self.len(), self.edits.trim)
+    }
+
     /// [`Edited::render`], calling `progress` with the share of frames done now and then.
     pub fn render_with_progress(&self, progress: &mut dyn FnMut(f64)) -> Clip {
-        let (a, b) = self.edits.trim.unwrap_or((0, self.len().saturating_sub(1)));
-        let (a, b) = (
-            a.min(self.len().saturating_sub(1)),
-            b.min(self.len().saturating_sub(1)),
-        );
+        let Some((a, b)) = self.kept() else {
+            progress(1.0);
+            let mut clip = self.base.clone();
+            clip.extra.remove("edits");
+            return clip;
+        };
+        self.render_range(a, b, progress)
+    }
+
+    /// Frames `a..=b` as edited, as a clip of their own starting at 0 (which says where it
+    /// came from when it is not the whole clip).
+    pub fn render_range(&self, a: usize, b: usize, progress: &mut dyn FnMut(f64)) -> Clip {
         let n = (b + 1).saturating_sub(a).max(1);
         let frames: Vec<Pose> = (a..=b)
             .map(|k| {
-                if (k - a) % 4096 == 0 {
+                if (k - a).is_multiple_of(4096) {
                     progress((k - a) as f64 / n as f64);
                 }
                 self.pose(k)
@@ -437,7 +524,55 @@ impl Edited {
             frames,
         );
         clip.extra = self.base.extra.clone();
+        clip.extra.remove("edits");
+        if (a, b) != (0, self.len() - 1) {
+            self.mark_excerpt(&mut clip, a, b);
+        }
         clip
+    }
+
+    /// Frames `a..=b` as a clip of their own that keeps its link to the take: the frames as
+    /// solved (with any plane re-solve), the edits that touch the range moved onto its axis
+    /// (keys and filters crossing an end are cut there), and `solve.first_frame` saying where
+    /// in the take it starts, so plane edits can still be re-solved from the take.
+    pub fn excerpt(&self, a: usize, b: usize) -> Clip {
+        let mut clip = Clip::new(
+            &self.base.name,
+            self.base.fps,
+            self.base.skeleton.clone(),
+            self.base.frames[a..=b].to_vec(),
+        );
+        clip.extra = self.base.extra.clone();
+        self.mark_excerpt(&mut clip, a, b);
+        clip.extra
+            .insert("edits".into(), self.edits.excerpt(a, b).to_json(clip.fps));
+        clip
+    }
+
+    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.
+    fn mark_excerpt(&self, clip: &mut Clip, a: usize, b: usize) {
+        use serde_json::{Value, json};
+        let t = |k: usize| (k as f64 / self.base.fps * 1e9).round() / 1e9;
+        if let Some(Value::Object(solve)) = clip.extra.get_mut("solve") {
+            let first = solve
+                .get("first_frame")
+                .and_then(Value::as_u64)
+                .unwrap_or(0);
+            solve.insert("first_frame".into(), json!(first + a as u64));
+        }
+        if let Some(Value::Array(flagged)) = clip.extra.get_mut("flagged_frames") {
+            let kept: Vec<Value> = flagged
+                .iter()
+                .filter_map(Value::as_u64)
+                .filter(|&k| (a as u64..=b as u64).contains(&k))
+                .map(|k| json!(k - a as u64))
+                .collect();
+            *flagged = kept;
+        }
+        clip.extra.insert(
+            "trimmed_from".into(),
+            json!({ "clip": self.base.name, "from": t(a), "to": t(b) }),
+        );
     }
 
     /// The clip as saved: the untouched base frames with the edits carried along.
@@ -505,16 +640,24 @@ fn apply_filter(frames: &mut [Pose], f: &FilterEdit, fps: f64) {
             let p = OneEuroParams {
                 min_cutoff_hz,
                 beta,
-                d_cutoff_hz: 1.0,
+                d_cutoff_hz: ONE_EURO_D_CUTOFF_HZ,
             };
-            let mut fr = OneEuroVec3::new(p);
-            for r in roots.iter_mut() {
-                *r = fr.filter(*r, 1.0 / fps);
-            }
-            for r in rots.iter_mut() {
-                let mut fq = OneEuroQuat::new(p);
-                for q in r.iter_mut() {
-                    *q = fq.filter(*q, 1.0 / fps);
+            // Offline, the causal filter runs forward and then back over its own output: the
+            // lag of one pass is undone by the other (a live One Euro trails a walk by
+            // centimetres), and what is left is the smoothing.
+            for pass in 0..2 {
+                let dt = 1.0 / fps;
+                let mut fr = OneEuroVec3::new(p);
+                let n = roots.len();
+                let each = |v: &mut dyn FnMut(usize)| {
+                    for k in 0..n {
+                        v(if pass == 0 { k } else { n - 1 - k });
+                    }
+                };
+                each(&mut |k| roots[k] = fr.filter(roots[k], dt));
+                for r in rots.iter_mut() {
+                    let mut fq = OneEuroQuat::new(p);
+                    each(&mut |k| r[k] = fq.filter(r[k], dt));
                 }
             }
         }

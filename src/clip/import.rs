@@ -26,13 +26,32 @@ const AIMED: [(Joint, Joint); 10] = [
     (Joint::RightKnee, Joint::RightAnkle),
 ];
 
-/// Every canonical joint of a pose: the file's, and the rest estimated as an actor file's are.
-fn canonical(src: &BvhClip, p: &BvhPose) -> PerJoint<DVec3> {
-    crate::actor::complete_standing(&src.mapped_joints(p), 1.7)
+/// How a BVH file is read in.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ImportOptions {
+    /// Metres per file unit; None guesses from the figure's proportions (and says so).
+    pub metres_per_unit: Option<f64>,
 }
 
-fn stands(src: &BvhClip, p: &BvhPose) -> bool {
-    let c = canonical(src, p);
+/// The actor's height from the joints the file gives: head over ankle, by the proportions
+/// an actor file's missing joints are estimated with (1.7 m when the file lacks either).
+fn height_of(given: &PerJoint<Option<DVec3>>) -> f64 {
+    use crate::actor::proportions::{ANKLE_Y, HEAD_Y};
+    let y = |j: Joint| given[j.index()].map(|p| p.y);
+    match (y(Joint::Head), y(Joint::LeftAnkle).or(y(Joint::RightAnkle))) {
+        (Some(head), Some(ankle)) if head > ankle => (head - ankle) / (HEAD_Y - ANKLE_Y),
+        _ => 1.7,
+    }
+}
+
+/// Every canonical joint of a pose: the file's, and the rest estimated as an actor file's are
+/// for an actor of `height_m`.
+fn canonical(src: &BvhClip, p: &BvhPose, height_m: f64) -> PerJoint<DVec3> {
+    crate::actor::complete_standing(&src.mapped_joints(p), height_m)
+}
+
+fn stands(src: &BvhClip, p: &BvhPose, height_m: f64) -> bool {
+    let c = canonical(src, p, height_m);
     let dir = |a: Joint, b: Joint| (c[b.index()] - c[a.index()]).normalize_or_zero();
     [
         (Joint::LeftShoulder, Joint::LeftWrist),
@@ -45,8 +64,36 @@ fn stands(src: &BvhClip, p: &BvhPose) -> bool {
         && dir(Joint::Pelvis, Joint::Head).dot(DVec3::Y) > 0.985
 }
 
-pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
-    let src = BvhClip::open(path, units)?;
+/// What an import made, in words for stderr: the units it read the file in.
+pub fn units_words(clip: &Clip) -> String {
+    let units = clip
+        .extra
+        .get("imported_from")
+        .and_then(|v| v.get("units"))
+        .and_then(|v| v.as_str())
+        .unwrap_or("given");
+    if units == "given" {
+        "in the units given".into()
+    } else {
+        format!("read as {units} (guessed from the figure's proportions; --units says otherwise)")
+    }
+}
+
+/// What the BVH reader warned of (a `Frames:` count that disagrees with the rows).
+pub fn warnings(clip: &Clip) -> Vec<String> {
+    clip.extra
+        .get("imported_from")
+        .and_then(|v| v.get("warnings"))
+        .and_then(|v| v.as_array())
+        .into_iter()
+        .flatten()
+        .filter_map(|w| w.as_str().map(String::from))
+        .collect()
+}
+
+/// Reads a BVH clip onto the canonical skeleton (the file's own world frame and timing).
+pub fn import_bvh(path: &Path, opt: &ImportOptions) -> Result<Clip> {
+    let src = BvhClip::open(path, opt.metres_per_unit)?;
     let rest = {
         let (pos, rot) = src.bvh.world_with(|j| {
             let (t, _) = src.bvh.local(j, 0);
@@ -59,19 +106,21 @@ pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
         });
         BvhPose { pos, rot }
     };
-    let standing = if stands(&src, &rest) {
+    let height_m = height_of(&src.mapped_joints(&rest));
+    let standing = if stands(&src, &rest, height_m) {
         rest
     } else {
         src.standing_pose(0)
     };
+    let height_m = height_of(&src.mapped_joints(&standing));
     // Canonical standing joints; the clip keeps the file's own world frame.
-    let st = canonical(&src, &standing);
+    let st = canonical(&src, &standing, height_m);
     let skeleton = Skeleton::from_standing(&st);
     let map = &src.map;
     let frames = (0..src.frame_count())
         .map(|f| {
             let pose = src.pose(f);
-            let pos = canonical(&src, &pose);
+            let pos = canonical(&src, &pose, height_m);
             let mut world = [DQuat::IDENTITY; JOINT_COUNT];
             for j in Joint::ALL {
                 if let Some(m) = map.get(j) {
@@ -109,7 +158,7 @@ pub fn import_bvh(path: &Path, units: Option<f64>) -> Result<Clip> {
     let mut clip = Clip::new(&name, src.fps(), skeleton, frames);
     clip.extra.insert(
         "imported_from".into(),
-        serde_json::json!({ "bvh": path.display().to_string(), "units": src.unit_name }),
+        serde_json::json!({ "bvh": path.display().to_string(), "units": src.unit_name, "warnings": src.bvh.warnings }),
     );
     Ok(clip)
 }

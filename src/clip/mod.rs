@@ -1,11 +1,13 @@
 //! The septet-clip JSON v1 file (DESIGN.md): skeleton, frames of root + local rotations and,
 //! when asked, world positions that agree with forward kinematics; and the edits on top.
 
+pub mod bvh_write;
 pub mod edit;
 pub mod import;
 pub mod interp;
 mod read;
 pub mod reduce;
+pub mod timeline;
 pub mod write;
 
 use crate::error::Result;
@@ -222,6 +224,17 @@ impl Clip {
             .collect();
         let mut c = Clip::new(&self.name, fps, self.skeleton.clone(), frames);
         c.extra = self.extra.clone();
+        // Frame numbers move to the new rate (times, such as the edits', stay as they are).
+        if let Some(Value::Array(flagged)) = c.extra.get_mut("flagged_frames") {
+            let mut at: Vec<u64> = flagged
+                .iter()
+                .filter_map(Value::as_u64)
+                .map(|k| (k as f64 * fps / self.fps).round() as u64)
+                .filter(|&k| k < m as u64)
+                .collect();
+            at.dedup();
+            *flagged = at.into_iter().map(Value::from).collect();
+        }
         c
     }
 
@@ -313,7 +326,8 @@ impl Clip {
         Ok(clip)
     }
 
-    /// Everything but the frames, checked: format, version, fps, skeleton; the other fields
+    /// Everything but the frames, checked: format, version, fps, skeleton (parents listed
+    /// before their children, canonical joints on their canonical parents); the other fields
     /// are carried along.
     pub(crate) fn header_from_json(v: &Value) -> std::result::Result<Clip, String> {
         if v.get("format").and_then(Value::as_str) != Some("septet-clip") {
@@ -332,11 +346,15 @@ impl Clip {
             .pointer("/skeleton/joints")
             .and_then(Value::as_array)
             .ok_or("no skeleton.joints")?;
-        for j in joints {
+        let mut seen: Vec<&str> = Vec::new();
+        for (i, j) in joints.iter().enumerate() {
             let name = j
                 .get("name")
                 .and_then(Value::as_str)
-                .ok_or("a skeleton joint has no name")?;
+                .ok_or(format!("skeleton.joints[{i}] has no name"))?;
+            let parent = j.get("parent").and_then(Value::as_str);
+            check_parent(i, name, parent, &seen)?;
+            seen.push(name);
             let Some(joint) = Joint::from_name(name) else {
                 continue;
             };
@@ -366,6 +384,39 @@ impl Clip {
             extra,
         })
     }
+}
+
+/// A skeleton joint's parent: listed before it, and for a canonical joint its canonical
+/// parent (forward kinematics follows the canonical tree).
+fn check_parent(
+    i: usize,
+    name: &str,
+    parent: Option<&str>,
+    seen: &[&str],
+) -> std::result::Result<(), String> {
+    let at = || format!("skeleton.joints[{i}] {}", crate::error::quote(name, 40));
+    if let Some(p) = parent
+        && !seen.contains(&p)
+    {
+        return Err(format!(
+            "{}: its parent {} is not listed before it",
+            at(),
+            crate::error::quote(p, 40)
+        ));
+    }
+    if let Some(j) = Joint::from_name(name) {
+        let canonical = j.parent().map(Joint::name);
+        // A canonical parent the file leaves out may be bridged by joints it does not know.
+        if parent != canonical && canonical.is_none_or(|c| seen.contains(&c)) {
+            return Err(format!(
+                "{}: parent {}, but in septet-clip it hangs from {}",
+                at(),
+                parent.unwrap_or("none"),
+                canonical.unwrap_or("nothing (it is the root)")
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

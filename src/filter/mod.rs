@@ -177,10 +177,9 @@ pub fn clean_columns(
     };
     let period = opts
         .fps
-        .map(|f| 1.0 / f)
-        .or_else(|| cols.fps().map(|f| 1.0 / f))
-        .or_else(|| median_spacing(&cols.frame_times))
-        .unwrap_or(1.0 / 120.0);
+        .or_else(|| cols.fps().map(crate::rate::nominal_rate))
+        .or_else(|| median_spacing(&cols.frame_times).map(|p| crate::rate::nominal_rate(1.0 / p)))
+        .map_or(1.0 / 120.0, |f| 1.0 / f);
     let t_end = (t_last - t0_us) as f64 * 1e-6;
     let frames = t_end / period;
     if frames.is_nan() || frames >= MAX_FRAMES as f64 {
@@ -615,6 +614,7 @@ fn smooth(f: &butterworth::Biquad, pos: &mut [DVec3], rot: &mut [DQuat]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
     use crate::formats::mocap_csv::{Frame, Sample};
 
     fn recording(n: usize, f: impl Fn(usize, u8) -> Option<DVec3>) -> Recording {

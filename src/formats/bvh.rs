@@ -257,8 +257,9 @@ impl Bvh {
             .unwrap_or(0)
     }
 
+    /// The rate the frame time stands for: 0.008333 s is 120 fps (files keep six decimals).
     pub fn fps(&self) -> f64 {
-        1.0 / self.frame_time
+        crate::rate::nominal_rate(1.0 / self.frame_time)
     }
 
     pub fn find(&self, name: &str) -> Option<usize> {

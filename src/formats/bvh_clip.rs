@@ -20,6 +20,17 @@ const UNIT_CANDIDATES: [(f64, &str); 5] = [
     (0.0254 / 0.45, "CMU units"),
 ];
 
+/// Metres per unit for `--units`: m, cm, mm, in, cmu (the CMU database's inch/0.45), or a
+/// number of metres.
+pub fn parse_units(s: &str) -> Option<f64> {
+    let name = if s == "cmu" { "CMU units" } else { s };
+    UNIT_CANDIDATES
+        .iter()
+        .find(|(_, n)| *n == name)
+        .map(|(m, _)| *m)
+        .or_else(|| s.parse::<f64>().ok().filter(|m| m.is_finite() && *m > 0.0))
+}
+
 #[derive(Clone, Debug)]
 pub struct BvhClip {
     pub bvh: Bvh,

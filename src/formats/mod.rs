@@ -2,7 +2,6 @@
 pub mod bvh;
 pub mod bvh_clip;
 pub mod bvh_map;
-pub mod bvh_write;
 pub mod json;
 pub mod mocap_csv;
 pub mod number;

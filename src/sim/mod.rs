@@ -13,6 +13,7 @@
 pub mod body;
 pub mod faults;
 pub mod field;
+pub mod files;
 pub mod posture;
 pub mod straps;
 pub mod tissue;

@@ -432,7 +432,7 @@ pub fn resolve_with_planes(
     calib: &Calibration,
     skeleton: &Skeleton,
     raw: &[[SensorPose; SITE_COUNT]],
-    edits: &[crate::clip::edit::PlaneEdit],
+    edits: &[plane::PlaneEdit],
     fps: f64,
 ) -> Vec<Pose> {
     let mut frames = vec![Pose::rest(skeleton); raw.len()];
@@ -456,7 +456,7 @@ pub fn resolve_range(
     calib: &Calibration,
     skeleton: &Skeleton,
     raw: &[[SensorPose; SITE_COUNT]],
-    edits: &[crate::clip::edit::PlaneEdit],
+    edits: &[plane::PlaneEdit],
     fps: f64,
     frames: &mut [Pose],
     from: usize,
@@ -489,10 +489,7 @@ pub fn resolve_range(
 }
 
 /// The frames whose plane choice differs between two edit lists (None if none).
-pub fn changed_span(
-    a: &[crate::clip::edit::PlaneEdit],
-    b: &[crate::clip::edit::PlaneEdit],
-) -> Option<(usize, usize)> {
+pub fn changed_span(a: &[plane::PlaneEdit], b: &[plane::PlaneEdit]) -> Option<(usize, usize)> {
     let changed = a
         .iter()
         .filter(|e| !b.contains(e))

@@ -109,6 +109,15 @@ pub fn parse_plane_arg(s: &str) -> Result<(Limb, LimbPlane), String> {
     Ok((limb, LimbPlane { mode, swivel_deg }))
 }
 
+/// A limb's plane choice over frames `from..=to` of a clip (an edit the clip carries).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlaneEdit {
+    pub limb: Limb,
+    pub plane: LimbPlane,
+    pub from: usize,
+    pub to: usize,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,7 +19,6 @@ use crate::skeleton::{Joint, PerJoint};
 use crate::solve::plane::{Limb, LimbPlane, PlaneMode};
 use crate::solve::{SensorPose, Solver};
 use glam::DVec3;
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -263,8 +262,8 @@ impl App {
             saved = Some(self.status.clone());
         }
         self.marks = Marks {
-            mark_in: loaded.edited.edits.trim.map(|t| t.0),
-            mark_out: loaded.edited.edits.trim.map(|t| t.1),
+            mark_in: loaded.edited.edits.marks.map(|t| t.0),
+            mark_out: loaded.edited.edits.marks.map(|t| t.1),
         };
         self.loaded = Some(loaded);
         self.clip_index = k;
@@ -715,14 +714,7 @@ impl App {
             _ => plane.swivel_deg -= 5.0,
         }
         let limb = self.limb;
-        self.edit(|e| {
-            e.planes.push(PlaneEdit {
-                limb,
-                plane,
-                from,
-                to,
-            })
-        });
+        self.edit(|e| e.set_plane(limb, plane, from, to));
         let raw = self.loaded.as_ref().is_some_and(|l| !l.raw.is_empty());
         self.status = format!(
             "{}: {} {:+.0}° on frames {from}–{to}{}",
@@ -750,21 +742,16 @@ impl App {
         self.replan(&[]);
     }
 
+    /// `T`: frames in..out as a clip of their own in clips/, still linked to the take (plane
+    /// edits re-solve, the ghost shows) and carrying the edits that touch them.
     fn trim(&mut self) {
         let Some(l) = &self.loaded else { return };
         let (Some(a), Some(b)) = (self.marks.mark_in, self.marks.mark_out) else {
             self.status = "set in (i) and out (o) marks first".into();
             return;
         };
-        let mut edited = l.edited.clone();
-        edited.edits.trim = Some((a, b));
-        let mut clip = edited.render();
+        let mut clip = l.edited.excerpt(a, b);
         clip.name = format!("{}_{a}-{b}", l.edited.base.name);
-        clip.extra.insert(
-            "trimmed_from".into(),
-            json!({ "clip": l.edited.base.name, "frames": [a, b] }),
-        );
-        clip.extra.remove("edits");
         let path = self
             .session
             .dir
@@ -772,30 +759,38 @@ impl App {
             .join(format!("{}.json", clip.name));
         match clip.write(&path, true) {
             Ok(()) => {
-                self.status = format!("trimmed frames {a}–{b} into {}", path.display());
-                self.session.clips.push(path);
-                self.session.clips.sort();
+                self.status = format!(
+                    "frames {a}–{b} made a clip of their own: {}",
+                    path.display()
+                );
+                if !self.session.clips.contains(&path) {
+                    self.session.clips.push(path);
+                    self.session.clips.sort();
+                }
             }
             Err(e) => self.status = format!("trim failed: {e}"),
         }
     }
 
-    /// The edits with the marks as the trim range.
-    fn edits_with_marks(&self, l: &Loaded) -> Edits {
-        let mut e = l.edited.edits.clone();
-        e.trim = match (self.marks.mark_in, self.marks.mark_out) {
+    /// The frames an export writes: the marked selection when there is one (inside what the
+    /// trim keeps), else all the trim keeps.
+    pub fn export_range(&self) -> Option<(usize, usize)> {
+        let kept = self.loaded.as_ref()?.edited.kept()?;
+        Some(match (self.marks.mark_in, self.marks.mark_out) {
+            (Some(a), Some(b)) if a.max(kept.0) < b.min(kept.1) => (a.max(kept.0), b.min(kept.1)),
+            _ => kept,
+        })
+    }
+
+    /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
+    /// shown again when the clip is reopened) carried along.
+    fn save(&mut self) {
+        let Some(l) = &mut self.loaded else { return };
+        l.edited.edits.marks = match (self.marks.mark_in, self.marks.mark_out) {
             (Some(a), Some(b)) if a < b => Some((a, b)),
             _ => None,
         };
-        e
-    }
-
-    fn save(&mut self) {
-        let Some(l) = &self.loaded else { return };
-        let mut clip = l.edited.base.clone();
-        clip.extra
-            .insert("edits".into(), self.edits_with_marks(l).to_json(clip.fps));
-        match clip.write(&l.path, true) {
+        match l.edited.saved().write(&l.path, true) {
             Ok(()) => {
                 self.dirty = false;
                 self.status = format!("saved {}", l.path.display());
@@ -818,20 +813,18 @@ impl App {
             self.status = format!("cannot create {}: {e}", dir.display());
             return;
         }
-        let mut edited = l.edited.clone();
-        edited.edits = self.edits_with_marks(l);
+        let Some(range) = self.export_range() else {
+            self.status = "nothing to export: the clip has no frames".into();
+            return;
+        };
+        let edited = l.edited.clone();
         let ext = match self.format {
             Format::Json => "json",
             Format::Bvh => "bvh",
         };
         let target = dir.join(format!("{}.{ext}", edited.base.name));
         self.status = format!("exporting to {}…", target.display());
-        self.export_job = Some(ExportJob::start(
-            edited,
-            self.format,
-            target,
-            self.play_range(),
-        ));
+        self.export_job = Some(ExportJob::start(edited, self.format, target, range));
     }
 
     /// Reports a finished export (called every tick).

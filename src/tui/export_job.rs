@@ -25,14 +25,14 @@ impl ExportJob {
     ) -> ExportJob {
         let path = target.clone();
         let job = Job::spawn(move |set| {
-            let clip = edited.render_with_progress(&mut |p| set(0.5 * p));
+            let clip = edited.render_range(frames.0, frames.1, &mut |p| set(0.5 * p));
             let mut writing = |p: f64| set(0.5 + 0.5 * p);
             match format {
                 Format::Json => clip.write_with_progress(&path, true, &mut writing),
-                Format::Bvh => crate::formats::bvh_write::write_clip_with_progress(
+                Format::Bvh => crate::clip::bvh_write::write_clip_with_progress(
                     &clip,
                     &path,
-                    &crate::formats::bvh_write::BvhOptions::default(),
+                    &crate::clip::bvh_write::BvhOptions::default(),
                     &mut writing,
                 ),
             }

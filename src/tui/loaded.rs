@@ -46,7 +46,7 @@ pub fn load(
             .map_err(|e| format!("{}: {e}", path.display()))?,
         None => Edits::default(),
     };
-    let name = clip.name.clone();
+    let take = session.take_for(&clip);
     let fps = clip.fps;
     let mut loaded = Loaded {
         path,
@@ -58,7 +58,7 @@ pub fn load(
     };
     let mut note = None;
     if let Some(cal) = &session.calibration
-        && let Some(take) = session.take_for(&name)
+        && let Some(take) = take
     {
         match crate::pipeline::read_raw(&take) {
             Ok(rec) => attach_take(&mut loaded, &rec, cal, fps),
@@ -112,19 +112,10 @@ fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
         return;
     };
     let cal = crate::pipeline::calibration_for(&l.edited.base, cal, &tracks);
-    let n = l.edited.len().min(tracks.len());
-    for k in 0..n {
-        let world: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
-            let (p, q) = tracks.pose(s, k);
-            cal.to_world(p, q)
-        });
-        l.ghost.push(world.map(|w| w.0));
-        l.raw.push(world);
-    }
-    if n != l.edited.len() {
-        // The take does not match the clip frame for frame (a trimmed clip): show no ghost.
-        l.ghost.clear();
-        l.raw.clear();
+    // A take that does not hold the clip's frames (resampled since): no ghost, no re-solve.
+    if let Some(raw) = crate::pipeline::raw_for_clip(&l.edited.base, &cal, &tracks) {
+        l.ghost = raw.iter().map(|w| w.map(|s| s.0)).collect();
+        l.raw = raw;
     }
     l.calibration = Some(cal.clone());
     for s in Site::ALL {
