@@ -1,15 +1,111 @@
 //! Atomic file writes (temporary file in the same folder, fsync, rename, fsync the folder):
 //! a reader never sees half a file, and a crash leaves either the old file or the new one.
+//!
+//! Only a regular file is ever replaced. A symlink is followed and its target replaced
+//! beside it (the link stays a link); a FIFO or a character device (`/dev/stdout`, a pipe)
+//! is written straight into, since it cannot be replaced; a folder, a socket or a block
+//! device is refused. A new file gets the mode the umask gives (0666 less the umask); a
+//! replaced file keeps its mode.
 
 use crate::error::{Error, Result};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// What is at the path a write is given.
+enum Target {
+    /// Nothing yet, or a regular file (with its permissions): written atomically at `path`.
+    File {
+        path: PathBuf,
+        keep: Option<std::fs::Permissions>,
+    },
+    /// A FIFO or a character device: written straight into.
+    Stream(PathBuf),
+}
+
+fn kind_words(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file"
+    }
+}
+
+fn is_stream(t: &std::fs::FileType) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        t.is_fifo() || t.is_char_device()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = t;
+        false
+    }
+}
+
+/// Where `path` really is: symlinks followed (a dangling one to the file it names).
+fn resolve(path: &Path) -> Result<Target> {
+    let mut path = path.to_path_buf();
+    for _ in 0..40 {
+        let meta = match std::fs::symlink_metadata(&path) {
+            Ok(m) => m,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Ok(Target::File { path, keep: None });
+            }
+            Err(e) => return Err(Error::io(&path, e)),
+        };
+        let t = meta.file_type();
+        if t.is_symlink() {
+            let link = std::fs::read_link(&path).map_err(|e| Error::io(&path, e))?;
+            path = match path.parent() {
+                Some(dir) => dir.join(link),
+                None => link,
+            };
+            continue;
+        }
+        if t.is_file() {
+            return Ok(Target::File {
+                path,
+                keep: Some(meta.permissions()),
+            });
+        }
+        if is_stream(&t) {
+            return Ok(Target::Stream(path));
+        }
+        return Err(Error::file(
+            &path,
+            format!(
+                "cannot write here: it is {}, and septet only replaces regular files",
+                kind_words(&t)
+            ),
+        ));
+    }
+    Err(Error::file(
+        &path,
+        "cannot write: too many levels of symlinks",
+    ))
+}
 
 /// Writes `path` atomically with whatever `fill` writes into the buffered temporary file.
 pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
+    let (path, keep) = match resolve(path)? {
+        Target::Stream(p) => return write_stream(&p, fill),
+        Target::File { path, keep } => (path, keep),
+    };
+    let path = path.as_path();
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -20,7 +116,24 @@ pub fn write_atomic(
             format!("cannot write: folder {} does not exist", dir.display()),
         ));
     }
-    let tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| Error::io(path, e))?;
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    #[cfg(unix)]
+    let new_mode = {
+        use std::os::unix::fs::PermissionsExt;
+        // open(2) takes the umask off this, as it does for any new file.
+        std::fs::Permissions::from_mode(0o666)
+    };
+    #[cfg(unix)]
+    builder.permissions(new_mode);
+    let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    if let Some(p) = keep {
+        tmp.as_file()
+            .set_permissions(p)
+            .map_err(|e| Error::io(path, e))?;
+    }
     {
         let mut w = std::io::BufWriter::new(tmp.as_file());
         fill(&mut w).map_err(|e| Error::io(path, e))?;
@@ -34,7 +147,21 @@ pub fn write_atomic(
     Ok(())
 }
 
-/// Writes `value` as pretty JSON, atomically.
+/// A FIFO or a device: written straight into (there is nothing to replace atomically).
+fn write_stream(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    let mut w = std::io::BufWriter::new(f);
+    fill(&mut w).map_err(|e| Error::io(path, e))?;
+    w.flush().map_err(|e| Error::io(path, e))
+}
+
+/// Writes `value` as JSON, atomically.
 pub fn write_json_atomic(path: &Path, value: &serde_json::Value) -> Result<()> {
     write_atomic(path, |w| {
         serde_json::to_writer(&mut *w, value).map_err(std::io::Error::other)?;
@@ -64,5 +191,70 @@ mod tests {
     fn missing_folder_is_named() {
         let err = write_atomic(Path::new("/no/such/dir/x.json"), |_| Ok(())).unwrap_err();
         assert!(err.message().contains("/no/such/dir"), "{err}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symlink_stays_a_link_and_its_target_is_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("real.json");
+        std::fs::write(&target, "old").unwrap();
+        let link = dir.path().join("link.json");
+        std::os::unix::fs::symlink("real.json", &link).unwrap();
+        write_atomic(&link, |w| w.write_all(b"new")).unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        // A dangling link makes the file it names.
+        let dangling = dir.path().join("dangling.json");
+        std::os::unix::fs::symlink("made.json", &dangling).unwrap();
+        write_atomic(&dangling, |w| w.write_all(b"x")).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("made.json")).unwrap(),
+            "x"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_are_written_into_never_replaced_and_folders_refused() {
+        use std::os::unix::fs::FileTypeExt;
+        let err = write_atomic(Path::new("/dev/full"), |w| w.write_all(&[0; 100_000])).unwrap_err();
+        assert!(err.message().contains("full"), "{err}");
+        assert!(
+            std::fs::symlink_metadata("/dev/full")
+                .unwrap()
+                .file_type()
+                .is_char_device()
+        );
+        write_atomic(Path::new("/dev/null"), |w| w.write_all(b"x")).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let err = write_atomic(dir.path(), |w| w.write_all(b"x")).unwrap_err();
+        assert!(err.message().contains("a folder"), "{err}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn new_files_follow_the_umask_and_replaced_ones_keep_their_mode() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.json");
+        write_atomic(&p, |w| w.write_all(b"1")).unwrap();
+        // The umask of this process, read without changing it for long.
+        let mask = unsafe {
+            let m = libc::umask(0o022);
+            libc::umask(m);
+            m
+        } as u32;
+        let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o666 & !mask);
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o640)).unwrap();
+        write_atomic(&p, |w| w.write_all(b"2")).unwrap();
+        let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o640);
     }
 }

@@ -270,7 +270,6 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     require_frames(&clip, input, "edit")?;
     let mut notes = Vec::new();
     if let Some(fps) = args.fps {
-        check_fps(fps)?;
         clip = clip.resample(fps);
         notes.push(format!(
             "resampled to {} fps: {}",
@@ -374,24 +373,16 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     Ok(notes)
 }
 
-fn check_fps(fps: f64) -> Result<()> {
-    if !(fps > 0.0 && fps <= 1000.0) {
-        return Err(Error::usage(format!(
-            "--fps {fps}: give frames per second between 0 and 1000"
-        )));
-    }
-    Ok(())
-}
-
 #[derive(Debug, Default)]
 pub struct ExportArgs {
-    /// json or bvh; None: from the output file's extension.
-    pub format: Option<String>,
+    /// None: from the output file's extension.
+    pub format: Option<ExportFormat>,
     pub fps: Option<f64>,
     pub bones: Option<PathBuf>,
     pub range: Option<String>,
-    pub order: Option<String>,
-    pub units: Option<String>,
+    pub order: Option<RotationOrder>,
+    /// BVH units: 100 for centimetres, 1 for metres.
+    pub units_per_metre: Option<f64>,
 }
 
 /// A clip file, or a BVH imported on the fly.
@@ -416,28 +407,22 @@ pub enum ExportFormat {
 
 /// The format an export writes: the output file's extension says it, `--format` may say it
 /// too, and the two must agree.
-pub fn export_format(given: Option<&str>, out: &Path) -> Result<ExportFormat> {
-    let parse = |f: &str| match f.to_ascii_lowercase().as_str() {
-        "json" => Some(ExportFormat::Json),
-        "bvh" => Some(ExportFormat::Bvh),
-        _ => None,
-    };
-    let by_name = out.extension().and_then(|e| e.to_str()).and_then(parse);
+pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFormat> {
+    let by_name = out.extension().and_then(|e| e.to_str()).and_then(|e| {
+        match e.to_ascii_lowercase().as_str() {
+            "json" => Some(ExportFormat::Json),
+            "bvh" => Some(ExportFormat::Bvh),
+            _ => None,
+        }
+    });
     let named = out.display();
     match (given, by_name) {
-        (Some(f), by_name) => {
-            let f = parse(f)
-                .ok_or_else(|| Error::usage(format!("--format {f}: choose json or bvh")))?;
-            match by_name {
-                Some(b) if b != f => Err(Error::usage(format!(
-                    "--format {} but --out {named} is named as {}: make them agree",
-                    format_name(f),
-                    format_name(b)
-                ))),
-                _ => Ok(f),
-            }
-        }
-        (None, Some(f)) => Ok(f),
+        (Some(f), Some(b)) if b != f => Err(Error::usage(format!(
+            "--format {} but --out {named} is named as {}: make them agree",
+            format_name(f),
+            format_name(b)
+        ))),
+        (Some(f), _) | (None, Some(f)) => Ok(f),
         (None, None) => Err(Error::usage(format!(
             "--out {named}: name the file .json or .bvh, or give --format json|bvh"
         ))),
@@ -457,7 +442,7 @@ fn bvh_options(args: &ExportArgs, format: ExportFormat) -> Result<BvhOptions> {
         for (given, name) in [
             (args.bones.is_some(), "--bones"),
             (args.order.is_some(), "--order"),
-            (args.units.is_some(), "--units"),
+            (args.units_per_metre.is_some(), "--units"),
         ] {
             if given {
                 return Err(Error::usage(format!(
@@ -470,27 +455,19 @@ fn bvh_options(args: &ExportArgs, format: ExportFormat) -> Result<BvhOptions> {
     if let Some(m) = &args.bones {
         opt = BvhOptions::read_map(m, opt)?;
     }
-    if let Some(o) = &args.order {
-        opt.order = RotationOrder::parse(o).ok_or_else(|| {
-            Error::usage(format!("--order {o}: use ZXY, ZYX, XYZ, YXZ, XZY or YZX"))
-        })?;
+    if let Some(o) = args.order {
+        opt.order = o;
     }
-    match args.units.as_deref() {
-        None => {}
-        Some("cm") => opt.units_per_metre = 100.0,
-        Some("m") => opt.units_per_metre = 1.0,
-        Some(u) => return Err(Error::usage(format!("--units {u}: use cm or m"))),
+    if let Some(u) = args.units_per_metre {
+        opt.units_per_metre = u;
     }
     Ok(opt)
 }
 
 pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
     // Every option is checked before the (possibly long) work starts.
-    let format = export_format(args.format.as_deref(), out)?;
+    let format = export_format(args.format, out)?;
     let opt = bvh_options(args, format)?;
-    if let Some(fps) = args.fps {
-        check_fps(fps)?;
-    }
     let range = args
         .range
         .as_deref()

@@ -59,6 +59,11 @@ pub fn describe_io(err: &std::io::Error) -> String {
         NotFound => "no such file or directory".into(),
         PermissionDenied => "permission denied".into(),
         StorageFull => "the disk is full".into(),
+        IsADirectory => "it is a folder, not a file".into(),
+        NotADirectory => "a part of the path is not a folder".into(),
+        AlreadyExists => "it already exists".into(),
+        BrokenPipe => "the output was closed (broken pipe)".into(),
+        InvalidData => "it is not text (invalid UTF-8)".into(),
         _ if err.raw_os_error() == Some(28) => "the disk is full".into(),
         _ => err.to_string(),
     }
@@ -81,6 +86,32 @@ pub fn quote(s: &str, max: usize) -> String {
         }
     }
     out
+}
+
+/// Text for the terminal: control characters (an escape sequence from a file name or a
+/// file's bytes would reach the terminal: set its title, write the clipboard) shown escaped;
+/// newlines and tabs kept.
+pub fn printable(s: &str) -> std::borrow::Cow<'_, str> {
+    if !s.chars().any(|c| c.is_control() && c != '\n' && c != '\t') {
+        return std::borrow::Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        if c.is_control() && c != '\n' && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// Writes a line on stderr, escaped. A closed or full stderr is not an error and never a
+/// panic: the job's files are what matter, and `septet … 2>&1 | head -1` ends quietly.
+pub fn say(s: &str) {
+    use std::io::Write;
+    let mut e = std::io::stderr().lock();
+    let _ = writeln!(e, "{}", printable(s));
 }
 
 /// A frame rate in words without float noise: "120", "29.97".

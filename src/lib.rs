@@ -4,6 +4,13 @@
 //! Each stage is a module with plain data in and out, so the TUI, the CLI and the tests all
 //! drive the same code.
 
+/// `say!("…", args)`: a line on stderr, control characters escaped, never a panic (see
+/// [`error::say`]).
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => { $crate::error::say(&format!($($arg)*)) };
+}
+
 pub mod actor;
 pub mod atomic;
 pub mod bench;
@@ -16,6 +23,7 @@ pub mod error;
 pub mod filter;
 pub mod formats;
 pub mod health;
+pub mod input;
 pub mod journal;
 pub mod math;
 pub mod par;

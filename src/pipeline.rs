@@ -13,7 +13,19 @@ use serde_json::{Value, json};
 use std::path::Path;
 
 /// Reads raw samples from a mocap-csv file or a recorded take folder.
+/// A folder given where a take is wanted is a take only with its samples.csv.
+fn check_take_folder(path: &Path) -> Result<()> {
+    if path.is_dir() && !crate::journal::is_take(path) {
+        return Err(Error::file(
+            path,
+            "a folder, but not a recorded take: it has no samples.csv",
+        ));
+    }
+    Ok(())
+}
+
 pub fn read_raw(path: &Path) -> Result<Recording> {
+    check_take_folder(path)?;
     let rec = if crate::journal::is_take(path) {
         crate::journal::open_take(path)?
     } else {
@@ -27,6 +39,7 @@ pub fn read_raw(path: &Path) -> Result<Recording> {
 
 /// [`read_raw`] into columns (an hour-long take is read this way: compact, per sensor).
 pub fn read_columns(path: &Path) -> Result<Columns> {
+    check_take_folder(path)?;
     let file = if crate::journal::is_take(path) {
         path.join("samples.csv")
     } else {

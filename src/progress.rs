@@ -57,7 +57,7 @@ impl Progress {
         if self.tty {
             self.last = Some(Instant::now());
             let mut e = std::io::stderr();
-            let _ = write!(e, "\r\x1b[2K{text}");
+            let _ = write!(e, "\r\x1b[2K{}", crate::error::printable(text));
             let _ = e.flush();
         }
     }
@@ -70,7 +70,7 @@ impl Progress {
             let _ = write!(e, "\r\x1b[2K");
             self.last = None;
         }
-        let _ = writeln!(e, "{text}");
+        let _ = writeln!(e, "{}", crate::error::printable(text));
     }
 
     /// Clears the line if one was drawn.

@@ -145,7 +145,7 @@ pub fn run_sim(
                 format!("{:.1}", ((e * (*w - fp)) - (t - tp)).length() * 100.0)
             })
             .collect();
-        eprintln!("PTS {}", v.join(" "));
+        crate::say!("PTS {}", v.join(" "));
     }
     let (skeleton, poses, _) = solve_tracks(&calib, &tracks, [LimbPlane::default(); 4]);
     let solved = positions(&skeleton, &poses);

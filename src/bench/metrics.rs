@@ -95,7 +95,7 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
             if angle_deg(bend_s, bend_t) > 90.0 {
                 acc.flips += 1;
                 if std::env::var("SEPTET_DIAG_FLIP").is_ok() {
-                    eprintln!(
+                    crate::say!(
                         "FLIP limb {li} frame {k} bend {:.0}° truth bend {:.1} cm",
                         angle_deg(bend_s, bend_t),
                         bend_t.length() * 100.0

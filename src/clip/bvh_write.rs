@@ -82,7 +82,7 @@ impl BvhOptions {
     /// `order = "ZXY"`, `units = "cm" | "m"`.
     pub fn read_map(path: &Path, base: BvhOptions) -> Result<BvhOptions> {
         let mut opts = base;
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::input::read_document_text(path, "a bone map")?;
         let t: toml::Table = toml::from_str(&text).map_err(|e| Error::file(path, e))?;
         if let Some(b) = t.get("bones").and_then(|v| v.as_table()) {
             for (k, v) in b {

@@ -12,7 +12,7 @@ use std::fmt;
 use std::path::Path;
 
 pub fn read_streaming(path: &Path, progress: &mut dyn FnMut(f64)) -> Result<Clip> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let file = crate::input::open(path)?;
     let size = file.metadata().map(|m| m.len()).unwrap_or(0).max(1);
     let counted = Counted {
         inner: file,

@@ -114,7 +114,7 @@ fn quote(s: &str) -> String {
 
 impl Bvh {
     pub fn read(path: &Path) -> Result<Bvh> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::input::read_bounded(path, crate::input::BVH_MAX, "a BVH clip")?;
         let text = String::from_utf8_lossy(&bytes);
         Bvh::parse(&text).map_err(|(line, msg)| Error::line(path, line, msg))
     }

@@ -11,7 +11,7 @@ pub fn read_document<T>(
     path: &Path,
     parse: impl FnOnce(&Value) -> std::result::Result<T, String>,
 ) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::input::read_document_text(path, "a JSON document")?;
     let v: Value = serde_json::from_str(&text)
         .map_err(|e| Error::line(path, e.line(), format!("not valid JSON: {e}")))?;
     parse(&v).map_err(|m| Error::file(path, m))

@@ -18,6 +18,12 @@ pub fn simulate_to_dir(
 ) -> Result<String> {
     let src = BvhClip::open(clip, None)?;
     let unit_name = src.unit_name;
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::file(
+            dir,
+            "is a file: --out names the folder standing.csv, take.csv, actor.json and truth.json go in",
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let sim = Simulation::new(src, options);
     sim.standing_recording(5_000_000)

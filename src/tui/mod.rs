@@ -50,11 +50,22 @@ fn config_path() -> Option<PathBuf> {
 
 /// Theme and key map from the config file and the command line; warnings for the status line.
 pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String>)> {
+    let path = config_path().filter(|p| p.exists());
+    load_config_from(path.as_deref(), theme_arg)
+}
+
+/// [`load_config`] from the config file at `path`. A theme the file names that cannot be
+/// loaded is an error naming the file.
+pub fn load_config_from(
+    path: Option<&Path>,
+    theme_arg: Option<&str>,
+) -> Result<(Theme, KeyMap, Vec<String>)> {
     let mut warnings = Vec::new();
     let mut keymap = KeyMap::default();
     let mut theme_name = theme_arg.map(String::from);
-    if let Some(path) = config_path().filter(|p| p.exists()) {
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let mut theme_from_file = false;
+    if let Some(path) = path {
+        let text = crate::input::read_document_text(path, "a config file")?;
         match toml::from_str::<toml::Table>(&text) {
             Ok(t) => {
                 if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {
@@ -67,13 +78,17 @@ pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String
                 }
                 if theme_name.is_none() {
                     theme_name = t.get("theme").and_then(|v| v.as_str()).map(String::from);
+                    theme_from_file = theme_name.is_some();
                 }
             }
             Err(e) => warnings.push(format!("{}: {e} (using defaults)", path.display())),
         }
     }
     let theme = match theme_name {
-        Some(n) => Theme::load(&n)?,
+        Some(n) => Theme::load(&n).map_err(|e| match path {
+            Some(p) if theme_from_file => Error::file(p, format!("theme = {:?}: {e}", n)),
+            _ => e,
+        })?,
         None => Theme::dark(),
     };
     Ok((theme, keymap, warnings))

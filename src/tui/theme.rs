@@ -105,7 +105,7 @@ impl Theme {
         }
         let path = Path::new(name_or_path);
         if path.extension().is_some_and(|e| e == "toml") || path.exists() {
-            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+            let text = crate::input::read_document_text(path, "a theme")?;
             return Theme::parse(&text).map_err(|m| Error::file(path, m));
         }
         Err(Error::usage(format!(

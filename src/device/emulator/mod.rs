@@ -272,7 +272,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             let wire = Duration::from_secs_f64(bytes.len() as f64 * 10.0 / opts.baud as f64);
             if wire > period && !warned_wire {
                 warned_wire = true;
-                eprintln!(
+                crate::say!(
                     "septet simulate: frames of {} bytes need {:.1} ms at {} baud; streaming at {:.1} Hz instead of {:.0}",
                     bytes.len(),
                     wire.as_secs_f64() * 1e3,
@@ -291,7 +291,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
                 && opts.kind == Kind::Flock
             {
                 failed_bird = true;
-                eprintln!(
+                crate::say!(
                     "septet simulate: sensor {sensor}'s bird fails (error {BIRD_ERROR_CODE})"
                 );
                 let f = FlockOptions {
@@ -317,7 +317,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
                 && streamed.as_secs_f64() >= after
             {
                 unplugged = true;
-                eprintln!("septet simulate: unplugged after {after} s");
+                crate::say!("septet simulate: unplugged after {after} s");
                 drop(master);
                 drop(slave);
                 if let Some(l) = &opts.link {
@@ -346,7 +346,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
         }
         let _ = &slave;
     }
-    eprintln!("{}", sent.line());
+    crate::say!("{}", sent.line());
     Ok(())
 }
 

@@ -1,0 +1,163 @@
+//! The jobs that make or take samples: `simulate` (files, or a tracker on a pty), `record`
+//! and `export-raw`.
+
+use super::{ExportRawArgs, RecordArgs, SimulateArgs, values::Protocol};
+use crate::error::{Error, Result};
+use crate::formats::mocap_csv::Frame;
+use crate::pipeline;
+use crate::sim::SimOptions;
+use std::path::PathBuf;
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    if a.pty {
+        return simulate_pty(a);
+    }
+    if a.protocol != Protocol::Csv {
+        return Err(Error::usage(
+            "--protocol: only csv files are written without --pty",
+        ));
+    }
+    let out = a
+        .out
+        .ok_or_else(|| Error::usage("--out DIR is needed to write the simulated files"))?;
+    let clip = a
+        .clip
+        .ok_or_else(|| Error::usage("--clip FILE.bvh is needed"))?;
+    let options = SimOptions {
+        rate: a.rate,
+        noise: a.noise.into(),
+        seed: a.seed,
+        conditions: a.conditions.into(),
+        ..SimOptions::default()
+    };
+    let msg = crate::sim::files::simulate_to_dir(&clip, &out, options, a.units.into())?;
+    crate::say!("{msg}");
+    Ok(())
+}
+
+/// A tracker on a pseudo-terminal, playing a simulated clip or recorded samples.
+fn simulate_pty(a: SimulateArgs) -> Result<()> {
+    let (frames, fps) = if !a.raw.is_empty() {
+        let frames = replay_frames(&a.raw)?;
+        let fps = a.rate.unwrap_or_else(|| median_fps(&frames));
+        (frames, fps)
+    } else {
+        let clip = a
+            .clip
+            .as_ref()
+            .ok_or_else(|| Error::usage("--clip FILE.bvh or --raw FILE is needed"))?;
+        let src = crate::formats::bvh_clip::BvhClip::open(clip, None)?;
+        let fps = a.rate.unwrap_or(src.fps());
+        let sim = crate::sim::Simulation::new(
+            src,
+            SimOptions {
+                rate: a.rate,
+                noise: a.noise.into(),
+                seed: a.seed,
+                standing_seconds: a.standing.unwrap_or(0.0).max(0.01),
+                conditions: a.conditions.into(),
+                ..SimOptions::default()
+            },
+        );
+        let (take, _) = sim.take(1_000_000);
+        let mut frames = Vec::new();
+        if a.standing.is_some_and(|s| s > 0.0) {
+            frames = sim.standing_recording(0).frames;
+        }
+        append_continuing(&mut frames, take.frames, (1e6 / fps) as i64);
+        (frames, fps)
+    };
+    let opts = crate::device::emulator::EmulatorOptions {
+        kind: a.protocol.kind(),
+        rate_hz: fps,
+        baud: a.baud,
+        looping: a.looping,
+        garbage_rate: a.garbage_rate,
+        drop_rate: a.drop_rate,
+        unplug_after: a.unplug_after,
+        link: a.link,
+        ert: a.ert,
+        seed: a.seed,
+        duration: a.duration,
+        bird_error: a.bird_error,
+    };
+    crate::device::emulator::run(&frames, &opts, &mut std::io::stdout())
+        .map_err(|e| Error::failed(format!("simulator: {e}")))
+}
+
+/// Appends `next` to `out` on one continuous clock: its first frame one period after the last.
+fn append_continuing(out: &mut Vec<Frame>, next: Vec<Frame>, period_us: i64) {
+    let shift = match (out.last(), next.first()) {
+        (Some(last), Some(first)) => last.t_us + period_us - first.t_us,
+        _ => 0,
+    };
+    out.extend(next.into_iter().map(|mut f| {
+        f.t_us += shift;
+        f
+    }));
+}
+
+/// Recorded frames one file after another, on one continuous clock.
+fn replay_frames(paths: &[PathBuf]) -> Result<Vec<Frame>> {
+    let mut out = Vec::new();
+    for p in paths {
+        let rec = pipeline::read_raw(p)?;
+        let period_us = (1e6 / median_fps(&rec.frames)) as i64;
+        append_continuing(&mut out, rec.frames, period_us);
+    }
+    Ok(out)
+}
+
+fn median_fps(frames: &[Frame]) -> f64 {
+    crate::filter::median_period(frames).map_or(120.0, |p| 1.0 / p)
+}
+
+pub fn record(a: RecordArgs) -> Result<()> {
+    let spec = crate::device::spec::DeviceSpec::parse(&a.device)
+        .map_err(|m| Error::usage(format!("--device {m}")))?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGHUP,
+        signal_hook::consts::SIGINT,
+    ] {
+        signal_hook::flag::register(sig, std::sync::Arc::clone(&stop))
+            .map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
+    }
+    // Each new word from the device (a gap, a bird's error code) once, on its own line; the
+    // status line redrawn in place on a terminal, every 10 s into a log.
+    let mut line = crate::progress::Progress::new("recording");
+    let mut said = String::new();
+    let mut logged: Option<std::time::Instant> = None;
+    let status = crate::record::record(&spec, &a.device, &a.out, a.duration, &stop, None, |s| {
+        if !s.message.is_empty() && s.message != said {
+            said = s.message.clone();
+            line.note(&format!("septet: {said}"));
+        }
+        if line.on_terminal() {
+            line.show(&s.line());
+        } else if logged.is_none_or(|t| t.elapsed().as_secs() >= 10) {
+            logged = Some(std::time::Instant::now());
+            crate::say!("{}", s.line());
+        }
+    })?;
+    line.finish();
+    crate::say!("{}", status.line());
+    crate::say!(
+        "wrote take {} ({})",
+        a.out.display(),
+        crate::clip::timeline::frames_words(status.frames)
+    );
+    Ok(())
+}
+
+pub fn export_raw(a: ExportRawArgs) -> Result<()> {
+    let rec = pipeline::read_raw(&a.take)?;
+    rec.write(&a.out, crate::formats::mocap_csv::Units::Metres)?;
+    crate::say!(
+        "wrote {} ({})",
+        a.out.display(),
+        crate::clip::timeline::frames_words(rec.frames.len())
+    );
+    Ok(())
+}

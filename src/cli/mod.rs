@@ -1,0 +1,332 @@
+//! The command line: what each subcommand takes (clap structs, checked values from `values`)
+//! and which job runs it. The jobs themselves are one function per subcommand in `capture`
+//! (simulate, record, export-raw) and `process` (calibrate, solve, edit, export, import,
+//! bench); the work is in `pipeline`, `edit_cli` and the modules they call.
+
+mod capture;
+mod process;
+pub mod values;
+
+use crate::error::{Error, Result};
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use values::*;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "septet",
+    version,
+    about = "Terminal motion editor for seven-sensor motion capture",
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    /// Session folder to open in the TUI (default: a copy of the bundled demo session).
+    pub session: Option<PathBuf>,
+    /// Colour theme for the TUI (a name in themes/ or a .toml path).
+    #[arg(long, global = false)]
+    pub theme: Option<String>,
+    /// Tracker for the TUI's Record screen, e.g. flock:/dev/ttyUSB0@115200,birds=7,ert.
+    #[arg(long)]
+    pub device: Option<String>,
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Turn a BVH clip into the seven sensors' device-frame samples.
+    Simulate(SimulateArgs),
+    /// Record a take from a tracker into SESSION_DIR/takes/NAME.
+    Record(RecordArgs),
+    /// Write a recorded take as mocap-csv.
+    ExportRaw(ExportRawArgs),
+    /// Standing-posture calibration: device frame, sensor mounts, limb lengths.
+    Calibrate(CalibrateArgs),
+    /// Solve a take into a septet clip.
+    Solve(SolveArgs),
+    /// Edit a clip without the TUI; the edits are carried in the written clip.
+    Edit(EditArgs),
+    /// Export a clip with its edits applied: septet-clip JSON or BVH.
+    Export(ExportArgs),
+    /// Import a BVH clip from another tool as a septet clip.
+    Import(ImportArgs),
+    /// Benchmarks: accuracy, speed, decoders, latency, tui, edit, pipeline, readers.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// The BVH clip the actor performs.
+    #[arg(long, required_unless_present = "raw")]
+    pub clip: Option<PathBuf>,
+    /// With --pty: replay recorded samples (mocap-csv or take folders, one after another)
+    /// instead of simulating a clip.
+    #[arg(long, requires = "pty")]
+    pub raw: Vec<PathBuf>,
+    /// Encoding: csv writes files (standing.csv, take.csv, actor.json, truth.json); with
+    /// --pty, the tracker protocol spoken.
+    #[arg(long, value_enum, default_value_t = Protocol::Csv)]
+    pub protocol: Protocol,
+    /// Output folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Sample rate in Hz (default: the clip's).
+    #[arg(long, value_parser = rate)]
+    pub rate: Option<f64>,
+    #[arg(long, value_enum, default_value_t = NoiseArg::None)]
+    pub noise: NoiseArg,
+    /// Seed of the body's build, the straps, the transmitter and the noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// ideal, or real (the posture as performed, sway, soft tissue, metal nearby, a
+    /// tape-measured actor file).
+    #[arg(long, value_enum, default_value_t = ConditionsArg::Ideal)]
+    pub conditions: ConditionsArg,
+    /// Units of the written positions.
+    #[arg(long, value_enum, default_value_t = CsvUnits::M)]
+    pub units: CsvUnits,
+    /// Play the device on a pseudo-terminal (its path is the first line printed).
+    #[arg(long)]
+    pub pty: bool,
+    /// With --pty: start again at the end of the clip.
+    #[arg(long = "loop")]
+    pub looping: bool,
+    /// With --pty: the baud rate the stream must fit.
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// With --pty: probability per record of a burst of garbage bytes.
+    #[arg(long, default_value_t = 0.0, value_parser = probability)]
+    pub garbage_rate: f64,
+    /// With --pty: probability per record that it is lost.
+    #[arg(long, default_value_t = 0.0, value_parser = probability)]
+    pub drop_rate: f64,
+    /// With --pty: unplug after S seconds of streaming, come back on a new pty 2 s later.
+    #[arg(long, value_parser = seconds)]
+    pub unplug_after: Option<f64>,
+    /// With --pty: keep a symlink at PATH pointing at the current pty.
+    #[arg(long)]
+    pub link: Option<PathBuf>,
+    /// With --pty and flock: an Extended Range Transmitter (controller at address 1).
+    #[arg(long)]
+    pub ert: bool,
+    /// With --pty: the actor first stands still in the standing posture for S seconds (for
+    /// a live calibration), then moves.
+    #[arg(long, value_parser = at_seconds)]
+    pub standing: Option<f64>,
+    /// With --pty: stream S seconds of frames, then stop (also with --loop); what was sent
+    /// is printed on stderr at the end.
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+    /// With --pty and flock: sensor N's bird fails after S seconds (given as N@S) and
+    /// reports expanded error code 32 (receiver saturated) until the host reads it.
+    #[arg(long, value_name = "N@S", value_parser = bird_error)]
+    pub bird_error: Option<(u8, f64)>,
+}
+
+#[derive(Args, Debug)]
+pub struct RecordArgs {
+    #[arg(long)]
+    pub device: String,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop after S seconds (default: until SIGTERM/SIGINT/SIGHUP).
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+}
+
+#[derive(Args, Debug)]
+pub struct ExportRawArgs {
+    pub take: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct CalibrateArgs {
+    #[arg(long)]
+    pub raw: PathBuf,
+    #[arg(long, conflicts_with = "height", required_unless_present = "height")]
+    pub actor: Option<PathBuf>,
+    /// Actor's height in metres, when there is no actor file.
+    #[arg(long, value_parser = height)]
+    pub height: Option<f64>,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Which sensor id is on which site, e.g. left_wrist=5,right_wrist=4@hand (sites not
+    /// named keep their default id; @hand / @foot for a sensor on the hand or foot).
+    #[arg(long, value_parser = sensor_map)]
+    pub sensors: Option<crate::sensors::SensorMap>,
+    /// Whether the transmitter stands level (one axis vertical): auto (level when the
+    /// sensors cannot tell it from level), level, or tilted.
+    #[arg(long, value_enum, default_value_t = Transmitter::Auto)]
+    pub transmitter: Transmitter,
+}
+
+#[derive(Args, Debug)]
+pub struct SolveArgs {
+    #[arg(long)]
+    pub raw: PathBuf,
+    #[arg(long)]
+    pub calibration: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write every joint's world position.
+    #[arg(long)]
+    pub positions: bool,
+    /// Elbow/knee plane per limb, e.g. left_arm=pole:15 (modes: sensor, pole, continuity).
+    #[arg(long = "plane")]
+    pub planes: Vec<String>,
+    /// Zero-phase smoothing cutoff in Hz, "auto" or "off".
+    #[arg(long, default_value = "auto", value_parser = smoothing)]
+    pub smooth: crate::filter::Smoothing,
+    /// Output frame rate (default: the take's).
+    #[arg(long, value_parser = fps)]
+    pub fps: Option<f64>,
+    /// Solve with the calibration as it is, without fitting it again to what the take shows
+    /// (joint centres, bone lengths, the floor).
+    #[arg(long)]
+    pub no_refine: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct EditArgs {
+    pub clip: PathBuf,
+    /// Keep A..B seconds (inside the trim the clip has, if any).
+    #[arg(long)]
+    pub trim: Option<String>,
+    /// Clear the trim first (a --trim otherwise narrows the one the clip has).
+    #[arg(long)]
+    pub untrim: bool,
+    /// A keyframe at T seconds (repeatable); between keys the motion is interpolated.
+    #[arg(long = "key")]
+    pub keys: Vec<f64>,
+    /// Interpolation of the new keys: step, linear, slerp, cubic, ease.
+    #[arg(long)]
+    pub interp: Option<String>,
+    /// Joints the new keys hold: all, trunk, left_arm, right_arm, left_leg, right_leg.
+    #[arg(long)]
+    pub group: Option<String>,
+    /// butterworth[:HZ], one-euro[:MIN_HZ:BETA] or spikes[:DEG], optionally @A..B seconds.
+    #[arg(long = "filter")]
+    pub filters: Vec<String>,
+    /// LIMB=MODE[:SWIVEL_DEG][@A..B]: re-solves from the take the clip came from.
+    #[arg(long = "plane")]
+    pub planes: Vec<String>,
+    /// Replace the keys by the fewest within a tolerance: 0.5cm, 5mm or 0.5cm,2deg.
+    #[arg(long)]
+    pub reduce: Option<String>,
+    /// Resample to this frame rate first.
+    #[arg(long, value_parser = fps)]
+    pub fps: Option<f64>,
+    /// Also write world positions of the unedited frames.
+    #[arg(long)]
+    pub positions: bool,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    pub clip: PathBuf,
+    /// json or bvh (default: from the --out file's extension).
+    #[arg(long, value_enum)]
+    pub format: Option<ExportFormatArg>,
+    #[arg(long, value_parser = fps)]
+    pub fps: Option<f64>,
+    /// BVH bone-name map (TOML: [bones] pelvis = "Hips" …, optional order and units).
+    #[arg(long)]
+    pub bones: Option<PathBuf>,
+    /// Only A..B seconds, on the clip's timeline (inside its trim).
+    #[arg(long)]
+    pub range: Option<String>,
+    /// BVH rotation order (default ZXY).
+    #[arg(long, value_enum, ignore_case = true)]
+    pub order: Option<Order>,
+    /// BVH units (default cm).
+    #[arg(long, value_enum)]
+    pub units: Option<BvhUnits>,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ImportArgs {
+    pub bvh: PathBuf,
+    /// The file's units: m, cm, mm, in, cmu, or metres per unit (default: guessed from the
+    /// figure's proportions, and said).
+    #[arg(long)]
+    pub units: Option<String>,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[arg(value_enum)]
+    pub what: BenchTarget,
+    /// Folder of BVH clips (default ../shared/mocap).
+    #[arg(long)]
+    pub mocap: Option<PathBuf>,
+    /// Only these clips.
+    #[arg(long = "clip")]
+    pub clips: Vec<PathBuf>,
+    /// Zero-phase smoothing cutoff in Hz, "auto" or "off".
+    #[arg(long, default_value = "auto", value_parser = smoothing)]
+    pub smooth: crate::filter::Smoothing,
+    /// accuracy: draws per clip (each its own body, straps and transmitter).
+    #[arg(long, default_value_t = 10)]
+    pub draws: usize,
+    /// accuracy: skip the sweeps against strap displacement and actor-file error.
+    #[arg(long)]
+    pub no_sweeps: bool,
+    /// accuracy: only the scenarios whose name contains this (e.g. "real world").
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// pipeline: minutes of take to make and run through every stage.
+    #[arg(long, default_value_t = 60.0)]
+    pub minutes: f64,
+    /// accuracy: solve with a perfect calibration (the true device frame and joints), to see
+    /// the solver's own error.
+    #[arg(long)]
+    pub oracle: bool,
+    /// readers: mutated inputs per reader.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub inputs: usize,
+}
+
+/// Runs a parsed command line. Messages for the operator go to stderr, results to stdout.
+pub fn run(cli: Cli) -> Result<()> {
+    let Some(cmd) = cli.command else {
+        if let Some(s) = &cli.session
+            && !s.is_dir()
+        {
+            return Err(not_a_session(s));
+        }
+        return crate::tui::run(cli.session, cli.theme, cli.device);
+    };
+    match cmd {
+        Command::Simulate(a) => capture::simulate(a),
+        Command::Record(a) => capture::record(a),
+        Command::ExportRaw(a) => capture::export_raw(a),
+        Command::Calibrate(a) => process::calibrate(a),
+        Command::Solve(a) => process::solve(a),
+        Command::Edit(a) => process::edit(a),
+        Command::Export(a) => process::export(a),
+        Command::Import(a) => process::import(a),
+        Command::Bench(a) => process::bench(a),
+    }
+}
+
+/// A first word that is neither a folder nor a command, with the commands there are.
+fn not_a_session(s: &std::path::Path) -> Error {
+    use clap::CommandFactory;
+    let commands: Vec<String> = Cli::command()
+        .get_subcommands()
+        .map(|c| c.get_name().to_string())
+        .collect();
+    Error::usage(format!(
+        "'{}' is neither a session folder nor a command (commands: {}; see --help)",
+        crate::error::quote(&s.display().to_string(), 60),
+        commands.join(", ")
+    ))
+}
