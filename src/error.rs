@@ -60,10 +60,10 @@ pub fn describe_io(err: &std::io::Error) -> String {
         PermissionDenied => "permission denied".into(),
         StorageFull => "the disk is full".into(),
         IsADirectory => "it is a folder, not a file".into(),
+        FileTooLarge => "the file is too large for this filesystem or limit".into(),
         NotADirectory => "a part of the path is not a folder".into(),
         AlreadyExists => "it already exists".into(),
         BrokenPipe => "the output was closed (broken pipe)".into(),
-        InvalidData => "it is not text (invalid UTF-8)".into(),
         _ if err.raw_os_error() == Some(28) => "the disk is full".into(),
         _ => err.to_string(),
     }

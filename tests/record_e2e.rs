@@ -8,7 +8,7 @@ use common::*;
 use glam::DVec3;
 use septet::formats::mocap_csv::Frame;
 use std::io::{BufRead, BufReader};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -487,40 +487,75 @@ fn a_failing_bird_is_asked_for_its_error_code_and_the_rest_stream_on() {
     assert!(n[&3] + 20 < n[&1], "{n:?}");
 }
 
+/// Records a take that runs out of room after about 200 KiB (three seconds of seven birds at
+/// 120 Hz): on a 200 KiB tmpfs in a private mount namespace where the machine allows one
+/// (`unshare -rm`, no root needed), else under a 200 KiB file-size limit (RLIMIT_FSIZE, the
+/// same failed write for the recorder). Returns the recorder's output and where the take was
+/// copied to.
+fn record_until_full(pty: &str, d: &Path) -> (std::process::Output, PathBuf, &'static str) {
+    let mnt = d.join("small-disk");
+    let kept = d.join("kept");
+    std::fs::create_dir_all(&mnt).unwrap();
+    let exe = env!("CARGO_BIN_EXE_septet");
+    let device = format!("flock:{pty}@115200,birds=7");
+    // SEPTET_TEST_FSIZE=1 takes the file-size-limit way where unshare would work too.
+    let unshare = std::env::var_os("SEPTET_TEST_FSIZE").is_none()
+        && Command::new("unshare")
+            .args(["-rm", "true"])
+            .status()
+            .is_ok_and(|s| s.success());
+    if unshare {
+        let script = format!(
+            "mount -t tmpfs -o size=200k tmpfs '{m}' || exit 99; \
+             '{exe}' record --device '{device}' --out '{m}/take' --duration 30; \
+             rc=$?; cp -r '{m}/take' '{k}'; exit $rc",
+            m = p(&mnt),
+            k = p(&kept),
+        );
+        let out = Command::new("unshare")
+            .args(["-rm", "sh", "-c", &script])
+            .output()
+            .unwrap();
+        return (out, kept, "the disk is full");
+    }
+    use std::os::unix::process::CommandExt;
+    let take = mnt.join("take");
+    let mut cmd = Command::new(exe);
+    cmd.args([
+        "record",
+        "--device",
+        &device,
+        "--out",
+        p(&take),
+        "--duration",
+        "30",
+    ]);
+    // SAFETY: between fork and exec only async-signal-safe calls: setrlimit and signal.
+    unsafe {
+        cmd.pre_exec(|| {
+            let limit = libc::rlimit {
+                rlim_cur: 200 * 1024,
+                rlim_max: 200 * 1024,
+            };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &limit);
+            // A write past the limit fails with EFBIG instead of killing the process.
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    (cmd.output().unwrap(), take, "too large")
+}
+
 #[test]
 fn a_full_disk_stops_the_take_with_a_clear_error_and_keeps_what_was_written() {
-    // A 200 KiB tmpfs in a private mount namespace (unshare -rm: no root needed where user
-    // namespaces are allowed) fills in about three seconds of seven birds at 120 Hz.
-    if !Command::new("unshare")
-        .args(["-rm", "true"])
-        .status()
-        .is_ok_and(|s| s.success())
-    {
-        eprintln!("SKIPPED: this machine does not allow `unshare -rm` (no private tmpfs)");
-        return;
-    }
     let (_dev, pty) = Device::start(&["--protocol", "flock", "--rate", "120"]);
     let d = tempfile::tempdir().unwrap();
-    let mnt = d.path().join("small-disk");
-    let kept = d.path().join("kept");
-    std::fs::create_dir_all(&mnt).unwrap();
-    let script = format!(
-        "mount -t tmpfs -o size=200k tmpfs '{m}' || exit 99; \
-         '{exe}' record --device 'flock:{pty}@115200,birds=7' --out '{m}/take' --duration 30; \
-         rc=$?; cp -r '{m}/take' '{k}'; exit $rc",
-        m = p(&mnt),
-        k = p(&kept),
-        exe = env!("CARGO_BIN_EXE_septet"),
-    );
     let started = Instant::now();
-    let out = Command::new("unshare")
-        .args(["-rm", "sh", "-c", &script])
-        .output()
-        .unwrap();
+    let (out, kept, cause) = record_until_full(&pty, d.path());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(
-        stderr.contains("the disk is full") && stderr.contains("take"),
+        stderr.contains(cause) && stderr.contains("take"),
         "the error names the cause and the take: {stderr}"
     );
     assert!(

@@ -89,6 +89,15 @@ fn format_frame(buf: &mut Vec<u8>, t: f64, pose: &Pose, skeleton: &Skeleton, pos
     buf.push(b'}');
 }
 
+fn is_finite(t: f64, pose: &Pose) -> bool {
+    t.is_finite()
+        && pose.root.is_finite()
+        && pose
+            .rotations
+            .iter()
+            .all(|q| q.is_finite() && q.length_squared() > 1e-12)
+}
+
 /// Writes the document: `frames(start, end, block)` fills the block with frames
 /// `start..end`; `trailer()` gives the fields to write after the frames.
 pub fn write(
@@ -125,16 +134,23 @@ fn write_frames(
 ) -> std::io::Result<()> {
     let n = doc.frames;
     let blocks = n.div_ceil(BLOCK);
-    let format = |b: usize, block: &Block| {
+    let format = |b: usize, block: &Block| -> std::io::Result<Vec<u8>> {
         let per = if doc.positions { 2200 } else { 1100 };
         let mut buf = Vec::with_capacity(block.poses.len() * per);
         for (i, (t, pose)) in block.times.iter().zip(&block.poses).enumerate() {
+            if !is_finite(*t, pose) {
+                // JSON has no NaN: a frame that holds one is an error, never "t":NaN.
+                return Err(std::io::Error::other(format!(
+                    "frame {} holds a value that is not a number (NaN or infinite); nothing was written",
+                    b * BLOCK + i
+                )));
+            }
             if b > 0 || i > 0 {
                 buf.push(b',');
             }
             format_frame(&mut buf, *t, pose, doc.skeleton, doc.positions);
         }
-        buf
+        Ok(buf)
     };
     let range = |b: usize| (b * BLOCK, ((b + 1) * BLOCK).min(n));
     let workers = std::thread::available_parallelism()
@@ -146,7 +162,7 @@ fn write_frames(
             let (start, end) = range(b);
             let mut block = Block::default();
             frames(start, end, &mut block);
-            w.write_all(&format(b, &block))?;
+            w.write_all(&format(b, &block)?)?;
             progress(b as f64 / blocks.max(1) as f64);
         }
         return Ok(());
@@ -156,7 +172,7 @@ fn write_frames(
         let mut from_workers = Vec::new();
         for _ in 0..workers {
             let (tx, rx) = sync_channel::<(usize, Block)>(2);
-            let (tx_out, rx_out) = sync_channel::<Vec<u8>>(2);
+            let (tx_out, rx_out) = sync_channel::<std::io::Result<Vec<u8>>>(2);
             to_workers.push(tx);
             from_workers.push(rx_out);
             let format = &format;
@@ -184,7 +200,7 @@ fn write_frames(
         for b in 0..blocks {
             let buf = from_workers[b % workers]
                 .recv()
-                .map_err(|_| std::io::Error::other("a formatting thread stopped"))?;
+                .map_err(|_| std::io::Error::other("a formatting thread stopped"))??;
             // On a write error the channels drop with this scope, which stops the threads.
             w.write_all(&buf)?;
             progress(b as f64 / blocks as f64);

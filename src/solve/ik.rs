@@ -256,8 +256,30 @@ mod tests {
 
     #[test]
     fn no_hyperextension() {
-        // Hint pointing the "wrong" way still bends forward of straight, never past it.
-        let s = ARM.solve(DVec3::ZERO, DVec3::new(0.0, -0.5, 0.0), DVec3::Z, DVec3::X);
-        assert!(s.flex >= 0.0);
+        // Over targets near and far and hints all round, measured from the joint positions
+        // (not from the solver's own flex): the limb never bends backwards (the middle joint
+        // is on the hint's side of the root–target line, or on it), never past the joint's
+        // limit, and its segments keep their lengths.
+        let mut rng = crate::math::Rng::new(4);
+        for _ in 0..2000 {
+            let target = rng.gauss_vec(1.0).normalize() * rng.range(0.02, 0.6);
+            let hint = rng.gauss_vec(1.0).normalize();
+            let s = ARM.solve(DVec3::ZERO, target, hint, rng.gauss_vec(1.0).normalize());
+            let upper = s.middle;
+            let lower = s.end - s.middle;
+            assert!((upper.length() - ARM.l1).abs() < 1e-9);
+            assert!((lower.length() - ARM.l2).abs() < 1e-9);
+            let bend = crate::math::angle_deg(upper, lower).to_radians();
+            assert!(bend <= ARM.max_flex + 1e-9, "bent {bend} past the limit");
+            let axis = target.normalize();
+            let off_line = upper - axis * upper.dot(axis);
+            let hint_side = hint - axis * hint.dot(axis);
+            if off_line.length() > 1e-6 && hint_side.length() > 0.1 {
+                assert!(
+                    off_line.dot(hint_side) > 0.0,
+                    "bent away from the hint: target {target} hint {hint}"
+                );
+            }
+        }
     }
 }
