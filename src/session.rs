@@ -180,13 +180,76 @@ fn dir_name(dir: &Path) -> String {
         .unwrap_or_else(|| "session".into())
 }
 
-/// The bundled demo session: `sessions/demo` beside the binary's sources, or in the
-/// current folder.
+/// The bundled demo session, as shipped: beside the binary (`sessions/demo`, or
+/// `../share/septet/sessions/demo` for an installed one), else in the source tree it was
+/// built from, else in the current folder. The TUI never opens it in place (see
+/// [`demo_session`]).
 pub fn demo_dir() -> PathBuf {
-    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
-    if built.is_dir() {
-        built
-    } else {
-        PathBuf::from("sessions/demo")
+    let exe_dir = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf));
+    let candidates = exe_dir
+        .iter()
+        .flat_map(|d| {
+            [
+                d.join("sessions/demo"),
+                d.join("../share/septet/sessions/demo"),
+            ]
+        })
+        .chain([Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo")]);
+    for c in candidates {
+        if c.join("session.json").is_file() {
+            return c;
+        }
     }
+    PathBuf::from("sessions/demo")
+}
+
+/// Where the user's copy of the demo lives: `$XDG_DATA_HOME/septet/demo`, else
+/// `~/.local/share/septet/demo`.
+pub fn demo_copy_dir() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_DATA_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".local/share")))?;
+    Some(base.join("septet/demo"))
+}
+
+/// The demo session the TUI opens: the user's copy, made from the bundled one on first run,
+/// so trying the demo (saving, exporting, recording) never changes the files septet ships.
+/// A copy that is already there is opened as it is: it holds the user's work.
+pub fn demo_session() -> Result<PathBuf> {
+    let bundled = demo_dir();
+    let copy = demo_copy_dir().ok_or_else(|| {
+        Error::failed("neither XDG_DATA_HOME nor HOME is set: give a session folder to open")
+    })?;
+    if copy.join("session.json").is_file() {
+        return Ok(copy);
+    }
+    let parent = copy.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    // Copied beside, then renamed into place: a copy cut short is never taken for the demo.
+    let staging = tempfile::Builder::new()
+        .prefix(".demo-")
+        .tempdir_in(parent)
+        .map_err(|e| Error::io(parent, e))?;
+    copy_tree(&bundled, staging.path())?;
+    let staged = staging.keep();
+    std::fs::rename(&staged, &copy).map_err(|e| Error::io(&copy, e))?;
+    Ok(copy)
+}
+
+/// Copies the folder tree `from` into `to` (files and folders; links as the files they name).
+pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).map_err(|e| Error::io(to, e))?;
+    for e in std::fs::read_dir(from).map_err(|e| Error::io(from, e))? {
+        let e = e.map_err(|e| Error::io(from, e))?;
+        let (src, dst) = (e.path(), to.join(e.file_name()));
+        if src.is_dir() {
+            copy_tree(&src, &dst)?;
+        } else {
+            std::fs::copy(&src, &dst).map_err(|e| Error::io(&src, e))?;
+        }
+    }
+    Ok(())
 }

@@ -96,6 +96,38 @@ impl Tmux {
         }
     }
 
+    /// Waits until the pane satisfies `ok` (described by `what` in the failure).
+    fn wait_until(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        let start = Instant::now();
+        loop {
+            let s = self.screen();
+            if ok(&s) {
+                return s;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "waited 20 s for {what}; the pane shows:\n{s}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// Waits until the Record screen's table shows all seven sensors streaming at a rate.
+    fn wait_for_seven_sensors(&self) -> String {
+        self.wait_until("seven sensors streaming at 50 Hz or more", |s| {
+            (1..=7).all(|id| {
+                s.lines().any(|l| {
+                    let mut w = l.split('│').next_back().unwrap_or("").split_whitespace();
+                    w.next() == Some(&id.to_string())
+                        && l.split_whitespace()
+                            .find_map(|x| x.strip_suffix("Hz"))
+                            .and_then(|r| r.parse::<f64>().ok())
+                            .is_some_and(|r| r >= 50.0)
+                })
+            })
+        })
+    }
+
     fn frame(&self) -> usize {
         let s = self.wait_for("frame ");
         let after = s.split("frame ").nth(1).unwrap();
@@ -166,19 +198,28 @@ fn demo_plays_trims_exports_and_quits_cleanly() {
         t.keys(&["Right"]);
     }
     t.keys(&["o", "T"]);
-    t.wait_for("trimmed frames 0–20");
+    t.wait_for("frames 0–20 made a clip of their own");
     assert!(t.session.join("clips/walk_0-20.json").exists());
 
     t.keys(&["4"]);
-    t.wait_for("enter: export");
+    t.wait_for("will write exports/walk_0-20.json");
     t.keys(&["Enter"]);
     t.wait_for("exported frames 0–20");
-    assert!(t.session.join("exports/walk.json").exists());
+    assert!(t.session.join("exports/walk_0-20.json").exists());
 
+    // The marks are unsaved: the prompt asks, a stray key decides nothing, y saves and quits.
     t.keys(&["q"]);
-    t.wait_for("unsaved edits");
-    t.keys(&["q"]);
+    t.wait_for("Unsaved edits");
+    t.keys(&["x"]);
+    t.wait_for("Unsaved edits");
+    t.keys(&["y"]);
     t.wait_for("EXIT=0");
+    let saved = septet::clip::Clip::read(&t.session.join("clips/walk.json")).unwrap();
+    let marks = &saved.extra["edits"]["marks"];
+    assert!(
+        marks[0] == 0.0 && (marks[1].as_f64().unwrap() - 20.0 / 120.0).abs() < 1e-6,
+        "the selection is saved as marks: {marks}"
+    );
     let modes = t.tmux(&[
         "display-message",
         "-p",
@@ -244,7 +285,7 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
     t.keys(&["R"]);
     let s = t.wait_for("● REC");
     assert!(s.contains("Record"), "{s}");
-    t.wait_for(" 7 ");
+    t.wait_for_seven_sensors();
     std::thread::sleep(Duration::from_millis(1500));
     t.keys(&["R"]);
     t.wait_for("take saved");
@@ -278,7 +319,7 @@ fn calibrates_live_from_a_standing_actor_and_saves() {
     t.wait_for("frame ");
     t.keys(&["1", "Enter"]);
     t.wait_for("take the standing posture");
-    t.wait_for("capturing the standing posture");
+    t.wait_for("capturing");
     let s = t.wait_for("enter saves calib.json");
     assert!(s.contains("quality: good"), "{s}");
     t.keys(&["Enter"]);
@@ -303,7 +344,7 @@ fn the_built_in_simulator_lets_a_newcomer_calibrate_and_record_with_no_hardware(
     t.keys(&["R"]);
     t.wait_for("● REC");
     // The Flock start-up takes a second or so before samples flow; then record a second.
-    t.wait_for(" 7 ");
+    t.wait_for_seven_sensors();
     std::thread::sleep(Duration::from_millis(1200));
     t.keys(&["R"]);
     t.wait_for("take saved");
@@ -317,4 +358,65 @@ fn the_built_in_simulator_lets_a_newcomer_calibrate_and_record_with_no_hardware(
             .len()
             > 60
     );
+}
+
+/// `git status --porcelain` of the repository's bundled sessions.
+fn sessions_status() -> String {
+    let out = Command::new("git")
+        .args(["status", "--porcelain", "--", "sessions"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("git runs");
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+#[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
+fn trying_the_demo_changes_no_file_of_the_repository() {
+    let before = sessions_status();
+    let home = tempfile::tempdir().unwrap();
+    let data = home.path().join("data");
+    let socket = format!("septet-test-{}-demo", std::process::id());
+    let cmd = format!(
+        "env HOME={h} XDG_DATA_HOME={d} {exe}; echo EXIT=$?; sleep 60",
+        h = home.path().display(),
+        d = data.display(),
+        exe = env!("CARGO_BIN_EXE_septet"),
+    );
+    let t = Tmux {
+        socket,
+        name: "t".into(),
+        _dir: tempfile::tempdir().unwrap(),
+        session: data.join("septet/demo"),
+    };
+    let ok = Command::new("tmux")
+        .args([
+            "-L",
+            &t.socket,
+            "-f",
+            "/dev/null",
+            "new-session",
+            "-d",
+            "-s",
+            "t",
+        ])
+        .args(["-x", "100", "-y", "30", &cmd])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let s = t.wait_for("the demo session: your copy in");
+    assert!(s.contains("septet/demo"), "{s}");
+    // A session of keys that writes: a key, marks, a clip of them, a save, an export.
+    t.keys(&["Space", "g", "K", "i"]);
+    for _ in 0..12 {
+        t.keys(&["Right"]);
+    }
+    t.keys(&["o", "T", "C-s", "4", "Enter"]);
+    t.wait_for("exported frames 0–12");
+    t.keys(&["q"]);
+    t.wait_for("EXIT=0");
+    let copy = data.join("septet/demo");
+    assert!(copy.join("clips/walk_0-12.json").exists());
+    assert!(copy.join("exports/walk_0-12.json").exists());
+    assert_eq!(sessions_status(), before, "the bundled demo is untouched");
 }

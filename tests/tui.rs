@@ -9,8 +9,9 @@ use ratatui::style::Color;
 use septet::render::cells::ColorDepth;
 use septet::session::{Session, demo_dir};
 use septet::tui::action::Action;
-use septet::tui::app::{App, Screen};
+use septet::tui::app::App;
 use septet::tui::keymap::KeyMap;
+use septet::tui::screens::Screen;
 use septet::tui::theme::Theme;
 use septet::tui::ui;
 
@@ -29,8 +30,8 @@ fn demo() -> (tempfile::TempDir, App) {
 
 fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
     let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
-    let mut pm = None;
-    term.draw(|f| ui::draw(f, app, &mut pm)).unwrap();
+    let mut canvas = septet::tui::widgets::scene::Canvas::default();
+    term.draw(|f| ui::draw(f, app, &mut canvas)).unwrap();
     let buf = term.backend().buffer().clone();
     let text = (0..h)
         .map(|y| {
@@ -46,8 +47,8 @@ fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
 #[test]
 fn demo_opens_on_the_edit_screen_with_a_figure() {
     let (_d, mut app) = demo();
-    assert!(app.loaded.is_some(), "the demo has a clip");
-    assert!(app.playing, "the demo plays at once");
+    assert!(app.shared.loaded.is_some(), "the demo has a clip");
+    assert!(app.shared.playing, "the demo plays at once");
     let (text, buf) = render(&mut app, 100, 30);
     assert!(
         text.contains("1 Calibrate") && text.contains("3 Edit") && text.contains("4 Export"),
@@ -69,123 +70,308 @@ fn demo_opens_on_the_edit_screen_with_a_figure() {
     assert!(lit > 40, "the figure and floor light up {lit} cells");
 }
 
-#[test]
-fn fits_80_by_24() {
-    let (_d, mut app) = demo();
-    let (text, _) = render(&mut app, 80, 24);
-    let lines: Vec<&str> = text.lines().collect();
-    assert!(lines[0].contains("4 Export"), "tab bar whole: {}", lines[0]);
-    assert!(text.contains("frame 0/342"), "frame counter: {text}");
-    assert!(
-        lines[22].contains("space play") && lines[22].contains("? help"),
-        "key hints: {}",
-        lines[22]
-    );
-    for s in [Screen::Calibrate, Screen::Record, Screen::Export] {
-        app.screen = s;
-        let (text, _) = render(&mut app, 80, 24);
-        assert!(text.lines().next().unwrap().contains("septet"), "{s:?}");
+/// Every box drawn whole: each ┌ has its ┐ on the same row, and every top right corner a
+/// bottom right one (a chart's axis corner └ has no partner, so left corners are not counted).
+fn boxes_are_whole(text: &str) -> Result<(), String> {
+    for (y, line) in text.lines().enumerate() {
+        if line.matches('┌').count() != line.matches('┐').count() {
+            return Err(format!("row {y} has a box cut off: {line}"));
+        }
     }
+    if text.matches('┐').count() != text.matches('┘').count() {
+        return Err("a box has lost its bottom".into());
+    }
+    Ok(())
+}
+
+#[test]
+fn every_screen_fits_every_size_without_cutting_text() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    for (w, h) in [(80, 24), (120, 40), (200, 60), (60, 15)] {
+        for (s, must) in [
+            (Screen::Edit, vec!["frame 0/342", "planes"]),
+            (
+                Screen::Calibrate,
+                vec![
+                    "enter: calibrate again from standing.csv",
+                    "actor: actor.json",
+                ],
+            ),
+            (Screen::Record, vec!["7 right ankle", "Takes (1)"]),
+            (
+                Screen::Export,
+                vec!["will write exports/walk", "[ export ]"],
+            ),
+        ] {
+            app.screen = s;
+            let (text, _) = render(&mut app, w, h);
+            let lines: Vec<&str> = text.lines().collect();
+            assert!(
+                lines[0].contains("4 Export"),
+                "{w}×{h} {s:?}: tab bar: {}",
+                lines[0]
+            );
+            assert!(
+                lines[h as usize - 2].ends_with("? help")
+                    || lines[h as usize - 2].contains("? help "),
+                "{w}×{h} {s:?}: hint bar: {}",
+                lines[h as usize - 2]
+            );
+            if h >= 24 {
+                for m in must {
+                    assert!(
+                        text.contains(m),
+                        "{w}×{h} {s:?}: {m:?} not whole on screen:\n{text}"
+                    );
+                }
+            }
+            boxes_are_whole(&text).unwrap_or_else(|e| panic!("{w}×{h} {s:?}: {e}\n{text}"));
+        }
+    }
+}
+
+#[test]
+fn help_fits_any_size_and_scrolls_and_searches() {
+    use ratatui::crossterm::event::KeyCode;
+    let (_d, mut app) = demo();
     app.update(Action::Help);
-    let (text, _) = render(&mut app, 80, 24);
+    let (text, _) = render(&mut app, 60, 15);
     assert!(
-        text.contains("keys (? or esc closes)") && text.contains("play / pause"),
-        "{text}"
+        text.contains("1–") && text.contains(" of "),
+        "a footer says where: {text}"
     );
+    boxes_are_whole(&text).unwrap();
+    let first = text.lines().nth(2).unwrap().to_string();
+    app.key(&key(KeyCode::PageDown));
+    let (scrolled, _) = render(&mut app, 60, 15);
+    assert_ne!(scrolled.lines().nth(2).unwrap(), first, "page down scrolls");
+    app.key(&key(KeyCode::Char('/')));
+    for c in "keyframe".chars() {
+        app.key(&key(KeyCode::Char(c)));
+    }
+    let (found, _) = render(&mut app, 60, 15);
+    assert!(found.contains("add a keyframe here"), "{found}");
+    assert!(
+        !found.contains("play / pause"),
+        "the search narrows the list: {found}"
+    );
+    // At 120×40 the list is one column: no description runs into another.
+    app.key(&key(KeyCode::Esc));
+    let (wide, _) = render(&mut app, 120, 40);
+    assert!(
+        wide.contains("quit (asks first if there are unsaved edits)"),
+        "{wide}"
+    );
+    app.update(Action::Help);
+    assert!(!app.help.open);
+}
+
+#[test]
+fn the_quit_prompt_takes_y_n_and_esc_and_nothing_else() {
+    use ratatui::crossterm::event::KeyCode;
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(30.0);
+    app.update(Action::AddKey);
+    app.update(Action::Quit);
+    assert!(app.prompt.is_some());
+    app.key(&key(KeyCode::Char('x')));
+    assert!(
+        app.prompt.is_some() && !app.quit,
+        "a stray key decides nothing"
+    );
+    app.key(&key(KeyCode::Char('n')));
+    assert!(app.prompt.is_none() && !app.quit, "n stays");
+    app.update(Action::Quit);
+    app.key(&key(KeyCode::Esc));
+    assert!(app.prompt.is_none() && !app.quit, "esc stays");
+    app.update(Action::Quit);
+    app.key(&key(KeyCode::Char('y')));
+    assert!(app.quit, "y saves and quits");
+    let saved = septet::clip::Clip::read(&d.path().join("clips/walk.json")).unwrap();
+    assert_eq!(saved.extra["edits"]["keys"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn without_colour_the_figure_reads_by_shape_and_the_selection_by_reverse_video() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&demo_dir(), dir.path());
+    let mut app = App::new(
+        Session::open(dir.path()).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::Mono,
+    );
+    app.update(Action::Stop);
+    app.shared.seek(60.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(180.0);
+    app.update(Action::MarkOut);
+    let (text, buf) = render(&mut app, 100, 30);
+    let cells: Vec<&ratatui::buffer::Cell> = buf.content().iter().collect();
+    assert!(
+        cells
+            .iter()
+            .all(|c| c.fg == Color::Reset && c.bg == Color::Reset),
+        "no colour anywhere"
+    );
+    let blocks = text
+        .chars()
+        .filter(|c| matches!(c, '█' | '▀' | '▄'))
+        .count();
+    assert!(
+        blocks > 30,
+        "the figure is drawn in blocks: {blocks}\n{text}"
+    );
+    let reversed = cells
+        .iter()
+        .filter(|c| c.symbol() == "━" && c.modifier.contains(ratatui::style::Modifier::REVERSED))
+        .count();
+    assert!(reversed > 10, "the selection is in reverse video");
 }
 
 #[test]
 fn playback_advances_and_shuttles() {
     let (_d, mut app) = demo();
     app.tick(0.5);
-    assert_eq!(app.current(), 60, "half a second at 120 fps");
+    assert_eq!(app.shared.current(), 60, "half a second at 120 fps");
     // Already playing forward: each L doubles.
     app.update(Action::ShuttleForward);
-    assert_eq!(app.speed, 2.0);
+    assert_eq!(app.shared.speed, 2.0);
     app.update(Action::ShuttleForward);
-    assert_eq!(app.speed, 4.0);
+    assert_eq!(app.shared.speed, 4.0);
     app.update(Action::ShuttleReverse);
-    assert_eq!(app.speed, -1.0);
+    assert_eq!(app.shared.speed, -1.0);
     app.update(Action::Stop);
-    let k = app.current();
+    let k = app.shared.current();
     app.tick(1.0);
-    assert_eq!(app.current(), k, "stopped");
+    assert_eq!(app.shared.current(), k, "stopped");
     app.update(Action::StepForward);
-    assert_eq!(app.current(), k + 1);
+    assert_eq!(app.shared.current(), k + 1);
     app.update(Action::End);
-    assert_eq!(app.current(), 342);
+    assert_eq!(app.shared.current(), 342);
     app.update(Action::Start);
-    assert_eq!(app.current(), 0);
+    assert_eq!(app.shared.current(), 0);
 }
 
 /// Exports run on their own thread: tick until it reports.
 fn finish_export(app: &mut App) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
-    while app.export_job.is_some() && std::time::Instant::now() < deadline {
+    while app.export.job.is_some() && std::time::Instant::now() < deadline {
         app.tick(0.0);
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    assert!(app.export_job.is_none(), "the export finishes");
+    assert!(app.export.job.is_none(), "the export finishes");
 }
 
 #[test]
 fn marks_trim_into_a_clip_and_export_writes_files() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.seek(10.0);
+    app.shared.seek(10.0);
     app.update(Action::MarkIn);
-    app.seek(130.0);
+    app.shared.seek(130.0);
     app.update(Action::MarkOut);
     app.update(Action::Trim);
     let trimmed = d.path().join("clips/walk_10-130.json");
-    assert!(trimmed.exists(), "{}", app.status);
+    assert!(trimmed.exists(), "{}", app.shared.status);
     let c = septet::clip::Clip::read(&trimmed).unwrap();
     assert_eq!(c.frames.len(), 121);
     app.update(Action::ScreenExport);
     app.update(Action::Confirm);
     finish_export(&mut app);
+    // The selection is what is exported, and the file is named for it.
     assert!(
-        d.path().join("exports/walk.json").exists(),
+        d.path().join("exports/walk_10-130.json").exists(),
         "{}",
-        app.status
+        app.shared.status
     );
     assert!(
-        app.status.starts_with("exported frames 10–130"),
+        app.shared
+            .status
+            .starts_with("exported frames 10–130 (121 frames)"),
         "{}",
-        app.status
+        app.shared.status
     );
     app.update(Action::CycleFormat);
     app.update(Action::Confirm);
     finish_export(&mut app);
-    let bvh = std::fs::read_to_string(d.path().join("exports/walk.bvh")).unwrap();
+    let bvh = std::fs::read_to_string(d.path().join("exports/walk_10-130.bvh")).unwrap();
     assert!(
         bvh.starts_with("HIERARCHY") && bvh.contains("Frames: 121"),
         "{}",
-        app.status
+        app.shared.status
     );
+}
+
+/// A key as the terminal sends it.
+fn key(code: ratatui::crossterm::event::KeyCode) -> ratatui::crossterm::event::KeyEvent {
+    ratatui::crossterm::event::KeyEvent::new(code, ratatui::crossterm::event::KeyModifiers::NONE)
+}
+
+#[test]
+fn the_export_screen_offers_every_choice_and_says_what_it_will_write() {
+    use ratatui::crossterm::event::KeyCode;
+    let (d, mut app) = demo();
+    app.update(Action::ScreenExport);
+    // Walk up to the format row and make it BVH, then the frame rate to 24 fps.
+    for _ in 0..6 {
+        app.key(&key(KeyCode::Up));
+    }
+    app.key(&key(KeyCode::Right));
+    app.key(&key(KeyCode::Down));
+    app.key(&key(KeyCode::Right));
+    // Units to metres, rotation order to ZYX.
+    app.key(&key(KeyCode::Down));
+    app.key(&key(KeyCode::Right));
+    app.key(&key(KeyCode::Down));
+    app.key(&key(KeyCode::Right));
+    // The file name typed over the suggestion.
+    app.key(&key(KeyCode::Down));
+    app.key(&key(KeyCode::Down));
+    app.key(&key(KeyCode::Enter));
+    for _ in 0..20 {
+        app.key(&key(KeyCode::Backspace));
+    }
+    for c in "for_blender".chars() {
+        app.key(&key(KeyCode::Char(c)));
+    }
+    app.key(&key(KeyCode::Enter));
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(
+        text.contains("will write exports/for_blender.bvh: 69 frames at 24 fps, BVH in m, ZYX"),
+        "{text}"
+    );
+    app.update(Action::Confirm);
+    finish_export(&mut app);
+    let bvh = std::fs::read_to_string(d.path().join("exports/for_blender.bvh")).unwrap();
+    assert!(bvh.contains("Frames: 69"), "{}", app.shared.status);
+    assert!(bvh.contains("Frame Time: 0.041666"), "24 fps");
+    assert!(bvh.contains("Zrotation Yrotation Xrotation"), "ZYX");
 }
 
 #[test]
 fn undo_redo_and_the_quit_prompt() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
-    app.seek(50.0);
+    app.shared.seek(50.0);
     app.update(Action::AddKey);
     app.update(Action::CycleInterp);
-    assert_eq!(app.edits().unwrap().keys.len(), 1);
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
     assert_eq!(
-        app.edits().unwrap().keys[0].interp,
+        app.shared.edits().unwrap().keys[0].interp,
         septet::clip::interp::Interp::EaseInOut
     );
     app.update(Action::Undo);
     app.update(Action::Undo);
-    assert!(app.edits().unwrap().keys.is_empty());
+    assert!(app.shared.edits().unwrap().keys.is_empty());
     app.update(Action::Redo);
-    assert_eq!(app.edits().unwrap().keys.len(), 1);
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
     app.update(Action::Quit);
-    assert!(app.confirm_quit && !app.quit, "unsaved work asks first");
+    assert!(app.prompt.is_some() && !app.quit, "unsaved work asks first");
     app.update(Action::Cancel);
-    assert!(!app.confirm_quit && !app.quit);
+    assert!(app.prompt.is_none() && !app.quit);
     app.update(Action::Save);
     app.update(Action::Quit);
     assert!(app.quit, "saved work quits at once");
@@ -196,14 +382,14 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
     let all = |app: &App| {
-        (0..app.frame_count())
-            .map(|k| app.positions_at(k).unwrap())
+        (0..app.shared.frame_count())
+            .map(|k| app.shared.positions_at(k).unwrap())
             .collect::<Vec<_>>()
     };
     let before = all(&app);
-    app.seek(100.0);
+    app.shared.seek(100.0);
     app.update(Action::MarkIn);
-    app.seek(250.0);
+    app.shared.seek(250.0);
     app.update(Action::MarkOut);
     for _ in 0..8 {
         app.update(Action::SwivelPlus);
@@ -239,7 +425,7 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
 fn mouse_clicks_tabs_and_scrubs_the_timeline() {
     let (_d, mut app) = demo();
     render(&mut app, 100, 30);
-    let (a, _) = app.hit.tabs[0];
+    let (a, _) = app.shared.hit.tabs[0];
     septet::tui::handle_mouse(
         &mut app,
         ratatui::crossterm::event::MouseEventKind::Down(
@@ -251,7 +437,7 @@ fn mouse_clicks_tabs_and_scrubs_the_timeline() {
     assert_eq!(app.screen, Screen::Calibrate);
     app.screen = Screen::Edit;
     render(&mut app, 100, 30);
-    let t = app.hit.timeline;
+    let t = app.shared.hit.timeline;
     septet::tui::handle_mouse(
         &mut app,
         ratatui::crossterm::event::MouseEventKind::Down(
@@ -260,36 +446,40 @@ fn mouse_clicks_tabs_and_scrubs_the_timeline() {
         t.x + t.width / 2,
         t.y,
     );
-    assert!(!app.playing);
+    assert!(!app.shared.playing);
     assert!(
-        (app.current() as i64 - 171).abs() <= 2,
+        (app.shared.current() as i64 - 171).abs() <= 2,
         "half way: {}",
-        app.current()
+        app.shared.current()
     );
 }
 
 #[test]
 fn a_big_clip_opens_in_the_background_and_arrives_whole() {
     let (_d, mut app) = demo();
-    let frames = app.frame_count();
-    app.loaded = None;
-    app.open_clip_in_background(0);
+    let frames = app.shared.frame_count();
+    app.shared.loaded = None;
+    app.shared.open_clip_in_background(0);
     assert!(
-        app.loading.is_some() && app.status.starts_with("opening"),
+        app.shared.loading.is_some() && app.shared.status.starts_with("opening"),
         "{}",
-        app.status
+        app.shared.status
     );
     // The screen still draws while it opens, saying so.
     let (text, _) = render(&mut app, 100, 30);
     assert!(text.contains("opening"), "{text}");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
-    while app.loading.is_some() && std::time::Instant::now() < deadline {
+    while app.shared.loading.is_some() && std::time::Instant::now() < deadline {
         app.tick(0.0);
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    assert!(app.loading.is_none(), "it opens");
-    assert_eq!(app.frame_count(), frames);
-    assert!(app.status.starts_with("opened"), "{}", app.status);
+    assert!(app.shared.loading.is_none(), "it opens");
+    assert_eq!(app.shared.frame_count(), frames);
+    assert!(
+        app.shared.status.starts_with("opened"),
+        "{}",
+        app.shared.status
+    );
 }
 
 #[test]
@@ -309,12 +499,12 @@ fn switching_clips_keeps_unsaved_edits() {
     );
     std::mem::swap(&mut app, &mut app2);
     app.update(Action::Stop);
-    app.seek(40.0);
+    app.shared.seek(40.0);
     app.update(Action::AddKey);
-    assert!(app.dirty);
-    let first = app.session.clips[app.clip_index].clone();
+    assert!(app.shared.dirty);
+    let first = app.shared.session.clips[app.shared.clip_index].clone();
     app.update(Action::NextClip);
-    assert!(!app.dirty);
+    assert!(!app.shared.dirty);
     let saved = septet::clip::Clip::read(&first).unwrap();
     let keys = saved.extra["edits"]["keys"]
         .as_array()
@@ -324,7 +514,7 @@ fn switching_clips_keeps_unsaved_edits() {
         1,
         "the key was saved with {}: {}",
         first.display(),
-        app.status
+        app.shared.status
     );
 }
 
@@ -332,9 +522,9 @@ fn switching_clips_keeps_unsaved_edits() {
 fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.seek(60.0);
+    app.shared.seek(60.0);
     app.update(Action::MarkIn);
-    app.seek(180.0);
+    app.shared.seek(180.0);
     app.update(Action::MarkOut);
     app.update(Action::SwivelPlus);
     app.update(Action::Save);
@@ -359,7 +549,7 @@ fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
         ColorDepth::TrueColor,
     );
     assert_eq!(
-        (app2.marks.mark_in, app2.marks.mark_out),
+        (app2.shared.marks.mark_in, app2.shared.marks.mark_out),
         (Some(60), Some(180))
     );
 }
@@ -368,9 +558,9 @@ fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
 fn repeated_plane_changes_over_a_range_replace_each_other() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
-    app.seek(60.0);
+    app.shared.seek(60.0);
     app.update(Action::MarkIn);
-    app.seek(180.0);
+    app.shared.seek(180.0);
     app.update(Action::MarkOut);
     for a in [
         Action::CyclePlane,
@@ -381,40 +571,55 @@ fn repeated_plane_changes_over_a_range_replace_each_other() {
     ] {
         app.update(a);
     }
-    let planes = &app.edits().unwrap().planes;
+    let planes = &app.shared.edits().unwrap().planes;
     assert_eq!(planes.len(), 1, "one edit for one range: {planes:?}");
     assert_eq!(planes[0].plane.swivel_deg, 5.0);
     // Back to the default over the range: no edit left at all; undo walks back one press.
     app.update(Action::CyclePlane);
     app.update(Action::SwivelMinus);
-    assert!(app.edits().unwrap().planes.is_empty(), "{:?}", app.edits());
+    assert!(
+        app.shared.edits().unwrap().planes.is_empty(),
+        "{:?}",
+        app.shared.edits()
+    );
     app.update(Action::Undo);
-    assert_eq!(app.edits().unwrap().planes[0].plane.swivel_deg, 5.0);
+    assert_eq!(app.shared.edits().unwrap().planes[0].plane.swivel_deg, 5.0);
 }
 
 #[test]
 fn a_clip_made_with_t_keeps_its_link_to_the_take() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.seek(100.0);
+    app.shared.seek(100.0);
     app.update(Action::MarkIn);
-    app.seek(250.0);
+    app.shared.seek(250.0);
     app.update(Action::MarkOut);
     app.update(Action::Trim);
     let made = d.path().join("clips/walk_100-250.json");
     let c = septet::clip::Clip::read(&made).unwrap();
     assert_eq!(c.extra["solve"]["first_frame"], serde_json::json!(100));
     assert!(c.extra["solve"]["source"].is_string(), "the take is named");
-    let k = app.session.clips.iter().position(|p| *p == made).unwrap();
-    app.open_clip(k).unwrap();
-    let l = app.loaded.as_ref().unwrap();
+    let k = app
+        .shared
+        .session
+        .clips
+        .iter()
+        .position(|p| *p == made)
+        .unwrap();
+    app.shared.open_clip(k).unwrap();
+    let l = app.shared.loaded.as_ref().unwrap();
     assert_eq!(l.edited.len(), 151);
-    assert_eq!(l.ghost.len(), 151, "the sensor ghost shows: {}", app.status);
+    assert_eq!(
+        l.ghost.len(),
+        151,
+        "the sensor ghost shows: {}",
+        app.shared.status
+    );
     // The ghost is the take's frames 100.. : its first frame is frame 100 of the whole take.
-    let before = app.positions_at(75).unwrap();
+    let before = app.shared.positions_at(75).unwrap();
     app.update(Action::SwivelPlus);
     app.update(Action::SwivelPlus);
-    let after = app.positions_at(75).unwrap();
+    let after = app.shared.positions_at(75).unwrap();
     let e = septet::skeleton::Joint::LeftElbow.index();
     assert!(
         (before[e] - after[e]).length() > 0.01,

@@ -23,14 +23,14 @@ pub fn run(out: &mut dyn std::io::Write) -> Result<()> {
     );
     let mut term =
         Terminal::new(TestBackend::new(120, 40)).map_err(|e| Error::failed(e.to_string()))?;
-    let mut pixmap = None;
+    let mut canvas = crate::tui::widgets::scene::Canvas::default();
     let frames = 1200;
     let mut times = Vec::with_capacity(frames);
     let start = Instant::now();
     for _ in 0..frames {
         let t = Instant::now();
         app.tick(1.0 / 60.0);
-        term.draw(|f| crate::tui::ui::draw(f, &mut app, &mut pixmap))
+        term.draw(|f| crate::tui::ui::draw(f, &mut app, &mut canvas))
             .map_err(|e| Error::failed(e.to_string()))?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }

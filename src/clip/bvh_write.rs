@@ -23,6 +23,27 @@ pub enum RotationOrder {
 }
 
 impl RotationOrder {
+    pub const ALL: [RotationOrder; 6] = [
+        RotationOrder::Zxy,
+        RotationOrder::Zyx,
+        RotationOrder::Xyz,
+        RotationOrder::Yxz,
+        RotationOrder::Xzy,
+        RotationOrder::Yzx,
+    ];
+
+    /// "ZXY": the order the channels are written in.
+    pub fn label(self) -> &'static str {
+        match self {
+            RotationOrder::Zxy => "ZXY",
+            RotationOrder::Zyx => "ZYX",
+            RotationOrder::Xyz => "XYZ",
+            RotationOrder::Yxz => "YXZ",
+            RotationOrder::Xzy => "XZY",
+            RotationOrder::Yzx => "YZX",
+        }
+    }
+
     pub fn parse(s: &str) -> Option<RotationOrder> {
         Some(match s.to_ascii_uppercase().as_str() {
             "ZXY" => RotationOrder::Zxy,

@@ -11,16 +11,23 @@ use tiny_skia::Pixmap;
 pub enum ColorDepth {
     TrueColor,
     Ansi256,
+    /// No colour at all (`NO_COLOR`): the terminal's own colours, shapes and reverse video.
+    Mono,
 }
 
 impl ColorDepth {
-    /// truecolor when COLORTERM says so (it is often lost over SSH: then 256 colours, which
-    /// every xterm-class terminal and tmux shows). `SEPTET_COLOR=truecolor|256` overrides.
+    /// `NO_COLOR` (no-color.org: set and not empty) means none; truecolor when COLORTERM says
+    /// so (it is often lost over SSH: then 256 colours, which every xterm-class terminal and
+    /// tmux shows). `SEPTET_COLOR=truecolor|256|none` overrides.
     pub fn detect() -> ColorDepth {
         match std::env::var("SEPTET_COLOR").as_deref() {
             Ok("truecolor") | Ok("24bit") => return ColorDepth::TrueColor,
             Ok("256") => return ColorDepth::Ansi256,
+            Ok("none") | Ok("mono") => return ColorDepth::Mono,
             _ => {}
+        }
+        if std::env::var_os("NO_COLOR").is_some_and(|v| !v.is_empty()) {
+            return ColorDepth::Mono;
         }
         match std::env::var("COLORTERM").as_deref() {
             Ok("truecolor") | Ok("24bit") => ColorDepth::TrueColor,
@@ -32,6 +39,7 @@ impl ColorDepth {
         match self {
             ColorDepth::TrueColor => Color::Rgb(rgb[0], rgb[1], rgb[2]),
             ColorDepth::Ansi256 => Color::Indexed(ansi256(rgb)),
+            ColorDepth::Mono => Color::Reset,
         }
     }
 }
@@ -65,8 +73,13 @@ pub fn ansi256(rgb: [u8; 3]) -> u8 {
     }
 }
 
-/// Copies `pixmap` (area.width × 2·area.height pixels) into `buf` at `area`.
+/// Copies `pixmap` (area.width × 2·area.height pixels) into `buf` at `area`. Without colour,
+/// a pixel is lit where it is not the background (the top-left pixel's colour), and each cell
+/// is the block of its lit halves, so the figure reads by its shape.
 pub fn blit(pixmap: &Pixmap, area: Rect, buf: &mut Buffer, depth: ColorDepth) {
+    if depth == ColorDepth::Mono {
+        return blit_mono(pixmap, area, buf);
+    }
     let data = pixmap.data();
     let w = pixmap.width() as usize;
     let px = |x: usize, y: usize| -> [u8; 3] {
@@ -85,6 +98,30 @@ pub fn blit(pixmap: &Pixmap, area: Rect, buf: &mut Buffer, depth: ColorDepth) {
                 cell.set_char('▀')
                     .set_fg(depth.colour(top))
                     .set_bg(depth.colour(bottom));
+            }
+        }
+    }
+}
+
+fn blit_mono(pixmap: &Pixmap, area: Rect, buf: &mut Buffer) {
+    let data = pixmap.data();
+    let w = pixmap.width() as usize;
+    let h = pixmap.height() as usize;
+    let background = [data[0], data[1], data[2]];
+    let lit = |x: usize, y: usize| -> bool {
+        let i = (y * w + x) * 4;
+        y < h && [data[i], data[i + 1], data[i + 2]] != background
+    };
+    for cy in 0..area.height as usize {
+        for cx in 0..(area.width as usize).min(w) {
+            let ch = match (lit(cx, 2 * cy), lit(cx, 2 * cy + 1)) {
+                (true, true) => '█',
+                (true, false) => '▀',
+                (false, true) => '▄',
+                (false, false) => ' ',
+            };
+            if let Some(cell) = buf.cell_mut((area.x + cx as u16, area.y + cy as u16)) {
+                cell.set_char(ch).set_fg(Color::Reset).set_bg(Color::Reset);
             }
         }
     }

@@ -109,6 +109,12 @@ pub fn draw(pixmap: &mut Pixmap, cam: &Camera, scene: &Scene, c: &FigureColours)
             ),
         ] {
             let (a, b) = (px(a), px(b));
+            // Seen edge on (front and side views) a grid line is a dot or lies on the floor
+            // line: drawn once, not nine times over (which made a heavy bar).
+            let edge_on = (a.1 - b.1).abs() < 0.5;
+            if edge_on && (k != 0 || (a.0 - b.0).abs() < 0.5) {
+                continue;
+            }
             grid.move_to(a.0, a.1);
             grid.line_to(b.0, b.1);
         }

@@ -28,7 +28,16 @@ pub struct Loaded {
     /// was solved with.
     pub(super) raw: Vec<[SensorPose; SITE_COUNT]>,
     pub(super) calibration: Option<Calibration>,
-    pub health: Vec<String>,
+    /// What the take's cleaning repaired, per site (empty without the take).
+    pub health: Vec<SiteHealth>,
+}
+
+/// One sensor of the clip's take: its id, site and what cleaning found.
+#[derive(Clone, Debug)]
+pub struct SiteHealth {
+    pub id: u8,
+    pub site: Site,
+    pub repairs: crate::filter::SensorRepairs,
 }
 
 /// Reads the clip at `path` with its edits and, when the session has a calibration and the
@@ -119,15 +128,10 @@ fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
     }
     l.calibration = Some(cal.clone());
     for s in Site::ALL {
-        let r = tracks.repairs[s.index()];
-        l.health.push(format!(
-            "{:>2} {:<11} {:>6} samples  {:>3} spikes  {:>3} flips  {:>4} filled",
-            cal.sensor_map.id(s),
-            s.name(),
-            r.samples,
-            r.spikes + r.turn_spikes,
-            r.flips,
-            r.filled
-        ));
+        l.health.push(SiteHealth {
+            id: cal.sensor_map.id(s),
+            site: s,
+            repairs: tracks.repairs[s.index()],
+        });
     }
 }

@@ -11,19 +11,24 @@ pub mod export_job;
 pub mod job;
 pub mod keymap;
 pub mod loaded;
+pub mod recorder;
+pub mod screens;
+pub mod shared;
 pub mod solve_job;
+pub mod style;
 pub mod theme;
 pub mod ui;
+pub mod widgets;
 
 use crate::error::{Error, Result};
 use crate::render::cells::ColorDepth;
-use crate::session::{Session, demo_dir};
+use crate::session::Session;
 use app::App;
 use keymap::KeyMap;
 use ratatui::Terminal;
 use ratatui::backend::{Backend, CrosstermBackend};
 use ratatui::crossterm::event::{
-    self, DisableMouseCapture, EnableMouseCapture, Event, KeyEventKind, MouseButton, MouseEventKind,
+    self, DisableMouseCapture, EnableMouseCapture, Event, KeyEventKind, MouseEventKind,
 };
 use ratatui::crossterm::execute;
 use ratatui::crossterm::terminal::{
@@ -94,11 +99,43 @@ pub fn load_config_from(
     Ok((theme, keymap, warnings))
 }
 
+/// The open clip's edits while they are not saved: (clip file, edits as the file carries
+/// them). Kept current by the event loop so the hangup watchdog can save them when the loop
+/// itself is stuck.
+static UNSAVED: std::sync::Mutex<Option<(PathBuf, serde_json::Value)>> =
+    std::sync::Mutex::new(None);
+
+/// Notes what a save now would write (or that there is nothing to save).
+fn note_unsaved(app: &App) {
+    let s = &app.shared;
+    let pending = match &s.loaded {
+        Some(l) if s.dirty => {
+            let mut edits = l.edited.edits.clone();
+            edits.marks = s.marks.range();
+            Some((l.path.clone(), edits.to_json(l.edited.base.fps)))
+        }
+        _ => None,
+    };
+    if let Ok(mut u) = UNSAVED.lock() {
+        *u = pending;
+    }
+}
+
+/// Saves what [`note_unsaved`] kept: the clip as on disk with the edits put in.
+fn save_unsaved() {
+    let Some((path, edits)) = UNSAVED.lock().ok().and_then(|mut u| u.take()) else {
+        return;
+    };
+    if let Ok(mut clip) = crate::clip::Clip::read(&path) {
+        clip.extra.insert("edits".into(), edits);
+        let _ = clip.write(&path, true);
+    }
+}
+
 /// A terminal can vanish without a SIGHUP reaching us (a killed tmux server, some SSH drops);
 /// the input reader then spins on end-of-file and never returns. A watchdog notices that the
-/// controlling terminal is gone, tells the recorder to close its take (`record::HANGUP`), gives
-/// it a second to sync, and ends the process. Unsaved edits cannot be saved on this path: the
-/// session's clips on disk are as last saved.
+/// controlling terminal is gone, tells the recorder to close its take (`record::HANGUP`),
+/// saves unsaved edits into their clip, gives the recorder time to sync, and ends the process.
 fn watch_for_hangup() {
     std::thread::spawn(|| {
         loop {
@@ -107,7 +144,9 @@ fn watch_for_hangup() {
                 || ratatui::crossterm::terminal::size().is_err();
             if gone {
                 crate::record::HANGUP.store(true, Ordering::Relaxed);
-                std::thread::sleep(Duration::from_millis(1500));
+                let started = Instant::now();
+                save_unsaved();
+                std::thread::sleep(Duration::from_millis(1500).saturating_sub(started.elapsed()));
                 restore_terminal();
                 std::process::exit(1);
             }
@@ -139,7 +178,11 @@ impl Drop for TerminalGuard {
 }
 
 pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<String>) -> Result<()> {
-    let dir = session.unwrap_or_else(demo_dir);
+    let demo = session.is_none();
+    let dir = match session {
+        Some(d) => d,
+        None => crate::session::demo_session()?,
+    };
     let session = Session::open(&dir)?;
     let (theme, keymap, warnings) = load_config(theme.as_deref())?;
     if !std::io::stdout().is_terminal() {
@@ -149,10 +192,16 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
     }
     let mut app = App::new(session, keymap, theme, ColorDepth::detect());
     if device.is_some() {
-        app.device = device;
+        app.shared.device = device;
+    }
+    if demo {
+        app.shared.status = format!(
+            "the demo session: your copy in {} (the bundled one is never changed) · ? for help",
+            dir.display()
+        );
     }
     if let Some(w) = warnings.first() {
-        app.status = w.clone();
+        app.shared.status = w.clone();
     }
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -174,7 +223,14 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
     let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))
         .map_err(|e| Error::failed(e.to_string()))?;
     let result = run_loop(&mut terminal, &mut app, &stop);
-    if let Some(mut sim) = app.simulator.take() {
+    if result.is_err() {
+        // The terminal failed under us: keep the take and the edits all the same.
+        app.shared.stop_recording();
+        if app.shared.dirty {
+            app.shared.save();
+        }
+    }
+    if let Some(mut sim) = app.shared.simulator.take() {
         let _ = sim.kill();
         let _ = sim.wait();
     }
@@ -187,40 +243,35 @@ pub fn run_loop<B: Backend>(
     app: &mut App,
     stop: &AtomicBool,
 ) -> Result<()> {
-    let mut pixmap = None;
+    let mut canvas = widgets::scene::Canvas::default();
     let mut still = HiResStill::default();
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
     while !app.quit {
         if stop.load(Ordering::Relaxed) {
             // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
-            app.stop_recording();
-            if app.dirty {
-                app.update(action::Action::Save);
+            app.shared.stop_recording();
+            if app.shared.dirty {
+                app.shared.save();
             }
             break;
         }
         terminal
-            .draw(|f| ui::draw(f, app, &mut pixmap))
+            .draw(|f| ui::draw(f, app, &mut canvas))
             .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
         still.update(app);
-        let wait = if app.playing || app.recording.is_some() {
+        note_unsaved(app);
+        let wait = if app.animating() {
             frame_time.saturating_sub(last.elapsed())
-        } else if app.export_job.is_some() || app.loading.is_some() || app.solving.is_some() {
+        } else if app.busy() {
             Duration::from_millis(100) // progress moves
         } else {
             Duration::from_millis(250)
         };
         if event::poll(wait).map_err(|e| Error::failed(e.to_string()))? {
             match event::read().map_err(|e| Error::failed(e.to_string()))? {
-                Event::Key(k) if k.kind == KeyEventKind::Press => {
-                    if let Some(a) = app.keymap.action(&k) {
-                        app.update(a);
-                    } else if app.confirm_quit {
-                        app.update(action::Action::Cancel);
-                    }
-                }
-                Event::Mouse(m) => handle_mouse(app, m.kind, m.column, m.row),
+                Event::Key(k) if k.kind == KeyEventKind::Press => app.key(&k),
+                Event::Mouse(m) => app.mouse(m.kind, m.column, m.row),
                 _ => {}
             }
         }
@@ -241,17 +292,19 @@ struct HiResStill {
 impl HiResStill {
     fn update(&mut self, app: &App) {
         use std::io::Write;
-        let want = app.kitty
-            && app.hires
-            && !app.playing
-            && app.screen == app::Screen::Edit
-            && !app.show_help
-            && app.hit.preview.width > 4;
-        let cam = app.camera_now();
+        let s = &app.shared;
+        let want = app.edit.kitty
+            && app.edit.hires
+            && !s.playing
+            && app.screen == screens::Screen::Edit
+            && !app.help.open
+            && app.prompt.is_none()
+            && s.hit.preview.width > 4;
+        let cam = app.edit.camera_now(s);
         let key = (
-            app.current(),
+            s.current(),
             (cam.orbit * 1e3) as u64 ^ ((cam.zoom * 1e3) as u64) << 20 ^ (cam.view as u64) << 40,
-            app.hit.preview,
+            s.hit.preview,
         );
         let mut out = std::io::stdout();
         if !want {
@@ -264,7 +317,7 @@ impl HiResStill {
         if self.shown == Some(key) {
             return;
         }
-        let area = app.hit.preview;
+        let area = s.hit.preview;
         let (cw, ch) = match ratatui::crossterm::terminal::window_size() {
             Ok(ws) if ws.width > 0 && ws.columns > 0 => (
                 (ws.width / ws.columns).max(4) as u32,
@@ -276,10 +329,10 @@ impl HiResStill {
         let Some(mut pm) = tiny_skia::Pixmap::new(w, h) else {
             return;
         };
-        let Some(joints) = app.positions_at(app.current()) else {
+        let Some(joints) = s.positions_at(s.current()) else {
             return;
         };
-        let sensors = app.sensors_at(app.current());
+        let sensors = s.sensors_at(s.current());
         crate::render::figure::draw(
             &mut pm,
             &cam,
@@ -289,7 +342,7 @@ impl HiResStill {
                 ghost: &[],
                 path: &[],
             },
-            &app.theme.figure,
+            &s.theme.figure,
         );
         let bytes = crate::render::kitty::show(pm.data(), w, h, area.width, area.height);
         let _ = ratatui::crossterm::queue!(
@@ -304,24 +357,7 @@ impl HiResStill {
     }
 }
 
+/// A mouse event (the tests call it as the terminal would).
 pub fn handle_mouse(app: &mut App, kind: MouseEventKind, column: u16, row: u16) {
-    match kind {
-        MouseEventKind::Down(MouseButton::Left) | MouseEventKind::Drag(MouseButton::Left) => {
-            if row == 0 {
-                if let Some(i) = app
-                    .hit
-                    .tabs
-                    .iter()
-                    .position(|(a, b)| column >= *a && column < *b)
-                {
-                    app.screen = app::Screen::ALL[i];
-                }
-            } else if row == app.hit.timeline.y && app.hit.timeline.width > 0 {
-                app.scrub_to_column(column);
-            }
-        }
-        MouseEventKind::ScrollUp => app.update(action::Action::ZoomIn),
-        MouseEventKind::ScrollDown => app.update(action::Action::ZoomOut),
-        _ => {}
-    }
+    app.mouse(kind, column, row);
 }

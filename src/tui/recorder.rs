@@ -1,0 +1,222 @@
+//! Recording from the TUI: the same `record::record` as `septet record` (the same host
+//! timestamps, frame pacing and gap counts) on its own thread, the newest readings shared
+//! for the live figure, and the built-in simulator started as the device when there is none.
+
+use super::shared::Shared;
+use crate::record::{Live, Status};
+use crate::sensors::{SITE_COUNT, Site};
+use crate::skeleton::PerJoint;
+use crate::solve::plane::LimbPlane;
+use crate::solve::{SensorPose, Solver};
+use glam::DVec3;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// A take being recorded from the session's device, on its own thread.
+pub struct LiveTake {
+    pub dir: PathBuf,
+    pub stop: Arc<AtomicBool>,
+    pub live: Live,
+    pub status: Arc<Mutex<Status>>,
+    handle: Option<std::thread::JoinHandle<crate::error::Result<Status>>>,
+    pub started: std::time::Instant,
+    solver: Option<Solver>,
+}
+
+impl LiveTake {
+    /// What the recorder says now (frames, bytes, gaps, each sensor's health).
+    pub fn status(&self) -> Status {
+        self.status.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+}
+
+impl Shared {
+    pub fn toggle_recording(&mut self) {
+        if self.recording.is_some() {
+            self.stop_recording();
+        } else {
+            let dir = self.session.new_take_dir();
+            self.start_recording_into(dir);
+        }
+    }
+
+    pub fn start_recording_into(&mut self, dir: PathBuf) {
+        let Some(device) = self.device.clone() else {
+            self.status = "no device: S starts the built-in simulator, or start with --device flock:/dev/ttyUSB0@115200,birds=7 (or set \"device\" in session.json)".into();
+            return;
+        };
+        let spec = match crate::device::spec::DeviceSpec::parse(&device) {
+            Ok(s) => s,
+            Err(e) => {
+                self.status = e;
+                return;
+            }
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let live: Live = Arc::new(Mutex::new([None; 17]));
+        let status = Arc::new(Mutex::new(Status::default()));
+        let (stop2, live2, status2, dir2) =
+            (stop.clone(), live.clone(), status.clone(), dir.clone());
+        let handle = std::thread::spawn(move || {
+            crate::record::record(&spec, &device, &dir2, None, &stop2, Some(live2), |s| {
+                if let Ok(mut st) = status2.lock() {
+                    *st = s.clone();
+                }
+            })
+        });
+        let solver = self
+            .session
+            .calibration
+            .as_ref()
+            .map(|c| Solver::new(c, [LimbPlane::default(); 4]));
+        self.status = format!("recording to {} (enter stops)", self.session_relative(&dir));
+        self.recording = Some(LiveTake {
+            dir,
+            stop,
+            live,
+            status,
+            handle: Some(handle),
+            started: std::time::Instant::now(),
+            solver,
+        });
+    }
+
+    /// Stops and closes the take; called on quit and on SIGTERM/SIGHUP too. A take recorded
+    /// into takes/ is solved into a clip.
+    pub fn stop_recording(&mut self) {
+        let Some(mut rec) = self.recording.take() else {
+            return;
+        };
+        rec.stop.store(true, Ordering::Relaxed);
+        let result = rec.handle.take().map(|h| h.join());
+        self.status = match result {
+            Some(Ok(Ok(st))) => format!(
+                "take saved: {} ({}, {} gap(s))",
+                self.session_relative(&rec.dir),
+                crate::clip::timeline::frames_words(st.frames),
+                st.gaps
+            ),
+            Some(Ok(Err(e))) => format!(
+                "recording failed: {e} (what was written is kept in {})",
+                self.session_relative(&rec.dir)
+            ),
+            _ => format!(
+                "recording thread failed; what was written is kept in {}",
+                self.session_relative(&rec.dir)
+            ),
+        };
+        if crate::journal::is_take(&rec.dir) && rec.dir.starts_with(self.session.dir.join("takes"))
+        {
+            self.session.takes.push(rec.dir.clone());
+            self.session.takes.sort();
+            self.solve_new_take(rec.dir);
+        }
+    }
+
+    /// The live figure while recording: the newest readings solved as one frame, with the
+    /// sensors where they are.
+    pub fn live_scene(&mut self) -> Option<(PerJoint<DVec3>, Vec<DVec3>)> {
+        let cal = self.session.calibration.clone()?;
+        let rec = self.recording.as_mut()?;
+        // A recorder thread that stopped (device gone for good, disk full) says why.
+        if rec.handle.as_ref().is_some_and(|h| h.is_finished()) {
+            self.stop_recording();
+            return None;
+        }
+        let latest = *rec.live.lock().ok()?;
+        let sensors: Option<Vec<SensorPose>> = Site::ALL
+            .iter()
+            .map(|s| latest[cal.sensor_map.id(*s) as usize].map(|r| cal.to_world(r.pos, r.rot)))
+            .collect();
+        let sensors: [SensorPose; SITE_COUNT] = sensors?.try_into().ok()?;
+        let solver = rec.solver.as_mut()?;
+        let (pose, _) = solver.solve(&sensors);
+        Some((
+            pose.forward(&solver.skeleton).positions,
+            sensors.iter().map(|s| s.0).collect(),
+        ))
+    }
+
+    /// The newest raw readings of each site, in the world frame (no solve): for the
+    /// Calibrate screen's standing figure.
+    pub fn live_sensors(&self) -> Option<[Option<SensorPose>; SITE_COUNT]> {
+        let cal = self.session.calibration.as_ref()?;
+        let rec = self.recording.as_ref()?;
+        let latest = *rec.live.lock().ok()?;
+        Some(std::array::from_fn(|i| {
+            let s = Site::ALL[i];
+            latest[cal.sensor_map.id(s) as usize].map(|r| cal.to_world(r.pos, r.rot))
+        }))
+    }
+
+    /// Starts `septet simulate --pty` replaying the session's standing.csv and first take as a
+    /// Flock of Birds, as the device: a whole calibrate-and-record session with no hardware.
+    pub fn start_simulator(&mut self) {
+        if self.simulator.is_some() {
+            self.status = format!(
+                "the simulator is running: {}",
+                self.device.clone().unwrap_or_default()
+            );
+            return;
+        }
+        let mut sources: Vec<PathBuf> = vec![];
+        let standing = self.session.dir.join("standing.csv");
+        if standing.exists() {
+            sources.push(standing);
+        }
+        sources.extend(self.session.takes.iter().take(1).cloned());
+        if sources.is_empty() {
+            self.status =
+                "the simulator replays this session's standing.csv and takes, and it has none"
+                    .into();
+            return;
+        }
+        match spawn_simulator(&sources) {
+            Ok((child, pty)) => {
+                self.status = format!(
+                    "simulated Flock on {pty} (replaying {} recording(s)): enter calibrates, R records",
+                    sources.len()
+                );
+                self.device = Some(format!("flock:{pty}@230400,birds=7,ert,hemisphere=-x"));
+                self.simulator = Some(child);
+            }
+            Err(e) => self.status = e,
+        }
+    }
+}
+
+/// This binary's simulator on a pty, replaying `sources`; its pty's path.
+fn spawn_simulator(sources: &[PathBuf]) -> Result<(std::process::Child, String), String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot start the simulator: {e}"))?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args([
+        "simulate",
+        "--protocol",
+        "flock",
+        "--pty",
+        "--ert",
+        "--loop",
+        "--baud",
+        "230400",
+    ]);
+    for s in sources {
+        cmd.arg("--raw").arg(s);
+    }
+    let mut child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map_err(|e| format!("cannot start the simulator: {e}"))?;
+    let mut line = String::new();
+    let ok = child
+        .stdout
+        .take()
+        .map(|o| std::io::BufRead::read_line(&mut std::io::BufReader::new(o), &mut line).is_ok())
+        .unwrap_or(false);
+    if !ok || line.trim().is_empty() {
+        let _ = child.kill();
+        return Err("the simulator did not start".into());
+    }
+    Ok((child, line.trim().to_string()))
+}

@@ -1,0 +1,475 @@
+//! The Calibrate screen, after SlimeVR's and Xsens's: the standing figure with each sensor
+//! where it was found, a countdown and a capture gauge, each sensor's stillness as the
+//! capture comes in, and the verdict in words. What the screen says always matches what
+//! enter does now.
+
+use super::Component;
+use crate::calibrate::{ActorSource, Calibration};
+use crate::render::camera::Camera;
+use crate::render::figure::Scene;
+use crate::sensors::{SITE_COUNT, Site};
+use crate::skeleton::Joint;
+use crate::tui::action::Action;
+use crate::tui::shared::Shared;
+use crate::tui::style::Styles;
+use crate::tui::widgets::scene::{Canvas, following};
+use glam::DVec3;
+use ratatui::Frame;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Borders, Gauge, Paragraph, Wrap};
+use std::path::PathBuf;
+use std::time::Instant;
+
+pub const COUNTDOWN_S: f64 = 3.0;
+pub const CAPTURE_S: f64 = 3.0;
+
+/// Where the live calibration is.
+pub enum Phase {
+    Idle,
+    Countdown(Instant),
+    Capturing(Instant),
+    Result(Box<Result<Calibration, String>>),
+}
+
+pub struct CalibrateScreen {
+    pub phase: Phase,
+    /// Height used when the session has no actor.json.
+    pub height_m: f64,
+    /// The check of what the capture has brought so far: a calibration of it, or why not.
+    pub so_far: Option<Result<Calibration, String>>,
+    last_check: Instant,
+    dir: Option<PathBuf>,
+}
+
+impl Default for CalibrateScreen {
+    fn default() -> Self {
+        CalibrateScreen {
+            phase: Phase::Idle,
+            height_m: 1.75,
+            so_far: None,
+            last_check: Instant::now(),
+            dir: None,
+        }
+    }
+}
+
+fn actor_source(s: &Shared, height_m: f64) -> crate::error::Result<ActorSource> {
+    let actor = s.session.dir.join("actor.json");
+    if actor.exists() {
+        crate::pipeline::read_actor_source(Some(&actor), None)
+    } else {
+        crate::pipeline::read_actor_source(None, Some(height_m))
+    }
+}
+
+/// The standing capture so far, calibrated (the check runs on it twice a second).
+fn check_standing(s: &Shared, dir: &std::path::Path, height_m: f64) -> Result<Calibration, String> {
+    if !dir.join("samples.csv").exists() {
+        return Err("waiting for the first samples…".into());
+    }
+    let rec = crate::journal::open_take(dir).map_err(|e| e.to_string())?;
+    if rec.frames.is_empty() {
+        return Err("waiting for the first samples…".into());
+    }
+    let source = actor_source(s, height_m).map_err(|e| e.to_string())?;
+    crate::calibrate::calibrate(&rec, &source, &s.session.sensor_map, "the standing capture")
+        .map_err(|e| e.to_string())
+}
+
+/// Each site's sensor in the world as a calibration found it standing.
+fn found_sensors(c: &Calibration) -> Option<[DVec3; SITE_COUNT]> {
+    let basis = c.basis.as_ref()?;
+    Some(std::array::from_fn(|i| {
+        c.device_rotation * basis.standing[i].0 + c.device_translation
+    }))
+}
+
+impl CalibrateScreen {
+    /// Enter: start, cancel, save, or (no device) calibrate again from standing.csv.
+    fn step(&mut self, s: &mut Shared) {
+        match std::mem::replace(&mut self.phase, Phase::Idle) {
+            Phase::Idle if s.device.is_some() => {
+                self.so_far = None;
+                self.phase = Phase::Countdown(Instant::now());
+                s.status = "take the standing posture: upright, feet under the hips, arms hanging straight down, palms against the thighs".into();
+            }
+            Phase::Idle => self.recalibrate(s),
+            Phase::Countdown(_) | Phase::Capturing(_) => {
+                s.stop_recording();
+                self.so_far = None;
+                s.status = "calibration cancelled".into();
+            }
+            Phase::Result(r) => match *r {
+                Ok(cal) => {
+                    let out = s.session.dir.join("calib.json");
+                    match cal.write(&out) {
+                        Ok(()) => {
+                            s.status = format!(
+                                "saved {} ({})",
+                                s.session_relative(&out),
+                                cal.quality.grade
+                            );
+                            s.session.calibration = Some(cal);
+                        }
+                        Err(e) => s.status = format!("cannot save: {e}"),
+                    }
+                }
+                Err(_) => s.status = "enter starts again".into(),
+            },
+        }
+    }
+
+    fn recalibrate(&mut self, s: &mut Shared) {
+        let dir = s.session.dir.clone();
+        let (standing, out) = (dir.join("standing.csv"), dir.join("calib.json"));
+        if !standing.exists() {
+            s.status = "no device and no standing.csv: S starts the built-in simulator".into();
+            return;
+        }
+        let result = actor_source(s, self.height_m).and_then(|src| {
+            crate::pipeline::calibrate_file(
+                &standing,
+                &src,
+                &out,
+                &s.session.sensor_map,
+                crate::calibrate::TransmitterMode::Auto,
+            )
+        });
+        match result {
+            Ok((cal, _)) => {
+                s.status = format!(
+                    "calibrated from standing.csv: {} (saved {})",
+                    cal.quality.grade,
+                    s.session_relative(&out)
+                );
+                s.session.calibration = Some(cal);
+            }
+            Err(e) => s.status = format!("calibration failed: {e}"),
+        }
+    }
+
+    /// What enter does now, in words.
+    fn enter_does(&self, s: &Shared) -> &'static str {
+        match &self.phase {
+            Phase::Idle if s.device.is_some() => {
+                "enter: calibrate (3 s to get ready, 3 s standing still)"
+            }
+            Phase::Idle if s.session.dir.join("standing.csv").exists() => {
+                "enter: calibrate again from standing.csv · S: simulator as device"
+            }
+            Phase::Idle => "S: start the built-in simulator as the device",
+            Phase::Countdown(_) | Phase::Capturing(_) => "enter: cancel",
+            Phase::Result(r) if r.is_ok() => "enter: save calib.json",
+            Phase::Result(_) => "enter: start again",
+        }
+    }
+
+    /// The figure: the calibration the screen is about (the capture's so far, the result, or
+    /// the session's), standing, with each sensor where it was found.
+    fn draw_figure(&self, f: &mut Frame, area: Rect, s: &Shared, st: &Styles, canvas: &mut Canvas) {
+        let shown = match &self.phase {
+            Phase::Result(r) => r.as_ref().as_ref().ok(),
+            Phase::Capturing(_) => self.so_far.as_ref().and_then(|r| r.as_ref().ok()),
+            _ => None,
+        }
+        .or(s.session.calibration.as_ref());
+        let (joints, found, expected) = match shown {
+            Some(c) => {
+                let found = found_sensors(c).map(|f| f.to_vec()).unwrap_or_default();
+                // Where the actor file puts the joint each sensor is strapped next to.
+                let given = c.basis.as_ref().map_or(&c.actor, |b| &b.given);
+                let expected: Vec<DVec3> = Site::ALL
+                    .iter()
+                    .map(|site| given.joint(site.segment(c.sensor_map.mount(*site))))
+                    .collect();
+                (c.actor.standing, found, expected)
+            }
+            None => (
+                crate::actor::Actor::from_height(self.height_m).standing,
+                vec![],
+                vec![],
+            ),
+        };
+        let cam = following(
+            Camera {
+                zoom: 1.1,
+                ..Camera::default()
+            },
+            joints[Joint::Pelvis.index()],
+        );
+        canvas.draw(
+            f,
+            area,
+            &cam,
+            &Scene {
+                joints: &joints,
+                sensors: &found,
+                ghost: &expected,
+                path: &[],
+            },
+            &st.theme().figure,
+            st.depth,
+        );
+    }
+
+    /// Per sensor: stillness while standing and how far its joints are from the actor file's.
+    fn sensor_rows(c: &Calibration, st: &Styles) -> Vec<Line<'static>> {
+        let mut rows = vec![Line::styled("id site          still  from actor", st.dim)];
+        for site in Site::ALL {
+            let i = site.index();
+            let (mm, deg, cm) = (
+                c.quality.stillness_mm[i],
+                c.quality.stillness_deg[i],
+                c.quality.residual_cm[i],
+            );
+            let bad = mm > 10.0 || deg > 3.0 || cm > 5.0;
+            rows.push(Line::styled(
+                format!(
+                    "{:>2} {:<12} {:>4.1} mm  {:>4.1} cm{}",
+                    c.sensor_map.id(site),
+                    site.name(),
+                    mm,
+                    cm,
+                    if bad { "  ✗" } else { "" }
+                ),
+                if bad { st.warn } else { st.base },
+            ));
+        }
+        rows
+    }
+
+    fn phase_lines(&self, s: &Shared, st: &Styles) -> Vec<Line<'static>> {
+        let mut lines = Vec::new();
+        match &self.phase {
+            Phase::Idle => match &s.device {
+                Some(d) => lines.push(Line::from(format!("device: {d}"))),
+                None => lines.push(Line::styled("no device connected", st.dim)),
+            },
+            Phase::Countdown(_) => lines.push(Line::styled(
+                "take the standing posture and hold it",
+                st.warn,
+            )),
+            Phase::Capturing(_) => {
+                lines.push(Line::styled("stand still…", st.warn));
+                match &self.so_far {
+                    Some(Ok(c)) => lines.extend(CalibrateScreen::sensor_rows(c, st)),
+                    Some(Err(e)) => lines.push(Line::styled(e.clone(), st.dim)),
+                    None => lines.push(Line::styled("waiting for the first samples…", st.dim)),
+                }
+            }
+            Phase::Result(r) => match r.as_ref() {
+                Ok(c) => {
+                    let good = c.quality.grade == "good";
+                    lines.push(Line::styled(
+                        crate::calibrate::grade_text(&c.quality),
+                        if good { st.ok } else { st.warn },
+                    ));
+                    lines.extend(CalibrateScreen::sensor_rows(c, st));
+                }
+                Err(e) => lines.push(Line::styled(format!("✗ {e}"), st.error)),
+            },
+        }
+        lines
+    }
+
+    fn session_lines(&self, s: &Shared, st: &Styles) -> Vec<Line<'static>> {
+        let mut lines = Vec::new();
+        let actor = if s.session.dir.join("actor.json").exists() {
+            "actor.json".to_string()
+        } else {
+            format!("height {:.2} m (+/- to change)", self.height_m)
+        };
+        lines.push(Line::from(format!("actor: {actor}")));
+        match &s.session.calibration {
+            None => lines.push(Line::styled("this session has no calibration yet", st.warn)),
+            Some(c) => {
+                lines.push(Line::styled(
+                    format!(
+                        "calib.json: {} — joints {:.1} cm RMS from the actor file's",
+                        c.quality.grade, c.quality.fit_rms_cm
+                    ),
+                    if c.quality.grade == "good" {
+                        st.ok
+                    } else {
+                        st.warn
+                    },
+                ));
+                lines.push(Line::from(format!(
+                    "device frame: heading {:.1}°, tilt {:.1}°",
+                    c.device_heading_deg(),
+                    c.device_tilt_deg()
+                )));
+                for w in &c.quality.warnings {
+                    lines.push(Line::styled(format!("⚠ {w}"), st.warn));
+                }
+                let sk = crate::skeleton::Skeleton::from_standing(&c.actor.standing);
+                let len = |j: Joint| sk.bone_length(j) * 100.0;
+                lines.push(Line::from(format!(
+                    "arms {:.0}+{:.0}/{:.0}+{:.0} cm, legs {:.0}+{:.0}/{:.0}+{:.0} cm (left/right)",
+                    len(Joint::LeftElbow),
+                    len(Joint::LeftWrist),
+                    len(Joint::RightElbow),
+                    len(Joint::RightWrist),
+                    len(Joint::LeftKnee),
+                    len(Joint::LeftAnkle),
+                    len(Joint::RightKnee),
+                    len(Joint::RightAnkle)
+                )));
+            }
+        }
+        lines
+    }
+
+    fn draw_gauge(&self, f: &mut Frame, area: Rect, st: &Styles) {
+        let (ratio, label) = match &self.phase {
+            Phase::Countdown(t0) => {
+                let left = (COUNTDOWN_S - t0.elapsed().as_secs_f64()).max(0.0);
+                (
+                    1.0 - left / COUNTDOWN_S,
+                    format!("get ready: {:.0}", left.ceil()),
+                )
+            }
+            Phase::Capturing(t0) => {
+                let t = t0.elapsed().as_secs_f64().min(CAPTURE_S);
+                (
+                    t / CAPTURE_S,
+                    format!("capturing {t:.1} of {CAPTURE_S:.0} s"),
+                )
+            }
+            _ => return,
+        };
+        f.render_widget(
+            Gauge::default()
+                .gauge_style(st.warn)
+                .style(st.base)
+                .ratio(ratio.clamp(0.0, 1.0))
+                .label(label),
+            area,
+        );
+    }
+}
+
+impl Component for CalibrateScreen {
+    fn update(&mut self, action: Action, s: &mut Shared) -> bool {
+        match action {
+            Action::Confirm => self.step(s),
+            Action::ZoomIn | Action::ZoomOut => {
+                let d = if action == Action::ZoomIn {
+                    0.01
+                } else {
+                    -0.01
+                };
+                self.height_m = (self.height_m + d).clamp(1.0, 2.3);
+            }
+            Action::Simulator => s.start_simulator(),
+            _ => return false,
+        }
+        true
+    }
+
+    fn tick(&mut self, s: &mut Shared, _dt: f64) {
+        let now = Instant::now();
+        match self.phase {
+            Phase::Countdown(t0) if now.duration_since(t0).as_secs_f64() >= COUNTDOWN_S => {
+                let name = s.session.new_take_dir();
+                let dir = s
+                    .session
+                    .dir
+                    .join("calibration")
+                    .join(name.file_name().unwrap_or_default());
+                self.dir = Some(dir.clone());
+                s.start_recording_into(dir);
+                self.phase = if s.recording.is_some() {
+                    Phase::Capturing(now)
+                } else {
+                    Phase::Idle
+                };
+            }
+            Phase::Capturing(t0) => {
+                let Some(dir) = self.dir.clone() else {
+                    return;
+                };
+                if now.duration_since(t0).as_secs_f64() >= CAPTURE_S {
+                    s.stop_recording();
+                    let result = check_standing(s, &dir, self.height_m);
+                    s.status = match &result {
+                        Ok(c) => format!("calibration {}: enter saves calib.json", c.quality.grade),
+                        Err(e) => format!("calibration failed: {e}"),
+                    };
+                    self.so_far = None;
+                    self.phase = Phase::Result(Box::new(result));
+                } else if now.duration_since(self.last_check).as_secs_f64() > 0.5 {
+                    self.last_check = now;
+                    self.so_far = Some(check_standing(s, &dir, self.height_m));
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn draw(
+        &mut self,
+        f: &mut Frame,
+        area: Rect,
+        s: &mut Shared,
+        st: &Styles,
+        canvas: &mut Canvas,
+    ) {
+        let [body, hint] =
+            Layout::vertical([Constraint::Min(3), Constraint::Length(1)]).areas(area);
+        let fig_w = (body.width * 2 / 5).max(10);
+        let [figure, text] =
+            Layout::horizontal([Constraint::Length(fig_w), Constraint::Min(20)]).areas(body);
+        self.draw_figure(f, figure, s, st, canvas);
+        let busy = matches!(self.phase, Phase::Countdown(_) | Phase::Capturing(_));
+        let block = Block::new()
+            .borders(Borders::LEFT)
+            .border_style(st.dim)
+            .style(st.base);
+        let inner = block.inner(text);
+        f.render_widget(block, text);
+        let [title, gauge, rest] = Layout::vertical([
+            Constraint::Length(1),
+            Constraint::Length(if busy { 1 } else { 0 }),
+            Constraint::Min(1),
+        ])
+        .areas(inner);
+        f.render_widget(
+            Paragraph::new(Line::styled("Calibration: the standing posture", st.accent))
+                .style(st.base),
+            title,
+        );
+        self.draw_gauge(f, gauge, st);
+        let mut lines = self.phase_lines(s, st);
+        lines.push(Line::from(""));
+        if !busy {
+            lines.extend(self.session_lines(s, st));
+            lines.push(Line::from(""));
+            lines.push(Line::styled(
+                "The actor stands upright, feet under the hips, arms hanging straight down, palms against the thighs, looking ahead, for 3 s. On the figure: green, each sensor where it was found; grey, the joint the actor file puts it next to.",
+                st.dim,
+            ));
+        }
+        f.render_widget(
+            Paragraph::new(lines)
+                .wrap(Wrap { trim: false })
+                .style(st.base),
+            rest,
+        );
+        f.render_widget(
+            Paragraph::new(Line::styled(self.enter_does(s), st.accent)).style(st.base),
+            hint,
+        );
+    }
+
+    fn hints(&self, _s: &Shared) -> Vec<(Action, &'static str)> {
+        vec![
+            (Action::Confirm, "calibrate"),
+            (Action::Simulator, ""),
+            (Action::ZoomIn, "taller"),
+            (Action::ZoomOut, "shorter"),
+            (Action::Quit, ""),
+        ]
+    }
+}

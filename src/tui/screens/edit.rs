@@ -1,0 +1,607 @@
+//! The Edit screen: the figure, a panel with the frame, the selection, the keys and the limb
+//! planes, the plotted joint's X/Y/Z against time, and the timeline. Its actions set the
+//! selection, keys, plane choices and the view.
+
+use super::Component;
+use crate::clip::edit::{Group, Key};
+use crate::clip::interp::Interp;
+use crate::clip::timeline::{frames_words, seconds_words};
+use crate::render::camera::{Camera, View};
+use crate::render::figure::Scene;
+use crate::skeleton::Joint;
+use crate::solve::plane::{Limb, LimbPlane, PlaneMode};
+use crate::tui::action::Action;
+use crate::tui::shared::Shared;
+use crate::tui::style::Styles;
+use crate::tui::widgets::scene::{Canvas, following};
+use crate::tui::widgets::timeline::Timeline;
+use ratatui::Frame;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::Style;
+use ratatui::symbols::Marker;
+use ratatui::text::Line;
+use ratatui::widgets::{Axis, Block, Borders, Chart, Dataset, GraphType, Paragraph};
+
+/// Which mark a mouse drag moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dragging {
+    In,
+    Out,
+    Playhead,
+}
+
+pub struct EditScreen {
+    pub camera: Camera,
+    pub follow: bool,
+    pub show_ghost: bool,
+    pub show_path: bool,
+    pub plot_joint: Joint,
+    pub limb: Limb,
+    /// The terminal shows kitty graphics, and the user wants the high-resolution still when
+    /// paused.
+    pub kitty: bool,
+    pub hires: bool,
+    pub dragging: Option<Dragging>,
+}
+
+impl Default for EditScreen {
+    fn default() -> Self {
+        EditScreen {
+            camera: Camera::default(),
+            follow: true,
+            show_ghost: true,
+            show_path: true,
+            plot_joint: Joint::LeftWrist,
+            limb: Limb::LeftArm,
+            kitty: crate::render::kitty::supported(),
+            hires: true,
+            dragging: None,
+        }
+    }
+}
+
+/// Evaluate at most ~240 frames for a path or graph, whatever the range.
+fn path_step(a: usize, b: usize) -> usize {
+    ((b - a) / 240).max(1)
+}
+
+/// The range of frames a path and the graph show: the selection, else ±2 s around now.
+fn visible_range(s: &Shared) -> (usize, usize) {
+    let n = s.frame_count().max(1);
+    match s.marks.range() {
+        Some((a, b)) => (a, b.min(n - 1)),
+        None => {
+            let span = (2.0 * s.fps()) as usize;
+            let k = s.current();
+            (k.saturating_sub(span), (k + span).min(n - 1))
+        }
+    }
+}
+
+impl EditScreen {
+    /// Where the preview camera looks this frame.
+    pub fn camera_now(&self, s: &Shared) -> Camera {
+        match s.positions_at(s.current()) {
+            Some(p) if self.follow => following(self.camera, p[Joint::Pelvis.index()]),
+            _ => self.camera,
+        }
+    }
+
+    /// The plane in force for `limb` at frame `k`: the last edit covering it.
+    pub fn plane_at(s: &Shared, limb: Limb, k: usize) -> LimbPlane {
+        s.edits().map(|e| e.plane_at(limb, k)).unwrap_or_default()
+    }
+
+    fn mark(&mut self, s: &mut Shared, out: bool) {
+        let cur = s.current();
+        if out {
+            s.marks.mark_out = Some(cur);
+            if s.marks.mark_in.is_some_and(|i| i >= cur) {
+                s.marks.mark_in = None;
+            }
+        } else {
+            s.marks.mark_in = Some(cur);
+            if s.marks.mark_out.is_some_and(|o| o <= cur) {
+                s.marks.mark_out = None;
+            }
+        }
+        s.dirty = true;
+        s.status = format!(
+            "{} at frame {cur} ({})",
+            if out { "out" } else { "in" },
+            seconds_words(cur as f64 / s.fps())
+        );
+    }
+
+    fn key_action(&mut self, action: Action, s: &mut Shared) {
+        let cur = s.current();
+        let has_key = s
+            .edits()
+            .is_some_and(|e| e.keys.iter().any(|k| k.frame == cur));
+        match action {
+            Action::AddKey if !has_key && s.loaded.is_some() => {
+                s.edit(|e| {
+                    e.keys.push(Key {
+                        frame: cur,
+                        interp: Interp::Cubic,
+                        group: Group::All,
+                    })
+                });
+                s.status = format!(
+                    "keyframe at frame {cur} (cubic): between keys the motion is interpolated"
+                );
+            }
+            Action::DeleteKey if has_key => {
+                s.edit(|e| e.keys.retain(|k| k.frame != cur));
+                s.status = format!("keyframe at frame {cur} deleted");
+            }
+            Action::CycleInterp if has_key => {
+                s.edit(|e| {
+                    for k in e.keys.iter_mut().filter(|k| k.frame == cur) {
+                        k.interp = k.interp.next();
+                    }
+                });
+                let name = s
+                    .edits()
+                    .and_then(|e| e.keys.iter().find(|k| k.frame == cur))
+                    .map_or("", |k| k.interp.name());
+                s.status = format!("keyframe {cur}: {name}");
+            }
+            Action::CycleInterp | Action::DeleteKey => {
+                s.status = "no keyframe here: K adds one".into()
+            }
+            Action::NextKey | Action::PrevKey => {
+                let next = s.edits().and_then(|e| {
+                    if action == Action::NextKey {
+                        e.keys.iter().find(|k| k.frame > cur).map(|k| k.frame)
+                    } else {
+                        e.keys.iter().rev().find(|k| k.frame < cur).map(|k| k.frame)
+                    }
+                });
+                if let Some(k) = next {
+                    s.playing = false;
+                    s.seek(k as f64);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn edit_plane(&mut self, action: Action, s: &mut Shared) {
+        let n = s.frame_count();
+        if n == 0 {
+            return;
+        }
+        let (from, to) = s.marks.range().unwrap_or((0, n - 1));
+        let mut plane = EditScreen::plane_at(s, self.limb, s.current());
+        match action {
+            Action::CyclePlane => {
+                plane.mode = match plane.mode {
+                    PlaneMode::Sensor => PlaneMode::Pole,
+                    PlaneMode::Pole => PlaneMode::Continuity,
+                    PlaneMode::Continuity => PlaneMode::Sensor,
+                }
+            }
+            Action::SwivelPlus => plane.swivel_deg += 5.0,
+            _ => plane.swivel_deg -= 5.0,
+        }
+        let limb = self.limb;
+        s.edit(|e| e.set_plane(limb, plane, from, to));
+        let raw = s.loaded.as_ref().is_some_and(|l| !l.raw.is_empty());
+        s.status = format!(
+            "{}: {} {:+.0}° on frames {from}–{to}{}",
+            limb.name(),
+            plane.mode.name(),
+            plane.swivel_deg,
+            if raw {
+                ""
+            } else {
+                " (no take in the session to re-solve from: saved as an edit only)"
+            }
+        );
+    }
+
+    /// `T`: the selection as a clip of its own in clips/, still linked to the take (plane
+    /// edits re-solve, the ghost shows) and carrying the edits that touch it.
+    fn clip_of_selection(&mut self, s: &mut Shared) {
+        let Some(l) = &s.loaded else { return };
+        let Some((a, b)) = s.marks.range() else {
+            s.status = "set in (i) and out (o) marks first".into();
+            return;
+        };
+        let mut clip = l.edited.excerpt(a, b);
+        clip.name = format!("{}_{a}-{b}", l.edited.base.name);
+        let path = s
+            .session
+            .dir
+            .join("clips")
+            .join(format!("{}.json", clip.name));
+        match clip.write(&path, true) {
+            Ok(()) => {
+                s.status = format!(
+                    "frames {a}–{b} made a clip of their own: {}",
+                    s.session_relative(&path)
+                );
+                if !s.session.clips.contains(&path) {
+                    s.session.clips.push(path);
+                    s.session.clips.sort();
+                }
+            }
+            Err(e) => s.status = format!("could not make the clip: {e}"),
+        }
+    }
+
+    /// A click or drag on the timeline's bar at `column`: a press near a mark picks it up,
+    /// elsewhere it scrubs.
+    pub fn mouse_on_timeline(&mut self, s: &mut Shared, column: u16, pressed: bool) {
+        let r = s.hit.timeline;
+        let n = s.frame_count();
+        if r.width < 2 || n == 0 {
+            return;
+        }
+        let w = r.width as usize;
+        let c = column.saturating_sub(r.x) as usize;
+        let k = Timeline::frame_at(n, c, w);
+        let near = |m: Option<usize>| {
+            m.is_some_and(|m| {
+                let t = Timeline {
+                    frames: n,
+                    fps: s.fps(),
+                    current: 0,
+                    marks: s.marks,
+                    kept: None,
+                    keys: &[],
+                };
+                t.column(m, w).abs_diff(c) <= 1
+            })
+        };
+        if pressed {
+            self.dragging = Some(if near(s.marks.mark_in) {
+                Dragging::In
+            } else if near(s.marks.mark_out) {
+                Dragging::Out
+            } else {
+                Dragging::Playhead
+            });
+        }
+        match self.dragging.unwrap_or(Dragging::Playhead) {
+            Dragging::In if s.marks.mark_out.is_none_or(|o| k < o) => {
+                s.marks.mark_in = Some(k);
+                s.dirty = true;
+            }
+            Dragging::Out if s.marks.mark_in.is_none_or(|i| k > i) => {
+                s.marks.mark_out = Some(k);
+                s.dirty = true;
+            }
+            Dragging::Playhead => {
+                s.playing = false;
+                s.seek(k as f64);
+            }
+            _ => {}
+        }
+    }
+
+    fn draw_preview(
+        &mut self,
+        f: &mut Frame,
+        area: Rect,
+        s: &Shared,
+        st: &Styles,
+        canvas: &mut Canvas,
+    ) {
+        let k = s.current();
+        let joints = s
+            .positions_at(k)
+            .unwrap_or_else(crate::render::figure::empty_joints);
+        let sensors = s.sensors_at(k);
+        let (a, b) = visible_range(s);
+        let j = self.plot_joint.index();
+        let path: Vec<_> = if self.show_path && s.loaded.is_some() {
+            (a..=b)
+                .step_by(path_step(a, b))
+                .filter_map(|f| s.positions_at(f))
+                .map(|p| p[j])
+                .collect()
+        } else {
+            vec![]
+        };
+        let ghost: &[_] = match &s.loaded {
+            Some(l) if self.show_ghost => l.ghost.get(k).map(|g| &g[..]).unwrap_or(&[]),
+            _ => &[],
+        };
+        canvas.draw(
+            f,
+            area,
+            &self.camera_now(s),
+            &Scene {
+                joints: &joints,
+                sensors: &sensors,
+                ghost,
+                path: &path,
+            },
+            &st.theme().figure,
+            st.depth,
+        );
+    }
+
+    fn info_lines(&self, s: &Shared, st: &Styles) -> Vec<Line<'static>> {
+        let mut lines = Vec::new();
+        let Some(l) = &s.loaded else {
+            lines.push(Line::styled("no clip open", st.warn));
+            return lines;
+        };
+        let (k, fps, n) = (s.current(), s.fps(), s.frame_count());
+        lines.push(Line::styled(l.edited.base.name.clone(), st.accent));
+        lines.push(Line::from(format!("frame {k}/{}", n.saturating_sub(1))));
+        lines.push(Line::from(format!(
+            "{} · {} fps",
+            seconds_words(k as f64 / fps),
+            crate::error::fps_words(fps)
+        )));
+        lines.push(Line::from(if s.playing {
+            format!("▶ playing {:+}×", s.speed)
+        } else {
+            "paused".to_string()
+        }));
+        lines.push(Line::from(match s.marks.range() {
+            Some((a, b)) => format!("selection {a}–{b} ({})", frames_words(b - a + 1)),
+            None => "no selection (i, o)".into(),
+        }));
+        if let Some((a, b)) = l.edited.edits.trim {
+            lines.push(Line::styled(format!("trim keeps {a}–{b}"), st.warn));
+        }
+        let keys = &l.edited.edits.keys;
+        let here = keys
+            .iter()
+            .find(|kk| kk.frame == k)
+            .map(|kk| format!(" · here: {}", kk.interp.name()))
+            .unwrap_or_default();
+        lines.push(Line::from(format!("keys {}{here}", keys.len())));
+        lines.push(Line::from(format!(
+            "view {} ×{:.1}{}",
+            self.camera.view.name(),
+            self.camera.zoom,
+            if self.follow { " follow" } else { "" }
+        )));
+        lines.push(Line::styled("planes (b limb, m mode, { } swivel)", st.dim));
+        for limb in Limb::ALL {
+            let p = EditScreen::plane_at(s, limb, k);
+            let sel = limb == self.limb;
+            lines.push(Line::styled(
+                format!(
+                    "{}{:<9} {:<10} {:+.0}°",
+                    if sel { "▸" } else { " " },
+                    limb.name(),
+                    p.mode.name(),
+                    p.swivel_deg
+                ),
+                if sel { st.accent } else { st.base },
+            ));
+        }
+        lines
+    }
+
+    /// The paper's Fig. 4(a): X, Y and Z of the plotted joint against time.
+    fn draw_graph(&self, f: &mut Frame, area: Rect, s: &Shared, st: &Styles) {
+        if s.frame_count() == 0 || area.height < 5 {
+            return;
+        }
+        let j = self.plot_joint.index();
+        let (a, b) = visible_range(s);
+        let fps = s.fps();
+        let samples: Vec<(f64, glam::DVec3)> = (a..=b)
+            .step_by(path_step(a, b))
+            .filter_map(|k| s.positions_at(k).map(|p| (k as f64 / fps, p[j])))
+            .collect();
+        let series: Vec<Vec<(f64, f64)>> = (0..3)
+            .map(|axis| {
+                samples
+                    .iter()
+                    .map(|(t, p)| (*t, p.to_array()[axis]))
+                    .collect()
+            })
+            .collect();
+        let (lo, hi) = series
+            .iter()
+            .flatten()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                (lo.min(p.1), hi.max(p.1))
+            });
+        let (lo, hi) = if hi - lo < 0.05 {
+            (lo - 0.05, hi + 0.05)
+        } else {
+            (lo, hi)
+        };
+        let fig = &st.theme().figure;
+        let colours = [
+            st.colour(fig.right),
+            st.colour(fig.sensor),
+            st.colour(fig.left),
+        ];
+        let datasets: Vec<Dataset> = series
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                Dataset::default()
+                    .name(["x", "y", "z"][i])
+                    .marker(Marker::Braille)
+                    .graph_type(GraphType::Line)
+                    .style(Style::new().fg(colours[i]))
+                    .data(d)
+            })
+            .collect();
+        let (t0, t1) = (a as f64 / fps, (b as f64 / fps).max(a as f64 / fps + 1e-3));
+        let chart = Chart::new(datasets)
+            .block(
+                Block::new()
+                    .borders(Borders::ALL)
+                    .title(Line::from(vec![
+                        ratatui::text::Span::styled(
+                            format!(" {} ", self.plot_joint.name()),
+                            st.base,
+                        ),
+                        ratatui::text::Span::styled("x ", st.base.fg(colours[0])),
+                        ratatui::text::Span::styled("y ", st.base.fg(colours[1])),
+                        ratatui::text::Span::styled("z ", st.base.fg(colours[2])),
+                        ratatui::text::Span::styled("m · p next ", st.dim),
+                    ]))
+                    .border_style(st.dim)
+                    .style(st.base),
+            )
+            .x_axis(
+                Axis::default()
+                    .bounds([t0, t1])
+                    // Evenly spaced, as the chart places them.
+                    .labels([
+                        format!("{t0:.1}"),
+                        format!("{:.1}", 0.5 * (t0 + t1)),
+                        format!("{t1:.1}s"),
+                    ])
+                    .style(st.dim),
+            )
+            .y_axis(
+                Axis::default()
+                    .bounds([lo, hi])
+                    .labels([format!("{lo:.2}"), format!("{hi:.2}")])
+                    .style(st.dim),
+            )
+            // The title names the colours; a legend box would sit on the curves.
+            .hidden_legend_constraints((Constraint::Length(0), Constraint::Length(0)))
+            .style(st.base);
+        f.render_widget(chart, area);
+    }
+}
+
+/// Columns the text needs: the widest line.
+pub fn text_width(lines: &[Line]) -> u16 {
+    lines.iter().map(|l| l.width()).max().unwrap_or(0) as u16
+}
+
+impl Component for EditScreen {
+    fn update(&mut self, action: Action, s: &mut Shared) -> bool {
+        match action {
+            Action::MarkIn => self.mark(s, false),
+            Action::MarkOut => self.mark(s, true),
+            Action::ClearMarks => {
+                s.marks = Default::default();
+                s.dirty = true;
+                s.status = "selection cleared".into();
+            }
+            Action::Trim => self.clip_of_selection(s),
+            Action::AddKey
+            | Action::DeleteKey
+            | Action::NextKey
+            | Action::PrevKey
+            | Action::CycleInterp => self.key_action(action, s),
+            Action::SelectLimb => {
+                self.limb = Limb::ALL[(self.limb.index() + 1) % 4];
+                s.status = format!("selected {}", self.limb.name());
+            }
+            Action::CyclePlane | Action::SwivelPlus | Action::SwivelMinus => {
+                self.edit_plane(action, s)
+            }
+            Action::NextView => {
+                self.camera.view = self.camera.view.next();
+                s.status = format!("{} view", self.camera.view.name());
+            }
+            Action::ZoomIn => self.camera.zoom = (self.camera.zoom * 1.25).min(8.0),
+            Action::ZoomOut => self.camera.zoom = (self.camera.zoom / 1.25).max(0.2),
+            Action::Follow => {
+                self.follow = !self.follow;
+                s.status = format!("follow root {}", if self.follow { "on" } else { "off" });
+            }
+            Action::OrbitLeft | Action::OrbitRight => {
+                self.camera.view = View::Orbit;
+                self.camera.orbit += if action == Action::OrbitLeft {
+                    -0.2
+                } else {
+                    0.2
+                };
+            }
+            Action::NextJoint | Action::PrevJoint => {
+                let (i, n) = (self.plot_joint.index(), Joint::ALL.len());
+                let j = if action == Action::NextJoint {
+                    (i + 1) % n
+                } else {
+                    (i + n - 1) % n
+                };
+                self.plot_joint = Joint::ALL[j];
+            }
+            Action::ToggleGhost => self.show_ghost = !self.show_ghost,
+            Action::TogglePath => self.show_path = !self.show_path,
+            Action::HiRes => {
+                self.hires = !self.hires;
+                s.status = if !self.kitty {
+                    "this terminal shows no kitty graphics here (or it is tmux): the half-block view is the one that works everywhere".into()
+                } else {
+                    format!(
+                        "high-resolution still when paused {}",
+                        if self.hires { "on" } else { "off" }
+                    )
+                };
+            }
+            _ => return false,
+        }
+        true
+    }
+
+    fn tick(&mut self, s: &mut Shared, dt: f64) {
+        if self.camera.view == View::Orbit && s.playing {
+            self.camera.orbit += dt * 0.4;
+        }
+    }
+
+    fn draw(
+        &mut self,
+        f: &mut Frame,
+        area: Rect,
+        s: &mut Shared,
+        st: &Styles,
+        canvas: &mut Canvas,
+    ) {
+        let timeline_h = if area.height >= 12 { 2 } else { 1 };
+        let [main, timeline] =
+            Layout::vertical([Constraint::Min(2), Constraint::Length(timeline_h)]).areas(area);
+        let info = self.info_lines(s, st);
+        // The panel is as wide as its text (and the border), up to half the screen.
+        let side_w = (text_width(&info) + 2).clamp(24, (main.width / 2).max(24));
+        let [preview, side] =
+            Layout::horizontal([Constraint::Min(10), Constraint::Length(side_w)]).areas(main);
+        self.draw_preview(f, preview, s, st, canvas);
+        s.hit.preview = preview;
+        let info_h = (info.len() as u16).min(side.height);
+        let [info_area, graph] =
+            Layout::vertical([Constraint::Length(info_h), Constraint::Min(0)]).areas(side);
+        let block = Block::new()
+            .borders(Borders::LEFT)
+            .border_style(st.dim)
+            .style(st.base);
+        f.render_widget(Paragraph::new(info).block(block).style(st.base), info_area);
+        self.draw_graph(f, graph, s, st);
+        let tl = Timeline {
+            frames: s.frame_count(),
+            fps: s.fps(),
+            current: s.current(),
+            marks: s.marks,
+            kept: s.loaded.as_ref().and_then(|l| l.edited.edits.trim),
+            keys: s.edits().map_or(&[][..], |e| &e.keys[..]),
+        };
+        s.hit.timeline = tl.draw(f, timeline, st);
+    }
+
+    fn hints(&self, _s: &Shared) -> Vec<(Action, &'static str)> {
+        vec![
+            (Action::PlayPause, ""),
+            (Action::ShuttleReverse, ""),
+            (Action::Stop, ""),
+            (Action::ShuttleForward, ""),
+            (Action::MarkIn, ""),
+            (Action::MarkOut, ""),
+            (Action::AddKey, ""),
+            (Action::Trim, ""),
+            (Action::NextView, ""),
+            (Action::Save, ""),
+            (Action::Quit, ""),
+        ]
+    }
+}

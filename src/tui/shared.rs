@@ -1,0 +1,383 @@
+//! What the screens share: the session, the clip open in the editor with its edits, the
+//! playhead and the in/out selection, the jobs running on their own threads (a clip opening,
+//! a take being solved, a take being recorded, the simulator), the status line. Each screen
+//! keeps its own state in its component; this is the one place both read and change.
+
+use super::keymap::KeyMap;
+use super::loaded::{BACKGROUND_BYTES, LoadJob, Loaded, load};
+use super::recorder::LiveTake;
+use super::solve_job::{SolveJob, clip_path_for};
+use super::theme::Theme;
+use crate::clip::edit::{Edits, PlaneEdit};
+use crate::render::cells::ColorDepth;
+use crate::sensors::Site;
+use crate::session::Session;
+use crate::skeleton::PerJoint;
+use glam::DVec3;
+use std::path::PathBuf;
+
+/// In and out marks: a selection on the timeline, saved with the clip as a selection (never
+/// as a trim).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Marks {
+    pub mark_in: Option<usize>,
+    pub mark_out: Option<usize>,
+}
+
+impl Marks {
+    /// Both marks, in order, at least two frames: the selection.
+    pub fn range(&self) -> Option<(usize, usize)> {
+        match (self.mark_in, self.mark_out) {
+            (Some(a), Some(b)) if a < b => Some((a, b)),
+            _ => None,
+        }
+    }
+}
+
+/// Where the screen was drawn last, for the mouse.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HitAreas {
+    pub tabs: [(u16, u16); 4],
+    /// The timeline's bar (the row a click scrubs).
+    pub timeline: ratatui::layout::Rect,
+    /// Where the Edit screen's preview was drawn.
+    pub preview: ratatui::layout::Rect,
+}
+
+pub struct Shared {
+    pub session: Session,
+    /// The tracker to record from (`--device`, else the session's `device`).
+    pub device: Option<String>,
+    pub loaded: Option<Loaded>,
+    pub clip_index: usize,
+    /// The playhead, in frames (fractional while playing).
+    pub frame: f64,
+    pub playing: bool,
+    pub speed: f64,
+    pub marks: Marks,
+    /// Edits or marks not yet saved.
+    pub dirty: bool,
+    pub status: String,
+    pub keymap: KeyMap,
+    pub theme: Theme,
+    pub depth: ColorDepth,
+    pub hit: HitAreas,
+    /// A big clip opening on its own thread.
+    pub loading: Option<LoadJob>,
+    /// A take just recorded, being solved into a clip.
+    pub solving: Option<SolveJob>,
+    /// A take being recorded from the device.
+    pub recording: Option<LiveTake>,
+    /// The built-in tracker simulator replaying this session's recordings, when started here.
+    pub simulator: Option<std::process::Child>,
+}
+
+impl Shared {
+    pub fn new(session: Session, keymap: KeyMap, theme: Theme, depth: ColorDepth) -> Shared {
+        let device = session.device.clone();
+        Shared {
+            session,
+            device,
+            loaded: None,
+            clip_index: 0,
+            frame: 0.0,
+            playing: true,
+            speed: 1.0,
+            marks: Marks::default(),
+            dirty: false,
+            status: String::new(),
+            keymap,
+            theme,
+            depth,
+            hit: HitAreas::default(),
+            loading: None,
+            solving: None,
+            recording: None,
+            simulator: None,
+        }
+    }
+
+    pub fn frame_count(&self) -> usize {
+        self.loaded.as_ref().map_or(0, |l| l.edited.len())
+    }
+
+    /// The frame under the playhead.
+    pub fn current(&self) -> usize {
+        (self.frame.max(0.0) as usize).min(self.frame_count().saturating_sub(1))
+    }
+
+    pub fn fps(&self) -> f64 {
+        self.loaded.as_ref().map_or(30.0, |l| l.edited.base.fps)
+    }
+
+    pub fn seek(&mut self, frame: f64) {
+        let last = self.frame_count().saturating_sub(1) as f64;
+        self.frame = frame.clamp(0.0, last);
+    }
+
+    pub fn edits(&self) -> Option<&Edits> {
+        self.loaded.as_ref().map(|l| &l.edited.edits)
+    }
+
+    /// World joint positions of frame `k` as edited.
+    pub fn positions_at(&self, k: usize) -> Option<PerJoint<DVec3>> {
+        let l = self.loaded.as_ref()?;
+        (k < l.edited.len()).then(|| l.edited.pose(k).forward(&l.edited.base.skeleton).positions)
+    }
+
+    /// Where the edited figure puts the sensors at frame `k`.
+    pub fn sensors_at(&self, k: usize) -> Vec<DVec3> {
+        let (Some(l), Some(cal)) = (&self.loaded, &self.session.calibration) else {
+            return vec![];
+        };
+        if k >= l.edited.len() {
+            return vec![];
+        }
+        let w = l.edited.pose(k).forward(&l.edited.base.skeleton);
+        Site::ALL
+            .iter()
+            .map(|s| {
+                let seg = s.segment(cal.sensor_map.mount(*s));
+                w.positions[seg.index()] + w.rotations[seg.index()] * cal.mounts[s.index()].offset
+            })
+            .collect()
+    }
+
+    /// Applies an edit (one undo step) and re-solves where the plane choices changed.
+    pub fn edit(&mut self, change: impl FnOnce(&mut Edits)) {
+        let Some(l) = self.loaded.as_mut() else {
+            return;
+        };
+        let before = l.edited.edits.planes.clone();
+        l.edited.apply(change);
+        self.dirty = true;
+        self.replan(&before);
+    }
+
+    /// Undo or redo one edit; false when there was none.
+    pub fn undo_redo(&mut self, undo: bool) -> bool {
+        let Some(l) = self.loaded.as_mut() else {
+            return false;
+        };
+        let before = l.edited.edits.planes.clone();
+        let done = if undo {
+            l.edited.undo()
+        } else {
+            l.edited.redo()
+        };
+        if done {
+            self.dirty = true;
+            self.replan(&before);
+        }
+        done
+    }
+
+    /// Re-solves the frames whose plane choice changed from `before`.
+    pub fn replan(&mut self, before: &[PlaneEdit]) {
+        let Some(l) = self.loaded.as_mut() else {
+            return;
+        };
+        let Some(cal) = l.calibration.clone() else {
+            return;
+        };
+        if l.raw.is_empty() || l.raw.len() != l.edited.len() {
+            return;
+        }
+        if let Some((from, to)) = crate::solve::changed_span(before, &l.edited.edits.planes) {
+            let (skeleton, planes, fps) = (
+                l.edited.base.skeleton.clone(),
+                l.edited.edits.planes.clone(),
+                l.edited.base.fps,
+            );
+            let raw = &l.raw;
+            l.edited.update_base(|frames| {
+                crate::solve::resolve_range(&cal, &skeleton, raw, &planes, fps, frames, from, to)
+            });
+        }
+    }
+
+    /// Opens the session's `k`-th clip: at once when it is small, on its own thread when it
+    /// is big (an hour-long clip takes seconds to read and attach its take to), with its
+    /// progress on the status line.
+    pub fn open_clip(&mut self, k: usize) -> Result<(), String> {
+        let Some(path) = self.session.clips.get(k).cloned() else {
+            return Err("no such clip".into());
+        };
+        let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        if size > BACKGROUND_BYTES {
+            self.open_clip_in_background(k);
+            return Ok(());
+        }
+        let (loaded, note) = load(path, &self.session, &mut |_| {})?;
+        self.install(k, loaded, note);
+        Ok(())
+    }
+
+    /// Opens clip `k` on its own thread; the screen keeps drawing and says how far it is.
+    pub fn open_clip_in_background(&mut self, k: usize) {
+        let Some(path) = self.session.clips.get(k).cloned() else {
+            return;
+        };
+        self.status = format!("opening {}…", self.session_relative(&path));
+        self.loading = Some(LoadJob::start(k, path, self.session.clone()));
+    }
+
+    /// Makes a loaded clip the one being edited. Unsaved edits of the clip it replaces are
+    /// saved first (edits never change the solved frames, so saving is safe): switching clips
+    /// loses nothing.
+    fn install(&mut self, k: usize, loaded: Loaded, note: Option<String>) {
+        let mut saved = None;
+        if self.dirty && self.loaded.is_some() {
+            self.save();
+            saved = Some(self.status.clone());
+        }
+        self.marks = Marks {
+            mark_in: loaded.edited.edits.marks.map(|t| t.0),
+            mark_out: loaded.edited.edits.marks.map(|t| t.1),
+        };
+        self.loaded = Some(loaded);
+        self.clip_index = k;
+        self.frame = 0.0;
+        self.dirty = false;
+        // Re-solve where the saved plane edits apply (nothing if there are none).
+        self.replan(&[]);
+        if let Some(n) = note.or(saved) {
+            self.status = n;
+        }
+    }
+
+    /// A clip opening in the background: its progress, then the clip (called every tick).
+    pub fn load_tick(&mut self) {
+        let Some(job) = &mut self.loading else {
+            return;
+        };
+        match job.outcome() {
+            None => {
+                let (path, p) = (job.path.clone(), job.progress());
+                self.status = format!(
+                    "opening {}… {:.0} %",
+                    self.session_relative(&path),
+                    p * 100.0
+                )
+            }
+            Some(result) => {
+                let (k, path) = (job.index, job.path.clone());
+                self.loading = None;
+                match result {
+                    Ok((loaded, note)) => {
+                        self.install(k, loaded, note);
+                        if self.status.starts_with("opening") {
+                            self.status = format!("opened {}", self.session_relative(&path));
+                        }
+                    }
+                    Err(e) => self.status = e,
+                }
+            }
+        }
+    }
+
+    /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
+    /// shown again when the clip is reopened) carried along.
+    pub fn save(&mut self) {
+        let marks = self.marks.range();
+        let Some(l) = &mut self.loaded else { return };
+        l.edited.edits.marks = marks;
+        match l.edited.saved().write(&l.path, true) {
+            Ok(()) => {
+                self.dirty = false;
+                self.status = format!("saved {}", l.path.display());
+            }
+            Err(e) => self.status = format!("save failed, nothing lost in memory: {e}"),
+        }
+    }
+
+    /// Advances playback by `dt` seconds of wall time, looping within the selection.
+    pub fn play(&mut self, dt: f64) {
+        if !self.playing || self.frame_count() == 0 {
+            return;
+        }
+        let n = self.frame_count() as f64;
+        let (lo, hi) = self.play_range();
+        self.frame += dt * self.fps() * self.speed;
+        if self.frame > hi as f64 {
+            self.frame = lo as f64 + (self.frame - hi as f64).rem_euclid((hi - lo + 1) as f64);
+        } else if self.frame < lo as f64 {
+            self.frame = hi as f64 - (lo as f64 - self.frame).rem_euclid((hi - lo + 1) as f64);
+        }
+        self.frame = self.frame.clamp(0.0, n - 1.0);
+    }
+
+    /// Playback loops within the marks when both are set.
+    fn play_range(&self) -> (usize, usize) {
+        let last = self.frame_count().saturating_sub(1);
+        match self.marks.range() {
+            Some((a, b)) => (a, b.min(last)),
+            None => (0, last),
+        }
+    }
+
+    /// A path inside the session as the operator knows it (`clips/take_001.json`).
+    pub fn session_relative(&self, p: &std::path::Path) -> String {
+        p.strip_prefix(&self.session.dir)
+            .unwrap_or(p)
+            .display()
+            .to_string()
+    }
+
+    /// Solves a take just recorded into a clip and opens it, on its own thread.
+    pub fn solve_new_take(&mut self, take: PathBuf) {
+        let saved = self.status.clone();
+        let Some(cal) = self.session.calibration.clone() else {
+            self.status = format!("{saved}; calibrate (1) to solve it into a clip");
+            return;
+        };
+        if !saved.starts_with("take saved") || self.solving.is_some() {
+            return;
+        }
+        let clip = clip_path_for(&self.session.dir.join("clips"), &take);
+        self.status = format!("{saved}; solving it into {}…", self.session_relative(&clip));
+        self.solving = Some(SolveJob::start(take, clip, cal, saved));
+    }
+
+    /// A take being solved: its progress, then the new clip opened (called every tick). True
+    /// when a new clip was opened.
+    pub fn solve_tick(&mut self) -> bool {
+        let Some(job) = &mut self.solving else {
+            return false;
+        };
+        let Some(outcome) = job.outcome() else {
+            let (saved, clip, p) = (job.saved.clone(), job.clip.clone(), job.progress());
+            self.status = format!(
+                "{saved}; solving it into {}… {:.0} %",
+                self.session_relative(&clip),
+                p * 100.0
+            );
+            return false;
+        };
+        let (clip, saved) = (job.clip.clone(), job.saved.clone());
+        self.solving = None;
+        let Err(e) = outcome else {
+            self.session.clips.push(clip.clone());
+            self.session.clips.sort();
+            let k = self
+                .session
+                .clips
+                .iter()
+                .position(|c| *c == clip)
+                .unwrap_or(0);
+            let named = self.session_relative(&clip);
+            return match self.open_clip(k) {
+                Ok(()) => {
+                    self.status = format!("{saved}; opened as {named}");
+                    true
+                }
+                Err(e) => {
+                    self.status = format!("{saved}; solved into {named}, but: {e}");
+                    false
+                }
+            };
+        };
+        self.status = format!("{saved}; solving it failed: {e}");
+        false
+    }
+}

@@ -1,0 +1,198 @@
+//! The help overlay: every action with its keys as one list that fits any terminal (long
+//! descriptions wrap under themselves), scrolled with the arrows and page keys, narrowed by
+//! typing after `/`.
+
+use crate::tui::action::Action;
+use crate::tui::keymap::KeyMap;
+use crate::tui::style::Styles;
+use ratatui::Frame;
+use ratatui::crossterm::event::{KeyCode, KeyEvent};
+use ratatui::layout::Rect;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Borders, Paragraph};
+
+#[derive(Default)]
+pub struct Help {
+    pub open: bool,
+    /// The first list row shown.
+    pub scroll: usize,
+    /// Rows shown last time (a page).
+    page: usize,
+    /// What the list is narrowed to.
+    pub filter: String,
+    /// Typing into the filter (after `/`).
+    pub typing: bool,
+}
+
+/// One row of the list: keys, description.
+fn entries(keymap: &KeyMap, filter: &str) -> Vec<(String, &'static str)> {
+    let filter = filter.to_lowercase();
+    Action::ALL
+        .iter()
+        .filter_map(|a| {
+            let keys = keymap.keys_for(*a);
+            (!keys.is_empty()).then(|| (keys.join(" "), a.help()))
+        })
+        .filter(|(k, h)| {
+            filter.is_empty() || h.to_lowercase().contains(&filter) || k.contains(&filter)
+        })
+        .collect()
+}
+
+/// `text` broken into lines of at most `width` characters at spaces.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for word in text.split(' ') {
+        let last = lines.last_mut().unwrap();
+        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > width {
+            lines.push(word.to_string());
+        } else {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    lines
+}
+
+impl Help {
+    pub fn toggle(&mut self) {
+        self.open = !self.open;
+        self.typing = false;
+    }
+
+    /// Keys while the overlay is open; true when it used the key.
+    pub fn key(&mut self, k: &KeyEvent) -> bool {
+        if self.typing {
+            match k.code {
+                KeyCode::Char(c) => {
+                    self.filter.push(c);
+                    self.scroll = 0;
+                }
+                KeyCode::Backspace => {
+                    self.filter.pop();
+                }
+                KeyCode::Enter => self.typing = false,
+                KeyCode::Esc => {
+                    self.typing = false;
+                    self.filter.clear();
+                }
+                _ => return false,
+            }
+            return true;
+        }
+        let page = self.page.max(1);
+        match k.code {
+            KeyCode::Up => self.scroll = self.scroll.saturating_sub(1),
+            KeyCode::Down => self.scroll += 1,
+            KeyCode::PageUp => self.scroll = self.scroll.saturating_sub(page),
+            KeyCode::PageDown | KeyCode::Char(' ') => self.scroll += page,
+            KeyCode::Home => self.scroll = 0,
+            KeyCode::End => self.scroll = usize::MAX / 2,
+            KeyCode::Char('/') => {
+                self.typing = true;
+                self.filter.clear();
+            }
+            KeyCode::Esc if !self.filter.is_empty() => self.filter.clear(),
+            _ => return false,
+        }
+        true
+    }
+
+    pub fn draw(&mut self, f: &mut Frame, area: Rect, keymap: &KeyMap, st: &Styles) {
+        let w = area.width.saturating_sub(2).clamp(10, 90);
+        let h = area.height.saturating_sub(2).max(3);
+        let r = Rect::new(
+            area.x + (area.width.saturating_sub(w)) / 2,
+            area.y + 1,
+            w.min(area.width),
+            h.min(area.height),
+        );
+        // Every cell of the box painted with the theme: nothing beneath shows through.
+        let block = Block::new()
+            .borders(Borders::ALL)
+            .title(Span::styled(
+                " keys: ↑↓ pgup pgdn scroll · / search · esc closes ",
+                st.accent,
+            ))
+            .border_style(st.accent)
+            .style(st.base);
+        // Cleared, then painted with the theme: nothing beneath shows through.
+        f.render_widget(ratatui::widgets::Clear, r);
+        let inner = block.inner(r);
+        f.render_widget(block, r);
+        let rows = entries(keymap, &self.filter);
+        let key_w = rows
+            .iter()
+            .map(|(k, _)| k.chars().count())
+            .max()
+            .unwrap_or(4)
+            .min(inner.width as usize / 3)
+            + 2;
+        let text_w = (inner.width as usize).saturating_sub(key_w).max(8);
+        let mut lines: Vec<Line> = Vec::new();
+        for (k, h) in &rows {
+            for (i, part) in wrap(h, text_w).into_iter().enumerate() {
+                let key = if i == 0 { k.as_str() } else { "" };
+                lines.push(Line::from(vec![
+                    Span::styled(format!("{key:<key_w$}"), st.accent),
+                    Span::styled(part, st.base),
+                ]));
+            }
+        }
+        lines.push(Line::styled(
+            "mouse: click a tab; click or drag on the timeline to scrub; drag a [ or ] mark",
+            st.dim,
+        ));
+        let footer = 1;
+        let visible = (inner.height as usize).saturating_sub(footer).max(1);
+        self.page = visible;
+        let last_start = lines.len().saturating_sub(visible);
+        self.scroll = self.scroll.min(last_start);
+        let shown: Vec<Line> = lines
+            .iter()
+            .skip(self.scroll)
+            .take(visible)
+            .cloned()
+            .collect();
+        let body = Rect::new(inner.x, inner.y, inner.width, visible as u16);
+        f.render_widget(Paragraph::new(shown).style(st.base), body);
+        let status = if self.typing || !self.filter.is_empty() {
+            format!("/{}{}", self.filter, if self.typing { "▏" } else { "" })
+        } else {
+            format!(
+                "{}–{} of {}",
+                (self.scroll + 1).min(lines.len()),
+                (self.scroll + visible).min(lines.len()),
+                lines.len()
+            )
+        };
+        if inner.height as usize > visible {
+            let foot = Rect::new(inner.x, inner.y + visible as u16, inner.width, 1);
+            f.render_widget(
+                Paragraph::new(Line::styled(status, st.dim)).style(st.base),
+                foot,
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn descriptions_wrap_at_spaces() {
+        assert_eq!(wrap("a bb ccc", 4), vec!["a bb", "ccc"]);
+        assert_eq!(wrap("play forward", 40), vec!["play forward"]);
+    }
+
+    #[test]
+    fn the_filter_narrows_the_list() {
+        let km = KeyMap::default();
+        let all = entries(&km, "");
+        let some = entries(&km, "keyframe");
+        assert!(some.len() >= 3 && some.len() < all.len(), "{some:?}");
+    }
+}

@@ -1,0 +1,77 @@
+//! The quit prompt: asked when quitting would lose something (unsaved edits, an export half
+//! done). `y` quits as the prompt says, `n` or esc stays; with unsaved edits `d` quits and
+//! drops them. Any other key is ignored, so a stray key never decides.
+
+use crate::tui::style::Styles;
+use ratatui::Frame;
+use ratatui::crossterm::event::{KeyCode, KeyEvent};
+use ratatui::layout::Rect;
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Borders, Paragraph, Wrap};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QuitPrompt {
+    /// Unsaved edits: y saves them and quits, d quits without saving.
+    Unsaved,
+    /// An export is running: y abandons it (the file it would replace stays) and quits.
+    Exporting,
+}
+
+/// What the answer asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Answer {
+    SaveAndQuit,
+    Quit,
+    Stay,
+    /// Not an answer: the prompt stays.
+    Ignored,
+}
+
+impl QuitPrompt {
+    pub fn question(self) -> &'static str {
+        match self {
+            QuitPrompt::Unsaved => {
+                "Unsaved edits. y: save and quit · d: quit without saving · n or esc: stay"
+            }
+            QuitPrompt::Exporting => {
+                "An export is running. y: abandon it and quit (the file it would replace stays as it was) · n or esc: stay"
+            }
+        }
+    }
+
+    pub fn answer(self, k: &KeyEvent) -> Answer {
+        match (self, k.code) {
+            (QuitPrompt::Unsaved, KeyCode::Char('y' | 'Y')) => Answer::SaveAndQuit,
+            (QuitPrompt::Unsaved, KeyCode::Char('d' | 'D')) => Answer::Quit,
+            (QuitPrompt::Exporting, KeyCode::Char('y' | 'Y')) => Answer::Quit,
+            (_, KeyCode::Char('n' | 'N') | KeyCode::Esc) => Answer::Stay,
+            _ => Answer::Ignored,
+        }
+    }
+
+    pub fn draw(self, f: &mut Frame, area: Rect, st: &Styles) {
+        let w = area.width.saturating_sub(4).min(64);
+        let text = self.question();
+        let h = (text.chars().count() as u16 / w.saturating_sub(4).max(1) + 3).min(area.height);
+        let r = Rect::new(
+            area.x + (area.width.saturating_sub(w)) / 2,
+            area.y + area.height.saturating_sub(h) / 2,
+            w,
+            h,
+        );
+        let block = Block::new()
+            .borders(Borders::ALL)
+            .title(" quit? ")
+            .border_style(st.warn)
+            .style(st.base);
+        // Cleared, then painted with the theme: nothing beneath shows through.
+        f.render_widget(ratatui::widgets::Clear, r);
+        f.render_widget(
+            Paragraph::new(Line::styled(text, st.warn))
+                .wrap(Wrap { trim: true })
+                .block(block)
+                .style(st.base),
+            r,
+        );
+    }
+}
