@@ -2,4 +2,3 @@
 pub mod camera;
 pub mod cells;
 pub mod figure;
-pub mod kitty;

@@ -61,7 +61,7 @@ actions! {
     NextJoint = "next_joint", "plot the next joint (X/Y/Z graph and path)";
     PrevJoint = "prev_joint", "plot the previous joint";
     ToggleGhost = "toggle_ghost", "raw sensor ghost on/off";
-    HiRes = "hires", "high-resolution still when paused (kitty graphics terminals) on/off";
+    HiRes = "hires", "the figure as a sixel, kitty or iTerm2 picture (where the terminal shows one) or half blocks";
     TogglePath = "toggle_path", "joint path on/off";
     ScreenCalibrate = "screen_calibrate", "Calibrate screen";
     ScreenRecord = "screen_record", "Record screen";

@@ -155,10 +155,6 @@ fn watch_for_hangup() {
 }
 
 fn restore_terminal() {
-    if crate::render::kitty::supported() {
-        use std::io::Write;
-        let _ = std::io::stdout().write_all(crate::render::kitty::clear());
-    }
     let _ = disable_raw_mode();
     let _ = execute!(
         std::io::stdout(),
@@ -215,6 +211,8 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         previous(info);
     }));
 
+    // Asked before the event loop reads stdin: which pictures the terminal shows.
+    app.edit.graphics = widgets::graphics::Graphics::detect();
     watch_for_hangup();
     enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let _guard = TerminalGuard;
@@ -244,7 +242,6 @@ pub fn run_loop<B: Backend>(
     stop: &AtomicBool,
 ) -> Result<()> {
     let mut canvas = widgets::scene::Canvas::default();
-    let mut still = HiResStill::default();
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
     while !app.quit {
@@ -256,10 +253,11 @@ pub fn run_loop<B: Backend>(
             }
             break;
         }
+        let drawn = Instant::now();
         terminal
             .draw(|f| ui::draw(f, app, &mut canvas))
             .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
-        still.update(app);
+        app.edit.graphics.frame_took(drawn.elapsed());
         note_unsaved(app);
         let wait = if app.animating() {
             frame_time.saturating_sub(last.elapsed())
@@ -280,81 +278,6 @@ pub fn run_loop<B: Backend>(
         last = now;
     }
     Ok(())
-}
-
-/// The kitty-graphics still over the preview: shown when paused on the Edit screen, redrawn
-/// when the frame or view changes, removed as soon as playback or another screen starts.
-#[derive(Default)]
-struct HiResStill {
-    shown: Option<(usize, u64, ratatui::layout::Rect)>,
-}
-
-impl HiResStill {
-    fn update(&mut self, app: &App) {
-        use std::io::Write;
-        let s = &app.shared;
-        let want = app.edit.kitty
-            && app.edit.hires
-            && !s.playing
-            && app.screen == screens::Screen::Edit
-            && !app.help.open
-            && app.prompt.is_none()
-            && s.hit.preview.width > 4;
-        let cam = app.edit.camera_now(s);
-        let key = (
-            s.current(),
-            (cam.orbit * 1e3) as u64 ^ ((cam.zoom * 1e3) as u64) << 20 ^ (cam.view as u64) << 40,
-            s.hit.preview,
-        );
-        let mut out = std::io::stdout();
-        if !want {
-            if self.shown.take().is_some() {
-                let _ = out.write_all(crate::render::kitty::clear());
-                let _ = out.flush();
-            }
-            return;
-        }
-        if self.shown == Some(key) {
-            return;
-        }
-        let area = s.hit.preview;
-        let (cw, ch) = match ratatui::crossterm::terminal::window_size() {
-            Ok(ws) if ws.width > 0 && ws.columns > 0 => (
-                (ws.width / ws.columns).max(4) as u32,
-                (ws.height / ws.rows.max(1)).max(8) as u32,
-            ),
-            _ => (10, 20),
-        };
-        let (w, h) = (area.width as u32 * cw, area.height as u32 * ch);
-        let Some(mut pm) = tiny_skia::Pixmap::new(w, h) else {
-            return;
-        };
-        let Some(joints) = s.positions_at(s.current()) else {
-            return;
-        };
-        let sensors = s.sensors_at(s.current());
-        crate::render::figure::draw(
-            &mut pm,
-            &cam,
-            &crate::render::figure::Scene {
-                joints: &joints,
-                sensors: &sensors,
-                ghost: &[],
-                path: &[],
-            },
-            &s.theme.figure,
-        );
-        let bytes = crate::render::kitty::show(pm.data(), w, h, area.width, area.height);
-        let _ = ratatui::crossterm::queue!(
-            out,
-            ratatui::crossterm::cursor::SavePosition,
-            ratatui::crossterm::cursor::MoveTo(area.x, area.y)
-        );
-        let _ = out.write_all(&bytes);
-        let _ = ratatui::crossterm::queue!(out, ratatui::crossterm::cursor::RestorePosition);
-        let _ = out.flush();
-        self.shown = Some(key);
-    }
 }
 
 /// A mouse event (the tests call it as the terminal would).

@@ -13,6 +13,7 @@ use crate::solve::plane::{Limb, LimbPlane, PlaneMode};
 use crate::tui::action::Action;
 use crate::tui::shared::Shared;
 use crate::tui::style::Styles;
+use crate::tui::widgets::graphics::Graphics;
 use crate::tui::widgets::scene::{Canvas, following};
 use crate::tui::widgets::timeline::Timeline;
 use ratatui::Frame;
@@ -37,10 +38,8 @@ pub struct EditScreen {
     pub show_path: bool,
     pub plot_joint: Joint,
     pub limb: Limb,
-    /// The terminal shows kitty graphics, and the user wants the high-resolution still when
-    /// paused.
-    pub kitty: bool,
-    pub hires: bool,
+    /// The preview as a picture (sixel, kitty, iTerm2) where the terminal shows one.
+    pub graphics: Graphics,
     pub dragging: Option<Dragging>,
 }
 
@@ -53,8 +52,7 @@ impl Default for EditScreen {
             show_path: true,
             plot_joint: Joint::LeftWrist,
             limb: Limb::LeftArm,
-            kitty: crate::render::kitty::supported(),
-            hires: true,
+            graphics: Graphics::default(),
             dragging: None,
         }
     }
@@ -309,19 +307,29 @@ impl EditScreen {
             Some(l) if self.show_ghost => l.ghost.get(k).map(|g| &g[..]).unwrap_or(&[]),
             _ => &[],
         };
-        canvas.draw(
-            f,
-            area,
-            &self.camera_now(s),
-            &Scene {
-                joints: &joints,
-                sensors: &sensors,
-                ghost,
-                path: &path,
-            },
-            &st.theme().figure,
-            st.depth,
-        );
+        let cam = self.camera_now(s);
+        let scene = Scene {
+            joints: &joints,
+            sensors: &sensors,
+            ghost,
+            path: &path,
+        };
+        let view = [
+            (cam.orbit * 1e3) as i64,
+            (cam.zoom * 1e3) as i64,
+            (cam.target.x * 1e4) as i64
+                ^ ((cam.target.z * 1e4) as i64) << 24
+                ^ (cam.view as i64) << 56,
+        ];
+        let moving = s.playing || self.dragging.is_some();
+        let shows = (k, view, area);
+        if st.mono()
+            || !self
+                .graphics
+                .draw(f, area, shows, &cam, &scene, &st.theme().figure, moving)
+        {
+            canvas.draw(f, area, &cam, &scene, &st.theme().figure, st.depth);
+        }
     }
 
     fn info_lines(&self, s: &Shared, st: &Styles) -> Vec<Line<'static>> {
@@ -530,14 +538,13 @@ impl Component for EditScreen {
             Action::ToggleGhost => self.show_ghost = !self.show_ghost,
             Action::TogglePath => self.show_path = !self.show_path,
             Action::HiRes => {
-                self.hires = !self.hires;
-                s.status = if !self.kitty {
-                    "this terminal shows no kitty graphics here (or it is tmux): the half-block view is the one that works everywhere".into()
-                } else {
-                    format!(
-                        "high-resolution still when paused {}",
-                        if self.hires { "on" } else { "off" }
-                    )
+                self.graphics.enabled = !self.graphics.enabled;
+                s.status = match self.graphics.protocol() {
+                    None => "this terminal answered that it shows no sixel, kitty or iTerm2 images: the half-block figure works everywhere (SEPTET_GRAPHICS=sixel|kitty|iterm2 forces one)".into(),
+                    Some(p) => format!(
+                        "{p} picture of the figure {}",
+                        if self.graphics.enabled { "on" } else { "off (half blocks)" }
+                    ),
                 };
             }
             _ => return false,
