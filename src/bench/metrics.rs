@@ -145,6 +145,9 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
             let hi = (k + POP_WINDOW + 1).min(t_steps.len());
             let t = t_steps[lo..hi].iter().cloned().fold(0.0, f64::max);
             acc.pop_cm = acc.pop_cm.max((s - t) * 100.0);
+            if s - t > 0.03 && std::env::var("SEPTET_DIAG_POP").is_ok() {
+                crate::say!("POP {j:?} frame {k} {:.1} cm", (s - t) * 100.0);
+            }
         }
     }
     acc

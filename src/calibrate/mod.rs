@@ -332,6 +332,49 @@ fn fit_with_mode(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: D
     fit_level_mode(basis, cues, first.rotation, first.translation, scale)
 }
 
+/// The fit with a take from several first guesses, the one that explains it best: where the
+/// standing fit left the device frame, that frame levelled, and tilted each way. A take
+/// whose feet barely move has shallow valleys (the tilt shows only in the stances and in how
+/// the limb sensors sit on their bones), and a fit started on the wrong side of one stays
+/// there: a level transmitter came out 6° tilted with the bones 2.7 cm inconsistent.
+fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec3) -> Fit {
+    // Turn the device frame about the sensors' centre, so the body stays where it was.
+    let centre = basis
+        .standing
+        .iter()
+        .map(|(p, _)| rotation * *p + translation)
+        .sum::<DVec3>()
+        / SITE_COUNT as f64;
+    let turned = |c: DQuat| (c * rotation, c * (translation - centre) + centre);
+    let up = rotation * body_fit::nearest_axis(rotation);
+    let level = rotation_arc(up, DVec3::Y);
+    let tilt = START_TILT_DEG.to_radians();
+    let mut starts = vec![(rotation, translation), turned(level)];
+    for axis in [DVec3::X, -DVec3::X, DVec3::Z, -DVec3::Z] {
+        starts.push(turned(DQuat::from_axis_angle(axis, tilt) * level));
+    }
+    // Each start on its own core.
+    crate::par::map(starts, 6, |(r, t)| fit_with_mode(basis, cues, r, t))
+        .into_iter()
+        .min_by(|a, b| start_score(a).total_cmp(&start_score(b)))
+        .expect("at least one start")
+}
+
+/// How a start's fit is judged: its cost, and how well the take's bones keep their lengths
+/// as one more term. The fit itself weighs the take's rows lightly (soft tissue makes some
+/// lie), so two valleys can cost the same while one has bones 2.8 cm inconsistent and the
+/// other 0.6 cm.
+fn start_score(fit: &Fit) -> f64 {
+    fit.cost + (fit.bone_rms_m / START_BONE_RMS).powi(2)
+}
+
+/// The take's bone-length RMS that counts as much as one σ of the fit (m).
+const START_BONE_RMS: f64 = 0.005;
+
+/// How far the tilted first guesses lean from level (degrees): transmitters on a stand or a
+/// wall are level or tilted a few degrees to face the capture area.
+const START_TILT_DEG: f64 = 6.0;
+
 /// How the measured shape residual sets the posture σ for the second fit.
 const POSTURE_SCALE_GAIN: f64 = 1.2;
 
@@ -572,7 +615,7 @@ impl Calibration {
         let first = self.points_in_sensor_frames();
         let mut cues = cues::from_tracks(tracks, cues::ankle_points(&first));
         cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &first);
-        let mut fit = fit_with_mode(basis, &cues, self.device_rotation, self.device_translation);
+        let mut fit = best_start(basis, &cues, self.device_rotation, self.device_translation);
         for _ in 0..2 {
             let again = cues::from_tracks(tracks, cues::ankle_points(&fit.points));
             cues.stances = again.stances;

@@ -450,6 +450,20 @@ pub fn is_spike(a: (f64, DVec3), i: (f64, DVec3), b: (f64, DVec3), period: f64) 
         && (b.1 - a.1).length() < (i.1 - a.1).length().min((i.1 - b.1).length())
 }
 
+/// Whether the first or last sample `i` is a spike: far from the line through its two
+/// neighbours `a`, `b` (time order) extrapolated to it, while they agree with each other. One
+/// sided, so held to a larger jump than [`is_spike`]: a capture can start mid-step, and a
+/// sensor held at its neighbour while the others move is a pop of its own.
+pub fn is_edge_spike(a: (f64, DVec3), i: (f64, DVec3), b: (f64, DVec3)) -> bool {
+    let span = (b.0 - a.0).max(1e-9);
+    let mid = a.1.lerp(b.1, (i.0 - a.0) / span);
+    (i.1 - mid).length() > EDGE_SPIKE_M
+        && (b.1 - a.1).length() < (i.1 - a.1).length().min((i.1 - b.1).length())
+}
+
+/// The smallest jump at a take's first or last sample that counts as a spike (m).
+const EDGE_SPIKE_M: f64 = 0.15;
+
 fn undo_flips(raw: &mut [Raw], rep: &mut SensorRepairs) {
     let mut prev: Option<DVec3> = None;
     let mut prev_q: Option<DQuat> = None;
@@ -480,6 +494,23 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
             rep.spikes += 1;
         }
     }
+    // The first and last samples have a neighbour on one side only: judged against the line
+    // through the two next to them (extrapolated one step), so a take that ends on a spike
+    // does not end with a leg thrown 40 cm.
+    if good_pos.len() >= 3 {
+        let m = good_pos.len();
+        // The two neighbours in time order: the line through them extrapolates either way.
+        for (e, n1, n2) in [
+            (good_pos[0], good_pos[1], good_pos[2]),
+            (good_pos[m - 1], good_pos[m - 3], good_pos[m - 2]),
+        ] {
+            let (i, a, b) = (raw[e], raw[n1], raw[n2]);
+            if is_edge_spike((a.t, a.pos), (i.t, i.pos), (b.t, b.pos)) {
+                raw[e].bad_pos = true;
+                rep.spikes += 1;
+            }
+        }
+    }
     // An orientation spike: more than 25° from between its neighbours, which agree with each
     // other better than with it. Compared as |q·r| = cos(angle/2), no trigonometry: this runs
     // on every sample of an hour's take.
@@ -495,6 +526,20 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
         {
             raw[w[1]].bad_rot = true;
             rep.turn_spikes += 1;
+        }
+    }
+    if good_rot.len() >= 3 {
+        let m = good_rot.len();
+        for (e, n1, n2) in [
+            (good_rot[0], good_rot[1], good_rot[2]),
+            (good_rot[m - 1], good_rot[m - 2], good_rot[m - 3]),
+        ] {
+            let (i, a, b) = (raw[e].rot, raw[n1].rot, raw[n2].rot);
+            let cos = |p: DQuat, q: DQuat| p.dot(q).abs();
+            if cos(i, a) < cos_half_25 && cos(a, b) > cos(i, a) {
+                raw[e].bad_rot = true;
+                rep.turn_spikes += 1;
+            }
         }
     }
 }
@@ -671,6 +716,30 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_take_that_starts_or_ends_on_a_spike_is_repaired_at_its_ends() {
+        let rec = recording(200, |k, id| {
+            let p = smooth_path(k);
+            match (id, k) {
+                (1, 199) => Some(p + DVec3::new(0.0, 0.4, 0.0)),
+                (2, 0) => Some(p + DVec3::new(-0.3, 0.0, 0.2)),
+                _ => Some(p),
+            }
+        });
+        let opts = FilterOptions {
+            smooth: Smoothing::Off,
+            fps: None,
+        };
+        let t = clean(&rec, &SensorMap::default(), &opts).unwrap();
+        assert_eq!((t.repairs[0].spikes, t.repairs[1].spikes), (1, 1));
+        // Held from the next real sample: within one step of the path.
+        assert!((t.pose(0, 199).0 - smooth_path(199)).length() < 0.01);
+        assert!((t.pose(1, 0).0 - smooth_path(0)).length() < 0.01);
+        // The clean ends of the other sensors are left alone.
+        assert_eq!(t.repairs[2].spikes, 0);
+        assert!((t.pose(2, 199).0 - smooth_path(199)).length() < 1e-6);
     }
 
     #[test]

@@ -66,27 +66,40 @@ fn halfway(a: DQuat, b: DQuat) -> DQuat {
     (a + crate::math::same_hemisphere(b, a)).normalize()
 }
 
-/// The point of the sphere (c1, r1) that best lies at distance r2 from c2, nearest `near`:
-/// on the circle where the spheres meet, or, where they do not meet, the point of the first
-/// sphere nearest to (or farthest from) c2 — the limit of that circle, so the answer moves
-/// continuously as the spheres part.
-fn sphere_meet_nearest(c1: DVec3, r1: f64, c2: DVec3, r2: f64, near: DVec3) -> Option<DVec3> {
-    let d = (c2 - c1).length();
-    if d < 1e-9 {
-        return None;
+/// How far a clavicle turns from its chest-rigid place: 1 radian (elevation and protraction
+/// of a real shoulder girdle stay within about this; the arm's own sensor decides the rest),
+/// as its cosine and sine (this runs twice a frame).
+const CLAVICLE_LIMIT_COS: f64 = 0.540_302_305_868_139_8;
+const CLAVICLE_LIMIT_SIN: f64 = 0.841_470_984_807_896_5;
+
+/// Where the shoulder goes on the clavicle's sphere (centre `parent`, radius `r`): from its
+/// chest-rigid place `rigid`, slid over the sphere toward upper-arm length `l1` from the
+/// sensor's elbow `elbow`, within the clavicle's limit of where it started. A few steps of
+/// "move along the line to the elbow, back onto the sphere": every step is smooth in its
+/// inputs, so the shoulder never jumps (the nearest point of the spheres' circle of
+/// intersection does, when the arm points along the clavicle and the rigid place sits on
+/// that circle's axis).
+fn shoulder_on_clavicle(parent: DVec3, r: f64, rigid: DVec3, elbow: DVec3, l1: f64) -> DVec3 {
+    let Some(rest) = (rigid - parent).try_normalize() else {
+        return rigid;
+    };
+    let mut p = rigid;
+    for _ in 0..4 {
+        let to_elbow = elbow - p;
+        let d = to_elbow.length();
+        if d < 1e-9 {
+            break;
+        }
+        let moved = p + to_elbow * ((d - l1) / d);
+        let mut dir = (moved - parent).try_normalize().unwrap_or(rest);
+        if dir.dot(rest) < CLAVICLE_LIMIT_COS {
+            // Back to the edge of the cone, on the same meridian.
+            let across = perpendicular(dir, rest).normalize_or_zero();
+            dir = rest * CLAVICLE_LIMIT_COS + across * CLAVICLE_LIMIT_SIN;
+        }
+        p = parent + dir * r;
     }
-    let u = (c2 - c1) / d;
-    if d >= r1 + r2 {
-        return Some(c1 + u * r1);
-    }
-    if d <= (r1 - r2).abs() {
-        return Some(if r1 > r2 { c1 - u * r1 } else { c1 + u * r1 });
-    }
-    let a = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
-    let h = (r1 * r1 - a * a).max(0.0).sqrt();
-    let centre = c1 + u * a;
-    let v = perpendicular(near - centre, u).try_normalize()?;
-    Some(centre + v * h)
+    p
 }
 
 impl Solver {
@@ -294,10 +307,8 @@ impl Solver {
             let mut root = rigid_root;
             if c.limb.is_arm() {
                 let mut r_clav = r_chest;
-                if let (PlaneMode::Sensor, Some(mid)) = (plane.mode, middle_s)
-                    && let Some(p) =
-                        sphere_meet_nearest(parent_pos, c.root_len, mid, c.ik.l1, rigid_root)
-                {
+                if let (PlaneMode::Sensor, Some(mid)) = (plane.mode, middle_s) {
+                    let p = shoulder_on_clavicle(parent_pos, c.root_len, rigid_root, mid, c.ik.l1);
                     r_clav = aim(r_chest, off(c.root), p - parent_pos);
                 }
                 root = parent_pos + r_clav * off(c.root);
@@ -499,4 +510,47 @@ pub fn changed_span(a: &[plane::PlaneEdit], b: &[plane::PlaneEdit]) -> Option<(u
             (x.min(e.from), y.max(e.to))
         }))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shoulder_moves_smoothly_when_the_arm_points_along_the_clavicle() {
+        // The arm held out sideways: the sensor's elbow crosses the clavicle's line 5 cm
+        // nearer than upper-arm length, where the nearest point of the spheres' circle of
+        // intersection jumps round the circle.
+        let (parent, r, l1) = (DVec3::ZERO, 0.18, 0.28);
+        let rigid = DVec3::new(r, 0.0, 0.0);
+        let mut previous: Option<DVec3> = None;
+        for k in -50..=50 {
+            let elbow = DVec3::new(r + l1 - 0.05, k as f64 * 0.001, 0.002);
+            let p = shoulder_on_clavicle(parent, r, rigid, elbow, l1);
+            assert!(
+                ((p - parent).length() - r).abs() < 1e-9,
+                "on the clavicle's sphere"
+            );
+            assert!((p - parent).normalize().dot(DVec3::X) >= CLAVICLE_LIMIT_COS - 1e-9);
+            if let Some(q) = previous {
+                assert!(
+                    (p - q).length() < 0.005,
+                    "a 1 mm move of the elbow moved the shoulder {:.1} mm at step {k}",
+                    (p - q).length() * 1000.0
+                );
+            }
+            previous = Some(p);
+        }
+    }
+
+    #[test]
+    fn the_shoulder_reaches_upper_arm_length_when_the_clavicle_allows() {
+        let (parent, r, l1) = (DVec3::ZERO, 0.18, 0.28);
+        let rigid = DVec3::new(r, 0.0, 0.0);
+        // The elbow 3 cm lower than a rigid shoulder allows: the shoulder drops a little.
+        let elbow = rigid + DVec3::new(0.0, -(l1 + 0.03), 0.0);
+        let p = shoulder_on_clavicle(parent, r, rigid, elbow, l1);
+        assert!(((p - elbow).length() - l1).abs() < 0.002);
+        assert!(p.y < -0.02 && (p - rigid).length() < 0.05);
+    }
 }
