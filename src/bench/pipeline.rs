@@ -7,7 +7,6 @@
 //!   with and without positions) and `septet export --format bvh`, each with its wall time and
 //!   peak resident memory; and the time to the first frame of the hour's clip in the TUI.
 
-use crate::calibrate::{ActorSource, calibrate};
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, clean_columns};
 use crate::formats::bvh_clip::BvhClip;
@@ -116,12 +115,7 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
         },
     );
     let map = SensorMap::default();
-    let calib = calibrate(
-        &sim.standing_recording(0),
-        &ActorSource::File(Box::new(sim.actor())),
-        &map,
-        "standing",
-    )?;
+    let calib = super::standing_calibration(&sim)?;
     let calib_path = d.join("calib.json");
     calib.write(&calib_path)?;
     let csv = d.join("take.csv");
@@ -152,61 +146,35 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
     );
     let _ = writeln!(out, "|---|---:|---:|---:|---:|");
     let clip_json = d.join("hour.json");
-    let ends: [(&str, Vec<String>, PathBuf); 4] = [
+    let solve = |raw: &Path, out: PathBuf, extra: &[&str]| -> (Vec<String>, PathBuf) {
+        let mut args: Vec<String> = ["solve", "--raw", p(raw), "--calibration", p(&calib_path)]
+            .map(String::from)
+            .into();
+        args.extend(["--out".to_string(), p(&out).to_string()]);
+        args.extend(extra.iter().map(|x| x.to_string()));
+        (args, out)
+    };
+    let export: Vec<String> = ["export", p(&clip_json), "--format", "bvh", "--out"]
+        .map(String::from)
+        .into_iter()
+        .chain([p(&d.join("hour.bvh")).to_string()])
+        .collect();
+    let ends: [(&str, (Vec<String>, PathBuf)); 4] = [
         (
             "solve mocap-csv → clip JSON",
-            vec![
-                "solve".into(),
-                "--raw".into(),
-                p(&csv).into(),
-                "--calibration".into(),
-                p(&calib_path).into(),
-                "--out".into(),
-                p(&clip_json).into(),
-            ],
-            clip_json.clone(),
+            solve(&csv, clip_json.clone(), &[]),
         ),
         (
             "solve take folder → clip JSON",
-            vec![
-                "solve".into(),
-                "--raw".into(),
-                p(&take_dir).into(),
-                "--calibration".into(),
-                p(&calib_path).into(),
-                "--out".into(),
-                p(&d.join("take.json")).into(),
-            ],
-            d.join("take.json"),
+            solve(&take_dir, d.join("take.json"), &[]),
         ),
         (
             "solve mocap-csv → clip JSON --positions",
-            vec![
-                "solve".into(),
-                "--raw".into(),
-                p(&csv).into(),
-                "--calibration".into(),
-                p(&calib_path).into(),
-                "--out".into(),
-                p(&d.join("pos.json")).into(),
-                "--positions".into(),
-            ],
-            d.join("pos.json"),
+            solve(&csv, d.join("pos.json"), &["--positions"]),
         ),
-        (
-            "export clip JSON → BVH",
-            vec![
-                "export".into(),
-                p(&clip_json).into(),
-                "--format".into(),
-                "bvh".into(),
-                "--out".into(),
-                p(&d.join("hour.bvh")).into(),
-            ],
-            d.join("hour.bvh"),
-        ),
+        ("export clip JSON → BVH", (export, d.join("hour.bvh"))),
     ];
-    for (what, args, output) in ends {
+    for (what, (args, output)) in ends {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let (wall, rss) = timed_child(&args)?;
         let _ = writeln!(

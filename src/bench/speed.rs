@@ -1,6 +1,5 @@
 //! Solve speed: frames per second of the per-frame solver on a long take, one core.
 
-use crate::calibrate::{ActorSource, calibrate};
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, clean};
 use crate::formats::bvh_clip::BvhClip;
@@ -30,12 +29,7 @@ pub fn run(clips: &[PathBuf], out: &mut dyn std::io::Write) -> Result<()> {
         },
     );
     let map = SensorMap::default();
-    let calib = calibrate(
-        &sim.standing_recording(0),
-        &ActorSource::File(Box::new(sim.actor())),
-        &map,
-        "standing",
-    )?;
+    let calib = super::standing_calibration(&sim)?;
     let (take, _) = sim.take(10_000_000);
     let tracks = clean(
         &take,
