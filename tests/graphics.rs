@@ -3,28 +3,18 @@
 //! for the cells it covers, the theme's background, the bones in their colours.
 
 mod common;
-use common::copy_dir;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui_image::picker::{Picker, ProtocolType};
 use septet::render::cells::ColorDepth;
-use septet::session::{Session, demo_dir};
 use septet::tui::action::Action;
 use septet::tui::app::App;
-use septet::tui::keymap::KeyMap;
 use septet::tui::theme::Theme;
 use septet::tui::widgets::graphics::Graphics;
 use septet::tui::widgets::scene::Canvas;
 
 fn app_with(protocol: ProtocolType) -> (tempfile::TempDir, App) {
-    let dir = tempfile::tempdir().unwrap();
-    copy_dir(&demo_dir(), dir.path());
-    let mut app = App::new(
-        Session::open(dir.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
+    let (dir, mut app) = common::demo_app(ColorDepth::TrueColor);
     app.update(Action::Stop);
     app.shared.seek(100.0);
     // A terminal that answered: this protocol, cells of 10×20 pixels.

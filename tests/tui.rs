@@ -2,12 +2,11 @@
 //! what a user sees at 80×24 and larger, and what keys do.
 
 mod common;
-use common::copy_dir;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::style::Color;
 use septet::render::cells::ColorDepth;
-use septet::session::{Session, demo_dir};
+use septet::session::Session;
 use septet::tui::action::Action;
 use septet::tui::app::App;
 use septet::tui::keymap::KeyMap;
@@ -17,15 +16,7 @@ use septet::tui::ui;
 
 /// The demo session copied somewhere writable.
 fn demo() -> (tempfile::TempDir, App) {
-    let dir = tempfile::tempdir().unwrap();
-    copy_dir(&demo_dir(), dir.path());
-    let app = App::new(
-        Session::open(dir.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
-    (dir, app)
+    common::demo_app(ColorDepth::TrueColor)
 }
 
 fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
@@ -195,14 +186,7 @@ fn the_quit_prompt_takes_y_n_and_esc_and_nothing_else() {
 
 #[test]
 fn without_colour_the_figure_reads_by_shape_and_the_selection_by_reverse_video() {
-    let dir = tempfile::tempdir().unwrap();
-    copy_dir(&demo_dir(), dir.path());
-    let mut app = App::new(
-        Session::open(dir.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::Mono,
-    );
+    let (_dir, mut app) = common::demo_app(ColorDepth::Mono);
     app.update(Action::Stop);
     app.shared.seek(60.0);
     app.update(Action::MarkIn);

@@ -59,3 +59,19 @@ pub fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// The demo session copied somewhere writable and opened as the TUI opens it (dark theme,
+/// default keys), in `depth` colours.
+pub fn demo_app(
+    depth: septet::render::cells::ColorDepth,
+) -> (tempfile::TempDir, septet::tui::app::App) {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&septet::session::demo_dir(), dir.path());
+    let app = septet::tui::app::App::new(
+        septet::session::Session::open(dir.path()).unwrap(),
+        septet::tui::keymap::KeyMap::default(),
+        septet::tui::theme::Theme::dark(),
+        depth,
+    );
+    (dir, app)
+}
