@@ -349,7 +349,11 @@ fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec
     let up = rotation * body_fit::nearest_axis(rotation);
     let level = rotation_arc(up, DVec3::Y);
     let tilt = START_TILT_DEG.to_radians();
-    let mut starts = vec![(rotation, translation), turned(level)];
+    let mut starts = vec![(rotation, translation)];
+    // A device frame already level would only be fitted twice from the same place.
+    if crate::math::angle_of(level) > 1e-9 {
+        starts.push(turned(level));
+    }
     for axis in [DVec3::X, -DVec3::X, DVec3::Z, -DVec3::Z] {
         starts.push(turned(DQuat::from_axis_angle(axis, tilt) * level));
     }
