@@ -3,7 +3,7 @@
 
 use crate::calibrate::Calibration;
 use crate::clip::Clip;
-use crate::clip::bvh_write::{BvhOptions, RotationOrder, write_clip_with_progress};
+use crate::clip::bvh_write::{BvhOptions, Frames, RotationOrder, write_clip_with_progress};
 use crate::clip::edit::{
     Edited, Edits, FilterEdit, FilterKind, Group, Key, ONE_EURO_BETA, ONE_EURO_MIN_CUTOFF_HZ,
 };
@@ -481,7 +481,8 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
         Clip::read_with_progress(input, &mut |p| progress.update(0.4 * p))?
     };
     require_frames(&clip, input, "export")?;
-    let edited = Edited::new(clip.clone(), edits_of(&clip, input)?);
+    let edits = edits_of(&clip, input)?;
+    let edited = Edited::new(clip, edits);
     // A range is on the clip's timeline, inside what the trim keeps.
     let (a, b) = match range {
         Some((text, r)) => edited
@@ -490,20 +491,28 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
             .map_err(Error::usage)?,
         None => edited.kept().expect("the clip has frames"),
     };
-    let mut rendered = edited.render_range(a, b, &mut |p| progress.update(0.4 + 0.2 * p));
-    if let Some(fps) = args.fps {
-        rendered = rendered.resample(fps);
-    }
-    let mut writing = |p: f64| progress.update(0.6 + 0.4 * p);
-    match format {
-        ExportFormat::Json => rendered.write_with_progress(out, true, &mut writing)?,
-        ExportFormat::Bvh => write_clip_with_progress(&rendered, out, &opt, &mut writing)?,
-    }
+    let (count, fps) = if format == ExportFormat::Bvh && args.fps.is_none() {
+        // BVH at the clip's own rate is written straight from the edits, frame by frame.
+        let range = edited.range(a, b);
+        write_clip_with_progress(&range, out, &opt, &mut |p| progress.update(0.4 + 0.6 * p))?;
+        (range.len(), edited.base.fps)
+    } else {
+        let mut rendered = edited.render_range(a, b, &mut |p| progress.update(0.4 + 0.2 * p));
+        if let Some(fps) = args.fps {
+            rendered = rendered.resample(fps);
+        }
+        let mut writing = |p: f64| progress.update(0.6 + 0.4 * p);
+        match format {
+            ExportFormat::Json => rendered.write_with_progress(out, true, &mut writing)?,
+            ExportFormat::Bvh => write_clip_with_progress(&rendered, out, &opt, &mut writing)?,
+        }
+        (rendered.frames.len(), rendered.fps)
+    };
     progress.finish();
     Ok(format!(
         "exported {} at {} fps to {}",
-        frames_words(rendered.frames.len()),
-        fps_words(rendered.fps),
+        frames_words(count),
+        fps_words(fps),
         out.display()
     ))
 }

@@ -4,7 +4,7 @@
 //! of error against strap displacement and actor-file error. The samples go through the
 //! mocap-csv text format, as they would through files; both cores share the runs.
 
-use super::metrics::{Accuracy, combine, measure};
+use super::metrics::{Accuracy, GROUP_NAMES, combine, measure};
 use crate::calibrate::{ActorSource, Calibration, calibrate};
 use crate::error::Result;
 use crate::filter::{FilterOptions, clean};
@@ -399,6 +399,12 @@ fn print_scenario(
             String::new()
         }
     );
+    let groups: Vec<String> = GROUP_NAMES
+        .iter()
+        .zip(a.group_cm)
+        .map(|(n, e)| format!("{n} {e:.2}"))
+        .collect();
+    let _ = writeln!(out, "\nWhere the error is (cm): {}", groups.join(", "));
 }
 
 /// Error against how far straps sit from a conventional spot, and against how far the actor

@@ -23,13 +23,24 @@ pub struct Accuracy {
     /// The worst joint group's jitter ratio (neck and head, shoulders, elbows, wrists, hips,
     /// knees, ankles).
     pub worst_jitter: f64,
+    /// Root-relative mean error of each joint group (`GROUPS` order), cm: where the error is.
+    pub group_cm: [f64; 7],
 }
 
 /// Frames either side whose true steps a solved step is compared with.
 const POP_WINDOW: usize = 2;
 
-/// Joint groups whose jitter is judged together (both sides).
-const JITTER_GROUPS: [&[Joint]; 7] = [
+/// Joint groups whose jitter and error are judged together (both sides).
+pub const GROUP_NAMES: [&str; 7] = [
+    "neck+head",
+    "shoulders",
+    "elbows",
+    "wrists",
+    "hips",
+    "knees",
+    "ankles",
+];
+const GROUPS: [&[Joint]; 7] = [
     &[Joint::Neck, Joint::Head],
     &[Joint::LeftShoulder, Joint::RightShoulder],
     &[Joint::LeftElbow, Joint::RightElbow],
@@ -105,6 +116,18 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
         }
     }
     acc.mpjpe_cm = err_sum / err_count as f64;
+    for (g, joints) in GROUPS.iter().enumerate() {
+        let sum: f64 = (0..n)
+            .map(|k| {
+                let (s, t) = (&solved[k], &truth[k]);
+                joints
+                    .iter()
+                    .map(|j| ((s[j.index()] - s[root]) - (t[j.index()] - t[root])).length())
+                    .sum::<f64>()
+            })
+            .sum();
+        acc.group_cm[g] = sum * 100.0 / (n * joints.len()) as f64;
+    }
     acc.bone_deg = bone_sum / bone_count as f64;
     let jerk = |p: &[PerJoint<DVec3>], joints: &[Joint]| -> f64 {
         let mut sum = 0.0;
@@ -130,7 +153,7 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
         }
     };
     acc.jitter_ratio = ratio(&all);
-    acc.worst_jitter = JITTER_GROUPS.iter().map(|g| ratio(g)).fold(0.0, f64::max);
+    acc.worst_jitter = GROUPS.iter().map(|g| ratio(g)).fold(0.0, f64::max);
     // A pop is a step the truth did not make: a solved step beyond the largest true step of
     // the frames around it (so smoothing over a glitch in the capture itself is not one).
     let steps = |p: &[PerJoint<DVec3>], i: usize| -> Vec<f64> {
@@ -168,6 +191,13 @@ pub fn combine(parts: &[Accuracy]) -> Accuracy {
         flips: parts.iter().map(|a| a.flips).sum(),
         pop_cm: parts.iter().map(|a| a.pop_cm).fold(0.0, f64::max),
         worst_jitter: parts.iter().map(|a| a.worst_jitter).fold(0.0, f64::max),
+        group_cm: std::array::from_fn(|g| {
+            parts
+                .iter()
+                .map(|a| a.group_cm[g] * a.frames as f64)
+                .sum::<f64>()
+                / frames.max(1) as f64
+        }),
     }
 }
 

@@ -103,9 +103,15 @@ fn p(path: &Path) -> &str {
     path.to_str().unwrap_or("")
 }
 
-pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
+pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) -> Result<()> {
     let dir = tempfile::tempdir().map_err(|e| Error::failed(format!("a temporary folder: {e}")))?;
-    let d = dir.path();
+    let d = match keep {
+        Some(k) => {
+            std::fs::create_dir_all(k).map_err(|e| Error::io(k, e))?;
+            k
+        }
+        None => dir.path(),
+    };
     let sim = Simulation::new(
         BvhClip::open(clip, None)?,
         SimOptions {
@@ -116,12 +122,20 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
     );
     let map = SensorMap::default();
     let calib = super::standing_calibration(&sim)?;
+    // Laid out as a session, so a kept folder opens in the TUI (`septet DIR`).
+    for sub in ["takes", "clips", "exports", "other"] {
+        std::fs::create_dir_all(d.join(sub)).map_err(|e| Error::io(&d.join(sub), e))?;
+    }
+    crate::atomic::write_json_atomic(
+        &d.join("session.json"),
+        &serde_json::json!({ "format": "septet-session", "version": 1, "name": "bench: an hour's take" }),
+    )?;
     let calib_path = d.join("calib.json");
     calib.write(&calib_path)?;
-    let csv = d.join("take.csv");
+    let csv = d.join("takes/hour.csv");
     let t = Instant::now();
     let frames = write_long_take(&sim, minutes, &csv)?;
-    let take_dir = d.join("take_001");
+    let take_dir = d.join("takes/take_001");
     std::fs::create_dir_all(&take_dir).map_err(|e| Error::io(&take_dir, e))?;
     std::fs::copy(&csv, take_dir.join("samples.csv")).map_err(|e| Error::io(&take_dir, e))?;
     std::fs::write(take_dir.join("raw.bin"), b"").map_err(|e| Error::io(&take_dir, e))?;
@@ -145,7 +159,7 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
         "| end to end (the binary) | wall | per frame | peak RSS | output |"
     );
     let _ = writeln!(out, "|---|---:|---:|---:|---:|");
-    let clip_json = d.join("hour.json");
+    let clip_json = d.join("clips/hour.json");
     let solve = |raw: &Path, out: PathBuf, extra: &[&str]| -> (Vec<String>, PathBuf) {
         let mut args: Vec<String> = ["solve", "--raw", p(raw), "--calibration", p(&calib_path)]
             .map(String::from)
@@ -157,7 +171,7 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
     let export: Vec<String> = ["export", p(&clip_json), "--format", "bvh", "--out"]
         .map(String::from)
         .into_iter()
-        .chain([p(&d.join("hour.bvh")).to_string()])
+        .chain([p(&d.join("exports/hour.bvh")).to_string()])
         .collect();
     let ends: [(&str, (Vec<String>, PathBuf)); 4] = [
         (
@@ -166,13 +180,16 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
         ),
         (
             "solve take folder → clip JSON",
-            solve(&take_dir, d.join("take.json"), &[]),
+            solve(&take_dir, d.join("other/take_001.json"), &[]),
         ),
         (
             "solve mocap-csv → clip JSON --positions",
-            solve(&csv, d.join("pos.json"), &["--positions"]),
+            solve(&csv, d.join("other/positions.json"), &["--positions"]),
         ),
-        ("export clip JSON → BVH", (export, d.join("hour.bvh"))),
+        (
+            "export clip JSON → BVH",
+            (export, d.join("exports/hour.bvh")),
+        ),
     ];
     for (what, (args, output)) in ends {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -227,7 +244,7 @@ pub fn run(clip: &Path, minutes: f64, out: &mut dyn Write) -> Result<()> {
         crate::solve::solve_tracks(&refined, &tracks, [LimbPlane::default(); 4]);
     row(out, "solve", t.elapsed().as_secs_f64());
     drop(tracks);
-    let clip_out = d.join("inproc.json");
+    let clip_out = d.join("other/in_process.json");
     let t = Instant::now();
     crate::clip::Clip::new("hour", 120.0, skeleton, poses).write(&clip_out, false)?;
     row(

@@ -285,6 +285,10 @@ pub struct BenchArgs {
     /// pipeline: minutes of take to make and run through every stage.
     #[arg(long, default_value_t = 60.0)]
     pub minutes: f64,
+    /// pipeline: keep the take, calibration and clips made in this folder (to open the hour in
+    /// the TUI, or time a stage again).
+    #[arg(long)]
+    pub keep: Option<PathBuf>,
     /// accuracy: solve with a perfect calibration (the true device frame and joints), to see
     /// the solver's own error.
     #[arg(long)]

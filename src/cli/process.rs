@@ -194,7 +194,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
                 .iter()
                 .find(|c| c.ends_with("cmu_mb/01_01.bvh"))
                 .unwrap_or(&clips[0]);
-            crate::bench::pipeline::run(clip, a.minutes, out)
+            crate::bench::pipeline::run(clip, a.minutes, a.keep.as_deref(), out)
         }
         BenchTarget::Readers => crate::bench::readers::run(a.inputs, out),
     }

@@ -6,7 +6,7 @@
 use crate::clip::Clip;
 use crate::error::{Error, Result};
 use crate::formats::number::push_fixed;
-use crate::skeleton::Joint;
+use crate::skeleton::{Joint, Pose, Skeleton};
 use glam::{DQuat, EulerRot};
 use std::collections::HashMap;
 use std::io::Write;
@@ -171,14 +171,41 @@ fn children(j: Joint) -> Vec<Joint> {
         .collect()
 }
 
+/// What a BVH is written from: a clip, or a clip's edits evaluated a frame at a time as the
+/// frames are written (an hour's export never holds a second copy of the hour).
+pub trait Frames: Sync {
+    fn skeleton(&self) -> &Skeleton;
+    fn fps(&self) -> f64;
+    fn len(&self) -> usize;
+    fn pose(&self, k: usize) -> Pose;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl Frames for Clip {
+    fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+    fn fps(&self) -> f64 {
+        self.fps
+    }
+    fn len(&self) -> usize {
+        self.frames.len()
+    }
+    fn pose(&self, k: usize) -> Pose {
+        self.frames[k]
+    }
+}
+
 /// Writes the clip as BVH text.
-pub fn write_bvh(clip: &Clip, w: &mut dyn Write, opt: &BvhOptions) -> std::io::Result<()> {
+pub fn write_bvh(clip: &dyn Frames, w: &mut dyn Write, opt: &BvhOptions) -> std::io::Result<()> {
     write_bvh_with_progress(clip, w, opt, &mut |_| {})
 }
 
 /// [`write_bvh`], calling `progress` with the share of frames written (0 to 1) now and then.
 pub fn write_bvh_with_progress(
-    clip: &Clip,
+    clip: &dyn Frames,
     w: &mut dyn Write,
     opt: &BvhOptions,
     progress: &mut dyn FnMut(f64),
@@ -188,7 +215,7 @@ pub fn write_bvh_with_progress(
     writeln!(w, "HIERARCHY")?;
     fn joint(
         w: &mut dyn Write,
-        clip: &Clip,
+        clip: &dyn Frames,
         opt: &BvhOptions,
         j: Joint,
         depth: usize,
@@ -199,7 +226,7 @@ pub fn write_bvh_with_progress(
         let off = if j.parent().is_none() {
             glam::DVec3::ZERO
         } else {
-            clip.skeleton.offset(j) * k
+            clip.skeleton().offset(j) * k
         };
         if j.parent().is_none() {
             writeln!(w, "ROOT {}", opt.name(j))?;
@@ -230,7 +257,7 @@ pub fn write_bvh_with_progress(
         let kids = children(j);
         if kids.is_empty() {
             // An end site continues the last bone a little, so viewers draw it.
-            let dir = clip.skeleton.offset(j).normalize_or(glam::DVec3::Y) * 0.05 * k;
+            let dir = clip.skeleton().offset(j).normalize_or(glam::DVec3::Y) * 0.05 * k;
             writeln!(w, "{pad}\tEnd Site")?;
             writeln!(w, "{pad}\t{{")?;
             writeln!(
@@ -249,8 +276,8 @@ pub fn write_bvh_with_progress(
     }
     joint(w, clip, opt, Joint::Pelvis, 0, chans)?;
     writeln!(w, "MOTION")?;
-    writeln!(w, "Frames: {}", clip.frames.len())?;
-    writeln!(w, "Frame Time: {:.8}", 1.0 / clip.fps)?;
+    writeln!(w, "Frames: {}", clip.len())?;
+    writeln!(w, "Frame Time: {:.8}", 1.0 / clip.fps())?;
     // Joints in the order the hierarchy lists them (depth first).
     let mut order = Vec::new();
     fn walk(j: Joint, out: &mut Vec<Joint>) {
@@ -263,11 +290,12 @@ pub fn write_bvh_with_progress(
     // Motion rows: numbers at BVH's customary six decimals, formatted as integers (no float
     // formatting), a block of frames at a time on every core, written in order.
     const BLOCK: usize = 2048;
-    let n = clip.frames.len();
+    let n = clip.len();
     let blocks = n.div_ceil(BLOCK);
     let format_block = |b: usize| {
         let mut buf = Vec::with_capacity(BLOCK * (order.len() + 1) * 3 * 12);
-        for f in &clip.frames[b * BLOCK..((b + 1) * BLOCK).min(n)] {
+        for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+            let f = clip.pose(i);
             let r = f.root * k;
             for (i, x) in [r.x, r.y, r.z].into_iter().enumerate() {
                 if i > 0 {
@@ -301,12 +329,12 @@ pub fn euler_deg(q: DQuat, order: RotationOrder) -> (f64, f64, f64) {
     (a.to_degrees(), b.to_degrees(), c.to_degrees())
 }
 
-pub fn write_clip(clip: &Clip, path: &Path, opt: &BvhOptions) -> Result<()> {
+pub fn write_clip(clip: &dyn Frames, path: &Path, opt: &BvhOptions) -> Result<()> {
     write_clip_with_progress(clip, path, opt, &mut |_| {})
 }
 
 pub fn write_clip_with_progress(
-    clip: &Clip,
+    clip: &dyn Frames,
     path: &Path,
     opt: &BvhOptions,
     progress: &mut dyn FnMut(f64),

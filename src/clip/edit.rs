@@ -531,6 +531,16 @@ impl Edited {
         clip
     }
 
+    /// Frames `a..=b` as edited, evaluated as they are asked for (what an export writes
+    /// from without a second copy of the clip).
+    pub fn range(&self, a: usize, b: usize) -> EditedRange<'_> {
+        EditedRange {
+            edited: self,
+            first: a,
+            len: (b + 1).saturating_sub(a),
+        }
+    }
+
     /// Frames `a..=b` as a clip of their own that keeps its link to the take: the frames as
     /// solved (with any plane re-solve), the edits that touch the range moved onto its axis
     /// (keys and filters crossing an end are cut there), and `solve.first_frame` saying where
@@ -686,6 +696,28 @@ fn apply_filter(frames: &mut [Pose], f: &FilterEdit, fps: f64) {
             pose.rotations[j] =
                 pose.rotations[j].slerp(same_hemisphere(r[i], pose.rotations[j]), w);
         }
+    }
+}
+
+/// Frames `first..first + len` of an edited clip, as edited, starting at 0.
+pub struct EditedRange<'a> {
+    edited: &'a Edited,
+    first: usize,
+    len: usize,
+}
+
+impl crate::clip::bvh_write::Frames for EditedRange<'_> {
+    fn skeleton(&self) -> &crate::skeleton::Skeleton {
+        &self.edited.base.skeleton
+    }
+    fn fps(&self) -> f64 {
+        self.edited.base.fps
+    }
+    fn len(&self) -> usize {
+        self.len
+    }
+    fn pose(&self, k: usize) -> Pose {
+        self.edited.pose(self.first + k)
     }
 }
 

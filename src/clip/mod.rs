@@ -6,6 +6,7 @@ pub mod edit;
 pub mod import;
 pub mod interp;
 mod read;
+mod read_split;
 pub mod reduce;
 pub mod timeline;
 pub mod write;

@@ -11,9 +11,27 @@ use serde_json::{Map, Value};
 use std::fmt;
 use std::path::Path;
 
+/// Files this big are read on every core (`read_split.rs`).
+const SPLIT_BYTES: u64 = 4 << 20;
+
 pub fn read_streaming(path: &Path, progress: &mut dyn FnMut(f64)) -> Result<Clip> {
     let file = crate::input::open(path)?;
     let size = file.metadata().map(|m| m.len()).unwrap_or(0).max(1);
+    if size >= SPLIT_BYTES
+        && let Some(split) = super::read_split::read(path, progress)
+    {
+        return finish(path, split.head, split.frames);
+    }
+    read_one_thread(file, path, size, progress)
+}
+
+/// The document read by one thread, a frame at a time.
+pub(super) fn read_one_thread(
+    file: std::fs::File,
+    path: &Path,
+    size: u64,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Clip> {
     let counted = Counted {
         inner: file,
         read: 0,
@@ -26,10 +44,20 @@ pub fn read_streaming(path: &Path, progress: &mut dyn FnMut(f64)) -> Result<Clip
         .deserialize(&mut de)
         .and_then(|d| de.end().map(|_| d))
         .map_err(|e| Error::line(path, e.line(), clean(&e)))?;
-    let listed = super::listed_joints(&parts.head);
+    finish(path, parts.head, parts.frames)
+}
+
+/// The clip from its header and frames, checked: every frame gives every joint the skeleton
+/// lists, times in order.
+pub(super) fn finish(
+    path: &Path,
+    head: Map<String, Value>,
+    frames: Option<FramesRead>,
+) -> Result<Clip> {
+    let listed = super::listed_joints(&head);
     let mut clip =
-        Clip::header_from_json(&Value::Object(parts.head)).map_err(|m| Error::file(path, m))?;
-    let Some(frames) = parts.frames else {
+        Clip::header_from_json(&Value::Object(head)).map_err(|m| Error::file(path, m))?;
+    let Some(frames) = frames else {
         return Err(Error::file(path, "no frames"));
     };
     let (times, poses, given) = frames;
@@ -112,7 +140,7 @@ impl<'de> Visitor<'de> for Document {
         let mut frames = None;
         while let Some(key) = map.next_key::<String>()? {
             if key == "frames" {
-                frames = Some(map.next_value_seed(Frames)?);
+                frames = Some(map.next_value_seed(Frames(0))?);
             } else {
                 head.insert(key, map.next_value()?);
             }
@@ -121,10 +149,11 @@ impl<'de> Visitor<'de> for Document {
     }
 }
 
-struct Frames;
+/// The frames array, its first element being frame number `.0` of the clip (for messages).
+pub(super) struct Frames(pub usize);
 
 /// The frames' times and poses, and for each frame the joints it gave a rotation for.
-type FramesRead = (Vec<f64>, Vec<Pose>, Vec<u32>);
+pub(super) type FramesRead = (Vec<f64>, Vec<Pose>, Vec<u32>);
 
 impl<'de> DeserializeSeed<'de> for Frames {
     type Value = FramesRead;
@@ -148,7 +177,7 @@ impl<'de> Visitor<'de> for Frames {
         mut seq: A,
     ) -> std::result::Result<Self::Value, A::Error> {
         let (mut times, mut poses, mut given) = (Vec::new(), Vec::new(), Vec::new());
-        while let Some((t, pose, g)) = seq.next_element_seed(FrameSeed(poses.len()))? {
+        while let Some((t, pose, g)) = seq.next_element_seed(FrameSeed(self.0 + poses.len()))? {
             times.push(t);
             poses.push(pose);
             given.push(g);
