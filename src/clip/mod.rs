@@ -312,6 +312,11 @@ impl Clip {
         read::read_streaming(path, progress)
     }
 
+    /// The header and first frame alone (a clip of one frame), read from the file's start.
+    pub fn peek(path: &Path) -> Option<Clip> {
+        read::peek(path)
+    }
+
     pub fn from_json(v: &Value) -> std::result::Result<Clip, String> {
         let mut clip = Clip::header_from_json(v)?;
         let frames_json = v

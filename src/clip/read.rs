@@ -81,6 +81,83 @@ pub(super) fn finish(
     Ok(clip)
 }
 
+/// The clip's header and first frame (as a clip of one frame), read from the start of the file without the rest: what
+/// a screen shows while an hour's clip opens. `None` when the header does not come before the
+/// frames (any order is valid JSON; septet writes the header first) or the start is not a clip.
+pub fn peek(path: &Path) -> Option<Clip> {
+    let file = crate::input::open(path).ok()?;
+    let reader = std::io::BufReader::with_capacity(1 << 16, file);
+    let mut de = serde_json::Deserializer::from_reader(reader);
+    let mut first = None;
+    // The walk stops itself with an error once it has the first frame.
+    let _ = HeadThenFirst(&mut first).deserialize(&mut de);
+    let (head, pose) = first?;
+    let listed = super::listed_joints(&head);
+    let mut clip = Clip::header_from_json(&Value::Object(head)).ok()?;
+    let (t, pose, given) = pose;
+    (given & listed == listed).then_some(())?;
+    clip.times = vec![t];
+    clip.frames = vec![pose];
+    Some(clip)
+}
+
+type HeadAndFirst = (Map<String, Value>, (f64, Pose, u32));
+
+struct HeadThenFirst<'a>(&'a mut Option<HeadAndFirst>);
+
+impl<'de> DeserializeSeed<'de> for HeadThenFirst<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for HeadThenFirst<'_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a septet clip (a JSON object)")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<(), A::Error> {
+        let mut head = Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if key == "frames" {
+                let mut first = None;
+                // Fails by design once it has the frame (the array has not ended).
+                let _ = map.next_value_seed(FirstFrame(&mut first));
+                *self.0 = Some((head, first.ok_or_else(|| de::Error::custom("no frame"))?));
+                return Err(de::Error::custom("stopped after the first frame"));
+            }
+            head.insert(key, map.next_value()?);
+        }
+        Ok(())
+    }
+}
+
+/// The first element of `frames`, put in the slot; the walk stops after it.
+struct FirstFrame<'a>(&'a mut Option<(f64, Pose, u32)>);
+
+impl<'de> DeserializeSeed<'de> for FirstFrame<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for FirstFrame<'_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("frames: an array of frame objects")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<(), A::Error> {
+        *self.0 = seq.next_element_seed(FrameSeed(0))?;
+        Err(de::Error::custom("stopped after the first frame"))
+    }
+}
+
 /// The file as it is read, telling `progress` the share read every few megabytes.
 struct Counted<'a, R> {
     inner: R,
@@ -375,6 +452,19 @@ impl<'de> Visitor<'de> for JointKey {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_peek_is_the_first_frame_of_the_whole_read() {
+        let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+        let whole = Clip::read(&demo).unwrap();
+        let first = peek(&demo).expect("septet writes the header first");
+        assert_eq!(first.frames, whole.frames[..1]);
+        assert_eq!(first.skeleton, whole.skeleton);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.json");
+        std::fs::write(&p, r#"{"frames":[],"format":"septet-clip"}"#).unwrap();
+        assert!(peek(&p).is_none());
+    }
 
     #[test]
     fn errors_name_the_line_and_what_is_wrong() {

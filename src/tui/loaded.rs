@@ -10,9 +10,11 @@ use crate::filter::{FilterOptions, Smoothing, clean};
 use crate::formats::mocap_csv::Recording;
 use crate::sensors::{SITE_COUNT, Site};
 use crate::session::Session;
+use crate::skeleton::PerJoint;
 use crate::solve::SensorPose;
 use glam::DVec3;
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 /// Clip files larger than this open in the background.
 pub const BACKGROUND_BYTES: u64 = 20_000_000;
@@ -85,13 +87,35 @@ pub struct LoadJob {
     pub index: usize,
     pub path: PathBuf,
     job: Job<Outcome>,
+    /// The clip's first frame, world joint positions, as soon as the thread has read it (in
+    /// milliseconds): what the preview shows while the rest opens.
+    first: Arc<Mutex<Option<PerJoint<DVec3>>>>,
 }
 
 impl LoadJob {
     pub fn start(index: usize, path: PathBuf, session: Session) -> LoadJob {
         let p = path.clone();
-        let job = Job::spawn(move |set| load(p, &session, &mut |share| set(share)));
-        LoadJob { index, path, job }
+        let first = Arc::new(Mutex::new(None));
+        let slot = Arc::clone(&first);
+        let job = Job::spawn(move |set| {
+            if let Some(c) = Clip::peek(&p)
+                && let Ok(mut s) = slot.lock()
+            {
+                *s = Some(c.frames[0].forward(&c.skeleton).positions);
+            }
+            load(p, &session, &mut |share| set(share))
+        });
+        LoadJob {
+            index,
+            path,
+            job,
+            first,
+        }
+    }
+
+    /// The first frame's joints, once read.
+    pub fn first_frame(&self) -> Option<PerJoint<DVec3>> {
+        *self.first.lock().ok()?
     }
 
     pub fn progress(&self) -> f64 {

@@ -121,7 +121,10 @@ impl Shared {
 
     /// World joint positions of frame `k` as edited.
     pub fn positions_at(&self, k: usize) -> Option<PerJoint<DVec3>> {
-        let l = self.loaded.as_ref()?;
+        let Some(l) = self.loaded.as_ref() else {
+            // Nothing open yet: the first frame of the clip opening, if it has been read.
+            return self.loading.as_ref()?.first_frame();
+        };
         (k < l.edited.len()).then(|| l.edited.pose(k).forward(&l.edited.base.skeleton).positions)
     }
 
