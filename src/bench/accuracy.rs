@@ -115,6 +115,20 @@ pub fn run_sim(
     let calib = calibrate(&standing, &source, &map, "standing.csv")?;
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;
+    if std::env::var("SEPTET_DIAG_TILT").is_ok() {
+        let (t0, h0) = frame_error(&calib, &truth);
+        let r = calib.refine(&tracks);
+        let (t1, h1) = frame_error(&r, &truth);
+        crate::say!(
+            "TILT standing {t0:.2}° heading {h0:.2}° → refined {t1:.2}° {h1:.2}°; level {} → {}, stances {}, bone rms {:.2} cm, true tilt {:.1}°",
+            calib.fit.level,
+            r.fit.level,
+            r.fit.stances,
+            r.fit.bone_rms_cm,
+            angle_deg(truth.device_rotation * DVec3::Y, DVec3::Y)
+                .min(angle_deg(truth.device_rotation * DVec3::Y, -DVec3::Y))
+        );
+    }
     let calib = calib.refine(&tracks);
     let calib = if oracle {
         crate::calibrate::with_truth(

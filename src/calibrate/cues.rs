@@ -14,6 +14,7 @@ const MAX_STANCES: usize = 48;
 /// An ankle slower than this (m/s) for at least `MIN_STANCE_S` stands.
 const STANCE_SPEED: f64 = 0.06;
 const MIN_STANCE_S: f64 = 0.12;
+const SPEED_WINDOW_S: f64 = 0.04;
 /// A long stance (an actor standing still) is cut into pieces this long, each sampled.
 const MAX_STANCE_S: f64 = 1.5;
 const SAMPLES_PER_STANCE: usize = 12;
@@ -67,12 +68,20 @@ fn stances(tracks: &Tracks, site: Site, ankle: DVec3) -> Vec<Vec<(DVec3, DQuat)>
         let (p, q) = pose_at(tracks, site, k);
         p + q * ankle
     };
-    let still: Vec<bool> = (0..n)
+    // The ankle's speed over a few hundredths of a second either side: over one sample,
+    // sensor noise and the shin's skin alone read as a moving foot.
+    let w = ((SPEED_WINDOW_S * tracks.fps).round() as usize).max(1);
+    let speed: Vec<f64> = (0..n)
         .map(|k| {
-            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-            b > a && (at(b) - at(a)).length() / ((b - a) as f64 * dt) < STANCE_SPEED
+            let (a, b) = (k.saturating_sub(w), (k + w).min(n - 1));
+            if b > a {
+                (at(b) - at(a)).length() / ((b - a) as f64 * dt)
+            } else {
+                f64::MAX
+            }
         })
         .collect();
+    let still: Vec<bool> = speed.iter().map(|&v| v < STANCE_SPEED).collect();
     let min_len = (MIN_STANCE_S / dt).ceil() as usize;
     let max_len = ((MAX_STANCE_S / dt) as usize).max(min_len);
     let mut runs = Vec::new();
@@ -105,4 +114,95 @@ pub fn ankle_points(points: &[DVec3; super::body_fit::NP]) -> [DVec3; 2] {
         points[point(Joint::LeftAnkle)],
         points[point(Joint::RightAnkle)],
     ]
+}
+
+/// How far (m) a stance's ankle may sit off the floor the others agree on: shoe, foot roll and
+/// the shin's skin.
+const FLOOR_TOLERANCE: f64 = 0.03;
+/// The steepest floor (as the device frame sees it) a tilted transmitter can make.
+const FLOOR_MAX_SLOPE: f64 = 0.21; // 12°
+/// How steep a floor is thought before the stances say (slope, 1σ).
+const FLOOR_SLOPE_PRIOR: f64 = 0.1;
+
+/// Keeps the stances that stand on one floor with the standing posture's feet, dropping a foot
+/// held still off it (a dancer's leg held up, a step, a chair): the floor is the plane through
+/// the standing ankles that the stances agree on, found by dropping the worst one until the
+/// rest lie within `FLOOR_TOLERANCE` of it. `standing` are the ankles in the standing posture
+/// and `up` the world's up, device frame; the plane's own slope is free (the transmitter may
+/// be tilted however the first fit had it).
+pub fn keep_floor_stances(floor: &mut [Vec<DVec3>; 2], standing: [DVec3; 2], up: DVec3) {
+    let up = up.normalize_or(DVec3::Y);
+    let e1 = up.any_orthonormal_vector();
+    let e2 = up.cross(e1);
+    // Each stance: its place across the floor and its height, both from its own foot's
+    // standing place.
+    let mut points: Vec<(usize, usize, f64, f64, f64)> = Vec::new();
+    for (side, places) in floor.iter().enumerate() {
+        for (i, p) in places.iter().enumerate() {
+            let d = *p - standing[side];
+            points.push((side, i, d.dot(e1), d.dot(e2), d.dot(up)));
+        }
+    }
+    loop {
+        // h = a·x + b·z by least squares, through the standing feet (h = 0 there), its slope
+        // held near level as if by stances a metre off each way: a stance a hand's width from
+        // the standing place cannot make the floor steep.
+        let ridge = (FLOOR_TOLERANCE / FLOOR_SLOPE_PRIOR).powi(2);
+        let (mut sxx, mut sxz, mut szz, mut sxh, mut szh) = (ridge, 0.0, ridge, 0.0, 0.0);
+        for &(_, _, x, z, h) in &points {
+            (sxx, sxz, szz, sxh, szh) = (
+                sxx + x * x,
+                sxz + x * z,
+                szz + z * z,
+                sxh + x * h,
+                szh + z * h,
+            );
+        }
+        let det = sxx * szz - sxz * sxz;
+        let (a, b) = ((sxh * szz - szh * sxz) / det, (szh * sxx - sxh * sxz) / det);
+        let worst = points
+            .iter()
+            .enumerate()
+            .map(|(k, &(_, _, x, z, h))| (k, (h - a * x - b * z).abs()))
+            .max_by(|p, q| p.1.total_cmp(&q.1));
+        match worst {
+            Some((k, r)) if r > FLOOR_TOLERANCE || a.hypot(b) > FLOOR_MAX_SLOPE => {
+                points.swap_remove(k);
+            }
+            _ => break,
+        }
+    }
+    for (side, places) in floor.iter_mut().enumerate() {
+        let kept: Vec<DVec3> = (0..places.len())
+            .filter(|i| points.iter().any(|p| p.0 == side && p.1 == *i))
+            .map(|i| places[i])
+            .collect();
+        *places = kept;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_foot_held_off_the_floor_is_not_a_floor_stance() {
+        // A transmitter tilted 5° about its x axis: the floor climbs along z as it sees it.
+        let tilt = DQuat::from_rotation_x(5f64.to_radians());
+        let up = tilt * DVec3::Y;
+        let on = |x: f64, z: f64| tilt * DVec3::new(x, 0.09, z);
+        let standing = [on(0.1, 0.0), on(-0.1, 0.0)];
+        let mut floor = [
+            vec![
+                on(0.1, 1.0),
+                on(0.3, 2.5),
+                on(0.1, 0.0) + up * 0.08,
+                on(0.2, 3.0),
+            ],
+            vec![on(-0.1, 1.6), on(-0.2, 3.1) + up * 0.25, on(-0.3, 4.0)],
+        ];
+        keep_floor_stances(&mut floor, standing, DVec3::Y);
+        assert_eq!(floor[0], vec![on(0.1, 1.0), on(0.3, 2.5), on(0.2, 3.0)]);
+        assert_eq!(floor[1], vec![on(-0.1, 1.6), on(-0.3, 4.0)]);
+    }
 }

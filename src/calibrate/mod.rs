@@ -618,12 +618,23 @@ impl Calibration {
         // puts them.
         let first = self.points_in_sensor_frames();
         let mut cues = cues::from_tracks(tracks, cues::ankle_points(&first));
+        // Only stances on the floor the standing feet stood on say where the floor is.
+        let on_floor = |cues: &mut TakeCues, points: &[DVec3; NP], rotation: DQuat| {
+            let ankles = cues::ankle_points(points);
+            let standing = [Site::LeftAnkle, Site::RightAnkle].map(|s| {
+                let (p, q) = basis.standing[s.index()];
+                p + q * ankles[(s == Site::RightAnkle) as usize]
+            });
+            cues::keep_floor_stances(&mut cues.floor, standing, rotation.inverse() * DVec3::Y);
+        };
+        on_floor(&mut cues, &first, self.device_rotation);
         cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &first);
         let mut fit = best_start(basis, &cues, self.device_rotation, self.device_translation);
         for _ in 0..2 {
             let again = cues::from_tracks(tracks, cues::ankle_points(&fit.points));
             cues.stances = again.stances;
             cues.floor = again.floor;
+            on_floor(&mut cues, &fit.points, fit.rotation);
             cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &fit.points);
             fit = fit_with_mode(basis, &cues, fit.rotation, fit.translation);
         }
