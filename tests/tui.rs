@@ -610,3 +610,54 @@ fn a_clip_made_with_t_keeps_its_link_to_the_take() {
         "a plane edit on the new clip re-solves from the take"
     );
 }
+
+#[test]
+fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
+    // The demo's real walk looped to a clip too big to open at once (> 20 MB).
+    let dir = tempfile::tempdir().unwrap();
+    common::copy_dir(&septet::session::demo_dir(), dir.path());
+    let walk = dir.path().join("clips/walk.json");
+    let clip = septet::clip::Clip::read(&walk).unwrap();
+    let frames: Vec<_> = clip
+        .frames
+        .iter()
+        .cycle()
+        .take(clip.frames.len() * 80)
+        .copied()
+        .collect();
+    let big = septet::clip::Clip::new("long walk", clip.fps, clip.skeleton.clone(), frames);
+    big.write(&walk, false).unwrap();
+    assert!(std::fs::metadata(&walk).unwrap().len() > 20_000_000);
+    let first = big.frames[0].forward(&big.skeleton).positions;
+
+    let mut app = App::new(
+        Session::open(dir.path()).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    );
+    assert!(
+        app.shared.loaded.is_none(),
+        "a big clip opens in the background"
+    );
+    let start = std::time::Instant::now();
+    let mut seen_while_opening = false;
+    while app.shared.loaded.is_none() {
+        app.tick(1.0 / 60.0);
+        if app.shared.loaded.is_none() && app.shared.positions_at(0).is_some() {
+            let shown = app.shared.positions_at(app.shared.current()).unwrap();
+            for (a, b) in shown.iter().zip(&first) {
+                assert!((*a - *b).length() < 1e-4, "the preview shows frame 0");
+            }
+            render(&mut app, 100, 30);
+            seen_while_opening = true;
+        }
+        assert!(start.elapsed().as_secs() < 60, "the clip opens");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    assert!(
+        seen_while_opening,
+        "the first frame showed before the clip was open"
+    );
+    assert_eq!(app.shared.frame_count(), big.frames.len());
+}

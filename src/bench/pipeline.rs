@@ -143,6 +143,11 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
         &take_dir.join("header.json"),
         &serde_json::json!({ "format": "septet-take", "version": 1, "device": "sim" }),
     )?;
+    for made in [csv.clone(), take_dir.join("samples.csv")] {
+        if let Ok(f) = std::fs::File::open(&made) {
+            let _ = f.sync_all();
+        }
+    }
     let mb = |path: &Path| std::fs::metadata(path).map_or(0.0, |m| m.len() as f64 / 1e6);
     let _ = writeln!(
         out,
@@ -194,6 +199,11 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
     for (what, (args, output)) in ends {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let (wall, rss) = timed_child(&args)?;
+        // The output on disk before the next run starts, so one run's writeback does not
+        // slow the next one down (not timed: the runs are compared, not the disk).
+        if let Ok(f) = std::fs::File::open(&output) {
+            let _ = f.sync_all();
+        }
         let _ = writeln!(
             out,
             "| {what} | {wall:.2} s | {:.2} µs | {rss:.0} MB | {:.0} MB |",

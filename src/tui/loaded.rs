@@ -6,8 +6,8 @@ use super::job::Job;
 use crate::calibrate::Calibration;
 use crate::clip::Clip;
 use crate::clip::edit::{Edited, Edits};
-use crate::filter::{FilterOptions, Smoothing, clean};
-use crate::formats::mocap_csv::Recording;
+use crate::filter::{FilterOptions, Smoothing, clean_columns};
+use crate::formats::mocap_csv::Columns;
 use crate::sensors::{SITE_COUNT, Site};
 use crate::session::Session;
 use crate::skeleton::PerJoint;
@@ -71,8 +71,9 @@ pub fn load(
     if let Some(cal) = &session.calibration
         && let Some(take) = take
     {
-        match crate::pipeline::read_raw(&take) {
-            Ok(rec) => attach_take(&mut loaded, &rec, cal, fps),
+        // Read into columns, as `septet solve` reads: an hour's take is compact that way.
+        match crate::pipeline::read_columns(&take) {
+            Ok(rec) => attach_take(&mut loaded, rec, cal, fps),
             Err(e) => note = Some(e.to_string()),
         }
     }
@@ -133,8 +134,8 @@ impl LoadJob {
     }
 }
 
-fn attach_take(l: &mut Loaded, rec: &Recording, cal: &Calibration, fps: f64) {
-    let Ok(tracks) = clean(
+fn attach_take(l: &mut Loaded, rec: Columns, cal: &Calibration, fps: f64) {
+    let Ok(tracks) = clean_columns(
         rec,
         &cal.sensor_map,
         &FilterOptions {
