@@ -326,13 +326,22 @@ pub fn raw_for_clip(
     calib: &Calibration,
     tracks: &Tracks,
 ) -> Option<Vec<[SensorPose; SITE_COUNT]>> {
+    raw_for_frames(clip, clip.frames.len(), calib, tracks)
+}
+
+/// [`raw_for_clip`] for a clip of `n` frames known by its header (`clip` may hold no frames).
+pub fn raw_for_frames(
+    clip: &Clip,
+    n: usize,
+    calib: &Calibration,
+    tracks: &Tracks,
+) -> Option<Vec<[SensorPose; SITE_COUNT]>> {
     let first = clip
         .extra
         .get("solve")
         .and_then(|s| s.get("first_frame"))
         .and_then(Value::as_u64)
         .unwrap_or(0) as usize;
-    let n = clip.frames.len();
     if first + n > tracks.len() || (tracks.fps - clip.fps).abs() > 1e-6 * clip.fps {
         return None;
     }

@@ -625,7 +625,10 @@ fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
         .take(clip.frames.len() * 80)
         .copied()
         .collect();
-    let big = septet::clip::Clip::new("long walk", clip.fps, clip.skeleton.clone(), frames);
+    let mut big = septet::clip::Clip::new("long walk", clip.fps, clip.skeleton.clone(), frames);
+    // Still solved from the session's walk take (longer than the take now: no ghost, but
+    // the take's calibration and sensor health).
+    big.extra = clip.extra.clone();
     big.write(&walk, false).unwrap();
     assert!(std::fs::metadata(&walk).unwrap().len() > 20_000_000);
     let first = big.frames[0].forward(&big.skeleton).positions;
@@ -660,4 +663,16 @@ fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
         "the first frame showed before the clip was open"
     );
     assert_eq!(app.shared.frame_count(), big.frames.len());
+    // The take is read after the clip opened, and attached when it is done.
+    assert!(
+        app.shared.attaching.is_some(),
+        "the walk's take is read next"
+    );
+    while app.shared.attaching.is_some() {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 60, "the take is attached");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let l = app.shared.loaded.as_ref().unwrap();
+    assert_eq!(l.health.len(), 7, "every sensor's health from the take");
 }

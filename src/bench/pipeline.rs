@@ -211,10 +211,10 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
             mb(&output)
         );
     }
-    let (figure, whole) = super::tui::first_frame(d)?;
+    let (figure, editable, with_take) = super::tui::first_frame(d)?;
     let _ = writeln!(
         out,
-        "\nthe TUI on that session (its clip is the hour's): the first frame's figure drawn after {figure:.2} s, the whole clip open for editing after {whole:.2} s\n"
+        "\nthe TUI on that session (its clip is the hour's): the first frame's figure drawn after {figure:.2} s, the whole clip open for editing after {editable:.2} s, its take attached (ghost sensors, plane re-solves) after {with_take:.2} s\n"
     );
     let row = |out: &mut dyn Write, what: &str, s: f64| {
         let _ = writeln!(

@@ -49,9 +49,9 @@ pub fn run(out: &mut dyn std::io::Write) -> Result<()> {
 }
 
 /// The TUI opening the session in `dir` as `septet DIR` does, drawn into a 120×40 TestBackend
-/// until its first clip is open: seconds until the preview first shows the clip's figure,
-/// and until the whole clip is open for editing.
-pub fn first_frame(dir: &std::path::Path) -> Result<(f64, f64)> {
+/// until its first clip is open with its take: seconds until the preview first shows the
+/// clip's figure, until the clip is open for editing, and until its take is attached.
+pub fn first_frame(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
     let start = Instant::now();
     let session = Session::open(dir)?;
     let mut app = App::new(
@@ -63,16 +63,20 @@ pub fn first_frame(dir: &std::path::Path) -> Result<(f64, f64)> {
     let mut term =
         Terminal::new(TestBackend::new(120, 40)).map_err(|e| Error::failed(e.to_string()))?;
     let mut canvas = crate::tui::widgets::scene::Canvas::default();
-    let mut figure = None;
+    let (mut figure, mut editable) = (None, None);
     loop {
         app.tick(1.0 / 60.0);
         let shows = app.shared.positions_at(app.shared.current()).is_some();
         term.draw(|f| crate::tui::ui::draw(f, &mut app, &mut canvas))
             .map_err(|e| Error::failed(e.to_string()))?;
+        let now = start.elapsed().as_secs_f64();
         if shows && figure.is_none() {
-            figure = Some(start.elapsed().as_secs_f64());
+            figure = Some(now);
         }
-        if app.shared.loaded.is_some() {
+        if app.shared.loaded.is_some() && editable.is_none() {
+            editable = Some(now);
+        }
+        if editable.is_some() && app.shared.attaching.is_none() {
             break;
         }
         if start.elapsed().as_secs() > 300 {
@@ -81,5 +85,5 @@ pub fn first_frame(dir: &std::path::Path) -> Result<(f64, f64)> {
         std::thread::sleep(std::time::Duration::from_millis(2));
     }
     let whole = start.elapsed().as_secs_f64();
-    Ok((figure.unwrap_or(whole), whole))
+    Ok((figure.unwrap_or(whole), editable.unwrap_or(whole), whole))
 }

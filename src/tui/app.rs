@@ -249,7 +249,11 @@ impl App {
 
     /// Whether a job's progress is on screen (the loop draws a few times a second then).
     pub fn busy(&self) -> bool {
-        self.export.job.is_some() || self.shared.loading.is_some() || self.shared.solving.is_some()
+        let s = &self.shared;
+        self.export.job.is_some()
+            || s.loading.is_some()
+            || s.attaching.is_some()
+            || s.solving.is_some()
     }
 
     /// The mouse: a click on a tab opens its screen; on the timeline it scrubs or picks up a

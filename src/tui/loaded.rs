@@ -7,13 +7,12 @@ use crate::calibrate::Calibration;
 use crate::clip::Clip;
 use crate::clip::edit::{Edited, Edits};
 use crate::filter::{FilterOptions, Smoothing, clean_columns};
-use crate::formats::mocap_csv::Columns;
 use crate::sensors::{SITE_COUNT, Site};
 use crate::session::Session;
 use crate::skeleton::PerJoint;
 use crate::solve::SensorPose;
 use glam::DVec3;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 /// Clip files larger than this open in the background.
@@ -49,6 +48,25 @@ pub fn load(
     session: &Session,
     progress: &mut dyn FnMut(f64),
 ) -> Result<(Loaded, Option<String>), String> {
+    let (mut loaded, take) = load_clip(path, session, progress)?;
+    let mut note = None;
+    if let Some((take, cal)) = take {
+        match TakeParts::read(&loaded.edited.base, loaded.edited.len(), &take, &cal) {
+            Ok(parts) => parts.attach(&mut loaded),
+            Err(e) => note = Some(e),
+        }
+    }
+    progress(1.0);
+    Ok((loaded, note))
+}
+
+/// The clip alone, and the take (with the session's calibration) that belongs to it, if the
+/// session has both: what a big clip opens with before its take is attached.
+fn load_clip(
+    path: PathBuf,
+    session: &Session,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Loaded, Option<(PathBuf, Calibration)>), String> {
     // Reading the clip is most of the work; the take comes after it.
     let clip =
         Clip::read_with_progress(&path, &mut |p| progress(0.8 * p)).map_err(|e| e.to_string())?;
@@ -57,9 +75,8 @@ pub fn load(
             .map_err(|e| format!("{}: {e}", path.display()))?,
         None => Edits::default(),
     };
-    let take = session.take_for(&clip);
-    let fps = clip.fps;
-    let mut loaded = Loaded {
+    let take = session.take_for(&clip).zip(session.calibration.clone());
+    let loaded = Loaded {
         path,
         edited: Edited::new(clip, edits),
         ghost: vec![],
@@ -67,21 +84,62 @@ pub fn load(
         calibration: None,
         health: vec![],
     };
-    let mut note = None;
-    if let Some(cal) = &session.calibration
-        && let Some(take) = take
-    {
-        // Read into columns, as `septet solve` reads: an hour's take is compact that way.
-        match crate::pipeline::read_columns(&take) {
-            Ok(rec) => attach_take(&mut loaded, rec, cal, fps),
-            Err(e) => note = Some(e.to_string()),
-        }
-    }
-    progress(1.0);
-    Ok((loaded, note))
+    Ok((loaded, take))
 }
 
-type Outcome = Result<(Loaded, Option<String>), String>;
+/// What a clip's take adds to it: the ghost sensors, the raw poses plane edits re-solve from,
+/// the calibration it was solved with, each sensor's health.
+pub struct TakeParts {
+    ghost: Vec<[DVec3; SITE_COUNT]>,
+    raw: Vec<[SensorPose; SITE_COUNT]>,
+    calibration: Calibration,
+    health: Vec<SiteHealth>,
+}
+
+impl TakeParts {
+    /// Reads and cleans the take of a clip of `frames` frames (`clip` its header: its frames
+    /// are not needed). Err in words for the status line.
+    fn read(
+        clip: &Clip,
+        frames: usize,
+        take: &Path,
+        cal: &Calibration,
+    ) -> Result<TakeParts, String> {
+        // Read into columns, as `septet solve` reads: an hour's take is compact that way.
+        let rec = crate::pipeline::read_columns(take).map_err(|e| e.to_string())?;
+        let options = FilterOptions {
+            smooth: Smoothing::Auto,
+            fps: Some(clip.fps),
+        };
+        let tracks = clean_columns(rec, &cal.sensor_map, &options)
+            .map_err(|e| format!("{}: {e}", take.display()))?;
+        let cal = crate::pipeline::calibration_for(clip, cal, &tracks);
+        // A take that does not hold the clip's frames (resampled since): no ghost, no re-solve.
+        let raw = crate::pipeline::raw_for_frames(clip, frames, &cal, &tracks).unwrap_or_default();
+        let health = Site::ALL
+            .into_iter()
+            .map(|s| SiteHealth {
+                id: cal.sensor_map.id(s),
+                site: s,
+                repairs: tracks.repairs[s.index()],
+            })
+            .collect();
+        Ok(TakeParts {
+            ghost: raw.iter().map(|w| w.map(|s| s.0)).collect(),
+            raw,
+            calibration: cal,
+            health,
+        })
+    }
+
+    pub fn attach(self, l: &mut Loaded) {
+        (l.ghost, l.raw, l.health) = (self.ghost, self.raw, self.health);
+        l.calibration = Some(self.calibration);
+    }
+}
+
+/// A clip opened in the background, with the take still to attach.
+type Outcome = Result<(Loaded, Option<(PathBuf, Calibration)>), String>;
 
 /// A clip opening on its own thread.
 pub struct LoadJob {
@@ -104,7 +162,8 @@ impl LoadJob {
             {
                 *s = Some(c.frames[0].forward(&c.skeleton).positions);
             }
-            load(p, &session, &mut |share| set(share))
+            let (loaded, take) = load_clip(p, &session, &mut |share| set(share))?;
+            Ok((loaded, take))
         });
         LoadJob {
             index,
@@ -134,29 +193,34 @@ impl LoadJob {
     }
 }
 
-fn attach_take(l: &mut Loaded, rec: Columns, cal: &Calibration, fps: f64) {
-    let Ok(tracks) = clean_columns(
-        rec,
-        &cal.sensor_map,
-        &FilterOptions {
-            smooth: Smoothing::Auto,
-            fps: Some(fps),
-        },
-    ) else {
-        return;
-    };
-    let cal = crate::pipeline::calibration_for(&l.edited.base, cal, &tracks);
-    // A take that does not hold the clip's frames (resampled since): no ghost, no re-solve.
-    if let Some(raw) = crate::pipeline::raw_for_clip(&l.edited.base, &cal, &tracks) {
-        l.ghost = raw.iter().map(|w| w.map(|s| s.0)).collect();
-        l.raw = raw;
+/// A clip's take being read and attached on its own thread, after the clip itself is open
+/// (an hour's clip can be scrubbed and edited meanwhile; the ghost sensors and plane
+/// re-solves come when it is done).
+pub struct TakeJob {
+    /// The clip the take is for.
+    pub path: PathBuf,
+    job: Job<Result<TakeParts, String>>,
+}
+
+impl TakeJob {
+    pub fn start(loaded: &Loaded, take: PathBuf, cal: Calibration) -> TakeJob {
+        let base = &loaded.edited.base;
+        let mut header = Clip::new(&base.name, base.fps, base.skeleton.clone(), vec![]);
+        header.extra = base.extra.clone();
+        let frames = loaded.edited.len();
+        let job = Job::spawn(move |_| TakeParts::read(&header, frames, &take, &cal));
+        TakeJob {
+            path: loaded.path.clone(),
+            job,
+        }
     }
-    l.calibration = Some(cal.clone());
-    for s in Site::ALL {
-        l.health.push(SiteHealth {
-            id: cal.sensor_map.id(s),
-            site: s,
-            repairs: tracks.repairs[s.index()],
-        });
+
+    /// The take's parts once read (taken once), None while it runs.
+    pub fn outcome(&mut self) -> Option<Result<TakeParts, String>> {
+        Some(
+            self.job
+                .outcome()?
+                .unwrap_or_else(|_| Err("attaching the take failed unexpectedly".into())),
+        )
     }
 }

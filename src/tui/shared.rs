@@ -4,7 +4,7 @@
 //! keeps its own state in its component; this is the one place both read and change.
 
 use super::keymap::KeyMap;
-use super::loaded::{BACKGROUND_BYTES, LoadJob, Loaded, load};
+use super::loaded::{BACKGROUND_BYTES, LoadJob, Loaded, TakeJob, load};
 use super::recorder::LiveTake;
 use super::solve_job::{SolveJob, clip_path_for};
 use super::theme::Theme;
@@ -64,6 +64,8 @@ pub struct Shared {
     pub hit: HitAreas,
     /// A big clip opening on its own thread.
     pub loading: Option<LoadJob>,
+    /// The open clip's take being read, after the clip opened in the background.
+    pub attaching: Option<TakeJob>,
     /// A take just recorded, being solved into a clip.
     pub solving: Option<SolveJob>,
     /// A take being recorded from the device.
@@ -91,6 +93,7 @@ impl Shared {
             depth,
             hit: HitAreas::default(),
             loading: None,
+            attaching: None,
             solving: None,
             recording: None,
             simulator: None,
@@ -249,8 +252,36 @@ impl Shared {
         }
     }
 
-    /// A clip opening in the background: its progress, then the clip (called every tick).
+    /// The open clip's take, read after the clip: attached when it is done (to the clip it
+    /// was read for, if that is still open), and plane edits re-solved from it.
+    fn attach_tick(&mut self) {
+        let Some(job) = &mut self.attaching else {
+            return;
+        };
+        let Some(result) = job.outcome() else {
+            return;
+        };
+        let path = job.path.clone();
+        self.attaching = None;
+        let Some(l) = self.loaded.as_mut().filter(|l| l.path == path) else {
+            return;
+        };
+        match result {
+            Ok(parts) => {
+                parts.attach(l);
+                self.replan(&[]);
+                if self.status.contains("reading its take") {
+                    self.status = format!("opened {} with its take", self.session_relative(&path));
+                }
+            }
+            Err(e) => self.status = e,
+        }
+    }
+
+    /// A clip opening in the background: its progress, then the clip, then its take (called
+    /// every tick).
     pub fn load_tick(&mut self) {
+        self.attach_tick();
         let Some(job) = &mut self.loading else {
             return;
         };
@@ -267,10 +298,19 @@ impl Shared {
                 let (k, path) = (job.index, job.path.clone());
                 self.loading = None;
                 match result {
-                    Ok((loaded, note)) => {
-                        self.install(k, loaded, note);
+                    Ok((loaded, take)) => {
+                        self.attaching = take.map(|(t, cal)| TakeJob::start(&loaded, t, cal));
+                        self.install(k, loaded, None);
                         if self.status.starts_with("opening") {
-                            self.status = format!("opened {}", self.session_relative(&path));
+                            self.status = format!(
+                                "opened {}{}",
+                                self.session_relative(&path),
+                                if self.attaching.is_some() {
+                                    " · reading its take for the ghost sensors…"
+                                } else {
+                                    ""
+                                }
+                            );
                         }
                     }
                     Err(e) => self.status = e,
