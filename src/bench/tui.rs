@@ -13,17 +13,29 @@ use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use std::time::Instant;
 
-pub fn run(out: &mut dyn std::io::Write) -> Result<()> {
-    let session = Session::open(&demo_dir())?;
-    let mut app = App::new(
+/// The app on the session in `dir`, as `septet DIR` opens it, with a 120×40 TestBackend and a
+/// canvas to draw it into.
+fn open(
+    dir: &std::path::Path,
+) -> Result<(
+    App,
+    Terminal<TestBackend>,
+    crate::tui::widgets::scene::Canvas,
+)> {
+    let session = Session::open(dir)?;
+    let app = App::new(
         session,
         KeyMap::default(),
         Theme::dark(),
         ColorDepth::TrueColor,
     );
-    let mut term =
+    let term =
         Terminal::new(TestBackend::new(120, 40)).map_err(|e| Error::failed(e.to_string()))?;
-    let mut canvas = crate::tui::widgets::scene::Canvas::default();
+    Ok((app, term, crate::tui::widgets::scene::Canvas::default()))
+}
+
+pub fn run(out: &mut dyn std::io::Write) -> Result<()> {
+    let (mut app, mut term, mut canvas) = open(&demo_dir())?;
     let frames = 1200;
     let mut times = Vec::with_capacity(frames);
     let start = Instant::now();
@@ -53,16 +65,7 @@ pub fn run(out: &mut dyn std::io::Write) -> Result<()> {
 /// clip's figure, until the clip is open for editing, and until its take is attached.
 pub fn first_frame(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
     let start = Instant::now();
-    let session = Session::open(dir)?;
-    let mut app = App::new(
-        session,
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
-    let mut term =
-        Terminal::new(TestBackend::new(120, 40)).map_err(|e| Error::failed(e.to_string()))?;
-    let mut canvas = crate::tui::widgets::scene::Canvas::default();
+    let (mut app, mut term, mut canvas) = open(dir)?;
     let (mut figure, mut editable) = (None, None);
     loop {
         app.tick(1.0 / 60.0);
