@@ -540,7 +540,7 @@ impl Component for EditScreen {
             Action::HiRes => {
                 self.graphics.enabled = !self.graphics.enabled;
                 s.status = match self.graphics.protocol() {
-                    None => "this terminal answered that it shows no sixel, kitty or iTerm2 images: the half-block figure works everywhere (SEPTET_GRAPHICS=sixel|kitty|iterm2 forces one)".into(),
+                    None => "no picture protocol was found: the terminal must say it shows sixel, kitty or iTerm2 images and how big a cell is (xterm answers the size only with allowWindowOps); the half-block figure works everywhere, SEPTET_GRAPHICS=sixel|kitty|iterm2 forces one".into(),
                     Some(p) => format!(
                         "{p} picture of the figure {}",
                         if self.graphics.enabled { "on" } else { "off (half blocks)" }
