@@ -107,6 +107,13 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
     let dir = tempfile::tempdir().map_err(|e| Error::failed(format!("a temporary folder: {e}")))?;
     let d = match keep {
         Some(k) => {
+            // Never over a session someone recorded: the folder must be new or empty.
+            if std::fs::read_dir(k).is_ok_and(|mut d| d.next().is_some()) {
+                return Err(Error::usage(format!(
+                    "--keep {}: the folder is not empty; give a new one",
+                    k.display()
+                )));
+            }
             std::fs::create_dir_all(k).map_err(|e| Error::io(k, e))?;
             k
         }

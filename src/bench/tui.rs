@@ -82,6 +82,12 @@ pub fn first_frame(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
         if editable.is_some() && app.shared.attaching.is_none() {
             break;
         }
+        if app.shared.loading.is_none() && app.shared.loaded.is_none() {
+            return Err(Error::failed(format!(
+                "the clip did not open: {}",
+                app.shared.status
+            )));
+        }
         if start.elapsed().as_secs() > 300 {
             return Err(Error::failed("the clip did not open in 5 minutes"));
         }

@@ -140,13 +140,15 @@ pub fn keep_floor_stances(floor: &mut [Vec<DVec3>; 2], standing: [DVec3; 2], up:
     for (side, places) in floor.iter().enumerate() {
         for (i, p) in places.iter().enumerate() {
             let d = *p - standing[side];
-            points.push((side, i, d.dot(e1), d.dot(e2), d.dot(up)));
+            if d.is_finite() {
+                points.push((side, i, d.dot(e1), d.dot(e2), d.dot(up)));
+            }
         }
     }
     loop {
         // h = a·x + b·z by least squares, through the standing feet (h = 0 there), its slope
-        // held near level as if by stances a metre off each way: a stance a hand's width from
-        // the standing place cannot make the floor steep.
+        // held near level (σ `FLOOR_SLOPE_PRIOR`, worth a level stance 0.3 m off each way):
+        // a stance a hand's width from the standing place cannot make the floor steep.
         let ridge = (FLOOR_TOLERANCE / FLOOR_SLOPE_PRIOR).powi(2);
         let (mut sxx, mut sxz, mut szz, mut sxh, mut szh) = (ridge, 0.0, ridge, 0.0, 0.0);
         for &(_, _, x, z, h) in &points {
@@ -204,5 +206,30 @@ mod tests {
         keep_floor_stances(&mut floor, standing, DVec3::Y);
         assert_eq!(floor[0], vec![on(0.1, 1.0), on(0.3, 2.5), on(0.2, 3.0)]);
         assert_eq!(floor[1], vec![on(-0.1, 1.6), on(-0.3, 4.0)]);
+    }
+
+    #[test]
+    fn a_stance_near_the_standing_place_cannot_make_the_floor_steep() {
+        // A real-world walk as the first fit saw it: the floor 5° off level along the walk,
+        // and one stance of the other foot 15 cm along the walk and 3 cm across from where it
+        // stood, 1 cm low. Through that one alone the floor would be 35° steep across the
+        // walk, and stances would go.
+        let h = |d: f64| d * 5f64.to_radians().tan();
+        let standing = [DVec3::new(0.0, 0.09, 0.0), DVec3::new(-0.2, 0.09, 0.0)];
+        let near = DVec3::new(-0.17, 0.08, 0.15);
+        let mut floor = [
+            vec![
+                DVec3::new(0.0, 0.09 + h(0.62), 0.62),
+                DVec3::new(0.0, 0.09 + h(4.5), 4.5),
+            ],
+            vec![near, DVec3::new(f64::NAN, 0.0, 0.0)],
+        ];
+        keep_floor_stances(&mut floor, standing, DVec3::Y);
+        assert_eq!(
+            floor[0].len(),
+            2,
+            "both stances along the walk are on the floor"
+        );
+        assert_eq!(floor[1], vec![near], "a NaN is never a stance");
     }
 }

@@ -4,10 +4,9 @@
 //! which parse them with the same visitors as the one-thread reader (`read.rs`). The rest of
 //! the document (the header, the edits) is kept aside and parsed on its own.
 //!
-//! It gives up (returns `None`) at anything it does not expect: the file not one object,
-//! `frames` twice or not an array, a batch that does not parse. The caller then reads the
-//! file the one-thread way, whose error names the line — so the two ways can only differ in
-//! speed.
+//! It gives up (returns `None`) at anything it does not expect: the file not one object, a
+//! top-level key written with escapes, `frames` twice or not an array, a batch that does not
+//! parse. The caller then reads the file the one-thread way, whose error names the line.
 
 use super::read::{Frames, FramesRead};
 use serde::de::DeserializeSeed;
@@ -22,7 +21,7 @@ const BATCH_BYTES: usize = 2 << 20;
 /// Bytes read from the file at a time.
 const BLOCK_BYTES: usize = 4 << 20;
 
-/// The document without its frames (`frames` there as a placeholder 0), and the frames.
+/// The document without its frames, and the frames (None: the document has no `frames`).
 pub struct Split {
     pub head: Map<String, Value>,
     pub frames: Option<FramesRead>,
@@ -51,7 +50,7 @@ fn read_in_batches(
             let batch_rx = &batch_rx;
             s.spawn(move || {
                 loop {
-                    // The lock is held only to take a batch, not while parsing it.
+                    // The lock is held to wait for a batch, not while parsing it.
                     let next = batch_rx.lock().ok().and_then(|rx| rx.recv().ok());
                     let Some((k, (first, bytes))) = next.map(|(k, b)| (k, split_index(b))) else {
                         break;
@@ -234,11 +233,21 @@ impl Scanner {
                     self.escape = false;
                 } else if c == b'\\' {
                     self.escape = true;
+                    // A top-level key written with escapes might spell `frames`: the
+                    // one-thread way decodes it.
+                    if self.reading_key {
+                        return false;
+                    }
                 } else if c == b'"' {
                     self.in_string = false;
                     if self.reading_key {
                         self.reading_key = false;
                         self.value_next = Some(false);
+                        // `frames` once only (JSON lets a key repeat; the readers would not
+                        // agree on which one counts).
+                        if self.key == b"frames" && self.frames_seen {
+                            return false;
+                        }
                     }
                 } else if self.reading_key {
                     self.key.push(c);
@@ -266,6 +275,9 @@ impl Scanner {
                     match c {
                         b'"' => {
                             self.in_string = true;
+                            if top && self.value_next == Some(true) && self.key == b"frames" {
+                                return false;
+                            }
                             if top && self.expect_key {
                                 self.expect_key = false;
                                 self.reading_key = true;
@@ -299,6 +311,13 @@ impl Scanner {
                         _ => {}
                     }
                     if top && !c.is_ascii_whitespace() && !matches!(c, b':' | b'"') {
+                        // `frames` is an array, or the one-thread way says what is wrong.
+                        if self.value_next == Some(true)
+                            && self.key == b"frames"
+                            && self.place != Place::Frames
+                        {
+                            return false;
+                        }
                         self.value_next = None;
                     }
                 }
@@ -418,14 +437,15 @@ mod tests {
             format!("{{{head},\"frames\":{frames}"),
             format!("[{{{head},\"frames\":{frames}}}]"),
             format!("{{{head},\"fr\\u0061mes\":{frames}}}"),
+            format!("{{\"frames\":0,{head},\"frames\":{frames}}}"),
+            format!("{{{head},\"frames\":{frames},\"frames\":null}}"),
+            format!("{{{head},\"frames\":{frames},\"fr\\u0061mes\":[]}}"),
+            format!("{{{head},\"frames\":\"none\"}}"),
         ];
         for doc in &invalid {
             std::fs::write(&p, doc).unwrap();
             for batch in [1, 30, 1 << 20] {
-                assert!(
-                    read_in_batches(&p, batch, &mut |_| {}).is_none_or(|s| s.frames.is_none()),
-                    "{doc}"
-                );
+                assert!(read_in_batches(&p, batch, &mut |_| {}).is_none(), "{doc}");
             }
         }
     }

@@ -199,6 +199,9 @@ impl LoadJob {
 pub struct TakeJob {
     /// The clip the take is for.
     pub path: PathBuf,
+    /// The plane edits the clip's frames held when it opened: those changed since (nothing
+    /// could be re-solved without the take) are re-solved when it is attached.
+    pub planes_at_open: Vec<crate::solve::plane::PlaneEdit>,
     job: Job<Result<TakeParts, String>>,
 }
 
@@ -211,6 +214,7 @@ impl TakeJob {
         let job = Job::spawn(move |_| TakeParts::read(&header, frames, &take, &cal));
         TakeJob {
             path: loaded.path.clone(),
+            planes_at_open: loaded.edited.edits.planes.clone(),
             job,
         }
     }

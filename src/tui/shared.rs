@@ -261,20 +261,25 @@ impl Shared {
         let Some(result) = job.outcome() else {
             return;
         };
-        let path = job.path.clone();
+        let (path, planes_at_open) = (job.path.clone(), std::mem::take(&mut job.planes_at_open));
         self.attaching = None;
         let Some(l) = self.loaded.as_mut().filter(|l| l.path == path) else {
             return;
         };
+        let waiting = self.status.contains("reading its take");
         match result {
             Ok(parts) => {
                 parts.attach(l);
+                // Where the plane edits changed while the take was read (a deleted one's
+                // frames still hold its re-solve), and where they apply now.
+                self.replan(&planes_at_open);
                 self.replan(&[]);
-                if self.status.contains("reading its take") {
+                if waiting {
                     self.status = format!("opened {} with its take", self.session_relative(&path));
                 }
             }
-            Err(e) => self.status = e,
+            Err(e) if waiting => self.status = e,
+            Err(e) => self.status = format!("{} · the take: {e}", self.status),
         }
     }
 

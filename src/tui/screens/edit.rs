@@ -193,6 +193,8 @@ impl EditScreen {
             plane.swivel_deg,
             if raw {
                 ""
+            } else if s.attaching.is_some() {
+                " (re-solved once the clip's take is read)"
             } else {
                 " (no take in the session to re-solve from: saved as an edit only)"
             }
