@@ -51,7 +51,13 @@ pub fn load(
     let (mut loaded, take) = load_clip(path, session, progress)?;
     let mut note = None;
     if let Some((take, cal)) = take {
-        match TakeParts::read(&loaded.edited.base, loaded.edited.len(), &take, &cal) {
+        match TakeParts::read(
+            &loaded.edited.base,
+            loaded.edited.len(),
+            &take,
+            &cal,
+            &|| true,
+        ) {
             Ok(parts) => parts.attach(&mut loaded),
             Err(e) => note = Some(e),
         }
@@ -104,9 +110,13 @@ impl TakeParts {
         frames: usize,
         take: &Path,
         cal: &Calibration,
+        wanted: &dyn Fn() -> bool,
     ) -> Result<TakeParts, String> {
         // Read into columns, as `septet solve` reads: an hour's take is compact that way.
         let rec = crate::pipeline::read_columns(take).map_err(|e| e.to_string())?;
+        if !wanted() {
+            return Err("no longer wanted".into());
+        }
         let options = FilterOptions {
             smooth: Smoothing::Auto,
             fps: Some(clip.fps),
@@ -203,6 +213,16 @@ pub struct TakeJob {
     /// could be re-solved without the take) are re-solved when it is attached.
     pub planes_at_open: Vec<crate::solve::plane::PlaneEdit>,
     job: Job<Result<TakeParts, String>>,
+    /// Set when the job is dropped (another clip opened): the thread stops after the read
+    /// instead of cleaning an hour's take nobody will see.
+    dropped: Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Drop for TakeJob {
+    fn drop(&mut self) {
+        self.dropped
+            .store(true, std::sync::atomic::Ordering::Relaxed);
+    }
 }
 
 impl TakeJob {
@@ -211,11 +231,15 @@ impl TakeJob {
         let mut header = Clip::new(&base.name, base.fps, base.skeleton.clone(), vec![]);
         header.extra = base.extra.clone();
         let frames = loaded.edited.len();
-        let job = Job::spawn(move |_| TakeParts::read(&header, frames, &take, &cal));
+        let dropped = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = Arc::clone(&dropped);
+        let wanted = move || !flag.load(std::sync::atomic::Ordering::Relaxed);
+        let job = Job::spawn(move |_| TakeParts::read(&header, frames, &take, &cal, &wanted));
         TakeJob {
             path: loaded.path.clone(),
             planes_at_open: loaded.edited.edits.planes.clone(),
             job,
+            dropped,
         }
     }
 
