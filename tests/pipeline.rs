@@ -325,3 +325,21 @@ fn plane_modes_and_swivel_change_the_elbow_not_the_wrist() {
         "the wrist stays on its target ({wrist_moved} m)"
     );
 }
+
+#[test]
+fn limbs_near_straight_neither_flip_nor_pop() {
+    // CMU 131_03 in the real world: arms bent just past 20°, where the elbow's side used to
+    // come from a root-to-wrist distance a centimetre off; and the Bandai kick, whose knee
+    // straightens fully. Three draws each.
+    for (clip, conditions) in [
+        ("cmu_max/131_03.bvh", "real"),
+        ("bandai_namco/dataset-1_kick_normal_001.bvh", "ideal"),
+    ] {
+        for seed in 1..=3 {
+            let dir = tempfile::tempdir().unwrap();
+            let a = run_seed(clip, "fob", conditions, false, seed, dir.path());
+            assert_eq!(a.flips, 0, "{clip} seed {seed}: {a:?}");
+            assert!(a.pop_cm < 6.0, "{clip} seed {seed}: {a:?}");
+        }
+    }
+}

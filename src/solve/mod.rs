@@ -5,8 +5,10 @@
 //! `ik.rs`. A wrist (ankle) sensor rides the forearm (shin), so its orientation gives that
 //! segment's direction and, with the segment length, the elbow (knee): that is the plane hint
 //! of eq (4), and the shoulder is re-placed at upper-arm length from that elbow near its
-//! chest-rigid place (the clavicle moves). Everything allocated once; a frame costs a few
-//! dozen quaternion products.
+//! chest-rigid place (the clavicle moves). The limb's bend is the angle between the upper
+//! segment (root to that elbow) and the sensor's segment, which stays well conditioned where
+//! the root-to-wrist distance does not (a limb near straight). Everything allocated once; a
+//! frame costs a few dozen quaternion products.
 
 pub mod ik;
 pub mod plane;
@@ -359,9 +361,29 @@ impl Solver {
                     (plane.swivel_deg * c.limb.swivel_sign()).to_radians(),
                 ) * bend;
             }
-            let sol = c.ik.solve_in_plane(root, end_s, axis, bend);
+            // How far the limb bends: where the sensor rides the forearm (shin), from the
+            // angle between the upper segment's direction (root to the sensor's elbow) and the
+            // sensor's own segment — not from the root-to-wrist distance, which near a
+            // straight limb says almost nothing of the bend (a centimetre short reads as 20°:
+            // a kick's straight knee came out bent, an elbow flipped side). The wrist (ankle)
+            // then lies on the line to the sensor's, at the reach that bend gives.
+            let target = match middle_s {
+                Some(mid) => {
+                    let cos_phi = (mid - root)
+                        .normalize_or_zero()
+                        .dot((end_s - mid).normalize_or_zero());
+                    let (l1, l2) = (c.ik.l1, c.ik.l2);
+                    root + axis
+                        * (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * cos_phi)
+                            .max(0.0)
+                            .sqrt()
+                }
+                None => end_s,
+            };
+            let sol = c.ik.solve_in_plane(root, target, axis, bend);
             self.previous_bend[k] = Some(sol.bend);
-            flags.clamped[k] = sol.clamped;
+            // Out of reach: what the sensors asked for, beyond what the skeleton can reach.
+            flags.clamped[k] = sol.clamped || (end_s - root).length() > c.ik.l1 + c.ik.l2 + 1e-9;
 
             // Upper segment: bone along root→middle, hinge matching the bend.
             let r_upper =
