@@ -1,7 +1,7 @@
 //! Accuracy measures of a solved take against ground truth joint positions.
 
 use crate::math::{angle_deg, perpendicular};
-use crate::skeleton::{Joint, PerJoint};
+use crate::skeleton::{JOINT_COUNT, Joint, PerJoint};
 use glam::DVec3;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -80,6 +80,7 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
     }
     let root = Joint::Pelvis.index();
     let (mut err_sum, mut err_count) = (0.0, 0usize);
+    let mut joint_sum = [0.0; JOINT_COUNT];
     let (mut bone_sum, mut bone_count) = (0.0, 0usize);
     for k in 0..n {
         let (s, t) = (&solved[k], &truth[k]);
@@ -87,6 +88,7 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
             let e = ((s[j.index()] - s[root]) - (t[j.index()] - t[root])).length() * 100.0;
             err_sum += e;
             err_count += 1;
+            joint_sum[j.index()] += e;
             acc.max_cm = acc.max_cm.max(e);
         }
         for (a, b) in BONES {
@@ -117,16 +119,8 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
     }
     acc.mpjpe_cm = err_sum / err_count as f64;
     for (g, joints) in GROUPS.iter().enumerate() {
-        let sum: f64 = (0..n)
-            .map(|k| {
-                let (s, t) = (&solved[k], &truth[k]);
-                joints
-                    .iter()
-                    .map(|j| ((s[j.index()] - s[root]) - (t[j.index()] - t[root])).length())
-                    .sum::<f64>()
-            })
-            .sum();
-        acc.group_cm[g] = sum * 100.0 / (n * joints.len()) as f64;
+        let sum: f64 = joints.iter().map(|j| joint_sum[j.index()]).sum();
+        acc.group_cm[g] = sum / (n * joints.len()) as f64;
     }
     acc.bone_deg = bone_sum / bone_count as f64;
     let jerk = |p: &[PerJoint<DVec3>], joints: &[Joint]| -> f64 {
@@ -204,7 +198,6 @@ pub fn combine(parts: &[Accuracy]) -> Accuracy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skeleton::JOINT_COUNT;
 
     fn pose(elbow_z: f64, shift: f64) -> PerJoint<DVec3> {
         let mut p = [DVec3::ZERO; JOINT_COUNT];

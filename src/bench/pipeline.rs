@@ -99,6 +99,14 @@ fn count_lines(path: &Path) -> Result<usize> {
     }
 }
 
+/// A file made or written on disk before the next run starts, so its writeback does not slow
+/// that run down (not timed: the runs are compared, not the disk).
+fn sync(path: &Path) {
+    if let Ok(f) = std::fs::File::open(path) {
+        let _ = f.sync_all();
+    }
+}
+
 fn p(path: &Path) -> &str {
     path.to_str().unwrap_or("")
 }
@@ -129,14 +137,10 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
     );
     let map = SensorMap::default();
     let calib = super::standing_calibration(&sim)?;
-    // Laid out as a session, so a kept folder opens in the TUI (`septet DIR`).
-    for sub in ["takes", "clips", "exports", "other"] {
-        std::fs::create_dir_all(d.join(sub)).map_err(|e| Error::io(&d.join(sub), e))?;
-    }
-    crate::atomic::write_json_atomic(
-        &d.join("session.json"),
-        &serde_json::json!({ "format": "septet-session", "version": 1, "name": "bench: an hour's take" }),
-    )?;
+    // Laid out as a session, so a kept folder opens in the TUI (`septet DIR`); what is not
+    // part of one goes to other/.
+    crate::session::Session::create(d, "bench: an hour's take")?;
+    std::fs::create_dir_all(d.join("other")).map_err(|e| Error::io(d, e))?;
     let calib_path = d.join("calib.json");
     calib.write(&calib_path)?;
     let csv = d.join("takes/hour.csv");
@@ -151,9 +155,7 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
         &serde_json::json!({ "format": "septet-take", "version": 1, "device": "sim" }),
     )?;
     for made in [csv.clone(), take_dir.join("samples.csv")] {
-        if let Ok(f) = std::fs::File::open(&made) {
-            let _ = f.sync_all();
-        }
+        sync(&made);
     }
     let mb = |path: &Path| std::fs::metadata(path).map_or(0.0, |m| m.len() as f64 / 1e6);
     let _ = writeln!(
@@ -206,11 +208,7 @@ pub fn run(clip: &Path, minutes: f64, keep: Option<&Path>, out: &mut dyn Write) 
     for (what, (args, output)) in ends {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let (wall, rss) = timed_child(&args)?;
-        // The output on disk before the next run starts, so one run's writeback does not
-        // slow the next one down (not timed: the runs are compared, not the disk).
-        if let Ok(f) = std::fs::File::open(&output) {
-            let _ = f.sync_all();
-        }
+        sync(&output);
         let _ = writeln!(
             out,
             "| {what} | {wall:.2} s | {:.2} µs | {rss:.0} MB | {:.0} MB |",
