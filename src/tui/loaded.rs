@@ -172,8 +172,7 @@ impl LoadJob {
             {
                 *s = Some(c.frames[0].forward(&c.skeleton).positions);
             }
-            let (loaded, take) = load_clip(p, &session, &mut |share| set(share))?;
-            Ok((loaded, take))
+            load_clip(p, &session, &mut |share| set(share))
         });
         LoadJob {
             index,
