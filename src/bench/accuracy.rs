@@ -160,6 +160,21 @@ pub fn run_sim(
             })
             .collect();
         crate::say!("PTS {}", v.join(" "));
+        let fit = |j: crate::skeleton::Joint| e * fitted.iter().find(|(k, _)| *k == j).unwrap().1;
+        let tru = |j: crate::skeleton::Joint| truth_st[j.index()].unwrap();
+        use crate::skeleton::Joint as J;
+        let ang = |a: J, b: J| angle_deg(fit(b) - fit(a), tru(b) - tru(a));
+        crate::say!(
+            "ANG upper {:.1} {:.1} fore {:.1} {:.1} thigh {:.1} {:.1} shin {:.1} {:.1}",
+            ang(J::LeftShoulder, J::LeftElbow),
+            ang(J::RightShoulder, J::RightElbow),
+            ang(J::LeftElbow, J::LeftWrist),
+            ang(J::RightElbow, J::RightWrist),
+            ang(J::LeftHip, J::LeftKnee),
+            ang(J::RightHip, J::RightKnee),
+            ang(J::LeftKnee, J::LeftAnkle),
+            ang(J::RightKnee, J::RightAnkle)
+        );
     }
     let (skeleton, poses, _) = solve_tracks(&calib, &tracks, [LimbPlane::default(); 4]);
     let solved = positions(&skeleton, &poses);
@@ -216,6 +231,8 @@ pub struct Options {
     pub oracle: bool,
     /// Only scenarios whose name contains this.
     pub only: Option<String>,
+    /// Real-world factors left out.
+    pub without: crate::sim::Factors,
 }
 
 /// A scenario's figures over every clip and draw.
@@ -315,6 +332,7 @@ pub fn run(
                 noise: sc.noise,
                 seed: seed(&names[c], d),
                 conditions: sc.conditions,
+                without: opts.without,
                 ..SimOptions::default()
             };
             run_sim(

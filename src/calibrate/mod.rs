@@ -143,6 +143,17 @@ const SHAPE: [(Joint, Joint, f64); 15] = [
     (Joint::RightKnee, Joint::RightAnkle, 0.015),
 ];
 
+/// The joint a limb's upper bone starts from, for a limb's lower bone starting at `j` (the
+/// forearm follows the upper arm: an actor's arm hangs a few degrees out or forward, the
+/// elbow on it).
+fn follows(j: Joint) -> Option<Joint> {
+    match j {
+        Joint::LeftElbow => Some(Joint::LeftShoulder),
+        Joint::RightElbow => Some(Joint::RightShoulder),
+        _ => None,
+    }
+}
+
 /// How far the first guess of the device rotation (sensors at their joints) may be off.
 const FIRST_GUESS_SIGMA: f64 = 0.15;
 
@@ -172,6 +183,7 @@ impl Basis {
                 to: b,
                 vector: vector(a, b),
                 sigma: scale * (sigma * sigma + 2.0 * tape * tape).sqrt(),
+                follows: follows(a).map(|p| (p, a, vector(p, a))),
             })
             .collect();
         // Where the pelvis is only sets the world's origin.
@@ -180,6 +192,7 @@ impl Basis {
             to: Joint::Pelvis,
             vector: j[Joint::Pelvis.index()],
             sigma: 0.05,
+            follows: None,
         });
         Prior {
             standing: self.standing,

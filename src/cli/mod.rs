@@ -293,6 +293,10 @@ pub struct BenchArgs {
     /// the solver's own error.
     #[arg(long)]
     pub oracle: bool,
+    /// accuracy: leave these real-world factors out, to see each one's share of the error
+    /// (comma-separated: tape, posture, tissue, metal, sway).
+    #[arg(long, default_value = "", value_parser = crate::sim::Factors::parse)]
+    pub without: crate::sim::Factors,
     /// readers: mutated inputs per reader.
     #[arg(long, default_value_t = 1_000_000)]
     pub inputs: usize,

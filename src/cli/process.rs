@@ -180,6 +180,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
                 filter,
                 oracle: a.oracle,
                 only: a.scenario,
+                without: a.without,
             },
             out,
         )

@@ -262,6 +262,7 @@ fn smooth_tracks(tracks: &mut Tracks, period: f64, smoothing: Smoothing) {
         let mut rot: Vec<DQuat> = rot32.iter().map(|q| q.as_dquat()).collect();
         drop((pos32, rot32));
         let mut smoothed = false;
+        let cuts = with_turn_steps(&cuts, &rot, period);
         match smoothing {
             Smoothing::Off => {}
             Smoothing::Fixed(hz) => {
@@ -353,6 +354,12 @@ fn adaptive_smooth(
     if n < 4 {
         return;
     }
+    // A stretch shorter than the heavy filter's period (between two steps of a sensor) has no
+    // slow copy to speak of: the heavy filter would drag it toward its mean.
+    if (n as f64) < fps / SLOW_HZ {
+        smooth(fast, pos, rot);
+        return;
+    }
     let noise = local_noise_m(pos, fps);
     let (mut p_slow, mut r_slow) = (pos.to_vec(), rot.to_vec());
     smooth(slow, &mut p_slow, &mut r_slow);
@@ -429,6 +436,34 @@ fn teleports(tracks: &Tracks, period: f64) -> Vec<usize> {
     cuts.push(tracks.len());
     cuts
 }
+
+/// `cuts` with the frames added where this sensor turns between two samples faster than a
+/// body segment does: a twist flip in a source clip, a strap that slipped, a glitch that
+/// stays. Smoothed across, such a step becomes a few frames of orientations between the two,
+/// and every joint placed from the sensor swings out and back (a pop).
+fn with_turn_steps(cuts: &[usize], rot: &[DQuat], period: f64) -> Vec<usize> {
+    let limit = (TURN_STEP_RAD_S * period).max(TURN_STEP_MIN_RAD);
+    if limit >= std::f64::consts::PI {
+        return cuts.to_vec();
+    }
+    // 2·asin(|v|) is the angle: compare |v| with sin(limit/2) (no trigonometry per step).
+    let sin_half = (limit / 2.0).sin();
+    let mut out: Vec<usize> = cuts.to_vec();
+    for k in 1..rot.len() {
+        let d = rot[k - 1].inverse() * rot[k];
+        if DVec3::new(d.x, d.y, d.z).length() > sin_half {
+            out.push(k);
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// A segment's fastest turn (rad/s, about 2 300°/s: past a pitcher's forearm's swing, short
+/// of its twist) and the smallest step that counts however high the rate (rad).
+const TURN_STEP_RAD_S: f64 = 40.0;
+const TURN_STEP_MIN_RAD: f64 = 0.5;
 
 /// A hemisphere flip reports the mirror image through the transmitter: the sample `p` is much
 /// nearer to minus the previous one than to it. (The recorder's live health uses this too.)
@@ -662,7 +697,7 @@ mod tests {
 
     use crate::formats::mocap_csv::{Frame, Sample};
 
-    fn recording(n: usize, f: impl Fn(usize, u8) -> Option<DVec3>) -> Recording {
+    fn recording(n: usize, mut f: impl FnMut(usize, u8) -> Option<DVec3>) -> Recording {
         let frames = (0..n)
             .map(|k| Frame {
                 t_us: 1_000_000 + k as i64 * 10_000,
@@ -768,6 +803,76 @@ mod tests {
         )
         .unwrap();
         assert_eq!(t.repairs[0].spikes, 0);
+    }
+
+    #[test]
+    fn a_sudden_turn_that_stays_is_not_smoothed_into_a_swing() {
+        // A noisy sensor whose strap turns 150° between two samples and back again later (a
+        // twist flip in a source clip, a strap that slipped): smoothed across, the frames
+        // around each step would point anywhere between the two.
+        let mut rng = crate::math::Rng::new(3);
+        let before = DQuat::from_rotation_x(0.2);
+        let after = DQuat::from_rotation_y(2.6) * before;
+        let turned = |k: usize| {
+            if (220..392).contains(&k) {
+                after
+            } else {
+                before
+            }
+        };
+        let mut rec = recording(400, |k, _| Some(smooth_path(k) + rng.gauss_vec(0.002)));
+        for f in rec.frames.iter_mut() {
+            let k = ((f.t_us - 1_000_000) / 10_000) as usize;
+            for s in f.samples.iter_mut() {
+                s.rot = (turned(k) * rng.small_rotation(0.01)).normalize();
+            }
+        }
+        let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        assert!(t.repairs[0].smoothed, "the noise is found and smoothed");
+        for k in (200..240).chain(370..400) {
+            let off = t.pose(0, k).1.angle_between(turned(k)).to_degrees();
+            assert!(off < 3.0, "frame {k}: {off:.1}° from the sensor's own turn");
+        }
+        // A fast real turn is no step: 20 rad/s at 100 Hz.
+        let mut rec = recording(200, |k, _| Some(smooth_path(k) + rng.gauss_vec(0.002)));
+        for (k, f) in rec.frames.iter_mut().enumerate() {
+            for s in f.samples.iter_mut() {
+                s.rot = DQuat::from_rotation_z(0.2 * k as f64) * rng.small_rotation(0.01);
+            }
+        }
+        let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        for k in 5..195 {
+            let off = t
+                .pose(0, k)
+                .1
+                .angle_between(DQuat::from_rotation_z(0.2 * k as f64));
+            assert!(
+                off.to_degrees() < 3.0,
+                "frame {k}: the fast turn is smoothed as one"
+            );
+        }
+    }
+
+    #[test]
+    fn a_short_stretch_between_teleports_is_smoothed_lightly() {
+        // A noisy sensor moving fast, with a stretch of 8 samples between two jumps no body
+        // makes: the heavy filter would drag those 8 toward their mean.
+        let mut rng = crate::math::Rng::new(5);
+        let path = |k: usize| {
+            let a = k as f64 * 0.01 * std::f64::consts::TAU * 2.0;
+            DVec3::new(0.3 * a.sin(), 1.0 + 0.3 * a.cos(), -0.5)
+        };
+        let away = |k: usize| (300..308).contains(&k);
+        let rec = recording(400, |k, _| {
+            let jump = if away(k) { DVec3::X * 0.6 } else { DVec3::ZERO };
+            Some(path(k) + jump + rng.gauss_vec(0.002))
+        });
+        let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        assert!(t.repairs[0].smoothed);
+        for k in 300..308 {
+            let off = (t.pose(0, k).0 - path(k) - DVec3::X * 0.6).length();
+            assert!(off < 0.01, "frame {k}: {:.1} cm off the path", off * 100.0);
+        }
     }
 
     #[test]

@@ -73,6 +73,43 @@ pub struct SimOptions {
     pub actor_error_m: Option<f64>,
     /// Vary the body's build per seed (on by default; off plays the clip's own body).
     pub vary_build: bool,
+    /// Real-world factors left out (to measure each one's share of the error).
+    pub without: Factors,
+}
+
+/// The real-world factors, each of which can be left out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Factors {
+    pub tape: bool,
+    pub posture: bool,
+    pub tissue: bool,
+    pub metal: bool,
+    pub sway: bool,
+}
+
+impl Factors {
+    pub const NAMES: [&'static str; 5] = ["tape", "posture", "tissue", "metal", "sway"];
+
+    /// A comma-separated list of `NAMES`.
+    pub fn parse(s: &str) -> Result<Factors, String> {
+        let mut f = Factors::default();
+        for name in s.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            *match name {
+                "tape" => &mut f.tape,
+                "posture" => &mut f.posture,
+                "tissue" => &mut f.tissue,
+                "metal" => &mut f.metal,
+                "sway" => &mut f.sway,
+                _ => {
+                    return Err(format!(
+                        "unknown factor {name:?} (known: {})",
+                        Factors::NAMES.join(", ")
+                    ));
+                }
+            } = true;
+        }
+        Ok(f)
+    }
 }
 
 impl Default for SimOptions {
@@ -86,6 +123,7 @@ impl Default for SimOptions {
             placement: Placement::Wide,
             actor_error_m: None,
             vary_build: true,
+            without: Factors::default(),
         }
     }
 }
@@ -165,7 +203,8 @@ impl Simulation {
         let straps =
             Site::ALL.map(|site| straps::draw(&src, &ideal, site, options.placement, &mut rng));
         let real = options.conditions == Conditions::RealWorld;
-        let standing = if real {
+        let off = options.without;
+        let standing = if real && !off.posture {
             posture::performed(&src, &ideal, &mut stream(4))
         } else {
             ideal.clone()
@@ -175,9 +214,9 @@ impl Simulation {
         let transmitter = Transmitter::draw(&mut stream(3), &path);
         Simulation {
             world,
-            sway: real.then(|| posture::Sway::draw(&mut stream(5))),
-            tissue: real.then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
-            metal: real.then(|| Metal::draw(&mut stream(7), &path)),
+            sway: (real && !off.sway).then(|| posture::Sway::draw(&mut stream(5))),
+            tissue: (real && !off.tissue).then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
+            metal: (real && !off.metal).then(|| Metal::draw(&mut stream(7), &path)),
             src,
             options,
             transmitter,
@@ -233,7 +272,7 @@ impl Simulation {
     /// posture DESIGN.md describes (not as performed), measured with a tape in real-world
     /// conditions.
     pub fn actor(&self) -> Actor {
-        let real = self.options.conditions == Conditions::RealWorld;
+        let real = self.options.conditions == Conditions::RealWorld && !self.options.without.tape;
         let sigma = self
             .options
             .actor_error_m
