@@ -50,13 +50,26 @@ pub fn rotation_from_two_axes(
     let Some(axis) = primary_to.try_normalize() else {
         return q1;
     };
-    // Then the twist about the primary that lines the secondaries up.
+    // Then the twist about the primary that lines the secondaries up, built about the primary
+    // itself: the smallest arc between the two secondaries is the same turn, except where they
+    // are opposite and the arc may take any axis across them (which threw a knee 7 cm off
+    // its bone for one frame when a thigh stood turned half round from its rest).
     let a = perpendicular(q1 * secondary_from, axis);
     let b = perpendicular(secondary_to, axis);
-    if a.length_squared() < 1e-24 || b.length_squared() < 1e-24 {
+    let n = (a.length_squared() * b.length_squared()).sqrt();
+    if n < 1e-24 {
         return q1;
     }
-    (rotation_arc(a, b) * q1).normalize()
+    let (sin, cos) = (axis.dot(a.cross(b)), a.dot(b));
+    // The half-angle quaternion from the full angle's sine and cosine (times n).
+    let w = n + cos;
+    let twist = if w < 1e-12 * n {
+        DQuat::from_xyzw(axis.x, axis.y, axis.z, 0.0)
+    } else {
+        let v = axis * sin;
+        DQuat::from_xyzw(v.x, v.y, v.z, w).normalize()
+    };
+    (twist * q1).normalize()
 }
 
 /// The component of `v` perpendicular to the unit vector `axis`.
@@ -154,6 +167,25 @@ impl Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_half_turn_twist_keeps_the_primary_axis() {
+        // The secondaries opposite once the primaries line up: a half turn about the primary,
+        // never about some other axis across the secondaries.
+        for (p, s) in [
+            (DVec3::Y, DVec3::Z),
+            (DVec3::new(0.1, -1.0, 0.05).normalize(), DVec3::X),
+            (
+                DVec3::new(-0.09, -0.99, -0.05).normalize(),
+                DVec3::new(0.0, -0.28, 0.96),
+            ),
+        ] {
+            let q = rotation_from_two_axes(p, s, p, -s);
+            assert!((q * p - p).length() < 1e-9, "primary moved to {:?}", q * p);
+            let want = -perpendicular(s, p).normalize();
+            assert!((perpendicular(q * s, p).normalize() - want).length() < 1e-9);
+        }
+    }
 
     #[test]
     fn wxyz_round_trip_and_meaning() {
