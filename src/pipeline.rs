@@ -196,7 +196,7 @@ impl Prepared {
             .map(|s| {
                 let r = tracks.repairs[s.index()];
                 json!({ "site": s, "id": calib.sensor_map.id(*s), "samples": r.samples, "spikes": r.spikes, "flips": r.flips,
-                        "orientation_spikes": r.turn_spikes, "filled": r.filled, "longest_gap_s": r.longest_gap_s, "smoothed": r.smoothed })
+                        "orientation_spikes": r.turn_spikes, "turn_steps": r.turn_steps, "filled": r.filled, "longest_gap_s": r.longest_gap_s, "smoothed": r.smoothed })
             })
             .collect();
         json!({
@@ -373,6 +373,12 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
         }
         if r.turn_spikes > 0 {
             bits.push(format!("{} orientation spike(s)", r.turn_spikes));
+        }
+        if r.turn_steps > 0 {
+            bits.push(format!(
+                "{} sudden turn(s) that stayed (a strap that slipped, or a flip in the source), not smoothed across",
+                r.turn_steps
+            ));
         }
         if r.flips > 0 {
             bits.push(format!("{} hemisphere-flipped sample(s)", r.flips));

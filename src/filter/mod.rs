@@ -54,6 +54,8 @@ pub struct SensorRepairs {
     pub flips: usize,
     pub spikes: usize,
     pub turn_spikes: usize,
+    /// Turns between two samples faster than a body makes, that stayed (not smoothed across).
+    pub turn_steps: usize,
     /// Output frames with no sample of this sensor near them (filled by interpolation).
     pub filled: usize,
     pub longest_gap_s: f64,
@@ -213,6 +215,7 @@ pub fn clean_columns(
         drop(raw);
         rep.filled = filled.iter().filter(|f| **f).count();
         rep.longest_gap_s = gap;
+        rep.turn_steps = turn_steps(&q, period).len();
         Ok((p, q, filled, rep))
     });
     let mut tracks = Tracks {
@@ -258,11 +261,17 @@ fn smooth_tracks(tracks: &mut Tracks, period: f64, smoothing: Smoothing) {
         })
         .collect();
     let done = crate::par::map(jobs, SITE_COUNT, |(i, pos32, rot32)| {
+        let mut cuts: Vec<usize> = cuts
+            .iter()
+            .copied()
+            .chain(turn_steps(&rot32, period))
+            .collect();
+        cuts.sort_unstable();
+        cuts.dedup();
         let mut pos: Vec<DVec3> = pos32.iter().map(|v| v.as_dvec3()).collect();
         let mut rot: Vec<DQuat> = rot32.iter().map(|q| q.as_dquat()).collect();
         drop((pos32, rot32));
         let mut smoothed = false;
-        let cuts = with_turn_steps(&cuts, &rot, period);
         match smoothing {
             Smoothing::Off => {}
             Smoothing::Fixed(hz) => {
@@ -437,27 +446,23 @@ fn teleports(tracks: &Tracks, period: f64) -> Vec<usize> {
     cuts
 }
 
-/// `cuts` with the frames added where this sensor turns between two samples faster than a
-/// body segment does: a twist flip in a source clip, a strap that slipped, a glitch that
-/// stays. Smoothed across, such a step becomes a few frames of orientations between the two,
-/// and every joint placed from the sensor swings out and back (a pop).
-fn with_turn_steps(cuts: &[usize], rot: &[DQuat], period: f64) -> Vec<usize> {
+/// The frames where a sensor turns between two samples faster than a body segment does: a
+/// source clip's twist or knee flip, a strap that slipped, a glitch that stays. Smoothed
+/// across, such a step becomes a few frames of orientations between the two, and every joint
+/// placed from the sensor swings out and back (a pop); the smoother runs on each side.
+pub fn turn_steps(rot: &[Quat], period: f64) -> Vec<usize> {
     let limit = (TURN_STEP_RAD_S * period).max(TURN_STEP_MIN_RAD);
     if limit >= std::f64::consts::PI {
-        return cuts.to_vec();
+        return Vec::new();
     }
     // 2·asin(|v|) is the angle: compare |v| with sin(limit/2) (no trigonometry per step).
-    let sin_half = (limit / 2.0).sin();
-    let mut out: Vec<usize> = cuts.to_vec();
-    for k in 1..rot.len() {
-        let d = rot[k - 1].inverse() * rot[k];
-        if DVec3::new(d.x, d.y, d.z).length() > sin_half {
-            out.push(k);
-        }
-    }
-    out.sort_unstable();
-    out.dedup();
-    out
+    let sin_half = (limit / 2.0).sin() as f32;
+    (1..rot.len())
+        .filter(|&k| {
+            let d = rot[k - 1].inverse() * rot[k];
+            glam::Vec3::new(d.x, d.y, d.z).length() > sin_half
+        })
+        .collect()
 }
 
 /// A segment's fastest turn (rad/s, about 2 300°/s: past a pitcher's forearm's swing, short
@@ -829,6 +834,7 @@ mod tests {
         }
         let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
         assert!(t.repairs[0].smoothed, "the noise is found and smoothed");
+        assert_eq!(t.repairs[0].turn_steps, 2);
         for k in (200..240).chain(370..400) {
             let off = t.pose(0, k).1.angle_between(turned(k)).to_degrees();
             assert!(off < 3.0, "frame {k}: {off:.1}° from the sensor's own turn");
@@ -841,6 +847,7 @@ mod tests {
             }
         }
         let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        assert_eq!(t.repairs[0].turn_steps, 0);
         for k in 5..195 {
             let off = t
                 .pose(0, k)

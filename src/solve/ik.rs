@@ -25,12 +25,20 @@ pub struct TwoBone {
     reach_min: f64,
 }
 
+impl IkSolution {
+    /// Flexion φ (0 = straight), radians.
+    pub fn flex(&self) -> f64 {
+        self.cos_flex.clamp(-1.0, 1.0).acos()
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IkSolution {
     pub middle: DVec3,
     pub end: DVec3,
-    /// Flexion φ (0 = straight).
-    pub flex: f64,
+    /// cos φ of the flexion φ (1 = straight): the angle itself only when asked for (an acos
+    /// four times a frame that the solve never reads).
+    pub cos_flex: f64,
     /// Unit direction, perpendicular to the base axis, that the middle joint moved toward.
     pub bend: DVec3,
     /// eq (4): unit normal of the limb plane.
@@ -145,11 +153,10 @@ impl TwoBone {
             sin_t * cos_phi + cos_t * sin_phi,
         );
         let end = middle + l2 * (cos_tp * e1 + sin_tp * e2);
-        let phi = cos_phi.acos();
         IkSolution {
             middle,
             end,
-            flex: phi,
+            cos_flex: cos_phi,
             bend,
             normal: e1.cross(bend),
             clamped,
@@ -221,12 +228,12 @@ mod tests {
     fn out_of_reach_gives_a_straight_limb_pointing_at_the_target() {
         let s = ARM.solve(DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0), DVec3::Y, DVec3::Z);
         assert!(s.clamped);
-        assert!(s.flex.abs() < 1e-6);
+        assert!(s.flex().abs() < 1e-6);
         assert!((s.end - DVec3::new(0.55, 0.0, 0.0)).length() < 1e-6);
         assert!(s.middle.is_finite() && s.end.is_finite());
         // Target on the root: folds to the anatomic limit, finite.
         let s = ARM.solve(DVec3::ZERO, DVec3::ZERO, DVec3::Y, DVec3::Z);
-        assert!(s.middle.is_finite() && (s.flex - ARM.max_flex).abs() < 1e-9);
+        assert!(s.middle.is_finite() && (s.flex() - ARM.max_flex).abs() < 1e-9);
     }
 
     #[test]
@@ -248,7 +255,7 @@ mod tests {
         let s = ARM.solve(root, target, -DVec3::Z, DVec3::X);
         let l3 = target.length();
         let phi = PI - middle_angle(ARM.l1, ARM.l2, l3);
-        assert!((s.flex - phi).abs() < 1e-9);
+        assert!((s.flex() - phi).abs() < 1e-9);
         let theta = upper_angle(ARM.l1, ARM.l2, phi, l3, 0.0);
         let angle = crate::math::angle_deg(s.middle - root, target).to_radians();
         assert!((angle - theta.abs()).abs() < 1e-9);
