@@ -208,8 +208,14 @@ pub fn clean_columns(
             ..SensorRepairs::default()
         };
         undo_flips(&mut raw, &mut rep);
+        // A second pass judges the samples next to a spike against good neighbours; when the
+        // first finds none, it would find none again.
         for _ in 0..2 {
+            let before = (rep.spikes, rep.turn_spikes);
             mark_spikes(&mut raw, period, &mut rep);
+            if (rep.spikes, rep.turn_spikes) == before {
+                break;
+            }
         }
         let (p, q, filled, gap) = resample(&raw, len, period);
         drop(raw);
