@@ -105,7 +105,7 @@ impl RecordScreen {
                 ));
                 for h in &l.health {
                     let r = &h.repairs;
-                    let trouble = r.spikes + r.turn_spikes + r.flips + r.filled > 0;
+                    let trouble = r.spikes + r.turn_spikes + r.turn_steps + r.flips + r.filled > 0;
                     lines.push(Line::styled(
                         format!(
                             "{:>2} {:<11} {:>7} {:>6} {:>5} {:>6}",
