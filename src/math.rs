@@ -56,10 +56,10 @@ pub fn rotation_from_two_axes(
     // its bone for one frame when a thigh stood turned half round from its rest).
     let a = perpendicular(q1 * secondary_from, axis);
     let b = perpendicular(secondary_to, axis);
-    let n = (a.length_squared() * b.length_squared()).sqrt();
-    if n < 1e-24 {
+    if a.length_squared() < 1e-24 || b.length_squared() < 1e-24 {
         return q1;
     }
+    let n = (a.length_squared() * b.length_squared()).sqrt();
     let (sin, cos) = (axis.dot(a.cross(b)), a.dot(b));
     // The half-angle quaternion from the full angle's sine and cosine (times n).
     let w = n + cos;

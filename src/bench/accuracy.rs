@@ -315,6 +315,19 @@ pub fn run(
             ""
         }
     );
+    if opts.without != crate::sim::Factors::default() {
+        let f = opts.without;
+        let left_out: Vec<&str> = crate::sim::Factors::NAMES
+            .into_iter()
+            .zip([f.tape, f.posture, f.tissue, f.metal, f.sway])
+            .filter_map(|(n, off)| off.then_some(n))
+            .collect();
+        let _ = writeln!(
+            out,
+            "real-world factors left out: {} (not the real world as the README reports it)",
+            left_out.join(", ")
+        );
+    }
     let mut summaries = Vec::new();
     for sc in scenarios {
         if opts

@@ -87,9 +87,6 @@ pub struct Shape {
     pub to: Joint,
     pub vector: DVec3,
     pub sigma: f64,
-    /// The bone this one hangs from, and that bone's vector in the actor file: the vector is
-    /// turned as that bone is found turned (an arm held out carries its forearm with it).
-    pub follows: Option<(Joint, Joint, DVec3)>,
 }
 
 /// What the standing posture and the actor file say, and how sure they are.
@@ -227,21 +224,8 @@ fn shape_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], t: &Shape) -> 
         (f, world_point(s, f, standing[POINTS[f].0.index()]))
     });
     let base = from.map_or(DVec3::ZERO, |(_, (w0, _, _))| w0);
-    // The turn of the bone it follows is taken as it stands at this step (no derivatives):
-    // what the sensors show of that bone moves this one, and not the other way round.
-    let vector = t.follows.map_or(t.vector, |(a, b, was)| {
-        let at = |j: Joint| {
-            let k = point(j);
-            world_point(s, k, standing[POINTS[k].0.index()]).0
-        };
-        let now = at(b) - at(a);
-        match (was.try_normalize(), now.try_normalize()) {
-            (Some(was), Some(now)) => DQuat::from_rotation_arc(was, now) * t.vector,
-            _ => t.vector,
-        }
-    });
     std::array::from_fn(|a| {
-        let mut row = Row::new(w[a] - base[a] - vector[a]);
+        let mut row = Row::new(w[a] - base[a] - t.vector[a]);
         let mut dom = dw[a];
         if let Some((_, (_, dw0, _))) = from {
             dom -= dw0[a];

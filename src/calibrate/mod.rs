@@ -154,6 +154,9 @@ fn follows(j: Joint) -> Option<Joint> {
     }
 }
 
+/// The most a forearm's standing vector is turned to follow its upper arm (degrees).
+const FOLLOW_LIMIT_DEG: f64 = 10.0;
+
 /// How far the first guess of the device rotation (sensors at their joints) may be off.
 const FIRST_GUESS_SIGMA: f64 = 0.15;
 
@@ -163,8 +166,11 @@ const RELAXED_ELBOW: f64 = 0.09;
 
 impl Basis {
     /// The prior, its shape σ scaled by `scale` (how far this actor's posture strays, as a
-    /// first fit measured it).
-    fn prior(&self, first_guess: DQuat, scale: f64) -> Prior {
+    /// first fit measured it). With that first fit, each forearm's vector is turned as the fit
+    /// found its upper arm turned from the actor file (an arm held a few degrees out or
+    /// forward carries its forearm with it); the vector is then fixed for the fit, so its
+    /// rows and their derivatives agree.
+    fn prior(&self, first_guess: DQuat, scale: f64, first: Option<&Fit>) -> Prior {
         let tape = if self.measured { 0.01 } else { 0.04 };
         let j = &self.given.standing;
         let vector = |a: Joint, b: Joint| {
@@ -176,14 +182,39 @@ impl Basis {
                 v
             }
         };
+        let turned = |a: Joint, v: DVec3| -> DVec3 {
+            let (Some(fit), Some(upper)) = (first, follows(a)) else {
+                return v;
+            };
+            let at = |j: Joint| {
+                let k = body_fit::point(j);
+                let (p, q) = self.standing[body_fit::POINTS[k].0.index()];
+                fit.rotation * (p + q * fit.points[k])
+            };
+            let (Some(was), Some(now)) = (
+                vector(upper, a).try_normalize(),
+                (at(a) - at(upper)).try_normalize(),
+            ) else {
+                return v;
+            };
+            // No further than an arm hangs off the file's posture: a first fit that put the
+            // elbow far off (a take whose arms never rest) does not swing the forearm with it.
+            let turn = crate::math::rotation_arc(was, now);
+            let angle = crate::math::angle_of(turn);
+            let limit = FOLLOW_LIMIT_DEG.to_radians();
+            if angle > limit {
+                DQuat::IDENTITY.slerp(turn, limit / angle) * v
+            } else {
+                turn * v
+            }
+        };
         let mut shape: Vec<body_fit::Shape> = SHAPE
             .iter()
             .map(|&(a, b, sigma)| body_fit::Shape {
                 from: Some(a),
                 to: b,
-                vector: vector(a, b),
+                vector: turned(a, vector(a, b)),
                 sigma: scale * (sigma * sigma + 2.0 * tape * tape).sqrt(),
-                follows: follows(a).map(|p| (p, a, vector(p, a))),
             })
             .collect();
         // Where the pelvis is only sets the world's origin.
@@ -192,7 +223,6 @@ impl Basis {
             to: Joint::Pelvis,
             vector: j[Joint::Pelvis.index()],
             sigma: 0.05,
-            follows: None,
         });
         Prior {
             standing: self.standing,
@@ -340,9 +370,16 @@ const SWAP_CANDIDATES: usize = 4;
 /// how far this actor's posture really strayed from the actor file (an actor who stood as
 /// the file says is held to it, so the take's cues cannot pull the joints off).
 fn fit_with_mode(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec3) -> Fit {
-    let first = fit_level_mode(basis, cues, rotation, translation, 1.0);
+    let first = fit_level_mode(basis, cues, rotation, translation, 1.0, None);
     let scale = (first.shape_rms * POSTURE_SCALE_GAIN).clamp(0.25, 1.5);
-    fit_level_mode(basis, cues, first.rotation, first.translation, scale)
+    fit_level_mode(
+        basis,
+        cues,
+        first.rotation,
+        first.translation,
+        scale,
+        Some(&first),
+    )
 }
 
 /// The fit with a take from several first guesses, the one that explains it best: where the
@@ -402,8 +439,9 @@ fn fit_level_mode(
     rotation: DQuat,
     translation: DVec3,
     scale: f64,
+    first: Option<&Fit>,
 ) -> Fit {
-    let prior = basis.prior(basis.first_guess, scale);
+    let prior = basis.prior(basis.first_guess, scale, first);
     let run =
         |level, rotation, translation| body_fit::fit(&prior, cues, rotation, translation, level);
     match basis.mode {
