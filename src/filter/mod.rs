@@ -221,8 +221,9 @@ pub fn clean_columns(
         drop(raw);
         rep.filled = filled.iter().filter(|f| **f).count();
         rep.longest_gap_s = gap;
-        rep.turn_steps = turn_steps(&q, period).len();
-        Ok((p, q, filled, rep))
+        let steps = turn_steps(&q, period);
+        rep.turn_steps = steps.len();
+        Ok((p, q, filled, rep, steps))
     });
     let mut tracks = Tracks {
         fps: 1.0 / period,
@@ -233,8 +234,10 @@ pub fn clean_columns(
         repairs: [SensorRepairs::default(); SITE_COUNT],
         rejected_lines,
     };
+    let mut turns: [Vec<usize>; SITE_COUNT] = std::array::from_fn(|_| Vec::new());
     for (site, result) in Site::ALL.into_iter().zip(per_site) {
-        let (p, q, filled, rep) = result?;
+        let (p, q, filled, rep, steps) = result?;
+        turns[site.index()] = steps;
         for (k, f) in filled.iter().enumerate() {
             tracks.filled[k] |= *f;
         }
@@ -242,7 +245,7 @@ pub fn clean_columns(
         tracks.pos[site.index()] = p;
         tracks.rot[site.index()] = q;
     }
-    smooth_tracks(&mut tracks, period, opts.smooth);
+    smooth_tracks(&mut tracks, period, opts.smooth, &turns);
     Ok(tracks)
 }
 
@@ -251,7 +254,13 @@ pub fn clean_columns(
 pub const MAX_FRAMES: usize = 10 * 3600 * 120;
 
 /// The offline smoothing, sensor by sensor within the take's segments, on every core.
-fn smooth_tracks(tracks: &mut Tracks, period: f64, smoothing: Smoothing) {
+/// `turns`: each sensor's sudden turns ([`turn_steps`]), where its smoothing stops and starts.
+fn smooth_tracks(
+    tracks: &mut Tracks,
+    period: f64,
+    smoothing: Smoothing,
+    turns: &[Vec<usize>; SITE_COUNT],
+) {
     if smoothing == Smoothing::Off {
         return;
     }
@@ -270,7 +279,7 @@ fn smooth_tracks(tracks: &mut Tracks, period: f64, smoothing: Smoothing) {
         let mut cuts: Vec<usize> = cuts
             .iter()
             .copied()
-            .chain(turn_steps(&rot32, period))
+            .chain(turns[i].iter().copied())
             .collect();
         cuts.sort_unstable();
         cuts.dedup();
