@@ -158,7 +158,7 @@ fn follows(j: Joint) -> Option<Joint> {
 const FOLLOW_LIMIT_DEG: f64 = 10.0;
 
 /// How far the first guess of the device rotation (sensors at their joints) may be off.
-const FIRST_GUESS_SIGMA: f64 = 0.15;
+const FIRST_GUESS_SIGMA: f64 = 0.3;
 
 /// A relaxed arm is never quite straight: the forearm hangs this far forward of the upper
 /// arm's line (radians) when an actor stands "arms straight down".
