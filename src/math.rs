@@ -72,6 +72,21 @@ pub fn rotation_from_two_axes(
     (twist * q1).normalize()
 }
 
+/// `q` turned back along its own arc to at most `limit` radians (the nearer of ±q).
+pub fn limit_turn(q: DQuat, limit: f64) -> DQuat {
+    let q = if q.w < 0.0 { -q } else { q };
+    // Most turns are within the limit: the cosine of the half angle says so without an atan2.
+    if q.w >= (limit / 2.0).cos() {
+        return q;
+    }
+    let angle = angle_of(q);
+    if angle > limit {
+        DQuat::IDENTITY.slerp(q, limit / angle)
+    } else {
+        q
+    }
+}
+
 /// The component of `v` perpendicular to the unit vector `axis`.
 pub fn perpendicular(v: DVec3, axis: DVec3) -> DVec3 {
     v - axis * v.dot(axis)

@@ -315,13 +315,8 @@ pub fn run(
             ""
         }
     );
-    if opts.without != crate::sim::Factors::default() {
-        let f = opts.without;
-        let left_out: Vec<&str> = crate::sim::Factors::NAMES
-            .into_iter()
-            .zip([f.tape, f.posture, f.tissue, f.metal, f.sway])
-            .filter_map(|(n, off)| off.then_some(n))
-            .collect();
+    let left_out = opts.without.left_out();
+    if !left_out.is_empty() {
         let _ = writeln!(
             out,
             "real-world factors left out: {} (not the real world as the README reports it)",

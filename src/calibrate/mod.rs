@@ -200,13 +200,7 @@ impl Basis {
             // No further than an arm hangs off the file's posture: a first fit that put the
             // elbow far off (a take whose arms never rest) does not swing the forearm with it.
             let turn = crate::math::rotation_arc(was, now);
-            let angle = crate::math::angle_of(turn);
-            let limit = FOLLOW_LIMIT_DEG.to_radians();
-            if angle > limit {
-                DQuat::IDENTITY.slerp(turn, limit / angle) * v
-            } else {
-                turn * v
-            }
+            crate::math::limit_turn(turn, FOLLOW_LIMIT_DEG.to_radians()) * v
         };
         let mut shape: Vec<body_fit::Shape> = SHAPE
             .iter()

@@ -88,27 +88,38 @@ pub struct Factors {
 }
 
 impl Factors {
-    pub const NAMES: [&'static str; 5] = ["tape", "posture", "tissue", "metal", "sway"];
+    /// Each factor by its name, the one table that parsing and listing read.
+    fn named(&mut self) -> [(&'static str, &mut bool); 5] {
+        [
+            ("tape", &mut self.tape),
+            ("posture", &mut self.posture),
+            ("tissue", &mut self.tissue),
+            ("metal", &mut self.metal),
+            ("sway", &mut self.sway),
+        ]
+    }
 
-    /// A comma-separated list of `NAMES`.
+    /// A comma-separated list of factor names.
     pub fn parse(s: &str) -> Result<Factors, String> {
         let mut f = Factors::default();
         for name in s.split(',').map(str::trim).filter(|n| !n.is_empty()) {
-            *match name {
-                "tape" => &mut f.tape,
-                "posture" => &mut f.posture,
-                "tissue" => &mut f.tissue,
-                "metal" => &mut f.metal,
-                "sway" => &mut f.sway,
-                _ => {
-                    return Err(format!(
-                        "unknown factor {name:?} (known: {})",
-                        Factors::NAMES.join(", ")
-                    ));
+            match f.named().into_iter().find(|(n, _)| *n == name) {
+                Some((_, off)) => *off = true,
+                None => {
+                    let known = Factors::default().named().map(|(n, _)| n).join(", ");
+                    return Err(format!("unknown factor {name:?} (known: {known})"));
                 }
-            } = true;
+            }
         }
         Ok(f)
+    }
+
+    /// The names of the factors left out.
+    pub fn left_out(mut self) -> Vec<&'static str> {
+        self.named()
+            .into_iter()
+            .filter_map(|(n, off)| off.then_some(n))
+            .collect()
     }
 }
 
@@ -395,5 +406,20 @@ impl Simulation {
         );
         rec.meta.insert("device".into(), "sim".into());
         rec
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Factors;
+
+    #[test]
+    fn factors_parse_list_and_refuse_unknown_names() {
+        let f = Factors::parse(" sway,tape ,").unwrap();
+        assert!(f.tape && f.sway && !f.posture && !f.tissue && !f.metal);
+        assert_eq!(f.left_out(), ["tape", "sway"]);
+        assert_eq!(Factors::parse("").unwrap(), Factors::default());
+        let e = Factors::parse("tape,bogus").unwrap_err();
+        assert!(e.contains("\"bogus\"") && e.contains("posture"), "{e}");
     }
 }

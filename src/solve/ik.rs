@@ -25,13 +25,6 @@ pub struct TwoBone {
     reach_min: f64,
 }
 
-impl IkSolution {
-    /// Flexion φ (0 = straight), radians.
-    pub fn flex(&self) -> f64 {
-        self.cos_flex.clamp(-1.0, 1.0).acos()
-    }
-}
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IkSolution {
     pub middle: DVec3,
@@ -45,6 +38,13 @@ pub struct IkSolution {
     pub normal: DVec3,
     /// The target was farther than the limb reaches (or nearer than it folds).
     pub clamped: bool,
+}
+
+impl IkSolution {
+    /// Flexion φ (0 = straight), radians.
+    pub fn flex(&self) -> f64 {
+        self.cos_flex.clamp(-1.0, 1.0).acos()
+    }
 }
 
 /// eq (1): the interior angle at the middle joint for a root–target distance `l3`.

@@ -232,17 +232,7 @@ impl Solver {
         let c = rotation_from_two_axes(a1 - a2, a1 + a2, b1 - b2, b1 + b2);
         // A pelvis does not turn more than this against its own sensor.
         let limit = 12f64.to_radians();
-        let c = if c.w < 0.0 { -c } else { c };
-        if c.w >= (limit / 2.0).cos() {
-            return c * r_pelvis;
-        }
-        let angle = crate::math::angle_of(c);
-        let c = if angle > limit {
-            DQuat::IDENTITY.slerp(c, limit / angle)
-        } else {
-            c
-        };
-        (c * r_pelvis).normalize()
+        (crate::math::limit_turn(c, limit) * r_pelvis).normalize()
     }
 
     /// Solves one frame from the seven sensors' world poses (in `Site::ALL` order).
