@@ -37,6 +37,16 @@ pub fn rotation_arc(from: DVec3, to: DVec3) -> DQuat {
     DQuat::from_xyzw(c.x, c.y, c.z, w).normalize()
 }
 
+/// `rotation_arc` for unit vectors (no lengths to work out: it runs a dozen times a frame).
+pub fn unit_arc(from: DVec3, to: DVec3) -> DQuat {
+    let w = 1.0 + from.dot(to);
+    if w < 1e-12 {
+        return DQuat::from_axis_angle(from.any_orthonormal_vector(), std::f64::consts::PI);
+    }
+    let c = from.cross(to);
+    DQuat::from_xyzw(c.x, c.y, c.z, w).normalize()
+}
+
 /// The rotation that carries the frame spanned by (`primary_from`, `secondary_from`) onto
 /// (`primary_to`, `secondary_to`): the primary directions match exactly, the secondary ones
 /// as closely as the primary allows. Degenerate secondaries fall back to the smallest arc.

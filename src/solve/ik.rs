@@ -36,6 +36,12 @@ pub struct IkSolution {
     pub bend: DVec3,
     /// eq (4): unit normal of the limb plane.
     pub normal: DVec3,
+    /// Each segment's hinge frame, unit vectors in the limb plane: the segment's direction
+    /// and the direction across it, toward the bend for the upper segment and turned with
+    /// the flexion for the lower; `dir × across = normal` for both (the solver builds the
+    /// segments' rotations from these without a square root).
+    pub upper: (DVec3, DVec3),
+    pub lower: (DVec3, DVec3),
     /// The target was farther than the limb reaches (or nearer than it folds).
     pub clamped: bool,
 }
@@ -125,8 +131,6 @@ impl TwoBone {
     pub fn solve_in_plane(&self, root: DVec3, target: DVec3, e1: DVec3, bend: DVec3) -> IkSolution {
         let (l1, l2) = (self.l1, self.l2);
         let dist = (target - root).length();
-        // The middle joint goes toward `bend`; in eq (2)'s convention that is −e2.
-        let e2 = -bend;
         let reach_max = l1 + l2;
         let reach_min = if !self.reach_min.is_nan() {
             self.reach_min
@@ -136,10 +140,24 @@ impl TwoBone {
                 .sqrt()
         };
         let l3 = dist.clamp(reach_min, reach_max);
-        let clamped = dist > reach_max + 1e-9 || dist < reach_min - 1e-9;
         // eq (1), kept as its cosine: cos ψ = (L1² + L2² − L3²) / (2·L1·L2), and eq (3):
-        // φ = π − ψ within [0, φ_max] (cos φ = −cos ψ, and cos falls as φ grows).
-        let cos_phi = (-(l1 * l1 + l2 * l2 - l3 * l3) / (2.0 * l1 * l2)).clamp(self.cos_max(), 1.0);
+        // φ = π − ψ (cos φ = −cos ψ).
+        let cos_phi = -(l1 * l1 + l2 * l2 - l3 * l3) / (2.0 * l1 * l2);
+        let mut sol = self.solve_flexed(root, e1, bend, cos_phi);
+        sol.clamped = dist > reach_max + 1e-9 || dist < reach_min - 1e-9;
+        sol
+    }
+
+    /// The limb from `root` along the unit base axis `e1`, bent toward the unit `bend`
+    /// (across `e1`) by the flexion whose cosine is `cos_phi`, kept within [0, φ_max] (eq 3:
+    /// no hyperextension). `clamped` says whether the flexion asked for was past the limit.
+    pub fn solve_flexed(&self, root: DVec3, e1: DVec3, bend: DVec3, cos_phi: f64) -> IkSolution {
+        let (l1, l2) = (self.l1, self.l2);
+        // The middle joint goes toward `bend`; in eq (2)'s convention that is −e2.
+        let e2 = -bend;
+        let clamped = cos_phi < self.cos_max() - 1e-9;
+        // cos falls as φ grows.
+        let cos_phi = cos_phi.clamp(self.cos_max(), 1.0);
         let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
         // eq (2) with the target on the base axis (ω = L3, λ = 0): tan θ = −L2 sin φ /
         // (L2 cos φ + L1). Its cosine and sine are that denominator and numerator over their
@@ -147,18 +165,23 @@ impl TwoBone {
         let (num, den) = (-l2 * sin_phi, l2 * cos_phi + l1);
         let len = (num * num + den * den).sqrt().max(1e-12);
         let (cos_t, sin_t) = (den / len, num / len);
-        let middle = root + l1 * (cos_t * e1 + sin_t * e2);
         let (cos_tp, sin_tp) = (
             cos_t * cos_phi - sin_t * sin_phi,
             sin_t * cos_phi + cos_t * sin_phi,
         );
-        let end = middle + l2 * (cos_tp * e1 + sin_tp * e2);
+        let in_plane = |c: f64, s: f64| (c * e1 + s * e2, s * e1 - c * e2);
+        let upper = in_plane(cos_t, sin_t);
+        let lower = in_plane(cos_tp, sin_tp);
+        let middle = root + l1 * upper.0;
+        let end = middle + l2 * lower.0;
         IkSolution {
             middle,
             end,
             cos_flex: cos_phi,
             bend,
             normal: e1.cross(bend),
+            upper,
+            lower,
             clamped,
         }
     }
@@ -259,6 +282,30 @@ mod tests {
         let theta = upper_angle(ARM.l1, ARM.l2, phi, l3, 0.0);
         let angle = crate::math::angle_deg(s.middle - root, target).to_radians();
         assert!((angle - theta.abs()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn each_segment_has_a_right_handed_hinge_frame_along_its_bone() {
+        let mut rng = crate::math::Rng::new(9);
+        for _ in 0..500 {
+            let target = rng.gauss_vec(1.0).normalize() * rng.range(0.05, 0.6);
+            let s = ARM.solve(DVec3::ZERO, target, rng.gauss_vec(1.0), DVec3::X);
+            for ((dir, across), bone) in [(s.upper, s.middle), (s.lower, s.end - s.middle)] {
+                assert!((dir - bone.normalize()).length() < 1e-9, "along the bone");
+                assert!((across.length() - 1.0).abs() < 1e-9 && dir.dot(across).abs() < 1e-9);
+                assert!(
+                    (dir.cross(across) - s.normal).length() < 1e-9,
+                    "dir × across = n"
+                );
+            }
+            assert!(
+                s.upper.1.dot(s.bend) > 0.0,
+                "the upper's across points to the bend"
+            );
+            // The lower frame is the upper's turned back by the flexion, about the normal.
+            let turn = glam::DQuat::from_axis_angle(-s.normal, s.flex());
+            assert!((turn * s.upper.1 - s.lower.1).length() < 1e-9);
+        }
     }
 
     #[test]

@@ -4,7 +4,8 @@
 //! sensor's chest, neck at the head sensor's head; arms and legs by the two-bone IK of
 //! `ik.rs`. A wrist (ankle) sensor rides the forearm (shin), so its orientation gives that
 //! segment's direction and, with the segment length, the elbow (knee): that is the plane hint
-//! of eq (4), and the shoulder is re-placed at upper-arm length from that elbow near its
+//! of eq (4) (a sensor on the hand or foot is taken for the forearm or shin at a straight
+//! wrist or ankle, for that hint alone), and the shoulder is re-placed at upper-arm length from that elbow near its
 //! chest-rigid place (the clavicle moves). The limb's bend is the angle between the upper
 //! segment (root to that elbow) and the sensor's segment, which stays well conditioned where
 //! the root-to-wrist distance does not (a limb near straight). Everything allocated once; a
@@ -14,7 +15,7 @@ pub mod ik;
 pub mod plane;
 
 use crate::calibrate::Calibration;
-use crate::math::{perpendicular, rotation_arc, rotation_from_two_axes};
+use crate::math::{perpendicular, rotation_arc, rotation_from_two_axes, unit_arc};
 use crate::sensors::{Mount, SITE_COUNT, Site};
 use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
@@ -42,6 +43,24 @@ struct LimbConsts {
     root_len: f64,
     /// Direction the middle joint moves when the limb bends, rest frame.
     rest_bend: DVec3,
+    /// Each segment's hinge frame at rest (bone direction, bend across it, their cross
+    /// product) as a rotation from the axes: a solved segment's rotation is its solved frame
+    /// times this one's inverse.
+    rest_upper: DQuat,
+    rest_lower: DQuat,
+    /// 1 / the lower segment's length.
+    lower_len_inv: f64,
+    /// 1 / the root's length from its parent (the clavicle's).
+    root_len_inv: f64,
+}
+
+/// The rotation from the axes to the frame of a bone `dir` with `bend` across it.
+fn hinge_frame(dir: DVec3, bend: DVec3) -> DQuat {
+    let u = dir.try_normalize().unwrap_or(DVec3::NEG_Y);
+    let v = perpendicular(bend, u)
+        .try_normalize()
+        .unwrap_or_else(|| u.any_orthonormal_vector());
+    DQuat::from_rotation_axes(u, v, u.cross(v))
 }
 
 pub struct Solver {
@@ -108,6 +127,7 @@ impl Solver {
     pub fn new(calib: &Calibration, planes: [LimbPlane; 4]) -> Solver {
         let skeleton = Skeleton::from_standing(&calib.actor.standing);
         let len = |j: Joint| skeleton.bone_length(j);
+        let off = |j: Joint| skeleton.offsets[j.index()];
         let limb =
             |limb: Limb, site, root_parent, root, middle, end, max_flex_deg: f64, rest_bend| {
                 LimbConsts {
@@ -120,6 +140,10 @@ impl Solver {
                     ik: TwoBone::new(len(middle), len(end), max_flex_deg.to_radians()).prepared(),
                     root_len: len(root),
                     rest_bend,
+                    rest_upper: hinge_frame(off(middle), rest_bend),
+                    rest_lower: hinge_frame(off(end), rest_bend),
+                    lower_len_inv: 1.0 / len(end).max(1e-9),
+                    root_len_inv: 1.0 / len(root).max(1e-9),
                 }
             };
         use Joint::*;
@@ -280,8 +304,9 @@ impl Solver {
             let (seg_pos, r_seg) = segments[c.site.index()];
             let proximal = self.mounts[c.site.index()] == Mount::Proximal;
             // Where the sensor puts the middle and end joints.
+            let lower_bone = r_seg * off(c.end);
             let (middle_s, end_s) = if proximal {
-                (Some(seg_pos), seg_pos + r_seg * off(c.end))
+                (Some(seg_pos), seg_pos + lower_bone)
             } else {
                 (None, seg_pos)
             };
@@ -301,30 +326,39 @@ impl Solver {
                 let mut r_clav = r_chest;
                 if let (PlaneMode::Sensor, Some(mid)) = (plane.mode, middle_s) {
                     let p = shoulder_on_clavicle(parent_pos, c.root_len, rigid_root, mid, c.ik.l1);
-                    r_clav = aim(r_chest, off(c.root), p - parent_pos);
+                    // Both ends of the arc are clavicle-long: scaled to unit, no lengths needed.
+                    let k = c.root_len_inv;
+                    r_clav =
+                        unit_arc((rigid_root - parent_pos) * k, (p - parent_pos) * k) * r_chest;
                 }
                 root = parent_pos + r_clav * off(c.root);
                 world[c.root_parent.index()] = r_clav;
             }
 
             // Bend direction by plane mode, then the swivel offset about the base axis.
-            let axis = (end_s - root).try_normalize().unwrap_or(-DVec3::Y);
-            let sensor_bend = {
-                let fallback = rest_rot(r_seg);
-                match middle_s {
-                    Some(mid) => {
-                        // Near the straight limb the sensor's own frame decides, blended in
-                        // smoothly so the plane never jumps.
-                        let perp = perpendicular(mid - root, axis);
-                        let w = (perp.length() / (0.05 * c.ik.l1)).clamp(0.0, 1.0);
-                        if w >= 1.0 {
-                            perp
-                        } else {
-                            perp.normalize_or_zero() * w
-                                + perpendicular(fallback, axis).normalize_or_zero() * (1.0 - w)
-                        }
-                    }
-                    None => fallback,
+            let to_end = end_s - root;
+            let reach = to_end.length();
+            let axis = match reach.recip() {
+                r if r.is_finite() && r > 0.0 => to_end * r,
+                _ => -DVec3::Y,
+            };
+            // The sensor's bend, and that as a unit vector across the axis where it is one
+            // already (most frames: it saves normalising it again).
+            // A hand (foot) sensor's frame is the forearm's (shin's) at a straight wrist
+            // (ankle), which puts the elbow (knee) near enough to say which side it is on.
+            let bend_point = middle_s.unwrap_or(end_s - lower_bone);
+            let (sensor_bend, sensor_unit) = {
+                // Near the straight limb the sensor's own frame decides, blended in smoothly
+                // so the plane never jumps.
+                let perp = perpendicular(bend_point - root, axis);
+                let length = perp.length();
+                let w = (length / (0.05 * c.ik.l1)).clamp(0.0, 1.0);
+                if w >= 1.0 {
+                    (perp, Some(perp / length))
+                } else {
+                    let blend = perp.normalize_or_zero() * w
+                        + perpendicular(rest_rot(r_seg), axis).normalize_or_zero() * (1.0 - w);
+                    (blend, None)
                 }
             };
             let hint = match plane.mode {
@@ -344,7 +378,10 @@ impl Solver {
                 }
                 PlaneMode::Continuity => self.previous_bend[k].unwrap_or(sensor_bend),
             };
-            let mut bend = perpendicular_direction(axis, hint, sensor_bend);
+            let mut bend = match (plane.mode, sensor_unit) {
+                (PlaneMode::Sensor, Some(unit)) => unit,
+                _ => perpendicular_direction(axis, hint, sensor_bend),
+            };
             if plane.swivel_deg != 0.0 {
                 bend = DQuat::from_axis_angle(
                     axis,
@@ -357,32 +394,31 @@ impl Solver {
             // straight limb says almost nothing of the bend (a centimetre short reads as 20°:
             // a kick's straight knee came out bent, an elbow flipped side). The wrist (ankle)
             // then lies on the line to the sensor's, at the reach that bend gives.
-            let target = match middle_s {
+            // (The sensor's segment, from its elbow to its wrist, is the bone itself.)
+            let sol = match middle_s {
                 Some(mid) => {
                     let cos_phi = (mid - root)
                         .normalize_or_zero()
-                        .dot((end_s - mid).normalize_or_zero());
-                    let (l1, l2) = (c.ik.l1, c.ik.l2);
-                    root + axis
-                        * (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * cos_phi)
-                            .max(0.0)
-                            .sqrt()
+                        .dot(lower_bone * c.lower_len_inv);
+                    c.ik.solve_flexed(root, axis, bend, cos_phi)
                 }
-                None => end_s,
+                None => c.ik.solve_in_plane(root, end_s, axis, bend),
             };
-            let sol = c.ik.solve_in_plane(root, target, axis, bend);
             self.previous_bend[k] = Some(sol.bend);
             // Out of reach: what the sensors asked for, beyond what the skeleton can reach.
-            flags.clamped[k] = sol.clamped || (end_s - root).length() > c.ik.l1 + c.ik.l2 + 1e-9;
+            flags.clamped[k] = sol.clamped || reach > c.ik.l1 + c.ik.l2 + 1e-9;
 
-            // Upper segment: bone along root→middle, hinge matching the bend.
-            let r_upper =
-                rotation_from_two_axes(off(c.middle), c.rest_bend, sol.middle - root, sol.bend);
+            // Each segment from its hinge frame: the bone along the solved segment, the rest
+            // bend direction onto the solved one across it (the lower's turned with the
+            // flexion, so a deep bend never turns it half round).
+            let from_axes =
+                |(dir, across): (DVec3, DVec3)| DQuat::from_rotation_axes(dir, across, sol.normal);
+            let r_upper = from_axes(sol.upper) * c.rest_upper.conjugate();
             // Lower segment: the sensor's own frame, turned minimally onto the solved bone.
             let r_lower = if proximal {
-                aim(r_seg, off(c.end), sol.end - sol.middle)
+                unit_arc(lower_bone * c.lower_len_inv, sol.lower.0) * r_seg
             } else {
-                rotation_from_two_axes(off(c.end), c.rest_bend, sol.end - sol.middle, sol.bend)
+                from_axes(sol.lower) * c.rest_lower.conjugate()
             };
             world[c.root.index()] = r_upper;
             world[c.middle.index()] = r_lower;
@@ -527,6 +563,62 @@ pub fn changed_span(a: &[plane::PlaneEdit], b: &[plane::PlaneEdit]) -> Option<(u
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The demo's calibration with every sensor on its segment's joint, the left wrist's on
+    /// the hand, and the device frame the world's.
+    fn hand_mounted_solver() -> Solver {
+        let text = include_str!("../../sessions/demo/calib.json");
+        let mut calib = Calibration::from_json(&serde_json::from_str(text).unwrap()).unwrap();
+        calib.sensor_map.mounts[Site::LeftWrist.index()] = Mount::Distal;
+        for m in calib.mounts.iter_mut() {
+            m.rotation = DQuat::IDENTITY;
+            m.offset = DVec3::ZERO;
+        }
+        calib.device_rotation = DQuat::IDENTITY;
+        calib.device_translation = DVec3::ZERO;
+        Solver::new(&calib, [LimbPlane::default(); 4])
+    }
+
+    #[test]
+    fn a_hand_sensor_bends_the_elbow_all_the_way_without_a_flip() {
+        // The elbow flexes from straight to 150°, the wrist straight. The elbow's side came
+        // from the hand's rest bend direction alone, which crosses the shoulder-to-wrist line
+        // past 130° and threw the whole arm half round.
+        let mut solver = hand_mounted_solver();
+        let sk = solver.skeleton.clone();
+        let mut previous: Option<DQuat> = None;
+        for step in 0..=150 {
+            let mut pose = Pose::rest(&sk);
+            let flex = (step as f64).to_radians();
+            pose.rotations[Joint::LeftElbow.index()] = DQuat::from_rotation_x(-flex);
+            let truth = pose.forward(&sk);
+            let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|i| {
+                let site = Site::ALL[i];
+                let j = site.segment(solver.mounts[i]).index();
+                (truth.positions[j], truth.rotations[j])
+            });
+            let solved = solver.solve(&sensors).0.forward(&sk);
+            let forearm = solved.rotations[Joint::LeftElbow.index()];
+            let wrist = solved.positions[Joint::LeftWrist.index()];
+            assert!(
+                (wrist - truth.positions[Joint::LeftWrist.index()]).length() < 1e-6,
+                "the wrist is where its sensor is, at {step}°"
+            );
+            let elbow = solved.positions[Joint::LeftElbow.index()];
+            assert!(
+                (elbow - truth.positions[Joint::LeftElbow.index()]).length() < 1e-6,
+                "the elbow bends toward where the hand's frame puts it, at {step}°"
+            );
+            if let Some(p) = previous {
+                let turn = crate::math::angle_between(p, forearm).to_degrees();
+                assert!(
+                    turn < 5.0,
+                    "the forearm turned {turn:.0}° in a 1° step at {step}°"
+                );
+            }
+            previous = Some(forearm);
+        }
+    }
 
     #[test]
     fn the_shoulder_moves_smoothly_when_the_arm_points_along_the_clavicle() {
