@@ -138,6 +138,15 @@ impl Default for SensorMap {
 }
 
 impl SensorMap {
+    /// The default ids with the limb sensors on the hands and feet.
+    pub fn on_hands_and_feet() -> SensorMap {
+        let mut map = SensorMap::default();
+        for site in Site::ALL.into_iter().filter(|s| s.is_limb()) {
+            map.mounts[site.index()] = Mount::Distal;
+        }
+        map
+    }
+
     pub fn site_of(&self, id: u8) -> Option<Site> {
         Site::ALL.into_iter().find(|s| self.ids[s.index()] == id)
     }

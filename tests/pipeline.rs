@@ -22,7 +22,21 @@ fn run_seed(
     seed: u64,
     dir: &Path,
 ) -> Accuracy {
-    ok(&septet(&[
+    run_worn(clip, noise, conditions, height_only, seed, None, dir)
+}
+
+/// `run_seed` with the sensors worn as `sensors` says (`--sensors` of simulate and calibrate).
+fn run_worn(
+    clip: &str,
+    noise: &str,
+    conditions: &str,
+    height_only: bool,
+    seed: u64,
+    sensors: Option<&str>,
+    dir: &Path,
+) -> Accuracy {
+    let worn = sensors.map_or(String::new(), |s| format!(" --sensors {s}"));
+    let mut args = vec![
         "simulate",
         "--clip",
         p(&mocap(clip)),
@@ -35,8 +49,13 @@ fn run_seed(
         "--conditions",
         conditions,
         "--seed",
-        &seed.to_string(),
-    ]));
+    ];
+    let seed = seed.to_string();
+    args.push(&seed);
+    if let Some(s) = sensors {
+        args.extend(["--sensors", s]);
+    }
+    ok(&septet(&args));
     let calib = dir.join("calib.json");
     let actor = dir.join("actor.json");
     let who = if height_only {
@@ -48,7 +67,7 @@ fn run_seed(
         format!("--actor {}", p(&actor))
     };
     let stderr = ok(&sh(&format!(
-        "calibrate --raw {} {who} --out {}",
+        "calibrate --raw {} {who}{worn} --out {}",
         p(&dir.join("standing.csv")),
         p(&calib)
     )));
@@ -100,6 +119,30 @@ fn check_contract(clip: &Path) {
         "check_clip.py: {}",
         String::from_utf8_lossy(&out.stdout)
     );
+}
+
+#[test]
+fn sensors_on_the_hands_and_feet_are_calibrated_and_solved() {
+    // The sensor map puts all four limb sensors on the hands and feet: no sensor then sees
+    // a forearm or a shin, and the foot rolls over its toes in every stance.
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    let map = "left_wrist=4@hand,right_wrist=5@hand,left_ankle=6@foot,right_ankle=7@foot";
+    let a = run_worn("cmu_mb/12_01.bvh", "fob", "ideal", false, 1, Some(map), dir);
+    let calib: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calib.json")).unwrap()).unwrap();
+    let distal = calib["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["mount"] == "distal")
+        .count();
+    assert_eq!(
+        distal, 4,
+        "the calibration keeps the sensor map: {}",
+        calib["sensors"]
+    );
+    assert!(a.mpjpe_cm < 4.0, "{a:?}");
 }
 
 #[test]

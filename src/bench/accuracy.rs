@@ -25,44 +25,59 @@ pub struct Scenario {
     pub noise: Noise,
     pub conditions: Conditions,
     pub height_only: bool,
+    /// The limb sensors on the hands and feet.
+    pub on_hands_and_feet: bool,
 }
 
-pub const SCENARIOS: [Scenario; 6] = [
+pub const SCENARIOS: [Scenario; 7] = [
     Scenario {
         name: "ideal, actor file, no noise",
         noise: Noise::None,
         conditions: Conditions::Ideal,
         height_only: false,
+        on_hands_and_feet: false,
     },
     Scenario {
         name: "ideal, actor file, FOB noise",
         noise: Noise::Fob,
         conditions: Conditions::Ideal,
         height_only: false,
+        on_hands_and_feet: false,
     },
     Scenario {
         name: "ideal, actor file, spiky (spikes, flips, drops)",
         noise: Noise::Spiky,
         conditions: Conditions::Ideal,
         height_only: false,
+        on_hands_and_feet: false,
     },
     Scenario {
         name: "real world, tape-measured actor file, FOB noise",
         noise: Noise::Fob,
         conditions: Conditions::RealWorld,
         height_only: false,
+        on_hands_and_feet: false,
     },
     Scenario {
         name: "height only, ideal, no noise",
         noise: Noise::None,
         conditions: Conditions::Ideal,
         height_only: true,
+        on_hands_and_feet: false,
     },
     Scenario {
         name: "height only, real world, FOB noise",
         noise: Noise::Fob,
         conditions: Conditions::RealWorld,
         height_only: true,
+        on_hands_and_feet: false,
+    },
+    Scenario {
+        name: "on the hands and feet, ideal, actor file, FOB noise",
+        noise: Noise::Fob,
+        conditions: Conditions::Ideal,
+        height_only: false,
+        on_hands_and_feet: true,
     },
 ];
 
@@ -111,7 +126,7 @@ pub fn run_sim(
     } else {
         ActorSource::File(Box::new(actor))
     };
-    let map = SensorMap::default();
+    let map = sim.sensor_map.clone();
     let calib = calibrate(&standing, &source, &map, "standing.csv")?;
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;
@@ -341,6 +356,11 @@ pub fn run(
                 seed: seed(&names[c], d),
                 conditions: sc.conditions,
                 without: opts.without,
+                sensors: if sc.on_hands_and_feet {
+                    SensorMap::on_hands_and_feet()
+                } else {
+                    SensorMap::default()
+                },
                 ..SimOptions::default()
             };
             run_sim(

@@ -107,6 +107,13 @@ pub struct Prior {
     pub distal: [bool; SITE_COUNT],
 }
 
+impl Prior {
+    /// Whether joint `j` is fixed in the frame of the sensor that carries it.
+    fn rigid(&self, j: Joint) -> bool {
+        !self.distal[POINTS[point(j)].0.index()]
+    }
+}
+
 /// The take as the fit sees it: sensor poses (device frame) of chosen frames.
 #[derive(Clone, Debug, Default)]
 pub struct TakeCues {
@@ -376,7 +383,7 @@ impl Problem<'_> {
                 1.0,
             );
         }
-        let rigid = |j: Joint| !pr.distal[POINTS[point(j)].0.index()];
+        let rigid = |j: Joint| pr.rigid(j);
         for l in WITHIN.into_iter().filter(|&l| rigid(LENGTHS[l].0)) {
             let (ja, jb) = LENGTHS[l];
             let (a, b) = (point(ja), point(jb));
@@ -433,6 +440,13 @@ impl Problem<'_> {
             .enumerate()
         {
             let k = point(ankle);
+            // A foot sensor's foot lies still in a stance, then rolls over the toes, not
+            // about the ankle: its stances say nothing of where the ankle is in its frame
+            // (fitted as a pivot, the ankle went toward the toes and the heading turned up
+            // to 20° to keep the standing joints in place).
+            if pr.distal[POINTS[k].0.index()] {
+                continue;
+            }
             for run in &self.cues.stances[side] {
                 let (pm, qm) = mean_pose(run);
                 let x = s.points[k];
@@ -626,6 +640,11 @@ fn summarise(problem: &Problem, s: State) -> Fit {
     for frame in &problem.cues.frames {
         for l in ACROSS {
             let (ja, jb) = LENGTHS[l];
+            // A knee is not fixed in a foot sensor's frame, nor an elbow in a hand's: the
+            // fit has no such bone, and the start it is judged by must not either.
+            if !problem.prior.rigid(ja) || !problem.prior.rigid(jb) {
+                continue;
+            }
             let (a, b) = (point(ja), point(jb));
             let r = bone_row(
                 &s,

@@ -28,6 +28,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         noise: a.noise.into(),
         seed: a.seed,
         conditions: a.conditions.into(),
+        sensors: a.sensors.clone().unwrap_or_default(),
         ..SimOptions::default()
     };
     let msg = crate::sim::files::simulate_to_dir(&clip, &out, options, a.units.into())?;
@@ -56,6 +57,7 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
                 seed: a.seed,
                 standing_seconds: a.standing.unwrap_or(0.0).max(0.01),
                 conditions: a.conditions.into(),
+                sensors: a.sensors.clone().unwrap_or_default(),
                 ..SimOptions::default()
             },
         );

@@ -85,6 +85,10 @@ pub struct SimulateArgs {
     /// Units of the written positions.
     #[arg(long, value_enum, default_value_t = CsvUnits::M)]
     pub units: CsvUnits,
+    /// Which sensor id the actor wears on which site, as `septet calibrate --sensors` takes
+    /// it: e.g. left_wrist=4@hand,right_ankle=7@foot puts those sensors on the hand and foot.
+    #[arg(long, value_parser = sensor_map)]
+    pub sensors: Option<crate::sensors::SensorMap>,
     /// Play the device on a pseudo-terminal (its path is the first line printed).
     #[arg(long)]
     pub pty: bool,

@@ -75,6 +75,9 @@ pub struct SimOptions {
     pub vary_build: bool,
     /// Real-world factors left out (to measure each one's share of the error).
     pub without: Factors,
+    /// Which sensor id is on which site, and whether the limb sensors are on the hands and
+    /// feet instead of the forearms and shins.
+    pub sensors: SensorMap,
 }
 
 /// The real-world factors, each of which can be left out.
@@ -135,6 +138,7 @@ impl Default for SimOptions {
             actor_error_m: None,
             vary_build: true,
             without: Factors::default(),
+            sensors: SensorMap::default(),
         }
     }
 }
@@ -211,8 +215,17 @@ impl Simulation {
         }
         let ideal = src.standing_pose(0);
         let mut rng = stream(2);
-        let straps =
-            Site::ALL.map(|site| straps::draw(&src, &ideal, site, options.placement, &mut rng));
+        let map = options.sensors.clone();
+        let straps = Site::ALL.map(|site| {
+            straps::draw(
+                &src,
+                &ideal,
+                site,
+                map.mount(site),
+                options.placement,
+                &mut rng,
+            )
+        });
         let real = options.conditions == Conditions::RealWorld;
         let off = options.without;
         let standing = if real && !off.posture {
@@ -231,7 +244,7 @@ impl Simulation {
             src,
             options,
             transmitter,
-            sensor_map: SensorMap::default(),
+            sensor_map: map,
             straps,
             ideal,
             standing,

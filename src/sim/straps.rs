@@ -1,7 +1,8 @@
 //! Where an operator straps each sensor, drawn per draw from wide ranges (DESIGN.md's sites,
 //! not one template): trunk sensors 6–15 cm from their joint in any direction over the skin,
 //! limb sensors anywhere around and along the distal half of the forearm or shin, each turned
-//! any way round. The ranges are this simulator's own; the calibration knows none of them.
+//! any way round; a sensor on the hand sits on its back, one on the foot on its instep. The
+//! ranges are this simulator's own; the calibration knows none of them.
 
 use crate::formats::bvh_clip::{BvhClip, BvhPose};
 use crate::math::Rng;
@@ -69,14 +70,12 @@ pub fn draw(
     clip: &BvhClip,
     standing: &BvhPose,
     site: Site,
+    mount: Mount,
     placement: Placement,
     rng: &mut Rng,
 ) -> Strap {
     let at = |j: Joint| standing.joint(&clip.map, j).expect("mapped joint");
-    let seg = clip
-        .map
-        .get(site.segment(Mount::Proximal))
-        .expect("mapped segment");
+    let seg = clip.map.get(site.segment(mount)).expect("mapped segment");
     let frame_rot = standing.rot[seg.rotation];
     let frame_pos = standing.pos[seg.rotation];
     let (place, axis) = match limb_joints(site) {
@@ -84,6 +83,10 @@ pub fn draw(
             torso_place(at(site.near_joint()), site, placement, rng),
             None,
         ),
+        // Rigid on the hand or foot: no pronation to follow.
+        Some((prox, dist)) if mount == Mount::Distal => {
+            (hand_or_foot_place(at(prox), at(dist), site, rng), None)
+        }
         Some((prox, dist)) => {
             let (a, b) = (at(prox), at(dist));
             (limb_place(a, b, site, placement, rng), Some((a, b)))
@@ -124,6 +127,26 @@ fn torso_place(joint: DVec3, site: Site, placement: Placement, rng: &mut Rng) ->
             let angle = d / r;
             joint + (radial * angle.cos() + tangent * angle.sin()) * r
         }
+    }
+}
+
+/// On the back of the hand (3–7 cm past the wrist, within 60° of the side away from the
+/// body: hands hang palm in) or on the instep (3–9 cm in front of the ankle joint, up to 3 cm
+/// below it), the sensor's centre 1–3 cm out from the bones.
+fn hand_or_foot_place(prox: DVec3, dist: DVec3, site: Site, rng: &mut Rng) -> DVec3 {
+    let lateral = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
+        DVec3::X
+    } else {
+        -DVec3::X
+    };
+    if site.is_arm() {
+        let u = (dist - prox).normalize();
+        let out = crate::math::perpendicular(lateral, u).normalize();
+        let around = DQuat::from_axis_angle(u, rng.range(-60f64, 60.0).to_radians());
+        dist + u * rng.range(0.03, 0.07) + around * out * rng.range(0.015, 0.03)
+    } else {
+        dist + DVec3::new(0.0, rng.range(-0.03, 0.0), rng.range(0.03, 0.09))
+            + lateral * rng.range(-0.02, 0.02)
     }
 }
 

@@ -344,10 +344,18 @@ impl Solver {
             };
             // The sensor's bend, and that as a unit vector across the axis where it is one
             // already (most frames: it saves normalising it again).
-            // A hand (foot) sensor's frame is the forearm's (shin's) at a straight wrist
-            // (ankle), which puts the elbow (knee) near enough to say which side it is on.
-            let bend_point = middle_s.unwrap_or(end_s - lower_bone);
-            let (sensor_bend, sensor_unit) = {
+            // A hand sensor's frame is the forearm's at a straight wrist, which puts the
+            // elbow near enough to say which side it is on (the hand's own rest bend turns
+            // with pronation, and crosses the shoulder-to-wrist line in a deep bend). A foot
+            // sensor's forward is the knee's (the ankle flexes in that very plane, which
+            // would move a knee put there by the foot back and forth across the hip-to-ankle
+            // line of a near-straight leg).
+            let bend_point = match middle_s {
+                Some(mid) => Some(mid),
+                None if c.limb.is_arm() => Some(end_s - lower_bone),
+                None => None,
+            };
+            let (sensor_bend, sensor_unit) = if let Some(bend_point) = bend_point {
                 // Near the straight limb the sensor's own frame decides, blended in smoothly
                 // so the plane never jumps.
                 let perp = perpendicular(bend_point - root, axis);
@@ -360,6 +368,8 @@ impl Solver {
                         + perpendicular(rest_rot(r_seg), axis).normalize_or_zero() * (1.0 - w);
                     (blend, None)
                 }
+            } else {
+                (rest_rot(r_seg), None)
             };
             let hint = match plane.mode {
                 PlaneMode::Sensor => sensor_bend,
