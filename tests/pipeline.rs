@@ -36,10 +36,11 @@ fn run_worn(
     dir: &Path,
 ) -> Accuracy {
     let worn = sensors.map_or(String::new(), |s| format!(" --sensors {s}"));
+    let source = mocap(clip);
     let mut args = vec![
         "simulate",
         "--clip",
-        p(&mocap(clip)),
+        p(&source),
         "--protocol",
         "csv",
         "--out",
@@ -142,7 +143,8 @@ fn sensors_on_the_hands_and_feet_are_calibrated_and_solved() {
         "the calibration keeps the sensor map: {}",
         calib["sensors"]
     );
-    assert!(a.mpjpe_cm < 4.0, "{a:?}");
+    // 2.7 cm measured (seed 1); the scenario in bench accuracy is 4.5 over 20 clips.
+    assert!(a.mpjpe_cm < 3.5, "{a:?}");
 }
 
 #[test]
