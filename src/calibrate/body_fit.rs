@@ -108,7 +108,9 @@ pub struct Prior {
 }
 
 impl Prior {
-    /// Whether joint `j` is fixed in the frame of the sensor that carries it.
+    /// Whether the sensor that carries joint `j` rides a trunk segment, a forearm or a shin,
+    /// whose frame holds every joint the fit puts in it: a hand or foot sensor's holds its
+    /// wrist or ankle but not its elbow or knee.
     fn rigid(&self, j: Joint) -> bool {
         !self.distal[POINTS[point(j)].0.index()]
     }

@@ -4,12 +4,13 @@
 //! sensor's chest, neck at the head sensor's head; arms and legs by the two-bone IK of
 //! `ik.rs`. A wrist (ankle) sensor rides the forearm (shin), so its orientation gives that
 //! segment's direction and, with the segment length, the elbow (knee): that is the plane hint
-//! of eq (4) (a sensor on the hand or foot is taken for the forearm or shin at a straight
-//! wrist or ankle, for that hint alone), and the shoulder is re-placed at upper-arm length from that elbow near its
-//! chest-rigid place (the clavicle moves). The limb's bend is the angle between the upper
-//! segment (root to that elbow) and the sensor's segment, which stays well conditioned where
-//! the root-to-wrist distance does not (a limb near straight). Everything allocated once; a
-//! frame costs a few dozen quaternion products.
+//! of eq (4) (for that hint alone, a hand sensor's frame is taken for the forearm's at a
+//! straight wrist, and a foot sensor's forward says which way the knee points), and the
+//! shoulder is re-placed at upper-arm length from that elbow near its chest-rigid place (the
+//! clavicle moves). The limb's bend is the angle between the upper segment (root to that
+//! elbow) and the sensor's segment, which stays well conditioned where the root-to-wrist
+//! distance does not (a limb near straight). Everything allocated once; a frame costs a few
+//! dozen quaternion products.
 
 pub mod ik;
 pub mod plane;
@@ -342,19 +343,15 @@ impl Solver {
                 r if r.is_finite() && r > 0.0 => to_end * r,
                 _ => -DVec3::Y,
             };
-            // The sensor's bend, and that as a unit vector across the axis where it is one
-            // already (most frames: it saves normalising it again).
             // A hand sensor's frame is the forearm's at a straight wrist, which puts the
             // elbow near enough to say which side it is on (the hand's own rest bend turns
             // with pronation, and crosses the shoulder-to-wrist line in a deep bend). A foot
             // sensor's forward is the knee's (the ankle flexes in that very plane, which
             // would move a knee put there by the foot back and forth across the hip-to-ankle
             // line of a near-straight leg).
-            let bend_point = match middle_s {
-                Some(mid) => Some(mid),
-                None if c.limb.is_arm() => Some(end_s - lower_bone),
-                None => None,
-            };
+            let bend_point = middle_s.or(c.limb.is_arm().then(|| end_s - lower_bone));
+            // The sensor's bend, and that as a unit vector across the axis where it is one
+            // already (most frames: it saves normalising it again).
             let (sensor_bend, sensor_unit) = if let Some(bend_point) = bend_point {
                 // Near the straight limb the sensor's own frame decides, blended in smoothly
                 // so the plane never jumps.
