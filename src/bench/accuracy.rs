@@ -126,7 +126,7 @@ pub fn run_sim(
     } else {
         ActorSource::File(Box::new(actor))
     };
-    let map = sim.sensor_map.clone();
+    let map = sim.sensor_map().clone();
     let calib = calibrate(&standing, &source, &map, "standing.csv")?;
     let tracks = clean(&take, &map, filter)
         .map_err(|m| crate::error::Error::failed(format!("take.csv: {m}")))?;

@@ -17,7 +17,7 @@ fn standing_calibration(
     crate::calibrate::calibrate(
         &sim.standing_recording(0),
         &crate::calibrate::ActorSource::File(Box::new(sim.actor())),
-        &sim.sensor_map,
+        sim.sensor_map(),
         "standing",
     )
 }

@@ -194,7 +194,6 @@ pub struct Simulation {
     pub src: BvhClip,
     pub options: SimOptions,
     pub transmitter: Transmitter,
-    pub sensor_map: SensorMap,
     straps: [Strap; SITE_COUNT],
     ideal: BvhPose,
     standing: BvhPose,
@@ -215,13 +214,12 @@ impl Simulation {
         }
         let ideal = src.standing_pose(0);
         let mut rng = stream(2);
-        let map = options.sensors.clone();
         let straps = Site::ALL.map(|site| {
             straps::draw(
                 &src,
                 &ideal,
                 site,
-                map.mount(site),
+                options.sensors.mount(site),
                 options.placement,
                 &mut rng,
             )
@@ -244,11 +242,15 @@ impl Simulation {
             src,
             options,
             transmitter,
-            sensor_map: map,
             straps,
             ideal,
             standing,
         }
+    }
+
+    /// Which sensor id is on which site, and on which segment (the options' map).
+    pub fn sensor_map(&self) -> &SensorMap {
+        &self.options.sensors
     }
 
     fn sample_time(&self) -> f64 {
@@ -400,7 +402,7 @@ impl Simulation {
                             p = faults.apply(site, p, &mut rng)?;
                         }
                         Some(Sample {
-                            sensor: self.sensor_map.id(site),
+                            sensor: self.sensor_map().id(site),
                             pos: p,
                             rot: q,
                         })
