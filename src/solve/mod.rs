@@ -5,7 +5,7 @@
 //! `ik.rs`. A wrist (ankle) sensor rides the forearm (shin), so its orientation gives that
 //! segment's direction and, with the segment length, the elbow (knee): that is the plane hint
 //! of eq (4) (for that hint alone, a hand sensor's frame is taken for the forearm's at a
-//! straight wrist, and a foot sensor's forward says which way the knee points), and the
+//! straight wrist, and a foot sensor's frame gives the knee's hinge axis), and the
 //! shoulder is re-placed at upper-arm length from that elbow near its chest-rigid place (the
 //! clavicle moves). The limb's bend is the angle between the upper segment (root to that
 //! elbow) and the sensor's segment, which stays well conditioned where the root-to-wrist
@@ -51,6 +51,9 @@ struct LimbConsts {
     rest_lower: DQuat,
     /// 1 / the lower segment's length.
     lower_len_inv: f64,
+    /// The middle joint's hinge axis at rest (the lower segment's direction × the bend):
+    /// what a foot sensor's frame says of the knee.
+    rest_hinge: DVec3,
     /// 1 / the root's length from its parent (the clavicle's).
     root_len_inv: f64,
 }
@@ -144,6 +147,7 @@ impl Solver {
                     rest_upper: hinge_frame(off(middle), rest_bend),
                     rest_lower: hinge_frame(off(end), rest_bend),
                     lower_len_inv: 1.0 / len(end).max(1e-9),
+                    rest_hinge: off(end).normalize_or(DVec3::NEG_Y).cross(rest_bend),
                     root_len_inv: 1.0 / len(root).max(1e-9),
                 }
             };
@@ -345,10 +349,7 @@ impl Solver {
             };
             // A hand sensor's frame is the forearm's at a straight wrist, which puts the
             // elbow near enough to say which side it is on (the hand's own rest bend turns
-            // with pronation, and crosses the shoulder-to-wrist line in a deep bend). A foot
-            // sensor's forward is the knee's (the ankle flexes in that very plane, which
-            // would move a knee put there by the foot back and forth across the hip-to-ankle
-            // line of a near-straight leg).
+            // with pronation, and crosses the shoulder-to-wrist line in a deep bend).
             let bend_point = middle_s.or(c.limb.is_arm().then(|| end_s - lower_bone));
             // The sensor's bend, and that as a unit vector across the axis where it is one
             // already (most frames: it saves normalising it again).
@@ -366,7 +367,12 @@ impl Solver {
                     (blend, None)
                 }
             } else {
-                (rest_rot(r_seg), None)
+                // A foot sensor: the ankle flexes about (nearly) the knee's own hinge axis,
+                // so the foot's view of that axis names the knee's side however far the foot
+                // is pointed or pulled up (its forward runs down the shin when the toes
+                // point, and then says the opposite side); across the base axis it is the
+                // bend direction.
+                ((r_seg * c.rest_hinge).cross(axis), None)
             };
             let hint = match plane.mode {
                 PlaneMode::Sensor => sensor_bend,
@@ -573,10 +579,10 @@ mod tests {
 
     /// The demo's calibration with every sensor on its segment's joint, the left wrist's on
     /// the hand, and the device frame the world's.
-    fn hand_mounted_solver() -> Solver {
+    fn distal_solver(site: Site) -> Solver {
         let text = include_str!("../../sessions/demo/calib.json");
         let mut calib = Calibration::from_json(&serde_json::from_str(text).unwrap()).unwrap();
-        calib.sensor_map.mounts[Site::LeftWrist.index()] = Mount::Distal;
+        calib.sensor_map.mounts[site.index()] = Mount::Distal;
         for m in calib.mounts.iter_mut() {
             m.rotation = DQuat::IDENTITY;
             m.offset = DVec3::ZERO;
@@ -591,7 +597,7 @@ mod tests {
         // The elbow flexes from straight to 150°, the wrist straight. The elbow's side came
         // from the hand's rest bend direction alone, which crosses the shoulder-to-wrist line
         // past 130° and threw the whole arm half round.
-        let mut solver = hand_mounted_solver();
+        let mut solver = distal_solver(Site::LeftWrist);
         let sk = solver.skeleton.clone();
         let mut previous: Option<DQuat> = None;
         for step in 0..=150 {
@@ -599,12 +605,7 @@ mod tests {
             let flex = (step as f64).to_radians();
             pose.rotations[Joint::LeftElbow.index()] = DQuat::from_rotation_x(-flex);
             let truth = pose.forward(&sk);
-            let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|i| {
-                let site = Site::ALL[i];
-                let j = site.segment(solver.mounts[i]).index();
-                (truth.positions[j], truth.rotations[j])
-            });
-            let solved = solver.solve(&sensors).0.forward(&sk);
+            let solved = solver.solve(&sensors_on(&solver, &pose)).0.forward(&sk);
             let forearm = solved.rotations[Joint::LeftElbow.index()];
             let wrist = solved.positions[Joint::LeftWrist.index()];
             assert!(
@@ -624,6 +625,35 @@ mod tests {
                 );
             }
             previous = Some(forearm);
+        }
+    }
+
+    /// The sensors' world poses for a pose: each on the segment its mount says, at the joint.
+    fn sensors_on(solver: &Solver, pose: &Pose) -> [SensorPose; SITE_COUNT] {
+        let truth = pose.forward(&solver.skeleton);
+        std::array::from_fn(|i| {
+            let j = Site::ALL[i].segment(solver.mounts[i]).index();
+            (truth.positions[j], truth.rotations[j])
+        })
+    }
+
+    #[test]
+    fn a_foot_sensor_bends_the_knee_to_its_side_with_the_toes_pointed() {
+        // The knee flexes from 10° to 120° with the foot pointed 50° (a kick, a dancer's
+        // foot): the foot's forward then runs down the shin and past it, and taken for the
+        // knee's side it put the knee behind the leg.
+        let mut solver = distal_solver(Site::LeftAnkle);
+        let sk = solver.skeleton.clone();
+        for step in 10..=120 {
+            let mut pose = Pose::rest(&sk);
+            pose.rotations[Joint::LeftKnee.index()] =
+                DQuat::from_rotation_x((step as f64).to_radians());
+            pose.rotations[Joint::LeftAnkle.index()] = DQuat::from_rotation_x(50f64.to_radians());
+            let truth = pose.forward(&sk);
+            let solved = solver.solve(&sensors_on(&solver, &pose)).0.forward(&sk);
+            let knee = Joint::LeftKnee.index();
+            let off = (solved.positions[knee] - truth.positions[knee]).length();
+            assert!(off < 1e-6, "the knee is {:.1} cm off at {step}°", off * 100.0);
         }
     }
 
