@@ -143,8 +143,9 @@ fn sensors_on_the_hands_and_feet_are_calibrated_and_solved() {
         "the calibration keeps the sensor map: {}",
         calib["sensors"]
     );
-    // 2.7 cm measured (seed 1); the scenario in bench accuracy is 4.5 over 20 clips.
-    assert!(a.mpjpe_cm < 3.5, "{a:?}");
+    // 1.8 cm measured (seed 1; 2.7 before the calibration knew where hand and foot trackers
+    // sit); the scenario in bench accuracy is 2.6 over 20 clips.
+    assert!(a.mpjpe_cm < 2.5, "{a:?}");
 }
 
 #[test]

@@ -9,7 +9,8 @@
 //!   actor standing as they do allow (centimetres; more at the hands);
 //! - the take: a bone between two sensors' joints (thigh, upper arm, neck) keeps its length in
 //!   every frame — functional joint centres, with no assumption about where a strap sits;
-//! - a sensor on a limb sits on its skin, a few centimetres from the bone;
+//! - a sensor on a limb sits on its skin, a few centimetres from the bone; one on a hand or
+//!   foot sits where such trackers go (the back of the hand, the instep);
 //! - each foot's stance: the ankle stays put while the shin turns over it, and every stance
 //!   is on the same floor (the tilt of the transmitter);
 //! - optionally, a level transmitter: one device axis vertical.
@@ -89,6 +90,15 @@ pub struct Shape {
     pub sigma: f64,
 }
 
+/// Where a hand or foot sensor sits on its segment, standing: the world vector from the
+/// sensor to its joint (wrist, ankle), within σ per world axis.
+#[derive(Clone, Copy, Debug)]
+pub struct Seat {
+    pub joint: Joint,
+    pub vector: DVec3,
+    pub sigma: DVec3,
+}
+
 /// What the standing posture and the actor file say, and how sure they are.
 #[derive(Clone, Debug)]
 pub struct Prior {
@@ -105,6 +115,8 @@ pub struct Prior {
     /// Sites whose sensor rides the hand or foot (the session's sensor map): their limb's
     /// elbow or knee is not fixed in the sensor's frame, so no row of the take uses it.
     pub distal: [bool; SITE_COUNT],
+    /// Where each hand or foot sensor sits (none for the others: a skin row holds those).
+    pub seats: Vec<Seat>,
 }
 
 impl Prior {
@@ -260,6 +272,24 @@ fn shape_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], t: &Shape) -> 
     })
 }
 
+/// The rows of a seat: the standing world vector `R·Q·X` from a hand or foot sensor to its
+/// joint minus the expected one, over σ per axis.
+fn seat_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], seat: &Seat) -> [Row; 3] {
+    let k = point(seat.joint);
+    let q = DMat3::from_quat(standing[POINTS[k].0.index()].1);
+    let v = s.rotation * (q * s.points[k]);
+    let dx = DMat3::from_quat(s.rotation) * q;
+    std::array::from_fn(|a| {
+        let mut row = Row::new(v[a] - seat.vector[a]);
+        let dom = skew_row(v, a);
+        let g = dx.row(a);
+        for b in 0..3 {
+            row = row.with(OMEGA + b, dom[b]).with(PTS + 3 * k + b, g[b]);
+        }
+        row.scaled(1.0 / seat.sigma[a])
+    })
+}
+
 /// |(p_a + Q_a X_a) − (p_b + Q_b X_b)| − L over σ.
 fn bone_row(
     s: &State,
@@ -353,6 +383,11 @@ impl Problem<'_> {
         let pr = self.prior;
         for t in &pr.shape {
             for row in shape_rows(s, &pr.standing, t) {
+                each(&row, 1.0);
+            }
+        }
+        for seat in &pr.seats {
+            for row in seat_rows(s, &pr.standing, seat) {
                 each(&row, 1.0);
             }
         }
@@ -684,5 +719,47 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         },
         bone_rows: rows,
         stance_count: problem.cues.floor.iter().map(Vec::len).sum(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_seat_row_has_the_derivatives_of_its_residual() {
+        // A tilted, turned device frame and a foot sensor turned any way: each of the seat's
+        // analytic derivatives agrees with a finite difference of its residual.
+        let mut points = [DVec3::ZERO; NP];
+        points[point(Joint::LeftAnkle)] = DVec3::new(0.03, -0.05, 0.02);
+        let s = State {
+            rotation: DQuat::from_euler(glam::EulerRot::YXZ, 0.7, 0.2, -0.1),
+            translation: DVec3::new(0.3, 1.0, -2.0),
+            points,
+            lengths: [0.4; NL],
+        };
+        let mut standing = [(DVec3::ZERO, DQuat::IDENTITY); SITE_COUNT];
+        standing[Site::LeftAnkle.index()] = (
+            DVec3::new(0.1, 0.2, 0.3),
+            DQuat::from_euler(glam::EulerRot::XYZ, 0.4, -1.1, 2.0),
+        );
+        let seat = Seat {
+            joint: Joint::LeftAnkle,
+            vector: DVec3::new(0.0, 0.0, -0.06),
+            sigma: DVec3::new(0.02, 0.03, 0.04),
+        };
+        let rows = seat_rows(&s, &standing, &seat);
+        let h = 1e-7;
+        for (a, row) in rows.iter().enumerate() {
+            for &(i, analytic) in &row.d {
+                let mut dx = vec![0.0; NPARAM];
+                dx[i] = h;
+                let numeric = (seat_rows(&s.apply(&dx), &standing, &seat)[a].r - row.r) / h;
+                assert!(
+                    (numeric - analytic).abs() < 1e-4 * analytic.abs().max(1.0),
+                    "row {a}, parameter {i}: {analytic} analytic, {numeric} numeric"
+                );
+            }
+        }
     }
 }

@@ -226,7 +226,42 @@ impl Basis {
             length_sigma: if self.measured { 0.012 } else { 0.03 },
             rotation: (first_guess, FIRST_GUESS_SIGMA),
             distal: Site::ALL.map(|s| self.map.mount(s) == crate::sensors::Mount::Distal),
+            seats: Site::ALL
+                .into_iter()
+                .filter(|&s| self.map.mount(s) == crate::sensors::Mount::Distal)
+                .map(distal_seat)
+                .collect(),
         }
+    }
+}
+
+/// Where a hand or foot sensor sits, standing (world: the actor faces +Z, left is +X). A
+/// hand tracker goes on the back of the hand, which faces out with the palms against the
+/// thighs: a few centimetres down the hand from the wrist and out from it. A foot tracker goes
+/// on the instep: in front of the ankle toward the toes, about at its height, on the foot's
+/// line. As the vector from the sensor to its joint, with how far straps stray.
+fn distal_seat(site: Site) -> body_fit::Seat {
+    let out = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
+        1.0
+    } else {
+        -1.0
+    };
+    let (joint, vector, sigma) = match site {
+        Site::LeftWrist | Site::RightWrist => (
+            site.segment(crate::sensors::Mount::Distal),
+            DVec3::new(-out * 0.02, 0.05, 0.0),
+            DVec3::new(0.02, 0.03, 0.025),
+        ),
+        _ => (
+            site.segment(crate::sensors::Mount::Distal),
+            DVec3::new(0.0, 0.0, -0.06),
+            DVec3::new(0.025, 0.03, 0.04),
+        ),
+    };
+    body_fit::Seat {
+        joint,
+        vector,
+        sigma,
     }
 }
 

@@ -653,7 +653,11 @@ mod tests {
             let solved = solver.solve(&sensors_on(&solver, &pose)).0.forward(&sk);
             let knee = Joint::LeftKnee.index();
             let off = (solved.positions[knee] - truth.positions[knee]).length();
-            assert!(off < 1e-6, "the knee is {:.1} cm off at {step}°", off * 100.0);
+            assert!(
+                off < 1e-6,
+                "the knee is {:.1} cm off at {step}°",
+                off * 100.0
+            );
         }
     }
 
