@@ -749,9 +749,23 @@ mod tests {
             sigma: DVec3::new(0.02, 0.03, 0.04),
         };
         let rows = seat_rows(&s, &standing, &seat);
+        // The residual is the world vector from the sensor to its joint, less the seat's.
+        let k = point(Joint::LeftAnkle);
+        let joint = world_point(&s, k, standing[Site::LeftAnkle.index()]).0;
+        let sensor = s.rotation * standing[Site::LeftAnkle.index()].0 + s.translation;
+        for (a, row) in rows.iter().enumerate() {
+            let expected = (joint - sensor - seat.vector)[a] / seat.sigma[a];
+            assert!(
+                (row.r - expected).abs() < 1e-12,
+                "row {a}: {} against {expected}",
+                row.r
+            );
+        }
+        // Every parameter's derivative, listed or not (an unlisted one must be zero).
         let h = 1e-7;
         for (a, row) in rows.iter().enumerate() {
-            for &(i, analytic) in &row.d {
+            for i in 0..NPARAM {
+                let analytic: f64 = row.d.iter().filter(|(j, _)| *j == i).map(|(_, v)| v).sum();
                 let mut dx = vec![0.0; NPARAM];
                 dx[i] = h;
                 let numeric = (seat_rows(&s.apply(&dx), &standing, &seat)[a].r - row.r) / h;

@@ -4,7 +4,8 @@
 //!
 //! It assumes nothing about where a strap sits. `calibrate` fits the body to the standing
 //! posture alone (`body_fit.rs`: the actor file within what a tape and a real posture allow, a
-//! limb sensor on its limb's skin, and, when the sensors agree with it, a level transmitter);
+//! limb sensor on its limb's skin, a hand or foot sensor where such trackers go, and, when the
+//! sensors agree with it, a level transmitter);
 //! `Calibration::refine` fits it again with a take (bones that keep their length between
 //! sensors, feet that stand on one floor), which is where joint centres, bone lengths and the
 //! transmitter's tilt really come from. `septet solve` refines with the take it solves.
@@ -228,47 +229,50 @@ impl Basis {
             distal: Site::ALL.map(|s| self.map.mount(s) == crate::sensors::Mount::Distal),
             seats: Site::ALL
                 .into_iter()
-                .filter(|&s| self.map.mount(s) == crate::sensors::Mount::Distal)
-                .map(distal_seat)
+                .filter_map(|s| distal_seat(s, self.map.mount(s)))
                 .collect(),
         }
     }
 }
 
-/// Where a hand or foot sensor sits, standing (world: the actor faces +Z, left is +X). A
-/// hand tracker goes on the back of the hand, which faces out with the palms against the
-/// thighs: a few centimetres down the hand from the wrist and out from it. A foot tracker goes
-/// on the instep: in front of the ankle toward the toes, about at its height, on the foot's
-/// line. As the vector from the sensor to its joint, with how far straps stray.
-fn distal_seat(site: Site) -> body_fit::Seat {
-    let out = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-        1.0
-    } else {
-        -1.0
+/// Where a hand or foot sensor sits, standing (world: the actor faces +Z, left is +X), for a
+/// sensor on the hand or foot (None for any other). A hand tracker goes on the back of the
+/// hand, which faces out with the palms against the thighs: a few centimetres down the hand
+/// from the wrist and out from it. A foot tracker goes on the instep: in front of the ankle
+/// toward the toes, about at its height, on the foot's line. As the vector from the sensor to
+/// its joint, with how far straps stray.
+fn distal_seat(site: Site, mount: crate::sensors::Mount) -> Option<body_fit::Seat> {
+    if mount != crate::sensors::Mount::Distal {
+        return None;
+    }
+    let out = match site {
+        Site::LeftWrist | Site::LeftAnkle => 1.0,
+        Site::RightWrist | Site::RightAnkle => -1.0,
+        // A trunk sensor has no hand or foot to sit on.
+        _ => return None,
     };
-    let (joint, vector, sigma) = match site {
-        Site::LeftWrist | Site::RightWrist => (
-            site.segment(crate::sensors::Mount::Distal),
+    let (vector, sigma) = if site.is_arm() {
+        (
             DVec3::new(-out * 0.02, 0.05, 0.0),
             DVec3::new(0.02, 0.03, 0.025),
-        ),
-        _ => (
-            site.segment(crate::sensors::Mount::Distal),
-            DVec3::new(0.0, 0.0, -0.06),
-            DVec3::new(0.025, 0.03, 0.04),
-        ),
+        )
+    } else {
+        (DVec3::new(0.0, 0.0, -0.06), DVec3::new(0.025, 0.03, 0.04))
     };
-    body_fit::Seat {
-        joint,
+    Some(body_fit::Seat {
+        joint: site.segment(mount),
         vector,
         sigma,
-    }
+    })
 }
 
-/// Where a sensor roughly is, for a first guess of the device frame: at its trunk joint, or
-/// on the distal half of its limb segment.
-pub(crate) fn rough_spot(actor: &Actor, site: Site) -> DVec3 {
+/// Where a sensor roughly is, for a first guess of the device frame: at its trunk joint, on
+/// the distal half of its limb segment, or where a hand or foot tracker sits.
+pub(crate) fn rough_spot(actor: &Actor, site: Site, mount: crate::sensors::Mount) -> DVec3 {
     let at = |j: Joint| actor.joint(j);
+    if let Some(seat) = distal_seat(site, mount) {
+        return at(seat.joint) - seat.vector;
+    }
     match site {
         Site::LeftWrist => at(Joint::LeftElbow).lerp(at(Joint::LeftWrist), 0.7),
         Site::RightWrist => at(Joint::RightElbow).lerp(at(Joint::RightWrist), 0.7),
@@ -379,7 +383,10 @@ fn rough_fit(
 ) -> std::result::Result<(DQuat, DVec3, f64), String> {
     let still = standing::readings(rec, map)?;
     let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
-    let spots: Vec<DVec3> = Site::ALL.iter().map(|&s| rough_spot(given, s)).collect();
+    let spots: Vec<DVec3> = Site::ALL
+        .iter()
+        .map(|&s| rough_spot(given, s, map.mount(s)))
+        .collect();
     let weights = [0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0];
     let (r, t) = fit::rigid_fit(&device, &spots, &weights)
         .ok_or("the sensors lie on a line: cannot find the device frame")?;

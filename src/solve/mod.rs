@@ -9,8 +9,9 @@
 //! shoulder is re-placed at upper-arm length from that elbow near its chest-rigid place (the
 //! clavicle moves). The limb's bend is the angle between the upper segment (root to that
 //! elbow) and the sensor's segment, which stays well conditioned where the root-to-wrist
-//! distance does not (a limb near straight). Everything allocated once; a frame costs a few
-//! dozen quaternion products.
+//! distance does not (a limb near straight); with a hand or foot sensor, which sees neither
+//! segment, the bend is the root-to-end distance's. Everything allocated once; a frame costs
+//! a few dozen quaternion products.
 
 pub mod ik;
 pub mod plane;
@@ -577,8 +578,8 @@ pub fn changed_span(a: &[plane::PlaneEdit], b: &[plane::PlaneEdit]) -> Option<(u
 mod tests {
     use super::*;
 
-    /// The demo's calibration with every sensor on its segment's joint, the left wrist's on
-    /// the hand, and the device frame the world's.
+    /// The demo's calibration with every sensor on its segment's joint, the one at `site` on
+    /// the hand or foot, and the device frame the world's.
     fn distal_solver(site: Site) -> Solver {
         let text = include_str!("../../sessions/demo/calib.json");
         let mut calib = Calibration::from_json(&serde_json::from_str(text).unwrap()).unwrap();
@@ -641,23 +642,45 @@ mod tests {
     fn a_foot_sensor_bends_the_knee_to_its_side_with_the_toes_pointed() {
         // The knee flexes from 10° to 120° with the foot pointed 50° (a kick, a dancer's
         // foot): the foot's forward then runs down the shin and past it, and taken for the
-        // knee's side it put the knee behind the leg.
-        let mut solver = distal_solver(Site::LeftAnkle);
-        let sk = solver.skeleton.clone();
-        for step in 10..=120 {
-            let mut pose = Pose::rest(&sk);
-            pose.rotations[Joint::LeftKnee.index()] =
-                DQuat::from_rotation_x((step as f64).to_radians());
-            pose.rotations[Joint::LeftAnkle.index()] = DQuat::from_rotation_x(50f64.to_radians());
-            let truth = pose.forward(&sk);
-            let solved = solver.solve(&sensors_on(&solver, &pose)).0.forward(&sk);
-            let knee = Joint::LeftKnee.index();
-            let off = (solved.positions[knee] - truth.positions[knee]).length();
-            assert!(
-                off < 1e-6,
-                "the knee is {:.1} cm off at {step}°",
-                off * 100.0
-            );
+        // knee's side it put the knee behind the leg. Each leg straight ahead, then turned
+        // out 35° at the hip (the knee's hinge turns with the leg, and the foot's with it).
+        for (site, hip, knee, ankle, out) in [
+            (
+                Site::LeftAnkle,
+                Joint::LeftHip,
+                Joint::LeftKnee,
+                Joint::LeftAnkle,
+                1.0,
+            ),
+            (
+                Site::RightAnkle,
+                Joint::RightHip,
+                Joint::RightKnee,
+                Joint::RightAnkle,
+                -1.0,
+            ),
+        ] {
+            let mut solver = distal_solver(site);
+            let sk = solver.skeleton.clone();
+            for turn_out in [0.0, 35f64.to_radians() * out] {
+                for step in 10..=120 {
+                    let mut pose = Pose::rest(&sk);
+                    pose.rotations[hip.index()] = DQuat::from_rotation_y(turn_out);
+                    pose.rotations[knee.index()] =
+                        DQuat::from_rotation_x((step as f64).to_radians());
+                    pose.rotations[ankle.index()] = DQuat::from_rotation_x(50f64.to_radians());
+                    let truth = pose.forward(&sk);
+                    let solved = solver.solve(&sensors_on(&solver, &pose)).0.forward(&sk);
+                    let off =
+                        (solved.positions[knee.index()] - truth.positions[knee.index()]).length();
+                    assert!(
+                        off < 1e-6,
+                        "{knee:?} {:.1} cm off at {step}°, turned out {:.0}°",
+                        off * 100.0,
+                        turn_out.to_degrees()
+                    );
+                }
+            }
         }
     }
 
