@@ -11,6 +11,7 @@
 use crate::device::Reading;
 use crate::error::{Error, Result};
 use crate::formats::mocap_csv::Recording;
+use crate::sensors::SensorMap;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -46,7 +47,9 @@ fn open_append(path: &Path) -> Result<File> {
 }
 
 impl TakeWriter {
-    pub fn create(dir: &Path, device: &str) -> Result<TakeWriter> {
+    /// A new take in `dir`; `map` (which sensor id is on which site) goes into its header
+    /// when the recording side knows it (a session does; `septet record` does not).
+    pub fn create(dir: &Path, device: &str, map: Option<&SensorMap>) -> Result<TakeWriter> {
         if dir.join("samples.csv").exists() {
             return Err(Error::file(
                 dir,
@@ -58,10 +61,11 @@ impl TakeWriter {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0);
-        crate::atomic::write_json_atomic(
-            &dir.join("header.json"),
-            &serde_json::json!({ "format": "septet-take", "version": 1, "device": device, "started_unix_s": started, "sensor_map": crate::sensors::SensorMap::default() }),
-        )?;
+        let mut header = serde_json::json!({ "format": "septet-take", "version": 1, "device": device, "started_unix_s": started });
+        if let Some(map) = map {
+            header["sensor_map"] = serde_json::json!(map);
+        }
+        crate::atomic::write_json_atomic(&dir.join("header.json"), &header)?;
         let raw = open_append(&dir.join("raw.bin"))?;
         let mut samples = std::io::BufWriter::new(open_append(&dir.join("samples.csv"))?);
         writeln!(
@@ -184,7 +188,7 @@ mod tests {
     fn a_cut_take_reopens_with_what_was_synced() {
         let d = tempfile::tempdir().unwrap();
         let dir = d.path().join("t1");
-        let mut w = TakeWriter::create(&dir, "csv:-").unwrap();
+        let mut w = TakeWriter::create(&dir, "csv:-", None).unwrap();
         for k in 0..10 {
             let r: Vec<Reading> = (1..=7)
                 .map(|s| Reading {
@@ -214,9 +218,33 @@ mod tests {
         );
         assert_eq!(rec.problems.len(), 1, "the cut line is reported");
         assert!(
-            TakeWriter::create(&dir, "csv:-").is_err(),
+            TakeWriter::create(&dir, "csv:-", None).is_err(),
             "an existing take is never overwritten"
         );
         assert_eq!(std::fs::read(dir.join("raw.bin")).unwrap(), b"abc");
+    }
+
+    #[test]
+    fn a_take_says_which_sensor_is_where_when_the_recorder_knows() {
+        let d = tempfile::tempdir().unwrap();
+        let map = SensorMap::parse("left_wrist=5@hand,right_wrist=4@hand").unwrap();
+        TakeWriter::create(&d.path().join("t1"), "csv:-", Some(&map)).unwrap();
+        TakeWriter::create(&d.path().join("t2"), "csv:-", None).unwrap();
+        let header = |t: &str| -> serde_json::Value {
+            serde_json::from_str(
+                &std::fs::read_to_string(d.path().join(t).join("header.json")).unwrap(),
+            )
+            .unwrap()
+        };
+        assert_eq!(header("t1")["sensor_map"], serde_json::json!(map));
+        assert_eq!(
+            header("t1")["sensor_map"]["mounts"][3],
+            serde_json::json!("distal"),
+            "the session's left wrist sensor is on the hand"
+        );
+        assert!(
+            header("t2").get("sensor_map").is_none(),
+            "no map is guessed"
+        );
     }
 }

@@ -63,19 +63,26 @@ pub static HANGUP: AtomicBool = AtomicBool::new(false);
 /// The newest reading of each sensor id, for a live view while recording.
 pub type Live = std::sync::Arc<std::sync::Mutex<[Option<Reading>; 17]>>;
 
+/// Where a recording goes: the take's folder, and which sensor id is on which site when the
+/// recording side knows it (a session does; `septet record` does not), for its header.
+pub struct Destination<'a> {
+    pub dir: &'a Path,
+    pub map: Option<&'a crate::sensors::SensorMap>,
+}
+
 /// Records until `duration` has passed or `stop` is set. `progress` is called about twice a
 /// second; `live`, if given, always holds each sensor's newest reading.
 pub fn record(
     spec: &DeviceSpec,
     device: &str,
-    dir: &Path,
+    to: Destination,
     duration: Option<f64>,
     stop: &AtomicBool,
     live: Option<Live>,
     mut progress: impl FnMut(&Status),
 ) -> Result<Status> {
     let mut host = crate::device::open(spec).map_err(Error::failed)?;
-    let mut take = TakeWriter::create(dir, device)?;
+    let mut take = TakeWriter::create(to.dir, device, to.map)?;
     for n in host.notes() {
         take.event(n)?;
     }
@@ -123,7 +130,7 @@ pub fn record(
                     let _ = take.sync();
                     return Err(Error::failed(format!(
                         "the take stopped: {e}; everything up to now is kept in {}",
-                        dir.display()
+                        to.dir.display()
                     )));
                 }
                 let repaired: Vec<Reading> = readings.iter().map(|r| health.observe(r)).collect();

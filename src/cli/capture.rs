@@ -131,18 +131,29 @@ pub fn record(a: RecordArgs) -> Result<()> {
     let mut line = crate::progress::Progress::new("recording");
     let mut said = String::new();
     let mut logged: Option<std::time::Instant> = None;
-    let status = crate::record::record(&spec, &a.device, &a.out, a.duration, &stop, None, |s| {
-        if !s.message.is_empty() && s.message != said {
-            said = s.message.clone();
-            line.note(&format!("septet: {said}"));
-        }
-        if line.on_terminal() {
-            line.show(&s.line());
-        } else if logged.is_none_or(|t| t.elapsed().as_secs() >= 10) {
-            logged = Some(std::time::Instant::now());
-            crate::say!("{}", s.line());
-        }
-    })?;
+    let status = crate::record::record(
+        &spec,
+        &a.device,
+        crate::record::Destination {
+            dir: &a.out,
+            map: None,
+        },
+        a.duration,
+        &stop,
+        None,
+        |s| {
+            if !s.message.is_empty() && s.message != said {
+                said = s.message.clone();
+                line.note(&format!("septet: {said}"));
+            }
+            if line.on_terminal() {
+                line.show(&s.line());
+            } else if logged.is_none_or(|t| t.elapsed().as_secs() >= 10) {
+                logged = Some(std::time::Instant::now());
+                crate::say!("{}", s.line());
+            }
+        },
+    )?;
     line.finish();
     crate::say!("{}", status.line());
     crate::say!(

@@ -58,12 +58,24 @@ impl Shared {
         let status = Arc::new(Mutex::new(Status::default()));
         let (stop2, live2, status2, dir2) =
             (stop.clone(), live.clone(), status.clone(), dir.clone());
+        let map = self.session.sensor_map.clone();
         let handle = std::thread::spawn(move || {
-            crate::record::record(&spec, &device, &dir2, None, &stop2, Some(live2), |s| {
-                if let Ok(mut st) = status2.lock() {
-                    *st = s.clone();
-                }
-            })
+            crate::record::record(
+                &spec,
+                &device,
+                crate::record::Destination {
+                    dir: &dir2,
+                    map: Some(&map),
+                },
+                None,
+                &stop2,
+                Some(live2),
+                |s| {
+                    if let Ok(mut st) = status2.lock() {
+                        *st = s.clone();
+                    }
+                },
+            )
         });
         let solver = self
             .session

@@ -281,6 +281,7 @@ impl CalibrateScreen {
             format!("height {:.2} m (+/- to change)", self.height_m)
         };
         lines.push(Line::from(format!("actor: {actor}")));
+        lines.push(Line::from(straps_line(&s.session.sensor_map)));
         match &s.session.calibration {
             None => lines.push(Line::styled("this session has no calibration yet", st.warn)),
             Some(c) => {
@@ -472,4 +473,34 @@ impl Component for CalibrateScreen {
             (Action::Quit, ""),
         ]
     }
+}
+
+/// Where the session's sensor map says the limb sensors are strapped, in an operator's words
+/// (the calibration expects them there; anywhere on that segment, turned any way, will do).
+fn straps_line(map: &crate::sensors::SensorMap) -> String {
+    use crate::sensors::{Mount, Site};
+    let place = |sites: [Site; 2], proximal: &str, distal: &str| -> String {
+        let on = |s: Site| match map.mount(s) {
+            Mount::Proximal => proximal,
+            Mount::Distal => distal,
+        };
+        if on(sites[0]) == on(sites[1]) {
+            on(sites[0]).to_string()
+        } else {
+            format!("left {}, right {}", on(sites[0]), on(sites[1]))
+        }
+    };
+    format!(
+        "straps: wrist sensors {}, ankle sensors {} (session.json \"sensors\": @hand, @foot)",
+        place(
+            [Site::LeftWrist, Site::RightWrist],
+            "on the forearms",
+            "on the backs of the hands"
+        ),
+        place(
+            [Site::LeftAnkle, Site::RightAnkle],
+            "on the shins",
+            "on the insteps"
+        ),
+    )
 }
