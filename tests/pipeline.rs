@@ -389,3 +389,54 @@ fn limbs_near_straight_neither_flip_nor_pop() {
         }
     }
 }
+
+#[test]
+fn a_take_tells_foot_sensors_calibrated_as_shin_sensors() {
+    // The sensors ride the feet, the calibration is told nothing (every limb sensor on its
+    // forearm or shin): the thighs then change length through the take as the ankle flexes,
+    // and solve says which map fits. A real-world take on the shins (soft tissue, hips that
+    // move) is left alone.
+    let solve_says = |clip: &str, conditions: &str, sensors: Option<&str>| -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let source = mocap(clip);
+        let mut args = vec!["simulate", "--clip", p(&source), "--out", p(d)];
+        args.extend(["--noise", "fob", "--conditions", conditions, "--seed", "2"]);
+        if let Some(s) = sensors {
+            args.extend(["--sensors", s]);
+        }
+        ok(&septet(&args));
+        let (standing, actor) = (d.join("standing.csv"), d.join("actor.json"));
+        let calib = d.join("calib.json");
+        ok(&septet(&[
+            "calibrate",
+            "--raw",
+            p(&standing),
+            "--actor",
+            p(&actor),
+            "--out",
+            p(&calib),
+        ]));
+        let (take, out) = (d.join("take.csv"), d.join("clip.json"));
+        ok(&septet(&[
+            "solve",
+            "--raw",
+            p(&take),
+            "--calibration",
+            p(&calib),
+            "--out",
+            p(&out),
+        ]))
+    };
+    let feet = "left_ankle=6@foot,right_ankle=7@foot";
+    let said = solve_says("cmu_mb/02_01.bvh", "ideal", Some(feet));
+    assert!(
+        said.contains("left_ankle=6@foot,right_ankle=7@foot"),
+        "solve names the map that puts both sensors on the feet: {said}"
+    );
+    let said = solve_says("bandai_namco/dataset-1_run_tired_001.bvh", "real", None);
+    assert!(
+        !said.contains("@foot"),
+        "shin sensors stay shin sensors: {said}"
+    );
+}

@@ -162,6 +162,10 @@ pub struct Fit {
     pub heading_sigma_deg: f64,
     /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
     pub bone_rms_m: f64,
+    /// The same for each bone between sensors (`ACROSS` order), over the frames the fit uses
+    /// it in full (0 where it has none): a hand or foot sensor taken for a forearm's or shin's
+    /// shows here, its "elbow" or "knee" moving with the wrist or ankle.
+    pub bone_rms_each_m: [f64; ACROSS.len()],
     pub bone_rows: usize,
     pub stance_count: usize,
     /// RMS of the shape rows over their σ: how far the posture strays from the actor file
@@ -674,8 +678,9 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         None => (f64::INFINITY, f64::INFINITY),
     };
     let (mut sq, mut rows) = (0.0, 0usize);
-    for frame in &problem.cues.frames {
-        for l in ACROSS {
+    let (mut each_sq, mut each_rows) = ([0.0; ACROSS.len()], [0usize; ACROSS.len()]);
+    for (f, frame) in problem.cues.frames.iter().enumerate() {
+        for (i, l) in ACROSS.into_iter().enumerate() {
             let (ja, jb) = LENGTHS[l];
             // A knee is not fixed in a foot sensor's frame, nor an elbow in a hand's: the
             // fit has no such bone, and the start it is judged by must not either.
@@ -691,10 +696,16 @@ fn summarise(problem: &Problem, s: State) -> Fit {
                 frame[POINTS[b].0.index()],
                 l,
             );
-            sq += (r.r * SIGMA_BONE).powi(2);
+            let r2 = (r.r * SIGMA_BONE).powi(2);
+            sq += r2;
             rows += 1;
+            if problem.cues.use_bone.get(f).is_none_or(|u| u[i]) {
+                each_sq[i] += r2;
+                each_rows[i] += 1;
+            }
         }
     }
+    let bone_rms_each_m = std::array::from_fn(|i| (each_sq[i] / each_rows[i].max(1) as f64).sqrt());
     let (mut shape_sq, mut count) = (0.0, 0usize);
     for t in problem.prior.shape.iter().filter(|t| t.from.is_some()) {
         for row in shape_rows(&s, &problem.prior.standing, t) {
@@ -717,6 +728,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         } else {
             0.0
         },
+        bone_rms_each_m,
         bone_rows: rows,
         stance_count: problem.cues.floor.iter().map(Vec::len).sum(),
     }

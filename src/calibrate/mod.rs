@@ -529,6 +529,7 @@ pub fn with_truth(
         tilt_sigma_deg: 0.0,
         heading_sigma_deg: 0.0,
         bone_rms_m: 0.0,
+        bone_rms_each_m: [0.0; body_fit::ACROSS.len()],
         bone_rows: 0,
         stance_count: 0,
         shape_rms: 0.0,
@@ -667,7 +668,15 @@ fn build(
         stances: fit.stance_count,
         bone_rms_cm: fit.bone_rms_m * 100.0,
     };
-    let quality = report::assess(&basis.given, &world, stillness, sensor_map, &summary);
+    let take_bones = (take_frames > 0).then_some(&fit.bone_rms_each_m);
+    let quality = report::assess(
+        &basis.given,
+        &world,
+        stillness,
+        sensor_map,
+        &summary,
+        take_bones,
+    );
     Calibration {
         actor,
         actor_source,

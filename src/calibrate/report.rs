@@ -1,7 +1,7 @@
 //! The pose check and quality summary of a calibration, in an operator's words.
 
 use super::FitSummary;
-use super::body_fit::{NP, POINTS, point};
+use super::body_fit::{ACROSS, LENGTHS, NP, POINTS, point};
 use crate::actor::Actor;
 use crate::math::angle_deg;
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
@@ -118,7 +118,7 @@ pub(super) fn swap_advice(map: &SensorMap, likely: &SensorMap) -> String {
     };
     let flipped = facing_flipped(likely);
     format!(
-        "the sensors look swapped, either {} (--sensors {}) or {} (--sensors {}); a standing posture cannot tell which: check the straps, then calibrate with the right map (or set \"sensors\" in session.json)",
+        "the sensors look swapped, either {} (--sensors {}) or, if the actor stood facing the other way, {} (--sensors {}); a standing posture cannot tell which: check the straps, then calibrate with the right map (or set \"sensors\" in session.json)",
         words(likely),
         likely.spec(),
         words(&flipped),
@@ -134,8 +134,10 @@ fn frame_words(f: &FitSummary) -> String {
     };
     let from = if f.take_frames > 0 {
         format!(
-            "from standing and {} frames of the take ({} stances)",
-            f.take_frames, f.stances
+            "from standing and {} frames of the take ({} stance{})",
+            f.take_frames,
+            f.stances,
+            if f.stances == 1 { "" } else { "s" }
         )
     } else {
         "from standing alone".to_string()
@@ -153,6 +155,7 @@ pub(super) fn assess(
     still: &[(f64, f64); SITE_COUNT],
     map: &SensorMap,
     fit: &FitSummary,
+    take_bones_m: Option<&[f64; ACROSS.len()]>,
 ) -> Quality {
     let w = |j: Joint| world[point(j)];
     let mut q = Quality {
@@ -238,11 +241,32 @@ pub(super) fn assess(
             ));
         }
     }
-    if fit.tilt_sigma_deg > 1.0 && !fit.level {
+    if fit.heading_sigma_deg > HEADING_DOUBT_DEG {
         q.warnings.push(format!(
-            "the transmitter's tilt is known only to ±{:.1}°: a take with a few steps pins it (septet solve refines with the take)",
-            fit.tilt_sigma_deg
+            "the device frame's heading is known only to ±{:.0}°: the whole take may come out turned by that about the vertical{}",
+            fit.heading_sigma_deg,
+            if fit.take_frames > 0 {
+                ""
+            } else {
+                " (septet solve refines it with the take's steps)"
+            }
         ));
+    }
+    if let Some(doubt) = take_bones_m.and_then(|rms| mount_doubts(map, rms)) {
+        q.warnings.push(doubt);
+    }
+    if fit.tilt_sigma_deg > 1.0 && !fit.level {
+        q.warnings.push(if fit.take_frames > 0 {
+            format!(
+                "the transmitter's tilt is known only to ±{:.1}°, even with the take: a take where the actor walks a few steps pins it",
+                fit.tilt_sigma_deg
+            )
+        } else {
+            format!(
+                "the transmitter's tilt is known only to ±{:.1}°: a take with a few steps pins it (septet solve refines with the take)",
+                fit.tilt_sigma_deg
+            )
+        });
     }
     q.grade = if !q.blocking.is_empty() {
         "poor"
@@ -254,6 +278,62 @@ pub(super) fn assess(
     .into();
     q
 }
+
+/// Limb sensors the map puts on a forearm or shin whose take says otherwise: the upper arm
+/// (thigh) between the chest (hip) sensor's shoulder (hip) and this sensor's elbow (knee)
+/// changes length by more than soft tissue and the clavicle make it, as it does when the
+/// sensor rides the hand (foot) and its "elbow" ("knee") moves with the wrist (ankle). Each
+/// with the map that puts it there.
+fn mount_doubts(map: &SensorMap, rms_m: &[f64; ACROSS.len()]) -> Option<String> {
+    use crate::sensors::Mount;
+    let mut suggested = map.clone();
+    let (mut bones, mut ids) = (Vec::new(), Vec::new());
+    for (i, &l) in ACROSS.iter().enumerate() {
+        let (_, middle) = LENGTHS[l];
+        let Some(site) = Site::ALL
+            .into_iter()
+            .find(|s| s.is_limb() && s.segment(Mount::Proximal) == middle)
+        else {
+            continue;
+        };
+        let cm = rms_m[i] * 100.0;
+        if map.mount(site) != Mount::Proximal || cm < MOUNT_DOUBT_CM {
+            continue;
+        }
+        suggested.mounts[site.index()] = Mount::Distal;
+        let side = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
+            "left"
+        } else {
+            "right"
+        };
+        let bone = if site.is_arm() { "upper arm" } else { "thigh" };
+        let on = if site.is_arm() { "hand" } else { "foot" };
+        bones.push(format!(
+            "the {side} {bone}'s length varies by {cm:.1} cm RMS"
+        ));
+        ids.push(format!("sensor {} is on the {side} {on}", map.id(site)));
+    }
+    (!bones.is_empty()).then(|| {
+        format!(
+            "{} through the take, as when a sensor rides the hand or foot: if {}, calibrate with --sensors {} (or \"sensors\" in session.json)",
+            bones.join(" and "),
+            ids.join(" and "),
+            suggested.spec()
+        )
+    })
+}
+
+/// A heading σ past which the operator is told (degrees): at 5° a hand a metre from the pelvis
+/// is 9 cm off.
+const HEADING_DOUBT_DEG: f64 = 5.0;
+
+/// An upper arm's or thigh's length RMS through a take past which its sensor is taken to be
+/// on the hand or foot (cm). Measured with `septet simulate`: forearm and shin sensors in
+/// real-world conditions (soft tissue, hips and clavicles that move) reach 1.2 cm on a tired
+/// run; a foot sensor taken for a shin's gives its thigh 1.5–2.6 cm in walks, runs and kicks
+/// (1.0–1.2 in a slow walk, 0.3 in a bow: those go unnoticed). A hand sensor's wrist rarely
+/// bends enough in a take to show.
+const MOUNT_DOUBT_CM: f64 = 1.5;
 
 impl Quality {
     pub fn to_json(&self) -> Value {
