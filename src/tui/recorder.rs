@@ -190,12 +190,41 @@ impl Shared {
                     "simulated Flock on {pty} (replaying {} recording(s)): enter calibrates, R records",
                     sources.len()
                 );
-                self.device = Some(format!("flock:{pty}@230400,birds=7,ert,hemisphere=-x"));
+                let hemisphere = replay_hemisphere(&sources[0]);
+                self.device = Some(format!(
+                    "flock:{pty}@230400,birds=7,ert,hemisphere={hemisphere}"
+                ));
                 self.simulator = Some(child);
             }
             Err(e) => self.status = e,
         }
     }
+}
+
+/// The hemisphere of the transmitter the replayed sensors are in (`+x` … `-z`): the side
+/// their mean position lies on, along its largest axis. A Flock reports a sensor outside the
+/// hemisphere it was told mirrored through the transmitter, so a fixed one turned the figure
+/// upside down on recordings whose sensors sat on the other side. `-x` when unreadable.
+fn replay_hemisphere(source: &std::path::Path) -> String {
+    let mean = crate::pipeline::read_raw(source).ok().and_then(|rec| {
+        let (sum, n) = rec
+            .frames
+            .iter()
+            .flat_map(|f| f.samples.iter())
+            .fold((glam::DVec3::ZERO, 0usize), |(s, n), x| (s + x.pos, n + 1));
+        (n > 0).then(|| sum / n as f64)
+    });
+    let Some(m) = mean else {
+        return "-x".into();
+    };
+    let axis = (0..3)
+        .max_by(|&a, &b| m[a].abs().total_cmp(&m[b].abs()))
+        .unwrap_or(0);
+    format!(
+        "{}{}",
+        if m[axis] < 0.0 { "-" } else { "+" },
+        ["x", "y", "z"][axis]
+    )
 }
 
 /// This binary's simulator on a pty, replaying `sources`; its pty's path.
@@ -231,4 +260,45 @@ fn spawn_simulator(sources: &[PathBuf]) -> Result<(std::process::Child, String),
         return Err("the simulator did not start".into());
     }
     Ok((child, line.trim().to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::mocap_csv::{Frame, Recording, Sample, Units};
+    use glam::{DQuat, DVec3};
+
+    #[test]
+    fn the_simulator_is_told_the_hemisphere_its_replayed_sensors_are_in() {
+        let d = tempfile::tempdir().unwrap();
+        let at = |centre: DVec3| {
+            let path = d.path().join(format!("{:?}.csv", centre.to_array()));
+            let frames = (0..10)
+                .map(|k| Frame {
+                    t_us: k * 8333,
+                    samples: (1..=7)
+                        .map(|s| Sample {
+                            sensor: s,
+                            pos: centre + DVec3::new(0.1, -0.2, 0.05) * (s as f64 - 4.0),
+                            rot: DQuat::IDENTITY,
+                        })
+                        .collect(),
+                })
+                .collect();
+            Recording::new(frames).write(&path, Units::Metres).unwrap();
+            replay_hemisphere(&path)
+        };
+        assert_eq!(at(DVec3::new(-1.2, 0.3, 0.4)), "-x", "the demo's side");
+        assert_eq!(at(DVec3::new(1.5, -0.2, 0.6)), "+x", "the other side");
+        assert_eq!(
+            at(DVec3::new(0.2, 0.1, -1.8)),
+            "-z",
+            "below a ceiling transmitter"
+        );
+        assert_eq!(
+            replay_hemisphere(&d.path().join("none.csv")),
+            "-x",
+            "unreadable: the default"
+        );
+    }
 }
