@@ -311,29 +311,8 @@ pub fn calibrate_with(
     };
     let (basis, fit, still) =
         standing_fit(rec, &given, measured, sensor_map, mode).map_err(fail)?;
-    {
-        // Is another assignment of the ids a far better body? (A swap of two wrist sensors
-        // can still make a body of sorts.) The few assignments that put the sensors nearest
-        // their sites are fitted in full.
-        let rough = |m: &SensorMap| rough_fit(rec, &given, m).map_or(f64::MAX, |(_, _, r)| r);
-        let mut others: Vec<(f64, SensorMap)> = report::other_maps(sensor_map)
-            .into_iter()
-            .skip(1)
-            // The map read as an actor facing the other way is the map itself.
-            .filter(|m| report::facing_flipped(m) != *sensor_map)
-            .map(|m| (rough(&m), m))
-            .collect();
-        others.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let best = others
-            .into_iter()
-            .take(SWAP_CANDIDATES)
-            .filter_map(|(_, m)| Some((standing_fit(rec, &given, measured, &m, mode).ok()?, m)))
-            .min_by(|a, b| a.0.1.cost.total_cmp(&b.0.1.cost));
-        if let Some(((_, f, _), m)) = best
-            && f.cost < 0.5 * fit.cost
-        {
-            return Err(fail(report::swap_advice(sensor_map, &m)));
-        }
+    if let Some(likely) = likely_swap(rec, &given, measured, sensor_map, mode, &fit, &still) {
+        return Err(fail(report::swap_advice(sensor_map, &likely)));
     }
     let calib = build(
         &basis,
@@ -350,6 +329,59 @@ pub fn calibrate_with(
 }
 
 type StandingFit = (Basis, Fit, [standing::Still; SITE_COUNT]);
+
+/// Another assignment of the ids that makes a far better body than `map`'s fit, if any. (A
+/// swap of two wrist sensors can still make a body of sorts.) First the ids dealt among the
+/// trunk sites and among the limb sites, the few that put the sensors nearest their sites
+/// fitted in full; and the same for each exchange of one trunk sensor's id with a limb
+/// sensor's. Of those far better in full, or better in full and with the sensors far nearer
+/// their sites (a trunk sensor taken for a wrist's still makes a body: its joints may sit
+/// 20 cm from it), the best in full is the swap.
+fn likely_swap(
+    rec: &Recording,
+    given: &Actor,
+    measured: bool,
+    map: &SensorMap,
+    mode: TransmitterMode,
+    fit: &Fit,
+    still: &[standing::Still; SITE_COUNT],
+) -> Option<SensorMap> {
+    // Each sensor's standing place once; a candidate map only deals them out anew.
+    let place_of = |id: u8| {
+        let site = Site::ALL.into_iter().find(|&s| map.id(s) == id);
+        site.map_or(DVec3::ZERO, |s| still[s.index()].pos)
+    };
+    let rough = |m: &SensorMap| {
+        let device: Vec<DVec3> = Site::ALL.iter().map(|&s| place_of(m.id(s))).collect();
+        rough_fit_places(&device, given, m).map_or(f64::MAX, |(_, _, r)| r)
+    };
+    let best_of = |maps: Vec<SensorMap>| {
+        let mut scored: Vec<(f64, SensorMap)> = maps
+            .into_iter()
+            .filter(|m| m != map)
+            // The map read as an actor facing the other way is the map itself.
+            .filter(|m| report::facing_flipped(m) != *map)
+            .map(|m| (rough(&m), m))
+            .collect();
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scored
+            .into_iter()
+            .take(SWAP_CANDIDATES)
+            .filter_map(|(r, m)| Some((standing_fit(rec, given, measured, &m, mode).ok()?.1, m, r)))
+            .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
+    };
+    let given_rough = rough(map);
+    let nearer = |f: &Fit, r: f64| f.cost < 0.8 * fit.cost && r < 0.6 * given_rough;
+    [
+        best_of(report::other_maps(map)),
+        best_of(report::trunk_limb_exchanges(map)),
+    ]
+    .into_iter()
+    .flatten()
+    .filter(|(f, _, r)| f.cost < 0.5 * fit.cost || nearer(f, *r))
+    .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
+    .map(|(_, m, _)| m)
+}
 
 /// The standing posture alone, fitted with the sensors where `map` says they are.
 fn standing_fit(
@@ -383,12 +415,21 @@ fn rough_fit(
 ) -> std::result::Result<(DQuat, DVec3, f64), String> {
     let still = standing::readings(rec, map)?;
     let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
+    rough_fit_places(&device, given, map)
+}
+
+/// [`rough_fit`] from the sensors' standing places (device frame, in `Site::ALL` order).
+fn rough_fit_places(
+    device: &[DVec3],
+    given: &Actor,
+    map: &SensorMap,
+) -> std::result::Result<(DQuat, DVec3, f64), String> {
     let spots: Vec<DVec3> = Site::ALL
         .iter()
         .map(|&s| rough_spot(given, s, map.mount(s)))
         .collect();
     let weights = [0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0];
-    let (r, t) = fit::rigid_fit(&device, &spots, &weights)
+    let (r, t) = fit::rigid_fit(device, &spots, &weights)
         .ok_or("the sensors lie on a line: cannot find the device frame")?;
     let residual = device
         .iter()
@@ -841,6 +882,11 @@ mod tests {
                 (Site::LeftWrist, Site::RightWrist),
                 (Site::LeftWrist, Site::LeftAnkle),
                 (Site::Hip, Site::Chest),
+                (Site::Chest, Site::Head),
+                // A trunk sensor's id given to a limb: each still makes a body of sorts. (Not
+                // the hip's with a wrist's: a strap on the flank can sit beside the hand.)
+                (Site::Head, Site::RightAnkle),
+                (Site::Chest, Site::LeftAnkle),
             ] {
                 let mut wrong = map.clone();
                 wrong.ids.swap(a.index(), b.index());

@@ -71,6 +71,20 @@ pub(super) fn other_maps(map: &SensorMap) -> Vec<SensorMap> {
     out
 }
 
+/// The map with one trunk sensor's id exchanged with one limb sensor's, each way (twelve).
+/// Each site keeps its mount: a hand tracker is on the hand whichever id it has.
+pub(super) fn trunk_limb_exchanges(map: &SensorMap) -> Vec<SensorMap> {
+    let mut out = Vec::new();
+    for trunk in 0..3 {
+        for limb in 3..SITE_COUNT {
+            let mut m = map.clone();
+            m.ids.swap(trunk, limb);
+            out.push(m);
+        }
+    }
+    out
+}
+
 fn permutations(items: &[usize]) -> Vec<Vec<usize>> {
     if items.len() <= 1 {
         return vec![items.to_vec()];
