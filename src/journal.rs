@@ -1,7 +1,8 @@
 //! Takes on disk: an append-only folder a crash cannot spoil.
 //!
 //! ```text
-//! TAKE/header.json   device string, sensor ids, start time (written first, atomically)
+//! TAKE/header.json   device string, start time, the sensor map when the recorder knows it
+//!                    (written first, atomically)
 //! TAKE/raw.bin       the bytes exactly as received, so a take can be decoded again
 //! TAKE/samples.csv   the decoded samples, mocap-csv v1, t_us = host clock from the start
 //! ```

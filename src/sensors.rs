@@ -98,6 +98,11 @@ impl Site {
         self.index() >= 3
     }
 
+    /// The left wrist or ankle.
+    pub fn is_left(self) -> bool {
+        matches!(self, Site::LeftWrist | Site::LeftAnkle)
+    }
+
     pub fn is_arm(self) -> bool {
         matches!(self, Site::LeftWrist | Site::RightWrist)
     }

@@ -245,12 +245,11 @@ fn distal_seat(site: Site, mount: crate::sensors::Mount) -> Option<body_fit::Sea
     if mount != crate::sensors::Mount::Distal {
         return None;
     }
-    let out = match site {
-        Site::LeftWrist | Site::LeftAnkle => 1.0,
-        Site::RightWrist | Site::RightAnkle => -1.0,
+    if !site.is_limb() {
         // A trunk sensor has no hand or foot to sit on.
-        _ => return None,
-    };
+        return None;
+    }
+    let out = if site.is_left() { 1.0 } else { -1.0 };
     let (vector, sigma) = if site.is_arm() {
         (
             DVec3::new(-out * 0.02, 0.05, 0.0),
@@ -355,7 +354,8 @@ fn likely_swap(
         let device: Vec<DVec3> = Site::ALL.iter().map(|&s| place_of(m.id(s))).collect();
         rough_fit_places(&device, given, m).map_or(f64::MAX, |(_, _, r)| r)
     };
-    let best_of = |maps: Vec<SensorMap>| {
+    // The few of a group that put the sensors nearest their sites, fitted in full.
+    let nearest = |maps: Vec<SensorMap>| {
         let mut scored: Vec<(f64, SensorMap)> = maps
             .into_iter()
             .filter(|m| m != map)
@@ -364,23 +364,18 @@ fn likely_swap(
             .map(|m| (rough(&m), m))
             .collect();
         scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scored.truncate(SWAP_CANDIDATES);
         scored
-            .into_iter()
-            .take(SWAP_CANDIDATES)
-            .filter_map(|(r, m)| Some((standing_fit(rec, given, measured, &m, mode).ok()?.1, m, r)))
-            .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
     };
     let given_rough = rough(map);
     let nearer = |f: &Fit, r: f64| f.cost < 0.8 * fit.cost && r < 0.6 * given_rough;
-    [
-        best_of(report::other_maps(map)),
-        best_of(report::trunk_limb_exchanges(map)),
-    ]
-    .into_iter()
-    .flatten()
-    .filter(|(f, _, r)| f.cost < 0.5 * fit.cost || nearer(f, *r))
-    .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
-    .map(|(_, m, _)| m)
+    nearest(report::other_maps(map))
+        .into_iter()
+        .chain(nearest(report::trunk_limb_exchanges(map)))
+        .filter_map(|(r, m)| Some((standing_fit(rec, given, measured, &m, mode).ok()?.1, m, r)))
+        .filter(|(f, _, r)| f.cost < 0.5 * fit.cost || nearer(f, *r))
+        .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
+        .map(|(_, m, _)| m)
 }
 
 /// The standing posture alone, fitted with the sensors where `map` says they are.
@@ -392,7 +387,8 @@ fn standing_fit(
     mode: TransmitterMode,
 ) -> std::result::Result<StandingFit, String> {
     let still = standing::readings(rec, map)?;
-    let (rotation, translation, _) = rough_fit(rec, given, map)?;
+    let places: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
+    let (rotation, translation, _) = rough_fit_places(&places, given, map)?;
     let basis = Basis {
         first_guess: rotation,
         map: map.clone(),
@@ -406,19 +402,9 @@ fn standing_fit(
     Ok((basis, fit, still))
 }
 
-/// The device frame from the sensors put where they roughly are (their joints, the distal
-/// half of their limbs), and the residual (m).
-fn rough_fit(
-    rec: &Recording,
-    given: &Actor,
-    map: &SensorMap,
-) -> std::result::Result<(DQuat, DVec3, f64), String> {
-    let still = standing::readings(rec, map)?;
-    let device: Vec<DVec3> = still.iter().map(|s| s.pos).collect();
-    rough_fit_places(&device, given, map)
-}
-
-/// [`rough_fit`] from the sensors' standing places (device frame, in `Site::ALL` order).
+/// The device frame from the sensors put where they roughly are ([`rough_spot`]: their
+/// joints, the distal half of their limbs, or a hand or foot tracker's seat), from their
+/// standing places (device frame, in `Site::ALL` order), and the residual (m).
 fn rough_fit_places(
     device: &[DVec3],
     given: &Actor,

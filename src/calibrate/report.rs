@@ -255,15 +255,12 @@ pub(super) fn assess(
             ));
         }
     }
-    if fit.heading_sigma_deg > HEADING_DOUBT_DEG {
+    // Standing alone, the heading is known to 5–15° wherever straps may sit, and the take
+    // pins it: the frame's words say so. Still unknown after the take, it is worth a warning.
+    if fit.take_frames > 0 && fit.heading_sigma_deg > HEADING_DOUBT_DEG {
         q.warnings.push(format!(
-            "the device frame's heading is known only to ±{:.0}°: the whole take may come out turned by that about the vertical{}",
+            "the device frame's heading is known only to ±{:.0}°, even with the take: the whole take may come out turned by that about the vertical",
             fit.heading_sigma_deg,
-            if fit.take_frames > 0 {
-                ""
-            } else {
-                " (septet solve refines it with the take's steps)"
-            }
         ));
     }
     if let Some(doubt) = take_bones_m.and_then(|rms| mount_doubts(map, rms)) {
@@ -303,23 +300,17 @@ fn mount_doubts(map: &SensorMap, rms_m: &[f64; ACROSS.len()]) -> Option<String> 
     let mut suggested = map.clone();
     let (mut bones, mut ids) = (Vec::new(), Vec::new());
     for (i, &l) in ACROSS.iter().enumerate() {
-        let (_, middle) = LENGTHS[l];
-        let Some(site) = Site::ALL
-            .into_iter()
-            .find(|s| s.is_limb() && s.segment(Mount::Proximal) == middle)
-        else {
+        // The bone's far joint (elbow, knee) rides the limb sensor.
+        let site = POINTS[point(LENGTHS[l].1)].0;
+        if !site.is_limb() {
             continue;
-        };
+        }
         let cm = rms_m[i] * 100.0;
         if map.mount(site) != Mount::Proximal || cm < MOUNT_DOUBT_CM {
             continue;
         }
         suggested.mounts[site.index()] = Mount::Distal;
-        let side = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-            "left"
-        } else {
-            "right"
-        };
+        let side = if site.is_left() { "left" } else { "right" };
         let bone = if site.is_arm() { "upper arm" } else { "thigh" };
         let on = if site.is_arm() { "hand" } else { "foot" };
         bones.push(format!(

@@ -201,28 +201,38 @@ impl Shared {
     }
 }
 
-/// The hemisphere of the transmitter the replayed sensors are in (`+x` … `-z`): the side
-/// their mean position lies on, along its largest axis. A Flock reports a sensor outside the
-/// hemisphere it was told mirrored through the transmitter, so a fixed one turned the figure
-/// upside down on recordings whose sensors sat on the other side. `-x` when unreadable.
+/// The hemisphere of the transmitter the replayed sensors are in (`+x` … `-z`): of the six,
+/// the one whose axis keeps every sensor's mean position farthest on its side. A Flock
+/// reports a sample outside the hemisphere it was told mirrored through the transmitter, so a
+/// fixed one turned the figure upside down on recordings whose sensors sat on the other
+/// side. Read from the first recording (the standing, when there is one: a few seconds);
+/// `-x` when unreadable.
 fn replay_hemisphere(source: &std::path::Path) -> String {
-    let mean = crate::pipeline::read_raw(source).ok().and_then(|rec| {
-        let (sum, n) = rec
-            .frames
-            .iter()
-            .flat_map(|f| f.samples.iter())
-            .fold((glam::DVec3::ZERO, 0usize), |(s, n), x| (s + x.pos, n + 1));
-        (n > 0).then(|| sum / n as f64)
-    });
-    let Some(m) = mean else {
+    let Ok(rec) = crate::pipeline::read_raw(source) else {
         return "-x".into();
     };
-    let axis = (0..3)
-        .max_by(|&a, &b| m[a].abs().total_cmp(&m[b].abs()))
-        .unwrap_or(0);
+    let mut sums: std::collections::BTreeMap<u8, (glam::DVec3, usize)> = Default::default();
+    for s in rec.frames.iter().flat_map(|f| f.samples.iter()) {
+        let e = sums.entry(s.sensor).or_default();
+        *e = (e.0 + s.pos, e.1 + 1);
+    }
+    let means: Vec<glam::DVec3> = sums.values().map(|(p, n)| *p / *n as f64).collect();
+    let hemispheres = (0..3).flat_map(|axis| [(axis, 1.0), (axis, -1.0)]);
+    let margin = |(axis, sign): (usize, f64)| {
+        means
+            .iter()
+            .map(|m| m[axis] * sign)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let Some((axis, sign)) = hemispheres.max_by(|a, b| margin(*a).total_cmp(&margin(*b))) else {
+        return "-x".into();
+    };
+    if means.is_empty() {
+        return "-x".into();
+    }
     format!(
         "{}{}",
-        if m[axis] < 0.0 { "-" } else { "+" },
+        if sign < 0.0 { "-" } else { "+" },
         ["x", "y", "z"][axis]
     )
 }

@@ -479,28 +479,29 @@ impl Component for CalibrateScreen {
 /// (the calibration expects them there; anywhere on that segment, turned any way, will do).
 fn straps_line(map: &crate::sensors::SensorMap) -> String {
     use crate::sensors::{Mount, Site};
-    let place = |sites: [Site; 2], proximal: &str, distal: &str| -> String {
+    // Each place as (both sides, one side).
+    let place = |sites: [Site; 2], proximal: [&str; 2], distal: [&str; 2]| -> String {
         let on = |s: Site| match map.mount(s) {
             Mount::Proximal => proximal,
             Mount::Distal => distal,
         };
         if on(sites[0]) == on(sites[1]) {
-            on(sites[0]).to_string()
+            on(sites[0])[0].to_string()
         } else {
-            format!("left {}, right {}", on(sites[0]), on(sites[1]))
+            format!("left {}, right {}", on(sites[0])[1], on(sites[1])[1])
         }
     };
     format!(
         "straps: wrist sensors {}, ankle sensors {} (session.json \"sensors\": @hand, @foot)",
         place(
             [Site::LeftWrist, Site::RightWrist],
-            "on the forearms",
-            "on the backs of the hands"
+            ["on the forearms", "on the forearm"],
+            ["on the backs of the hands", "on the back of the hand"]
         ),
         place(
             [Site::LeftAnkle, Site::RightAnkle],
-            "on the shins",
-            "on the insteps"
+            ["on the shins", "on the shin"],
+            ["on the insteps", "on the instep"]
         ),
     )
 }
