@@ -143,6 +143,14 @@ pub struct TakeCues {
     pub floor: [Vec<DVec3>; 2],
 }
 
+impl TakeCues {
+    /// Whether the take's frame `frame` (an index into `frames`) uses bone `bone` (`ACROSS`
+    /// order): every frame does when no mask was made.
+    fn uses_bone(&self, frame: usize, bone: usize) -> bool {
+        self.use_bone.get(frame).is_none_or(|u| u[bone])
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Level {
     /// Whatever the sensors say.
@@ -455,7 +463,7 @@ impl Problem<'_> {
         let take_weight = (TAKE_FRAMES / self.cues.frames.len().max(1) as f64).min(1.0);
         for (f, frame) in standing.iter().chain(&self.cues.frames).enumerate() {
             for (i, l) in ACROSS.into_iter().enumerate() {
-                if f > 0 && self.cues.use_bone.get(f - 1).is_some_and(|u| !u[i]) {
+                if f > 0 && !self.cues.uses_bone(f - 1, i) {
                     continue;
                 }
                 let (ja, jb) = LENGTHS[l];
@@ -699,7 +707,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
             let r2 = (r.r * SIGMA_BONE).powi(2);
             sq += r2;
             rows += 1;
-            if problem.cues.use_bone.get(f).is_none_or(|u| u[i]) {
+            if problem.cues.uses_bone(f, i) {
                 each_sq[i] += r2;
                 each_rows[i] += 1;
             }

@@ -267,17 +267,15 @@ pub(super) fn assess(
         q.warnings.push(doubt);
     }
     if fit.tilt_sigma_deg > 1.0 && !fit.level {
-        q.warnings.push(if fit.take_frames > 0 {
-            format!(
-                "the transmitter's tilt is known only to ±{:.1}°, even with the take: a take where the actor walks a few steps pins it",
-                fit.tilt_sigma_deg
-            )
+        let remedy = if fit.take_frames > 0 {
+            ", even with the take: a take where the actor walks a few steps pins it"
         } else {
-            format!(
-                "the transmitter's tilt is known only to ±{:.1}°: a take with a few steps pins it (septet solve refines with the take)",
-                fit.tilt_sigma_deg
-            )
-        });
+            ": a take with a few steps pins it (septet solve refines with the take)"
+        };
+        q.warnings.push(format!(
+            "the transmitter's tilt is known only to ±{:.1}°{remedy}",
+            fit.tilt_sigma_deg
+        ));
     }
     q.grade = if !q.blocking.is_empty() {
         "poor"

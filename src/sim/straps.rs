@@ -134,11 +134,7 @@ fn torso_place(joint: DVec3, site: Site, placement: Placement, rng: &mut Rng) ->
 /// body: hands hang palm in) or on the instep (3–9 cm in front of the ankle joint, up to 3 cm
 /// below it), the sensor's centre 1–3 cm out from the bones.
 fn hand_or_foot_place(prox: DVec3, dist: DVec3, site: Site, rng: &mut Rng) -> DVec3 {
-    let lateral = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-        DVec3::X
-    } else {
-        -DVec3::X
-    };
+    let lateral = if site.is_left() { DVec3::X } else { -DVec3::X };
     if site.is_arm() {
         let u = (dist - prox).normalize();
         let out = crate::math::perpendicular(lateral, u).normalize();
@@ -152,11 +148,7 @@ fn hand_or_foot_place(prox: DVec3, dist: DVec3, site: Site, rng: &mut Rng) -> DV
 
 fn limb_place(prox: DVec3, dist: DVec3, site: Site, placement: Placement, rng: &mut Rng) -> DVec3 {
     let arm = matches!(site, Site::LeftWrist | Site::RightWrist);
-    let lateral = if matches!(site, Site::LeftWrist | Site::LeftAnkle) {
-        DVec3::X
-    } else {
-        -DVec3::X
-    };
+    let lateral = if site.is_left() { DVec3::X } else { -DVec3::X };
     let along = dist - prox;
     let u = along.normalize();
     let front = crate::math::perpendicular(DVec3::Z, u).normalize();
