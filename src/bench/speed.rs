@@ -40,6 +40,10 @@ pub fn run(clips: &[PathBuf], out: &mut dyn std::io::Write) -> Result<()> {
         },
     )
     .map_err(Error::failed)?;
+    // Refined with the take, as `septet solve` does: a standing-only calibration leaves the
+    // thighs a little off, and the pelvis then takes its slow, clamped turn toward the knees
+    // on most frames (two thirds of them here), which no solve of the product sees.
+    let calib = calib.refine(&tracks);
     let mut solver = Solver::new(&calib, [LimbPlane::default(); 4]);
     let frames: Vec<[SensorPose; SITE_COUNT]> = (0..tracks.len())
         .map(|k| {
@@ -49,25 +53,33 @@ pub fn run(clips: &[PathBuf], out: &mut dyn std::io::Write) -> Result<()> {
             })
         })
         .collect();
+    // Ten minutes of frames a pass, seven passes: the median says what a frame costs, the best
+    // what it costs when nothing else runs (this VM's other tenants move single passes by a
+    // third).
     let target: usize = 120 * 600;
     let loops = target.div_ceil(frames.len());
-    let mut checksum = 0.0;
-    let start = Instant::now();
-    for _ in 0..loops {
-        for f in &frames {
-            let (pose, _) = solver.solve(f);
-            checksum += pose.root.x;
-        }
-    }
-    let el = start.elapsed().as_secs_f64();
     let n = loops * frames.len();
+    let mut checksum = 0.0;
+    let mut passes: Vec<f64> = (0..7)
+        .map(|_| {
+            let start = Instant::now();
+            for _ in 0..loops {
+                for f in &frames {
+                    let (pose, _) = solver.solve(f);
+                    checksum += pose.root.x;
+                }
+            }
+            start.elapsed().as_secs_f64() / n as f64 * 1e6
+        })
+        .collect();
+    passes.sort_by(f64::total_cmp);
+    let (best, median) = (passes[0], passes[passes.len() / 2]);
     let _ = writeln!(
         out,
-        "solved {n} frames (a {:.0} s take at 120 Hz, looped) in {:.3} s: {:.3} µs per frame ({:.0} frames/s) [checksum {checksum:.3}]",
+        "solved {n} frames (a {:.0} s take at 120 Hz, looped) 7 times: {median:.3} µs per frame (median; best {best:.3}, {:.0} frames/s) [checksum {:.3}]",
         frames.len() as f64 / 120.0,
-        el,
-        el / n as f64 * 1e6,
-        n as f64 / el
+        1.0 / median * 1e6,
+        checksum / 7.0
     );
     Ok(())
 }

@@ -17,7 +17,7 @@ pub mod ik;
 pub mod plane;
 
 use crate::calibrate::Calibration;
-use crate::math::{perpendicular, rotation_arc, rotation_from_two_axes, unit_arc};
+use crate::math::{perpendicular, rotation_arc, unit_arc};
 use crate::sensors::{Mount, SITE_COUNT, Site};
 use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
@@ -92,40 +92,109 @@ fn halfway(a: DQuat, b: DQuat) -> DQuat {
     (a + crate::math::same_hemisphere(b, a)).normalize()
 }
 
+/// The prior against the pelvis turning on its sensor toward the hips the knees ask for, as
+/// Tikhonov's λ = (σ of a hip's distance from its knee / σ of the turn)², m²: a centimetre
+/// (each knee from a shin sensor's calibration) against about 6°. A knee says only how far its
+/// hip is along the thigh, and with legs straight only a pitch about the hips' few
+/// centimetres in front of (or below) the pelvis joint moves both hips along their thighs:
+/// thighs a centimetre off in length asked for a pitch of 10–20°. Fitted exactly (hip to hip,
+/// then the pair's midpoint), a standing-only solve's pelvis sat at its 12° limit on two
+/// frames in three; a side-to-side tilt, which moves one hip up its thigh and the other
+/// down, is what the knees see best, and the prior keeps most of it.
+const PELVIS_TURN_PRIOR: f64 = 0.01;
+
 /// How far a clavicle turns from its chest-rigid place: 1 radian (elevation and protraction
 /// of a real shoulder girdle stay within about this; the arm's own sensor decides the rest),
 /// as its cosine and sine (this runs twice a frame).
 const CLAVICLE_LIMIT_COS: f64 = 0.540_302_305_868_139_8;
 const CLAVICLE_LIMIT_SIN: f64 = 0.841_470_984_807_896_5;
 
-/// Where the shoulder goes on the clavicle's sphere (centre `parent`, radius `r`): from its
+/// One shoulder's question: where it goes on the clavicle's sphere (centre `parent`, radius `r`): from its
 /// chest-rigid place `rigid`, slid over the sphere toward upper-arm length `l1` from the
 /// sensor's elbow `elbow`, within the clavicle's limit of where it started. A few steps of
 /// "move along the line to the elbow, back onto the sphere": every step is smooth in its
 /// inputs, so the shoulder never jumps (the nearest point of the spheres' circle of
 /// intersection does, when the arm points along the clavicle and the rigid place sits on
 /// that circle's axis).
-fn shoulder_on_clavicle(parent: DVec3, r: f64, rigid: DVec3, elbow: DVec3, l1: f64) -> DVec3 {
-    let Some(rest) = (rigid - parent).try_normalize() else {
-        return rigid;
-    };
-    let mut p = rigid;
-    for _ in 0..4 {
-        let to_elbow = elbow - p;
-        let d = to_elbow.length();
-        if d < 1e-9 {
-            break;
-        }
-        let moved = p + to_elbow * ((d - l1) / d);
-        let mut dir = (moved - parent).try_normalize().unwrap_or(rest);
-        if dir.dot(rest) < CLAVICLE_LIMIT_COS {
-            // Back to the edge of the cone, on the same meridian.
-            let across = perpendicular(dir, rest).normalize_or_zero();
-            dir = rest * CLAVICLE_LIMIT_COS + across * CLAVICLE_LIMIT_SIN;
-        }
-        p = parent + dir * r;
+///
+/// Every step stays in the plane of the clavicle's rest direction and the elbow (both moves
+/// are along lines in it), so the steps run on two coordinates in that plane, and the move
+/// toward the elbow is folded into the direction back onto the sphere: `p + (e − p)(d − l1)/d`
+/// seen from the centre points along `l1·p + (d − l1)·e`. That leaves two square roots and a
+/// division a step, on a chain of dependent operations (this runs eight times a frame and
+/// was a quarter of the solve in three dimensions).
+#[derive(Clone, Copy)]
+struct Clavicle {
+    parent: DVec3,
+    r: f64,
+    rigid: DVec3,
+    elbow: DVec3,
+    l1: f64,
+}
+
+/// Both shoulders at once (see [`Clavicle`]): the two chains of steps interleave,
+/// so the processor works on one while the other waits for its square root.
+fn shoulders_on_clavicles(q: [Clavicle; 2]) -> [DVec3; 2] {
+    // The plane of each: the rest direction e1, the elbow at (wx, wy ≥ 0) in it.
+    let mut e1 = [DVec3::ZERO; 2];
+    let mut e2 = [DVec3::ZERO; 2];
+    let (mut wx, mut wy) = ([0.0; 2], [0.0; 2]);
+    let mut done = [false; 2];
+    for i in 0..2 {
+        let Some(rest) = (q[i].rigid - q[i].parent).try_normalize() else {
+            done[i] = true;
+            continue;
+        };
+        let w = q[i].elbow - q[i].parent;
+        e1[i] = rest;
+        wx[i] = w.dot(rest);
+        let across = w - rest * wx[i];
+        wy[i] = across.length();
+        // The elbow on the clavicle's line: every step stays on it.
+        e2[i] = if wy[i] > 0.0 {
+            across / wy[i]
+        } else {
+            DVec3::ZERO
+        };
     }
-    p
+    let (mut ux, mut uy) = ([q[0].r, q[1].r], [0.0; 2]);
+    for _ in 0..4 {
+        for i in 0..2 {
+            let (r, l1) = (q[i].r, q[i].l1);
+            let (dx, dy) = (wx[i] - ux[i], wy[i] - uy[i]);
+            let d = (dx * dx + dy * dy).sqrt();
+            // At the elbow: the steps stop there.
+            done[i] |= d < 1e-9;
+            if done[i] {
+                continue;
+            }
+            let (vx, vy) = (l1 * ux[i] + (d - l1) * wx[i], l1 * uy[i] + (d - l1) * wy[i]);
+            let n = (vx * vx + vy * vy).sqrt();
+            (ux[i], uy[i]) = if !(n > 0.0 && n.is_finite()) {
+                (r, 0.0)
+            } else if vx < CLAVICLE_LIMIT_COS * n {
+                // Back to the edge of the cone, on the same meridian.
+                let side = if vy > 0.0 {
+                    1.0
+                } else if vy < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                };
+                (r * CLAVICLE_LIMIT_COS, r * side * CLAVICLE_LIMIT_SIN)
+            } else {
+                let k = r / n;
+                (vx * k, vy * k)
+            };
+        }
+    }
+    std::array::from_fn(|i| {
+        if e1[i] == DVec3::ZERO {
+            q[i].rigid
+        } else {
+            q[i].parent + e1[i] * ux[i] + e2[i] * uy[i]
+        }
+    })
 }
 
 impl Solver {
@@ -227,15 +296,21 @@ impl Solver {
         (sensor.0 - r * self.mount_offsets[site.index()], r)
     }
 
+    /// The pelvis turned a little on its sensor toward the hips the shin sensors' knees ask
+    /// for (at thigh length from each knee): the hips move on the pelvis, and a sacrum strap
+    /// does not follow every turn. Unchanged unless both leg sensors ride the shins.
     fn pelvis_from_knees(
         &self,
         pelvis: DVec3,
         r_pelvis: DQuat,
         segments: &[(DVec3, DQuat); SITE_COUNT],
     ) -> DQuat {
-        let sk = &self.skeleton;
-        let mut from = [pelvis; 3];
-        let mut to = [pelvis; 3];
+        // Each knee holds its hip on a sphere of thigh length: to first order the turn ω
+        // moves hip a along its thigh u by ω · (a × u), which should be the hip's distance
+        // short of thigh length, s. Least squares over both hips with a prior against turning
+        // ([`PELVIS_TURN_PRIOR`]): (Σ g gᵀ + λ I) ω = Σ g s, g = a × u, one 3 × 3 solve.
+        let mut m = glam::DMat3::from_diagonal(DVec3::splat(PELVIS_TURN_PRIOR));
+        let mut rhs = DVec3::ZERO;
         for (k, (site, hip)) in [
             (Site::LeftAnkle, Joint::LeftHip),
             (Site::RightAnkle, Joint::RightHip),
@@ -247,22 +322,62 @@ impl Solver {
                 return r_pelvis;
             }
             let (knee_pos, _) = segments[site.index()];
-            let rigid = pelvis + r_pelvis * sk.offset(hip);
-            let Some(dir) = (rigid - knee_pos).try_normalize() else {
+            let a = r_pelvis * self.skeleton.offset(hip);
+            let thigh = pelvis + a - knee_pos;
+            let distance = thigh.length();
+            if distance < 1e-9 {
                 return r_pelvis;
-            };
-            from[k + 1] = rigid;
-            to[k + 1] = knee_pos + dir * self.limbs[2 + k].ik.l1;
+            }
+            let g = a.cross(thigh / distance);
+            let s = self.limbs[2 + k].ik.l1 - distance;
+            m += glam::DMat3::from_cols(g * g.x, g * g.y, g * g.z);
+            rhs += g * s;
         }
-        // The turn that carries the rigid hips onto their targets: hip-to-hip exactly, the
-        // pair's midpoint direction as near as that allows (closed form; a least-squares fit
-        // of two points about a fixed pivot agrees to first order and costs far more).
-        let (a1, a2) = (from[1] - pelvis, from[2] - pelvis);
-        let (b1, b2) = (to[1] - pelvis, to[2] - pelvis);
-        let c = rotation_from_two_axes(a1 - a2, a1 + a2, b1 - b2, b1 + b2);
+        // λ I plus positive semi-definite: never singular.
+        let w = m.inverse() * rhs;
+        let c = DQuat::from_xyzw(0.5 * w.x, 0.5 * w.y, 0.5 * w.z, 1.0).normalize();
         // A pelvis does not turn more than this against its own sensor.
         let limit = 12f64.to_radians();
-        (crate::math::limit_turn(c, limit) * r_pelvis).normalize()
+        // Unit times unit stays unit to rounding, and every frame starts from the sensors'.
+        crate::math::limit_turn(c, limit) * r_pelvis
+    }
+
+    /// Each arm's shoulder and clavicle rotation: the clavicle turned from the chest so
+    /// the shoulder lies at upper-arm length from the sensor's elbow, as near its
+    /// chest-rigid place as can be, where the plane comes from the sensor on the forearm.
+    fn arm_roots(
+        &self,
+        chest: DVec3,
+        r_chest: DQuat,
+        segments: &[(DVec3, DQuat); SITE_COUNT],
+    ) -> [(DVec3, DQuat); 2] {
+        let off = |j: Joint| self.skeleton.offsets[j.index()];
+        let query = |k: usize| {
+            let c = &self.limbs[k];
+            let parent = chest + r_chest * off(c.root_parent);
+            Clavicle {
+                parent,
+                r: c.root_len,
+                rigid: parent + r_chest * off(c.root),
+                elbow: segments[c.site.index()].0,
+                l1: c.ik.l1,
+            }
+        };
+        let queries = [query(0), query(1)];
+        let shoulders = shoulders_on_clavicles(queries);
+        std::array::from_fn(|k| {
+            let (c, q) = (&self.limbs[k], queries[k]);
+            let moves = self.planes[k].mode == PlaneMode::Sensor
+                && self.mounts[c.site.index()] == Mount::Proximal;
+            if !moves {
+                return (q.rigid, r_chest);
+            }
+            // Both ends of the arc are clavicle-long: scaled to unit, no lengths needed.
+            let inv = c.root_len_inv;
+            let r_clav =
+                unit_arc((q.rigid - q.parent) * inv, (shoulders[k] - q.parent) * inv) * r_chest;
+            (q.parent + r_clav * off(c.root), r_clav)
+        })
     }
 
     /// Solves one frame from the seven sensors' world poses (in `Site::ALL` order).
@@ -304,6 +419,7 @@ impl Solver {
         world[Joint::Neck.index()] = r_neck;
         world[Joint::Head.index()] = r_head;
 
+        let arms = self.arm_roots(chest, r_chest, &segments);
         for k in 0..4 {
             let c = &self.limbs[k];
             let plane = self.planes[k];
@@ -318,28 +434,14 @@ impl Solver {
             };
             let rest_rot = |r: DQuat| r * c.rest_bend;
 
-            // The limb's root: for arms, the clavicle turns so the shoulder lies at upper-arm
-            // length from the sensor's elbow, as near its chest-rigid place as can be.
-            let parent_pos = if c.limb.is_arm() {
-                chest + r_chest * off(c.root_parent)
-            } else {
-                pelvis
-            };
-            let parent_rot = if c.limb.is_arm() { r_chest } else { r_pelvis };
-            let rigid_root = parent_pos + parent_rot * off(c.root);
-            let mut root = rigid_root;
-            if c.limb.is_arm() {
-                let mut r_clav = r_chest;
-                if let (PlaneMode::Sensor, Some(mid)) = (plane.mode, middle_s) {
-                    let p = shoulder_on_clavicle(parent_pos, c.root_len, rigid_root, mid, c.ik.l1);
-                    // Both ends of the arc are clavicle-long: scaled to unit, no lengths needed.
-                    let k = c.root_len_inv;
-                    r_clav =
-                        unit_arc((rigid_root - parent_pos) * k, (p - parent_pos) * k) * r_chest;
-                }
-                root = parent_pos + r_clav * off(c.root);
+            // The limb's root: for arms, the clavicle turned (above), for legs the pelvis's.
+            let (parent_rot, root) = if c.limb.is_arm() {
+                let (root, r_clav) = arms[c.limb.index()];
                 world[c.root_parent.index()] = r_clav;
-            }
+                (r_chest, root)
+            } else {
+                (r_pelvis, pelvis + r_pelvis * off(c.root))
+            };
 
             // Bend direction by plane mode, then the swivel offset about the base axis.
             let to_end = end_s - root;
@@ -581,9 +683,17 @@ mod tests {
     /// The demo's calibration with every sensor on its segment's joint, the one at `site` on
     /// the hand or foot, and the device frame the world's.
     fn distal_solver(site: Site) -> Solver {
+        joint_solver(Some(site))
+    }
+
+    /// The demo's calibration with every sensor on its segment's joint (and `distal`'s on the
+    /// hand or foot), the device frame the world's.
+    fn joint_solver(distal: Option<Site>) -> Solver {
         let text = include_str!("../../sessions/demo/calib.json");
         let mut calib = Calibration::from_json(&serde_json::from_str(text).unwrap()).unwrap();
-        calib.sensor_map.mounts[site.index()] = Mount::Distal;
+        if let Some(site) = distal {
+            calib.sensor_map.mounts[site.index()] = Mount::Distal;
+        }
         for m in calib.mounts.iter_mut() {
             m.rotation = DQuat::IDENTITY;
             m.offset = DVec3::ZERO;
@@ -682,6 +792,127 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_pelvis_turns_toward_the_knees_only_as_far_as_they_show() {
+        // A skeleton whose hips sit 2.5 cm below the pelvis joint (Bandai's do).
+        let text = include_str!("../../sessions/demo/calib.json");
+        let mut calib = Calibration::from_json(&serde_json::from_str(text).unwrap()).unwrap();
+        for m in calib.mounts.iter_mut() {
+            (m.rotation, m.offset) = (DQuat::IDENTITY, DVec3::ZERO);
+        }
+        let hip_y = calib.actor.joint(Joint::LeftHip).y;
+        for j in [Joint::Pelvis, Joint::Spine] {
+            calib.actor.standing[j.index()].y = hip_y + 0.025;
+        }
+        let solver = Solver::new(&calib, [LimbPlane::default(); 4]);
+        let truth = Pose::rest(&solver.skeleton).forward(&solver.skeleton);
+        let pelvis = truth.positions[Joint::Pelvis.index()];
+        // The pelvis's turn for knees placed by `place` from where the skeleton has them.
+        let turn = |place: &dyn Fn(DVec3) -> DVec3| {
+            let mut segments = [(pelvis, DQuat::IDENTITY); SITE_COUNT];
+            for (site, knee) in [
+                (Site::LeftAnkle, Joint::LeftKnee),
+                (Site::RightAnkle, Joint::RightKnee),
+            ] {
+                segments[site.index()].0 = place(truth.positions[knee.index()]);
+            }
+            solver.pelvis_from_knees(pelvis, DQuat::IDENTITY, &segments)
+        };
+        let degrees = |q: DQuat| crate::math::angle_of(q).to_degrees();
+        // The knees where the pelvis puts them: no turn.
+        assert!(degrees(turn(&|k| k)) < 1e-6);
+        // Both thighs a centimetre short (a calibration's error, not a turn): fitted exactly
+        // the pelvis pitched 10° to bring both hips down on its few centimetres of lever.
+        let pitch = degrees(turn(&|k| k + DVec3::new(0.0, 0.01, 0.0)));
+        assert!(pitch < 4.0, "pitched {pitch:.1}° for thighs 1 cm short");
+        // The strap slipped: the pelvis is tilted 6° to the actor's right under it, one hip
+        // up its thigh and the other down. The pelvis follows, about the forward axis.
+        let tilt = DQuat::from_rotation_z(-6f64.to_radians());
+        let q = turn(&|k| pelvis + tilt * (k - pelvis));
+        let (axis, angle) = q.to_axis_angle();
+        assert!(
+            (2.5..=6.5).contains(&angle.to_degrees()) && axis.dot(-DVec3::Z) > 0.9,
+            "turned {:.1}° about {axis} for a pelvis tilted 6° about -z",
+            angle.to_degrees()
+        );
+    }
+
+    /// One shoulder on its own.
+    fn shoulder_on_clavicle(parent: DVec3, r: f64, rigid: DVec3, elbow: DVec3, l1: f64) -> DVec3 {
+        let q = Clavicle {
+            parent,
+            r,
+            rigid,
+            elbow,
+            l1,
+        };
+        shoulders_on_clavicles([q, q])[0]
+    }
+
+    /// The shoulder's steps as first written, in three dimensions: the reference the plane's
+    /// two coordinates must agree with.
+    fn shoulder_on_clavicle_3d(
+        parent: DVec3,
+        r: f64,
+        rigid: DVec3,
+        elbow: DVec3,
+        l1: f64,
+    ) -> DVec3 {
+        let Some(rest) = (rigid - parent).try_normalize() else {
+            return rigid;
+        };
+        let mut p = rigid;
+        for _ in 0..4 {
+            let to_elbow = elbow - p;
+            let d = to_elbow.length();
+            if d < 1e-9 {
+                break;
+            }
+            let moved = p + to_elbow * ((d - l1) / d);
+            let mut dir = (moved - parent).try_normalize().unwrap_or(rest);
+            if dir.dot(rest) < CLAVICLE_LIMIT_COS {
+                let across = perpendicular(dir, rest).normalize_or_zero();
+                dir = rest * CLAVICLE_LIMIT_COS + across * CLAVICLE_LIMIT_SIN;
+            }
+            p = parent + dir * r;
+        }
+        p
+    }
+
+    #[test]
+    fn the_shoulder_in_the_plane_is_the_shoulder_in_space() {
+        let mut rng = crate::math::Rng::new(21);
+        let mut clamped = 0;
+        for _ in 0..20_000 {
+            let parent = rng.gauss_vec(0.3);
+            let r = rng.range(0.1, 0.22);
+            let rigid = parent + rng.gauss_vec(1.0).normalize() * r;
+            let l1 = rng.range(0.22, 0.34);
+            // Elbows near and far, on every side, some a millimetre off the clavicle's line
+            // (on it, the side the shoulder takes is rounding's).
+            let elbow = match rng.range(0.0, 1.0) {
+                x if x < 0.05 => {
+                    parent + (rigid - parent) * rng.range(0.0, 4.0) + rng.gauss_vec(0.001)
+                }
+                _ => rigid + rng.gauss_vec(1.0).normalize() * rng.range(0.0, 0.7),
+            };
+            let fast = shoulder_on_clavicle(parent, r, rigid, elbow, l1);
+            let slow = shoulder_on_clavicle_3d(parent, r, rigid, elbow, l1);
+            assert!(
+                (fast - slow).length() < 1e-9,
+                "{fast} against {slow}: parent {parent} r {r} rigid {rigid} elbow {elbow} l1 {l1}"
+            );
+            clamped += ((fast - parent)
+                .normalize()
+                .dot((rigid - parent).normalize())
+                < CLAVICLE_LIMIT_COS + 1e-6) as usize;
+        }
+        assert!(
+            clamped > 100,
+            "the cone's edge was reached {clamped} times only"
+        );
     }
 
     #[test]
