@@ -190,6 +190,7 @@ impl Pose {
 
     /// The local rotations that give the world rotations `world` (inverse of forward's
     /// rotation pass).
+    #[inline]
     pub fn from_world_rotations(root: DVec3, world: &PerJoint<DQuat>) -> Pose {
         let mut rotations = [DQuat::IDENTITY; JOINT_COUNT];
         for j in Joint::ALL {

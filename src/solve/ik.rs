@@ -163,8 +163,8 @@ impl TwoBone {
         // (L2 cos φ + L1). Its cosine and sine are that denominator and numerator over their
         // length, so no trigonometric call is needed (this runs four times a frame).
         let (num, den) = (-l2 * sin_phi, l2 * cos_phi + l1);
-        let len = (num * num + den * den).sqrt().max(1e-12);
-        let (cos_t, sin_t) = (den / len, num / len);
+        let inv = 1.0 / (num * num + den * den).sqrt().max(1e-12);
+        let (cos_t, sin_t) = (den * inv, num * inv);
         let (cos_tp, sin_tp) = (
             cos_t * cos_phi - sin_t * sin_phi,
             sin_t * cos_phi + cos_t * sin_phi,

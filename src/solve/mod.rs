@@ -52,6 +52,9 @@ struct LimbConsts {
     rest_lower: DQuat,
     /// 1 / the lower segment's length.
     lower_len_inv: f64,
+    /// 1 / the bend's offset from the root-to-end line below which the sensor's own rest
+    /// bend is blended in (5 % of the upper segment).
+    blend_len_inv: f64,
     /// The middle joint's hinge axis at rest (the lower segment's direction × the bend):
     /// what a foot sensor's frame says of the knee.
     rest_hinge: DVec3,
@@ -217,6 +220,7 @@ impl Solver {
                     rest_upper: hinge_frame(off(middle), rest_bend),
                     rest_lower: hinge_frame(off(end), rest_bend),
                     lower_len_inv: 1.0 / len(end).max(1e-9),
+                    blend_len_inv: 1.0 / (0.05 * len(middle)).max(1e-9),
                     rest_hinge: off(end).normalize_or(DVec3::NEG_Y).cross(rest_bend),
                     root_len_inv: 1.0 / len(root).max(1e-9),
                 }
@@ -461,7 +465,7 @@ impl Solver {
                 // so the plane never jumps.
                 let perp = perpendicular(bend_point - root, axis);
                 let length = perp.length();
-                let w = (length / (0.05 * c.ik.l1)).clamp(0.0, 1.0);
+                let w = (length * c.blend_len_inv).clamp(0.0, 1.0);
                 if w >= 1.0 {
                     (perp, Some(perp / length))
                 } else {
