@@ -425,7 +425,9 @@ fn every_record_the_flock_streamed_is_in_the_take() {
     ]);
     let d = tempfile::tempdir().unwrap();
     let take = d.path().join("take");
-    record(&format!("flock:{pty}@230400,birds=7"), &take, 5.0);
+    // The simulator streams 360 frames, however long the machine takes to let it (a loaded
+    // test run stretched them past a 5 s recording once); the recording outlasts them.
+    record(&format!("flock:{pty}@230400,birds=7"), &take, 9.0);
     let said = dev.finish();
     let line = said
         .lines()
