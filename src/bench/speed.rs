@@ -40,9 +40,10 @@ pub fn run(clips: &[PathBuf], out: &mut dyn std::io::Write) -> Result<()> {
         },
     )
     .map_err(Error::failed)?;
-    // Refined with the take, as `septet solve` does: a standing-only calibration leaves the
-    // thighs a little off, and the pelvis then takes its slow, clamped turn toward the knees
-    // on most frames (two thirds of them here), which no solve of the product sees.
+    // Refined with the take, as `septet solve` and the TUI's solve do: the solve the product
+    // runs. (On the standing-only calibration this bench used before, the pelvis's turn
+    // toward the knees then fitted exactly took its slow path, clamped at 12°, on two frames
+    // in three.)
     let calib = calib.refine(&tracks);
     let mut solver = Solver::new(&calib, [LimbPlane::default(); 4]);
     let frames: Vec<[SensorPose; SITE_COUNT]> = (0..tracks.len())
