@@ -233,6 +233,33 @@ fn height_only_calibration_stays_within_seven_centimetres() {
 }
 
 #[test]
+fn the_ankle_is_found_where_the_shin_turns_over_it() {
+    // CMU 01_01 walks and jumps about: each step's stance turns the shin over the heel, the
+    // ankle, then the toes. Fitted as a pivot over the whole stance, the ankle landed toward
+    // heel and toes: 1.8–3.1 cm off in these six draws, 2.4 on average; over the stance's
+    // middle half, where the shin turns over the ankle itself, 1.3–2.1, 1.6 on average.
+    use septet::bench::accuracy::{run_sim, seed};
+    use septet::sim::SimOptions;
+    let clip = "cmu_mb/01_01.bvh";
+    let src = septet::formats::bvh_clip::BvhClip::open(&mocap(clip), None).unwrap();
+    let ankles: Vec<f64> = (0..6)
+        .map(|draw| {
+            let options = SimOptions {
+                seed: seed(clip, draw),
+                ..SimOptions::default()
+            };
+            let run = run_sim(&src, options, false, &Default::default(), false).unwrap();
+            run.accuracy.group_cm[6]
+        })
+        .collect();
+    let mean = ankles.iter().sum::<f64>() / ankles.len() as f64;
+    assert!(
+        mean < 1.9,
+        "ankles {mean:.2} cm off on average: {ankles:.2?}"
+    );
+}
+
+#[test]
 fn accuracy_holds_over_clips_and_draws() {
     // The benchmark's own runs on a handful of clips and draws: no draw far off the rest.
     use septet::bench::accuracy::{run_sim, seed};

@@ -15,6 +15,18 @@ const MAX_STANCES: usize = 48;
 const STANCE_SPEED: f64 = 0.06;
 const MIN_STANCE_S: f64 = 0.12;
 const SPEED_WINDOW_S: f64 = 0.04;
+/// What of each end of a stance is left out (a fraction of its length). A foot on the floor
+/// turns the shin first about the heel (it rolls down onto the sole), then about the ankle,
+/// then about the toes (the heel lifts): the gait literature's three rockers. Only the middle
+/// one pivots about the ankle; fitted over the whole stance, the ankle went toward the heel
+/// and toes (CMU 01_01's ankles 2.2 cm off against 0.5 with a perfect calibration).
+/// Measured (`bench accuracy --draws 4`, ideal / FOB / real world, cm): whole stances 0.93 /
+/// 1.13 / 2.58; 15 % off each end 0.89 / 1.09 / 2.56; 25 % 0.82 / 1.04 / 2.56; 33 % 0.78 / 1.01 /
+/// 2.58 (height only's worst pop 4.9 → 12.8 cm); no pivot rows at all 0.80 / 1.02 / 2.65.
+const STANCE_TRIM: f64 = 0.25;
+/// A stance whose shin turns more than this (radians, first sample to last) is a step's, and
+/// rocks over heel, ankle and toes; less, and the foot stands.
+const ROCKING_TURN: f64 = 0.17;
 /// A long stance (an actor standing still) is cut into pieces this long, each sampled.
 const MAX_STANCE_S: f64 = 1.5;
 const SAMPLES_PER_STANCE: usize = 12;
@@ -96,9 +108,21 @@ fn stances(tracks: &Tracks, site: Site, ankle: DVec3) -> Vec<Vec<(DVec3, DQuat)>
             k += 1;
         }
         if k - start >= min_len {
-            let stride = ((k - start) / SAMPLES_PER_STANCE).max(1);
+            // A step's stance, its middle half: where the shin turns over the ankle itself. A
+            // foot standing still keeps all of it (no rocker to leave out).
+            let turned = crate::math::angle_between(
+                pose_at(tracks, site, start).1,
+                pose_at(tracks, site, k - 1).1,
+            );
+            let cut = if turned > ROCKING_TURN {
+                ((k - start) as f64 * STANCE_TRIM) as usize
+            } else {
+                0
+            };
+            let (a, b) = (start + cut, k - cut);
+            let stride = ((b - a) / SAMPLES_PER_STANCE).max(1);
             runs.push(
-                (start..k)
+                (a..b)
                     .step_by(stride)
                     .map(|j| pose_at(tracks, site, j))
                     .collect(),
