@@ -20,12 +20,15 @@ const SPEED_WINDOW_S: f64 = 0.04;
 /// then about the toes (the heel lifts): the gait literature's three rockers. Only the middle
 /// one pivots about the ankle; fitted over the whole stance, the ankle went toward the heel
 /// and toes (CMU 01_01's ankles 2.2 cm off against 0.5 with a perfect calibration).
-/// Measured (`bench accuracy --draws 4`, ideal / FOB / real world, cm): whole stances 0.93 /
-/// 1.13 / 2.58; 15 % off each end 0.89 / 1.09 / 2.56; 25 % 0.82 / 1.04 / 2.56; 33 % 0.78 / 1.01 /
-/// 2.58 (height only's worst pop 4.9 → 12.8 cm); no pivot rows at all 0.80 / 1.02 / 2.65.
+/// Measured with every stance cut so (`bench accuracy --draws 4`, ideal / FOB / real world,
+/// cm): whole stances 0.93 / 1.13 / 2.58; 15 % off each end 0.89 / 1.09 / 2.56; 25 % 0.82 /
+/// 1.04 / 2.56; 33 % 0.78 / 1.01 / 2.58 (height only's worst pop 4.9 → 12.8 cm); no pivot rows
+/// at all 0.80 / 1.02 / 2.65. With standing feet kept whole (`ROCKING_TURN`), 10 draws: 0.84 /
+/// 1.05 / 2.52, and the FOB worst pop 11.0 → 4.6 cm.
 const STANCE_TRIM: f64 = 0.25;
 /// A stance whose shin turns more than this (radians, first sample to last) is a step's, and
-/// rocks over heel, ankle and toes; less, and the foot stands.
+/// rocks over heel, ankle and toes; less, and the foot stands. A walk's stance turns the shin
+/// some 30°, an actor standing sways it a degree or two: 10° is between them, not tuned.
 const ROCKING_TURN: f64 = 0.17;
 /// A long stance (an actor standing still) is cut into pieces this long, each sampled.
 const MAX_STANCE_S: f64 = 1.5;

@@ -112,9 +112,9 @@ const PELVIS_TURN_PRIOR: f64 = 0.01;
 const CLAVICLE_LIMIT_COS: f64 = 0.540_302_305_868_139_8;
 const CLAVICLE_LIMIT_SIN: f64 = 0.841_470_984_807_896_5;
 
-/// One shoulder's question: where it goes on the clavicle's sphere (centre `parent`, radius `r`): from its
-/// chest-rigid place `rigid`, slid over the sphere toward upper-arm length `l1` from the
-/// sensor's elbow `elbow`, within the clavicle's limit of where it started. A few steps of
+/// One shoulder's question: where it goes on the clavicle's sphere (centre `parent`, radius
+/// `r`) from its chest-rigid place `rigid`, slid over the sphere toward upper-arm length `l1`
+/// from the sensor's elbow `elbow`, within the clavicle's limit of where it started. A few steps of
 /// "move along the line to the elbow, back onto the sphere": every step is smooth in its
 /// inputs, so the shoulder never jumps (the nearest point of the spheres' circle of
 /// intersection does, when the arm points along the clavicle and the rigid place sits on
