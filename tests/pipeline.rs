@@ -238,7 +238,7 @@ fn the_ankle_is_found_where_the_shin_turns_over_it() {
     // ankle, then the toes. Fitted as a pivot over the whole stance, the ankle landed toward
     // heel and toes: 1.8–3.1 cm off in these six draws, 2.4 on average; over the stance's
     // middle half, where the shin turns over the ankle itself, 1.3–2.1, 1.6 on average.
-    use septet::bench::accuracy::{run_sim, seed};
+    use septet::bench::accuracy::{Calibrated, run_sim, seed};
     use septet::sim::SimOptions;
     let clip = "cmu_mb/01_01.bvh";
     let src = septet::formats::bvh_clip::BvhClip::open(&mocap(clip), None).unwrap();
@@ -248,7 +248,14 @@ fn the_ankle_is_found_where_the_shin_turns_over_it() {
                 seed: seed(clip, draw),
                 ..SimOptions::default()
             };
-            let run = run_sim(&src, options, false, &Default::default(), false).unwrap();
+            let run = run_sim(
+                &src,
+                options,
+                false,
+                &Default::default(),
+                Calibrated::Refined,
+            )
+            .unwrap();
             run.accuracy.group_cm[6]
         })
         .collect();
@@ -262,7 +269,7 @@ fn the_ankle_is_found_where_the_shin_turns_over_it() {
 #[test]
 fn accuracy_holds_over_clips_and_draws() {
     // The benchmark's own runs on a handful of clips and draws: no draw far off the rest.
-    use septet::bench::accuracy::{run_sim, seed};
+    use septet::bench::accuracy::{Calibrated, run_sim, seed};
     use septet::sim::{Noise, SimOptions};
     let mut worst = 0.0f64;
     let mut parts = Vec::new();
@@ -279,7 +286,14 @@ fn accuracy_holds_over_clips_and_draws() {
                 seed: seed(clip, draw),
                 ..SimOptions::default()
             };
-            let run = run_sim(&src, options, false, &Default::default(), false).unwrap();
+            let run = run_sim(
+                &src,
+                options,
+                false,
+                &Default::default(),
+                Calibrated::Refined,
+            )
+            .unwrap();
             worst = worst.max(run.accuracy.mpjpe_cm);
             parts.push(run.accuracy);
         }

@@ -104,17 +104,27 @@ pub fn frame_error(calib: &Calibration, truth: &Truth) -> (f64, f64) {
     (tilt, z.x.atan2(z.z).to_degrees())
 }
 
-/// Runs one clip through one simulation: calibrate on the standing recording, refine and
-/// solve on the take.
-///
-/// With `oracle`, the calibration is replaced by the one a perfect fit would give (the true
-/// device frame and standing joints): what is left is the solver's own error.
+/// Which calibration a run solves with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Calibrated {
+    /// Fitted to the standing posture, then again with the take (as `septet solve` does).
+    #[default]
+    Refined,
+    /// The standing posture's alone: what the live view while recording solves with.
+    StandingOnly,
+    /// The one a perfect fit would give (the true device frame and standing joints): what is
+    /// left is the solver's own error.
+    Oracle,
+}
+
+/// Runs one clip through one simulation: calibrate on the standing recording, refine (as
+/// `calibrated` says) and solve on the take.
 pub fn run_sim(
     src: &BvhClip,
     options: SimOptions,
     height_only: bool,
     filter: &FilterOptions,
-    oracle: bool,
+    calibrated: Calibrated,
 ) -> Result<Run> {
     let sim = Simulation::new(src.clone(), options);
     let standing = through_csv(&sim.standing_recording(5_000_000));
@@ -144,17 +154,19 @@ pub fn run_sim(
                 .min(angle_deg(truth.device_rotation * DVec3::Y, -DVec3::Y))
         );
     }
-    let calib = calib.refine(&tracks);
-    let calib = if oracle {
-        crate::calibrate::with_truth(
-            &calib,
-            truth.device_rotation,
-            sim.transmitter.origin,
-            &sim.true_standing(),
-        )
-        .unwrap_or(calib)
-    } else {
-        calib
+    let calib = match calibrated {
+        Calibrated::StandingOnly => calib,
+        Calibrated::Refined => calib.refine(&tracks),
+        Calibrated::Oracle => {
+            let calib = calib.refine(&tracks);
+            crate::calibrate::with_truth(
+                &calib,
+                truth.device_rotation,
+                sim.transmitter.origin,
+                &sim.true_standing(),
+            )
+            .unwrap_or(calib)
+        }
     };
     let (tilt_deg, heading_deg) = frame_error(&calib, &truth);
     if std::env::var("SEPTET_DIAG_PTS").is_ok() {
@@ -242,8 +254,8 @@ pub struct Options {
     pub draws: usize,
     pub sweeps: bool,
     pub filter: FilterOptions,
-    /// Solve with a perfect calibration instead (the solver's own error).
-    pub oracle: bool,
+    /// Which calibration every run solves with.
+    pub calibrated: Calibrated,
     /// Only scenarios whose name contains this.
     pub only: Option<String>,
     /// Real-world factors left out.
@@ -324,10 +336,12 @@ pub fn run(
          segment), transmitter (any heading, level or tilted 2–10°){}",
         clips.len(),
         opts.draws,
-        if opts.oracle {
-            "; solved with a perfect calibration (the solver's own error)"
-        } else {
-            ""
+        match opts.calibrated {
+            Calibrated::Refined => "",
+            Calibrated::StandingOnly => {
+                "; solved with the standing posture's calibration alone, not refined with the take (the live view's)"
+            }
+            Calibrated::Oracle => "; solved with a perfect calibration (the solver's own error)",
         }
     );
     let left_out = opts.without.left_out();
@@ -368,7 +382,7 @@ pub fn run(
                 options,
                 sc.height_only,
                 &opts.filter,
-                opts.oracle,
+                opts.calibrated,
             )
             .map_err(|e| e.to_string())
         });
@@ -479,7 +493,7 @@ fn sweeps(sources: &[BvhClip], names: &[String], opts: &Options, out: &mut dyn s
                 .collect();
             let runs = parallel(jobs, |(c, d)| {
                 let options = options(level, seed(&names[c], d));
-                run_sim(&sources[c], options, false, &opts.filter, opts.oracle).ok()
+                run_sim(&sources[c], options, false, &opts.filter, opts.calibrated).ok()
             });
             let ok: Vec<Run> = runs.into_iter().flatten().collect();
             let a = combine(&ok.iter().map(|r| r.accuracy).collect::<Vec<_>>());

@@ -295,8 +295,12 @@ pub struct BenchArgs {
     pub keep: Option<PathBuf>,
     /// accuracy: solve with a perfect calibration (the true device frame and joints), to see
     /// the solver's own error.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "standing_only")]
     pub oracle: bool,
+    /// accuracy: solve with the standing posture's calibration alone, not refined with the
+    /// take (what the live view solves with while recording).
+    #[arg(long)]
+    pub standing_only: bool,
     /// accuracy: leave these real-world factors out, to see each one's share of the error
     /// (comma-separated: tape, posture, tissue, metal, sway).
     #[arg(long, default_value = "", value_parser = crate::sim::Factors::parse)]

@@ -178,7 +178,13 @@ pub fn bench(a: BenchArgs) -> Result<()> {
                 draws: a.draws.max(1),
                 sweeps: !a.no_sweeps,
                 filter,
-                oracle: a.oracle,
+                calibrated: if a.oracle {
+                    crate::bench::accuracy::Calibrated::Oracle
+                } else if a.standing_only {
+                    crate::bench::accuracy::Calibrated::StandingOnly
+                } else {
+                    crate::bench::accuracy::Calibrated::Refined
+                },
                 only: a.scenario,
                 without: a.without,
             },
