@@ -232,32 +232,41 @@ fn height_only_calibration_stays_within_seven_centimetres() {
     assert!(a.mpjpe_cm < 7.0, "{a:?}");
 }
 
+/// One of `bench accuracy`'s own draws of `clip` (its seed, an actor file, the calibration
+/// refined with the take), in this process.
+fn bench_draw(
+    src: &septet::formats::bvh_clip::BvhClip,
+    clip: &str,
+    noise: septet::sim::Noise,
+    draw: usize,
+) -> Accuracy {
+    use septet::bench::accuracy::{Calibrated, run_sim, seed};
+    let options = septet::sim::SimOptions {
+        noise,
+        seed: seed(clip, draw),
+        ..Default::default()
+    };
+    run_sim(
+        src,
+        options,
+        false,
+        &Default::default(),
+        Calibrated::Refined,
+    )
+    .unwrap()
+    .accuracy
+}
+
 #[test]
 fn the_ankle_is_found_where_the_shin_turns_over_it() {
     // CMU 01_01 walks and jumps about: each step's stance turns the shin over the heel, the
     // ankle, then the toes. Fitted as a pivot over the whole stance, the ankle landed toward
     // heel and toes: 1.8–3.1 cm off in these six draws, 2.4 on average; over the stance's
     // middle half, where the shin turns over the ankle itself, 1.3–2.1, 1.6 on average.
-    use septet::bench::accuracy::{Calibrated, run_sim, seed};
-    use septet::sim::SimOptions;
     let clip = "cmu_mb/01_01.bvh";
     let src = septet::formats::bvh_clip::BvhClip::open(&mocap(clip), None).unwrap();
     let ankles: Vec<f64> = (0..6)
-        .map(|draw| {
-            let options = SimOptions {
-                seed: seed(clip, draw),
-                ..SimOptions::default()
-            };
-            let run = run_sim(
-                &src,
-                options,
-                false,
-                &Default::default(),
-                Calibrated::Refined,
-            )
-            .unwrap();
-            run.accuracy.group_cm[6]
-        })
+        .map(|draw| bench_draw(&src, clip, septet::sim::Noise::None, draw).group_cm[6])
         .collect();
     let mean = ankles.iter().sum::<f64>() / ankles.len() as f64;
     assert!(
@@ -269,8 +278,6 @@ fn the_ankle_is_found_where_the_shin_turns_over_it() {
 #[test]
 fn accuracy_holds_over_clips_and_draws() {
     // The benchmark's own runs on a handful of clips and draws: no draw far off the rest.
-    use septet::bench::accuracy::{Calibrated, run_sim, seed};
-    use septet::sim::{Noise, SimOptions};
     let mut worst = 0.0f64;
     let mut parts = Vec::new();
     for clip in [
@@ -281,21 +288,9 @@ fn accuracy_holds_over_clips_and_draws() {
     ] {
         let src = septet::formats::bvh_clip::BvhClip::open(&mocap(clip), None).unwrap();
         for draw in 0..3 {
-            let options = SimOptions {
-                noise: Noise::Fob,
-                seed: seed(clip, draw),
-                ..SimOptions::default()
-            };
-            let run = run_sim(
-                &src,
-                options,
-                false,
-                &Default::default(),
-                Calibrated::Refined,
-            )
-            .unwrap();
-            worst = worst.max(run.accuracy.mpjpe_cm);
-            parts.push(run.accuracy);
+            let a = bench_draw(&src, clip, septet::sim::Noise::Fob, draw);
+            worst = worst.max(a.mpjpe_cm);
+            parts.push(a);
         }
     }
     let all = septet::bench::metrics::combine(&parts);
