@@ -41,7 +41,7 @@ fn a_header_that_claims_a_billion_frames_reserves_nothing_from_it() {
     septet::bench::alloc::reset_peak();
     let base = septet::bench::alloc::live();
     let clip = septet::clip::import::import_bvh(&p, &Default::default()).unwrap();
-    let held = septet::bench::alloc::peak() - base;
+    let held = (septet::bench::alloc::peak() - base) as usize;
     assert_eq!(clip.frames.len(), 343);
     assert!(
         held < septet::bench::readers::memory_allowance(lying.len()),

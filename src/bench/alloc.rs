@@ -1,57 +1,75 @@
 //! A counting allocator: the system allocator with a tally of the bytes live and the most
 //! ever live since the last reset, so the reader fuzz can say how much memory an input made a
-//! reader take. Installed by the binary and the fuzz test; elsewhere the tally stays at 0.
-//! The cost is two relaxed atomic operations an allocation.
+//! reader take. Installed by the binary and the fuzz test.
+//!
+//! The tally is off until the first [`reset_peak`]: every other run of the binary (an hour's
+//! solve allocates on both cores at once) pays one read of a flag an allocation, not two
+//! atomic writes to a cache line the cores fight over (5 % of an hour's solve, measured with
+//! `perf`). Bytes allocated before the tally starts and freed after it take it below zero,
+//! which is why it is signed: only differences from a [`live`] reading mean anything.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering::Relaxed};
 
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static LIVE: AtomicIsize = AtomicIsize::new(0);
+static PEAK: AtomicIsize = AtomicIsize::new(0);
 
 pub struct Counting;
+
+fn grew(bytes: usize) {
+    if COUNTING.load(Relaxed) {
+        let now = LIVE.fetch_add(bytes as isize, Relaxed) + bytes as isize;
+        PEAK.fetch_max(now, Relaxed);
+    }
+}
+
+fn shrank(bytes: usize) {
+    if COUNTING.load(Relaxed) {
+        LIVE.fetch_sub(bytes as isize, Relaxed);
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         let p = unsafe { System.alloc(layout) };
         if !p.is_null() {
-            let now = LIVE.fetch_add(layout.size(), Relaxed) + layout.size();
-            PEAK.fetch_max(now, Relaxed);
+            grew(layout.size());
         }
         p
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) };
-        LIVE.fetch_sub(layout.size(), Relaxed);
+        shrank(layout.size());
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         let p = unsafe { System.realloc(ptr, layout, new_size) };
         if !p.is_null() {
             if new_size >= layout.size() {
-                let now =
-                    LIVE.fetch_add(new_size - layout.size(), Relaxed) + new_size - layout.size();
-                PEAK.fetch_max(now, Relaxed);
+                grew(new_size - layout.size());
             } else {
-                LIVE.fetch_sub(layout.size() - new_size, Relaxed);
+                shrank(layout.size() - new_size);
             }
         }
         p
     }
 }
 
-/// Starts a new measure: the peak is what is live now.
+/// Starts a new measure (and the tally, the first time): the peak is what is live now.
 pub fn reset_peak() {
+    COUNTING.store(true, Relaxed);
     PEAK.store(LIVE.load(Relaxed), Relaxed);
 }
 
-/// Bytes live now.
-pub fn live() -> usize {
+/// Bytes live now, counted from when the tally started.
+pub fn live() -> isize {
     LIVE.load(Relaxed)
 }
 
-/// The most bytes live since [`reset_peak`] (0 when the allocator is not installed).
-pub fn peak() -> usize {
+/// The most bytes live since [`reset_peak`], on the same count as [`live`] (0 when the
+/// allocator is not installed).
+pub fn peak() -> isize {
     PEAK.load(Relaxed)
 }

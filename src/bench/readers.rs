@@ -305,7 +305,7 @@ fn fuzz_one(r: &Reader, inputs: usize, dir: &Path, seed: u64) -> Findings {
         super::alloc::reset_peak();
         let base = super::alloc::live();
         let outcome = std::panic::catch_unwind(|| (r.read)(&path));
-        let held = super::alloc::peak().saturating_sub(base);
+        let held = (super::alloc::peak() - base).max(0) as usize;
         f.inputs += 1;
         match outcome {
             Ok(Ok(())) => {

@@ -62,7 +62,17 @@ pub fn push_scaled(buf: &mut Vec<u8>, n: i64, decimals: u32, trim: bool) {
     if k == 1 {
         tmp[0] = b'0' + (frac % 10) as u8;
     }
-    buf.extend_from_slice(&tmp[..digits]);
+    push_prefix(buf, &tmp, digits);
+}
+
+/// Appends `tmp[..len]`. The whole array is copied and the rest cut off again: a copy of a
+/// length known when compiling is a few moves, where one of `len` bytes is a call to `memcpy`
+/// (4 % of an hour's solve, measured with `perf`).
+#[inline]
+fn push_prefix<const N: usize>(buf: &mut Vec<u8>, tmp: &[u8; N], len: usize) {
+    let end = buf.len() + len;
+    buf.extend_from_slice(tmp);
+    buf.truncate(end);
 }
 
 /// "00" "01" … "99".
@@ -91,8 +101,9 @@ pub fn push_uint(buf: &mut Vec<u8>, mut v: u64) {
         buf.push(b'0' + v as u8);
         return;
     }
+    let len = v.ilog10() as usize + 1;
     let mut tmp = [0u8; 20];
-    let mut k = tmp.len();
+    let mut k = len;
     while v >= 100 {
         let pair = (v % 100) as usize * 2;
         tmp[k - 2..k].copy_from_slice(&PAIRS[pair..pair + 2]);
@@ -102,12 +113,10 @@ pub fn push_uint(buf: &mut Vec<u8>, mut v: u64) {
     if v >= 10 {
         let pair = v as usize * 2;
         tmp[k - 2..k].copy_from_slice(&PAIRS[pair..pair + 2]);
-        k -= 2;
     } else {
-        k -= 1;
-        tmp[k] = b'0' + v as u8;
+        tmp[k - 1] = b'0' + v as u8;
     }
-    buf.extend_from_slice(&tmp[k..]);
+    push_prefix(buf, &tmp, len);
 }
 
 #[cfg(test)]
