@@ -175,6 +175,24 @@ pub fn is_take(path: &Path) -> bool {
     path.is_dir() && path.join("samples.csv").exists()
 }
 
+/// The sensor map a take was recorded with, from its `header.json` (None when the header
+/// has none: `septet record` knows no map). A header that cannot be read, or a map that does
+/// not parse, is an error naming the file: solving with a guessed map gives 15 cm limbs.
+pub fn recorded_map(dir: &Path) -> Result<Option<SensorMap>> {
+    let path = dir.join("header.json");
+    if !path.exists() {
+        return Ok(None);
+    }
+    crate::formats::json::read_document(&path, |v| match v.get("sensor_map") {
+        None | Some(serde_json::Value::Null) => Ok(None),
+        Some(m) => serde_json::from_value::<SensorMap>(m.clone())
+            .map_err(|e| e.to_string())
+            .and_then(|map| SensorMap::parse(&map.spec()))
+            .map(Some)
+            .map_err(|e| format!("\"sensor_map\": {e}")),
+    })
+}
+
 /// Reads a take (complete or cut off): everything up to the last sync.
 pub fn open_take(dir: &Path) -> Result<Recording> {
     Recording::read(&dir.join("samples.csv"))

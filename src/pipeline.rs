@@ -94,6 +94,61 @@ pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String>
     Some(s)
 }
 
+/// The sensor map to calibrate `raw` with: the one given (`--sensors`), else the one the take
+/// was recorded with (its header.json), else the default; with a note saying which, when it
+/// is not simply the default.
+pub fn calibration_map(
+    raw: &Path,
+    given: Option<SensorMap>,
+) -> Result<(SensorMap, Option<String>)> {
+    let recorded = if crate::journal::is_take(raw) {
+        crate::journal::recorded_map(raw)?
+    } else {
+        None
+    };
+    Ok(match (given, recorded) {
+        (Some(given), Some(rec)) if given != rec => {
+            let note = format!(
+                "{} was recorded with the sensor map {}; calibrating with --sensors {} as given",
+                raw.display(),
+                rec.spec(),
+                given.spec()
+            );
+            (given, Some(note))
+        }
+        (Some(given), _) => (given, None),
+        (None, Some(rec)) => {
+            let note = format!(
+                "sensor map {} (as {} was recorded)",
+                rec.spec(),
+                raw.display()
+            );
+            (rec, Some(note))
+        }
+        (None, None) => (SensorMap::default(), None),
+    })
+}
+
+/// A warning when the take `raw` was recorded with another sensor map than `calib` was
+/// calibrated with: the calibration's map reads its ids (right after a swap was mended at
+/// calibration; wrong if the take's straps were moved since).
+pub fn map_mismatch(raw: &Path, calib: &Calibration) -> Result<Option<String>> {
+    if !crate::journal::is_take(raw) {
+        return Ok(None);
+    }
+    Ok(crate::journal::recorded_map(raw)?
+        .filter(|rec| *rec != calib.sensor_map)
+        .map(|rec| {
+            format!(
+                "warning: {} was recorded with the sensor map {}, the calibration has {}; \
+                 solving with the calibration's (recalibrate with --sensors if the straps moved)",
+                raw.display(),
+                rec.spec(),
+                calib.sensor_map.spec()
+            )
+        }))
+}
+
 pub fn calibrate_file(
     raw: &Path,
     source: &ActorSource,

@@ -187,6 +187,82 @@ fn swapped_wrist_sensors_are_caught() {
     assert!(e.contains("swapped"), "{e}");
 }
 
+/// The swapped standing of `swapped_wrist_sensors_are_caught`, recorded as a take whose
+/// header carries the map it was recorded with (as a session writes it).
+fn swapped_take(d: &Path, header_map: &str) -> PathBuf {
+    let take = d.join("standing_take");
+    std::fs::create_dir_all(&take).unwrap();
+    edit_lines(
+        &d.join("standing.csv"),
+        &take.join("samples.csv"),
+        |_, l| {
+            let mut f: Vec<String> = l.split(',').map(String::from).collect();
+            if f.len() == 9 {
+                f[1] = match f[1].as_str() {
+                    "4" => "5".into(),
+                    "5" => "4".into(),
+                    s => s.into(),
+                };
+            }
+            Some(f.join(","))
+        },
+    );
+    std::fs::write(take.join("raw.bin"), b"").unwrap();
+    std::fs::write(
+        take.join("header.json"),
+        format!(r#"{{"format": "septet-take", "version": 1, "device": "sim", "sensor_map": {header_map}}}"#),
+    )
+    .unwrap();
+    take
+}
+
+#[test]
+fn a_take_is_calibrated_with_the_sensor_map_it_was_recorded_with() {
+    let (_t, d) = session();
+    let map = r#"{"ids": [1, 2, 3, 5, 4, 6, 7], "mounts": ["proximal", "proximal", "proximal", "proximal", "proximal", "proximal", "proximal"]}"#;
+    let take = swapped_take(&d, map);
+    let said = ok(&calibrate(&d, &take));
+    assert!(
+        said.contains("left_wrist=5") && said.contains("as"),
+        "{said}"
+    );
+    let calib: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("c2.json")).unwrap()).unwrap();
+    let left_wrist = calib["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["site"] == "left_wrist")
+        .unwrap();
+    assert_eq!(left_wrist["id"], 5, "{left_wrist}");
+    // The same take solved with the first calibration (default map): said, not silent.
+    let solved = sh(&format!(
+        "solve --raw {} --calibration {} --out {}",
+        p(&take),
+        p(&d.join("calib.json")),
+        p(&d.join("out.json"))
+    ));
+    let err = String::from_utf8_lossy(&solved.stderr);
+    assert!(err.contains("recorded with the sensor map"), "{err}");
+    // A map given on the command line wins over the header's, and says so.
+    let given = sh(&format!(
+        "calibrate --raw {} --actor {} --out {} --sensors left_wrist=4,right_wrist=5",
+        p(&take),
+        p(&d.join("actor.json")),
+        p(&d.join("c3.json"))
+    ));
+    let err = fails(&given, 1);
+    assert!(err.contains("as given") && err.contains("swapped"), "{err}");
+}
+
+#[test]
+fn a_take_header_with_a_broken_sensor_map_is_named() {
+    let (_t, d) = session();
+    let take = swapped_take(&d, r#"{"ids": [1, 1, 3, 5, 4, 6, 7], "mounts": []}"#);
+    let e = fails(&calibrate(&d, &take), 1);
+    assert!(e.contains("header.json") && e.contains("sensor_map"), "{e}");
+}
+
 #[test]
 fn missing_and_corrupt_files_are_named() {
     let (_t, d) = session();

@@ -11,13 +11,11 @@ use std::path::PathBuf;
 
 pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let source = pipeline::read_actor_source(a.actor.as_deref(), a.height)?;
-    let (_, notes) = pipeline::calibrate_file(
-        &a.raw,
-        &source,
-        &a.out,
-        &a.sensors.unwrap_or_default(),
-        a.transmitter.into(),
-    )?;
+    let (map, map_note) = pipeline::calibration_map(&a.raw, a.sensors)?;
+    if let Some(n) = map_note {
+        crate::say!("{n}");
+    }
+    let (_, notes) = pipeline::calibrate_file(&a.raw, &source, &a.out, &map, a.transmitter.into())?;
     for n in notes {
         crate::say!("{n}");
     }
@@ -35,6 +33,9 @@ pub fn solve(a: SolveArgs) -> Result<()> {
         fps: a.fps,
     };
     let calib = crate::calibrate::Calibration::read(&a.calibration)?;
+    if let Some(w) = pipeline::map_mismatch(&a.raw, &calib)? {
+        crate::say!("{w}");
+    }
     // Reading, filtering and solving, then writing: a line on a terminal for long takes.
     let mut progress = crate::progress::Progress::new(&format!("solving {}", a.raw.display()));
     let rec = pipeline::read_columns(&a.raw)?;
