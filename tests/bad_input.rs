@@ -168,11 +168,9 @@ fn centimetres_labelled_metres_are_caught() {
     assert!(e.contains("centimetres"), "{e}");
 }
 
-#[test]
-fn swapped_wrist_sensors_are_caught() {
-    let (_t, d) = session();
-    let bad = d.join("swapped.csv");
-    edit_lines(&d.join("standing.csv"), &bad, |_, l| {
+/// `src` with the two wrist sensors' ids (4 and 5) swapped, written to `dst`.
+fn swap_wrist_ids(src: &Path, dst: &Path) {
+    edit_lines(src, dst, |_, l| {
         let mut f: Vec<String> = l.split(',').map(String::from).collect();
         if f.len() == 9 {
             f[1] = match f[1].as_str() {
@@ -183,6 +181,13 @@ fn swapped_wrist_sensors_are_caught() {
         }
         Some(f.join(","))
     });
+}
+
+#[test]
+fn swapped_wrist_sensors_are_caught() {
+    let (_t, d) = session();
+    let bad = d.join("swapped.csv");
+    swap_wrist_ids(&d.join("standing.csv"), &bad);
     let e = fails(&calibrate(&d, &bad), 1);
     assert!(e.contains("swapped"), "{e}");
 }
@@ -192,21 +197,7 @@ fn swapped_wrist_sensors_are_caught() {
 fn swapped_take(d: &Path, header_map: &str) -> PathBuf {
     let take = d.join("standing_take");
     std::fs::create_dir_all(&take).unwrap();
-    edit_lines(
-        &d.join("standing.csv"),
-        &take.join("samples.csv"),
-        |_, l| {
-            let mut f: Vec<String> = l.split(',').map(String::from).collect();
-            if f.len() == 9 {
-                f[1] = match f[1].as_str() {
-                    "4" => "5".into(),
-                    "5" => "4".into(),
-                    s => s.into(),
-                };
-            }
-            Some(f.join(","))
-        },
-    );
+    swap_wrist_ids(&d.join("standing.csv"), &take.join("samples.csv"));
     std::fs::write(take.join("raw.bin"), b"").unwrap();
     std::fs::write(
         take.join("header.json"),
