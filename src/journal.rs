@@ -180,7 +180,8 @@ pub fn is_take(path: &Path) -> bool {
 /// not parse, is an error naming the file: solving with a guessed map gives 15 cm limbs.
 pub fn recorded_map(dir: &Path) -> Result<Option<SensorMap>> {
     let path = dir.join("header.json");
-    if !path.exists() {
+    // A mocap-csv file, or a take written before headers held maps.
+    if !is_take(dir) || !path.exists() {
         return Ok(None);
     }
     crate::formats::json::read_document(&path, |v| match v.get("sensor_map") {

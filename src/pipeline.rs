@@ -101,12 +101,7 @@ pub fn calibration_map(
     raw: &Path,
     given: Option<SensorMap>,
 ) -> Result<(SensorMap, Option<String>)> {
-    let recorded = if crate::journal::is_take(raw) {
-        crate::journal::recorded_map(raw)?
-    } else {
-        None
-    };
-    Ok(match (given, recorded) {
+    Ok(match (given, crate::journal::recorded_map(raw)?) {
         (Some(given), Some(rec)) if given != rec => {
             let note = format!(
                 "{} was recorded with the sensor map {}; calibrating with --sensors {} as given",
@@ -131,14 +126,14 @@ pub fn calibration_map(
 
 /// A warning when the take `raw` was recorded with another sensor map than `calib` was
 /// calibrated with: the calibration's map reads its ids (right after a swap was mended at
-/// calibration; wrong if the take's straps were moved since).
-pub fn map_mismatch(raw: &Path, calib: &Calibration) -> Result<Option<String>> {
-    if !crate::journal::is_take(raw) {
-        return Ok(None);
-    }
-    Ok(crate::journal::recorded_map(raw)?
-        .filter(|rec| *rec != calib.sensor_map)
-        .map(|rec| {
+/// calibration; wrong if the take's straps were moved since). The solve needs only the
+/// calibration's map, so a header whose map cannot be read is a warning too, not an error.
+pub fn map_mismatch(raw: &Path, calib: &Calibration) -> Option<String> {
+    match crate::journal::recorded_map(raw) {
+        Err(e) => Some(format!(
+            "warning: {e} (solving with the calibration's sensor map)"
+        )),
+        Ok(rec) => rec.filter(|rec| *rec != calib.sensor_map).map(|rec| {
             format!(
                 "warning: {} was recorded with the sensor map {}, the calibration has {}; \
                  solving with the calibration's (recalibrate with --sensors if the straps moved)",
@@ -146,7 +141,8 @@ pub fn map_mismatch(raw: &Path, calib: &Calibration) -> Result<Option<String>> {
                 rec.spec(),
                 calib.sensor_map.spec()
             )
-        }))
+        }),
+    }
 }
 
 pub fn calibrate_file(

@@ -252,6 +252,12 @@ fn a_take_header_with_a_broken_sensor_map_is_named() {
     let take = swapped_take(&d, r#"{"ids": [1, 1, 3, 5, 4, 6, 7], "mounts": []}"#);
     let e = fails(&calibrate(&d, &take), 1);
     assert!(e.contains("header.json") && e.contains("sensor_map"), "{e}");
+    // Solving needs only the calibration's map: the broken header is said, not fatal.
+    let said = ok(&solve(&d, &take));
+    assert!(
+        said.contains("header.json") && said.contains("warning"),
+        "{said}"
+    );
 }
 
 #[test]

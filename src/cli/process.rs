@@ -33,7 +33,7 @@ pub fn solve(a: SolveArgs) -> Result<()> {
         fps: a.fps,
     };
     let calib = crate::calibrate::Calibration::read(&a.calibration)?;
-    if let Some(w) = pipeline::map_mismatch(&a.raw, &calib)? {
+    if let Some(w) = pipeline::map_mismatch(&a.raw, &calib) {
         crate::say!("{w}");
     }
     // Reading, filtering and solving, then writing: a line on a terminal for long takes.
