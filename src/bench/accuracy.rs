@@ -87,6 +87,9 @@ pub struct Run {
     pub accuracy: Accuracy,
     pub tilt_deg: f64,
     pub heading_deg: f64,
+    /// The σ of tilt and heading the calibration states (degrees; for tilt, the larger of its
+    /// two when it took the transmitter as level on its own), none for the oracle's.
+    pub stated_sigma_deg: Option<(f64, f64)>,
 }
 
 fn through_csv(rec: &Recording) -> Recording {
@@ -169,6 +172,14 @@ pub fn run_sim(
         }
     };
     let (tilt_deg, heading_deg) = frame_error(&calib, &truth);
+    let stated_sigma_deg = (calibrated != Calibrated::Oracle).then(|| {
+        let f = &calib.fit;
+        (
+            f.tilt_sigma_deg
+                .max(f.assumed_level_sigma_deg.unwrap_or(0.0)),
+            f.heading_sigma_deg,
+        )
+    });
     if std::env::var("SEPTET_DIAG_PTS").is_ok() {
         let truth_st = sim.true_standing();
         let fitted = calib.standing_joints().unwrap();
@@ -211,6 +222,7 @@ pub fn run_sim(
         accuracy: measure(&solved, &truth.frames[offset.min(truth.frames.len())..]),
         tilt_deg,
         heading_deg,
+        stated_sigma_deg,
     })
 }
 
@@ -274,6 +286,9 @@ pub struct Summary {
     pub tilt_max: f64,
     pub heading_mean: f64,
     pub heading_max: f64,
+    /// Of the runs whose calibration states its σ: how many have a tilt and a heading error
+    /// within twice it, and how many there are.
+    pub within_2_sigma: (usize, usize, usize),
     pub failed: usize,
 }
 
@@ -298,6 +313,12 @@ fn summarise(names: &[String], runs: &[Vec<std::result::Result<Run, String>>]) -
             all.push(r.accuracy);
             tilts.push(r.tilt_deg);
             headings.push(r.heading_deg.abs());
+            if let Some((tilt, heading)) = r.stated_sigma_deg {
+                let w = &mut s.within_2_sigma;
+                w.0 += usize::from(r.tilt_deg <= 2.0 * tilt);
+                w.1 += usize::from(r.heading_deg.abs() <= 2.0 * heading);
+                w.2 += 1;
+            }
         }
     }
     s.overall = combine(&all);
@@ -479,6 +500,16 @@ fn print_scenario(
         .map(|(n, e)| format!("{n} {e:.2}"))
         .collect();
     let _ = writeln!(out, "\nWhere the error is (cm): {}", groups.join(", "));
+    let (tilt, heading, n) = s.within_2_sigma;
+    if n > 0 {
+        let pct = |k: usize| 100.0 * k as f64 / n as f64;
+        let _ = writeln!(
+            out,
+            "\nWhat the calibration says of itself: the device frame's error is within twice the σ it states for tilt in {:.0} % of draws, for heading in {:.0} % (a true σ: 95 %)",
+            pct(tilt),
+            pct(heading)
+        );
+    }
 }
 
 /// Error against how far straps sit from a conventional spot, and against how far the actor

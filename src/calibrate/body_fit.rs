@@ -78,7 +78,9 @@ const OMEGA: usize = 0;
 const TRANS: usize = 3;
 const PTS: usize = 6;
 const LENS: usize = PTS + 3 * NP;
-pub const NPARAM: usize = LENS + NL;
+/// The actor's lean standing (a small world rotation about X and Z of the whole posture).
+const LEAN: usize = LENS + NL;
+pub const NPARAM: usize = LEAN + 2;
 
 /// What the standing posture and the actor file say of the body's shape: the world vector
 /// from one fitted joint to another (or a joint's world place, with no `from`), within σ.
@@ -168,6 +170,10 @@ pub struct Fit {
     /// σ of the device frame's tilt and heading (degrees), from the fit's covariance.
     pub tilt_sigma_deg: f64,
     pub heading_sigma_deg: f64,
+    /// Set when the fit took the transmitter as level on its own (auto mode, the sensors
+    /// unable to tell it from level): the tilt's σ (degrees) as a free fit found it, which is
+    /// how well the tilt is known if the transmitter is not level after all.
+    pub assumed_level_sigma_deg: Option<f64>,
     /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
     pub bone_rms_m: f64,
     /// The same for each bone between sensors (`ACROSS` order), over the frames the fit uses
@@ -196,6 +202,10 @@ const SIGMA_FLOOR: f64 = 0.01;
 /// Stances closer than this say nothing of the floor's slope.
 const FLOOR_BASELINE: f64 = 0.3;
 const SIGMA_LEVEL: f64 = 0.0035; // 0.2°
+/// How far an actor standing "straight" leans as a whole (rad): a degree or so.
+const SIGMA_LEAN: f64 = 0.0175;
+/// The lean's σ while fitting: none.
+const LEAN_HELD: f64 = 1e-9;
 /// A limb sensor's centre sits this far from the bone's axis (skin, flesh, the sensor's own
 /// half-thickness), give or take `SKIN_SIGMA`.
 const SKIN_FOREARM: f64 = 0.038;
@@ -217,6 +227,10 @@ struct State {
     translation: DVec3,
     points: [DVec3; NP],
     lengths: [f64; NL],
+    /// How far the actor's whole standing posture leans off the actor file's vertical (a
+    /// world rotation vector about X and Z, rad): a person stands a degree or two off
+    /// vertical, which the standing sensors cannot tell from a tilted transmitter.
+    lean: DVec3,
 }
 
 impl State {
@@ -231,6 +245,7 @@ impl State {
         for (k, l) in s.lengths.iter_mut().enumerate() {
             *l += dx[LENS + k];
         }
+        s.lean += DVec3::new(dx[LEAN], 0.0, dx[LEAN + 1]);
         s
     }
 }
@@ -257,8 +272,19 @@ fn shape_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], t: &Shape) -> 
         (f, world_point(s, f, standing[POINTS[f].0.index()]))
     });
     let base = from.map_or(DVec3::ZERO, |(_, (w0, _, _))| w0);
+    // A vector between joints leans with the actor; the pelvis's place does not.
+    let vector = if from.is_some() {
+        DQuat::from_scaled_axis(s.lean) * t.vector
+    } else {
+        t.vector
+    };
     std::array::from_fn(|a| {
-        let mut row = Row::new(w[a] - base[a] - t.vector[a]);
+        let mut row = Row::new(w[a] - base[a] - vector[a]);
+        if from.is_some() {
+            row = row
+                .with(LEAN, -DVec3::X.cross(vector)[a])
+                .with(LEAN + 1, -DVec3::Z.cross(vector)[a]);
+        }
         let mut dom = dw[a];
         if let Some((_, (_, dw0, _))) = from {
             dom -= dw0[a];
@@ -387,6 +413,10 @@ struct Problem<'a> {
     prior: &'a Prior,
     cues: &'a TakeCues,
     level: Option<DVec3>,
+    /// The σ of the actor's lean (rad). The fit holds the lean at zero (letting it go made
+    /// the fit worse: 0.84 → 0.89 cm ideal, the same in the real world); the covariance lets
+    /// it go, so the tilt's σ counts what a lean standing would hide.
+    lean_sigma: f64,
 }
 
 impl Problem<'_> {
@@ -422,6 +452,10 @@ impl Problem<'_> {
                     .scaled(1.0 / pr.length_sigma),
                 1.0,
             );
+        }
+        for i in [LEAN, LEAN + 1] {
+            let v = if i == LEAN { s.lean.x } else { s.lean.z };
+            each(&Row::new(v).with(i, 1.0).scaled(1.0 / self.lean_sigma), 1.0);
         }
         for (a, b) in LEFT_RIGHT {
             each(
@@ -584,6 +618,7 @@ fn initial(prior: &Prior, rotation: DQuat, translation: DVec3) -> State {
         translation,
         points,
         lengths: prior.lengths,
+        lean: DVec3::ZERO,
     }
 }
 
@@ -603,6 +638,7 @@ pub fn fit(
         prior,
         cues,
         level: axis,
+        lean_sigma: LEAN_HELD,
     };
     let mut s = initial(prior, rotation, translation);
     let mut lambda = 1e-3;
@@ -673,7 +709,11 @@ pub fn bone_masks(
 }
 
 fn summarise(problem: &Problem, s: State) -> Fit {
-    let n = problem.normal(&s);
+    let n = Problem {
+        lean_sigma: SIGMA_LEAN,
+        ..*problem
+    }
+    .normal(&s);
     // ω is a world-frame small rotation: tilt is its x and z, heading its y.
     let (tilt, heading) = match n.covariance() {
         Some(c) => {
@@ -731,6 +771,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         lengths: s.lengths,
         tilt_sigma_deg: tilt,
         heading_sigma_deg: heading,
+        assumed_level_sigma_deg: None,
         bone_rms_m: if rows > 0 {
             (sq / rows as f64).sqrt()
         } else {
@@ -757,6 +798,7 @@ mod tests {
             translation: DVec3::new(0.3, 1.0, -2.0),
             points,
             lengths: [0.4; NL],
+            lean: DVec3::ZERO,
         };
         let mut standing = [(DVec3::ZERO, DQuat::IDENTITY); SITE_COUNT];
         standing[Site::LeftAnkle.index()] = (

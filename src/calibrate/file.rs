@@ -52,6 +52,13 @@ impl Calibration {
             })
         });
         let f = &self.fit;
+        let mut fit = json!({
+            "level": f.level, "tilt_sigma_deg": f.tilt_sigma_deg, "heading_sigma_deg": f.heading_sigma_deg,
+            "take_frames": f.take_frames, "stances": f.stances, "bone_rms_cm": f.bone_rms_cm,
+        });
+        if let Some(s) = f.assumed_level_sigma_deg.filter(|s| s.is_finite()) {
+            fit["assumed_level_tilt_sigma_deg"] = json!(s);
+        }
         json!({
             "format": "septet-calibration", "version": 1,
             "actor_source": self.actor_source,
@@ -60,10 +67,7 @@ impl Calibration {
             "sensors": sensors,
             "quality": self.quality.to_json(),
             "basis": basis,
-            "fit": {
-                "level": f.level, "tilt_sigma_deg": f.tilt_sigma_deg, "heading_sigma_deg": f.heading_sigma_deg,
-                "take_frames": f.take_frames, "stances": f.stances, "bone_rms_cm": f.bone_rms_cm,
-            },
+            "fit": fit,
         })
     }
 
@@ -145,6 +149,11 @@ impl Calibration {
                 .unwrap_or(false),
             tilt_sigma_deg: num("tilt_sigma_deg"),
             heading_sigma_deg: num("heading_sigma_deg"),
+            // Absent in calibrations written before it, and whenever the level was told.
+            assumed_level_sigma_deg: f
+                .and_then(|f| f.get("assumed_level_tilt_sigma_deg"))
+                .and_then(Value::as_f64)
+                .filter(|s| s.is_finite()),
             take_frames: num("take_frames") as usize,
             stances: num("stances") as usize,
             bone_rms_cm: num("bone_rms_cm"),

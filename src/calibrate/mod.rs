@@ -85,6 +85,9 @@ pub struct FitSummary {
     pub level: bool,
     pub tilt_sigma_deg: f64,
     pub heading_sigma_deg: f64,
+    /// The tilt's σ had the transmitter not been taken as level (degrees), when the fit took
+    /// it as level on its own: `tilt_sigma_deg` holds only if it really is level.
+    pub assumed_level_sigma_deg: Option<f64>,
     /// From a take: frames and stances used, RMS of the bone-length rows (cm).
     pub take_frames: usize,
     pub stances: usize,
@@ -518,8 +521,10 @@ fn fit_level_mode(
             );
             if off < 4.0 && off < (3.0 * free.tilt_sigma_deg).max(0.5) {
                 let mut l = run(Level::Level, free.rotation, free.translation);
-                // What the level fit knows of tilt is the transmitter's being level.
+                // What the level fit knows of tilt is the transmitter's being level; if it is
+                // not, the tilt is known only as well as the free fit knew it.
                 l.tilt_sigma_deg = l.tilt_sigma_deg.max(0.2);
+                l.assumed_level_sigma_deg = Some(free.tilt_sigma_deg);
                 l
             } else {
                 free
@@ -555,6 +560,7 @@ pub fn with_truth(
         lengths,
         tilt_sigma_deg: 0.0,
         heading_sigma_deg: 0.0,
+        assumed_level_sigma_deg: None,
         bone_rms_m: 0.0,
         bone_rms_each_m: [0.0; body_fit::ACROSS.len()],
         bone_rows: 0,
@@ -691,6 +697,7 @@ fn build(
             ) < 0.05,
         tilt_sigma_deg: fit.tilt_sigma_deg,
         heading_sigma_deg: fit.heading_sigma_deg,
+        assumed_level_sigma_deg: fit.assumed_level_sigma_deg,
         take_frames,
         stances: fit.stance_count,
         bone_rms_cm: fit.bone_rms_m * 100.0,
@@ -854,6 +861,59 @@ mod tests {
                 ..SimOptions::default()
             },
         )
+    }
+
+    /// An actor stands a degree or two off vertical, which standing sensors cannot tell from
+    /// a tilted transmitter: the tilt σ a calibration states allows for it, standing alone
+    /// and refined with the take, level transmitters and tilted ones (real-world draws: the
+    /// posture as performed, a tape-measured actor, soft tissue, FOB noise). Without the
+    /// lean in its σ, seed 4's refined calibration said ±1.3° and was 4.3° off.
+    #[test]
+    fn the_tilt_a_calibration_states_allows_for_the_actors_lean() {
+        use crate::sim::{Conditions, Noise};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap/bandai_namco/dataset-1_dash_happy_001.bvh");
+        let clip = BvhClip::open(&path, None).unwrap();
+        let map = SensorMap::default();
+        let mut misses = Vec::new();
+        for seed in 1..7 {
+            let sim = Simulation::new(
+                clip.clone(),
+                SimOptions {
+                    seed,
+                    conditions: Conditions::RealWorld,
+                    noise: Noise::Fob,
+                    ..SimOptions::default()
+                },
+            );
+            let actor = ActorSource::File(Box::new(sim.actor()));
+            let standing = calibrate(&sim.standing_recording(0), &actor, &map, "standing")
+                .expect("a real-world standing calibrates");
+            let (take, truth) = sim.take(10_000_000);
+            let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+            for (what, c) in [
+                ("standing", standing.clone()),
+                ("refined", standing.refine(&tracks)),
+            ] {
+                let error = angle_deg(
+                    (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Y,
+                    DVec3::Y,
+                );
+                let f = &c.fit;
+                // What it states is kept in calib.json.
+                let back = Calibration::from_json(&c.to_json()).unwrap();
+                assert_eq!(back.fit, c.fit, "seed {seed} {what}");
+                let stated = f
+                    .tilt_sigma_deg
+                    .max(f.assumed_level_sigma_deg.unwrap_or(0.0));
+                if error > 3.0 * stated {
+                    misses.push(format!(
+                        "seed {seed} {what}: {error:.2}° off, ±{stated:.2}° stated"
+                    ));
+                }
+            }
+        }
+        assert!(misses.is_empty(), "{}", misses.join("; "));
     }
 
     #[test]

@@ -141,10 +141,22 @@ pub(super) fn swap_advice(map: &SensorMap, likely: &SensorMap) -> String {
 }
 
 fn frame_words(f: &FitSummary) -> String {
-    let transmitter = if f.level {
-        "transmitter level"
-    } else {
-        "transmitter tilted"
+    let (tilt, transmitter) = match f.assumed_level_sigma_deg {
+        Some(s) => (
+            format!(
+                "±{:.1}° tilt if the transmitter is level, as the sensors suggest (±{s:.1}° if it is not)",
+                f.tilt_sigma_deg
+            ),
+            "transmitter taken as level",
+        ),
+        None if f.level => (
+            format!("±{:.1}° tilt", f.tilt_sigma_deg),
+            "transmitter level",
+        ),
+        None => (
+            format!("±{:.1}° tilt", f.tilt_sigma_deg),
+            "transmitter tilted",
+        ),
     };
     let from = if f.take_frames > 0 {
         format!(
@@ -157,8 +169,8 @@ fn frame_words(f: &FitSummary) -> String {
         "from standing alone".to_string()
     };
     format!(
-        "device frame known to ±{:.1}° tilt and ±{:.1}° heading ({transmitter}, {from})",
-        f.tilt_sigma_deg, f.heading_sigma_deg
+        "device frame known to {tilt} and ±{:.1}° heading ({transmitter}, {from})",
+        f.heading_sigma_deg
     )
 }
 
@@ -266,7 +278,18 @@ pub(super) fn assess(
     if let Some(doubt) = take_bones_m.and_then(|rms| mount_doubts(map, rms)) {
         q.warnings.push(doubt);
     }
-    if fit.tilt_sigma_deg > 1.0 && !fit.level {
+    // Standing alone, a tilt is never known well (an actor leans a degree or so): the frame's
+    // words say so, and the take `septet solve` refines with settles it. Still unsettled
+    // after the take, it is worth a warning.
+    if let Some(s) = fit
+        .assumed_level_sigma_deg
+        .filter(|s| fit.take_frames > 0 && *s > TILT_DOUBT_DEG)
+    {
+        q.warnings.push(format!(
+            "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to ±{s:.1}° (septet calibrate --transmitter level or tilted says which; a take where the actor walks a few steps pins a tilt)"
+        ));
+    }
+    if fit.tilt_sigma_deg > TILT_DOUBT_DEG && !fit.level {
         let remedy = if fit.take_frames > 0 {
             ", even with the take: a take where the actor walks a few steps pins it"
         } else {
@@ -329,6 +352,10 @@ fn mount_doubts(map: &SensorMap, rms_m: &[f64; ACROSS.len()]) -> Option<String> 
 /// A heading σ past which the operator is told (degrees): at 5° a hand a metre from the pelvis
 /// is 9 cm off.
 const HEADING_DOUBT_DEG: f64 = 5.0;
+
+/// A tilt known less well than this (degrees) leans the figure visibly over a take: worth a
+/// warning.
+const TILT_DOUBT_DEG: f64 = 1.0;
 
 /// An upper arm's or thigh's length RMS through a take past which its sensor is taken to be
 /// on the hand or foot (cm). Measured with `septet simulate`: forearm and shin sensors in
