@@ -26,6 +26,9 @@ pub struct Session {
     /// Which sensor id is on which site (`"sensors"` in session.json; the default map
     /// without it).
     pub sensor_map: crate::sensors::SensorMap,
+    /// Whether the transmitter stands level (`"transmitter"` in session.json: auto, level or
+    /// tilted; auto without it), for the calibrations the TUI makes.
+    pub transmitter: crate::calibrate::TransmitterMode,
     /// Problems met while opening (a bad calibration file, …), for the status line.
     pub warnings: Vec<String>,
 }
@@ -99,6 +102,19 @@ impl Session {
                 crate::sensors::SensorMap::default()
             }),
         };
+        let transmitter = match meta.as_ref().and_then(|v| v.get("transmitter")) {
+            None => crate::calibrate::TransmitterMode::Auto,
+            Some(v) => v
+                .as_str()
+                .and_then(crate::calibrate::TransmitterMode::parse)
+                .unwrap_or_else(|| {
+                    warnings.push(format!(
+                        "{}: \"transmitter\" must be \"auto\", \"level\" or \"tilted\", not {v}; taking it as auto",
+                        meta_path.display()
+                    ));
+                    crate::calibrate::TransmitterMode::Auto
+                }),
+        };
         Ok(Session {
             dir: dir.to_path_buf(),
             name,
@@ -107,6 +123,7 @@ impl Session {
             clips: list(&dir.join("clips"), "json"),
             device,
             sensor_map,
+            transmitter,
             warnings,
         })
     }
@@ -252,4 +269,38 @@ pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibrate::TransmitterMode;
+
+    fn session_with(meta: &str) -> Session {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("session.json"), meta).unwrap();
+        // Everything is read at open: the folder may go with `d`.
+        Session::open(d.path()).unwrap()
+    }
+
+    #[test]
+    fn the_transmitter_mode_is_read_from_session_json_and_a_bad_one_is_named() {
+        let base = r#""format": "septet-session", "version": 1, "name": "s""#;
+        assert_eq!(
+            session_with(&format!("{{{base}}}")).transmitter,
+            TransmitterMode::Auto
+        );
+        let level = session_with(&format!("{{{base}, \"transmitter\": \"level\"}}"));
+        assert_eq!(level.transmitter, TransmitterMode::Level);
+        assert!(level.warnings.is_empty(), "{:?}", level.warnings);
+        let bad = session_with(&format!("{{{base}, \"transmitter\": \"flat\"}}"));
+        assert_eq!(bad.transmitter, TransmitterMode::Auto);
+        assert!(
+            bad.warnings
+                .iter()
+                .any(|w| w.contains("session.json") && w.contains("\"flat\"")),
+            "{:?}",
+            bad.warnings
+        );
+    }
 }

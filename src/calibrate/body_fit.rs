@@ -174,6 +174,10 @@ pub struct Fit {
     /// unable to tell it from level): the tilt's σ (degrees) as a free fit found it, which is
     /// how well the tilt is known if the transmitter is not level after all.
     pub assumed_level_sigma_deg: Option<f64>,
+    /// The tilt's σ were the actor known to stand upright (no lean): what the auto mode
+    /// decides a level transmitter by (measured so; deciding by the σ with the lean took the
+    /// transmitter as level more often, 2.52 → 2.54 cm in the real world).
+    pub upright_tilt_sigma_deg: f64,
     /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
     pub bone_rms_m: f64,
     /// The same for each bone between sensors (`ACROSS` order), over the frames the fit uses
@@ -708,14 +712,16 @@ pub fn bone_masks(
         .collect()
 }
 
-fn summarise(problem: &Problem, s: State) -> Fit {
+/// σ of the device frame's tilt and heading (degrees) at `s`, from the covariance with the
+/// actor's lean let go by `lean_sigma` (rad).
+fn frame_sigmas(problem: &Problem, s: &State, lean_sigma: f64) -> (f64, f64) {
     let n = Problem {
-        lean_sigma: SIGMA_LEAN,
+        lean_sigma,
         ..*problem
     }
-    .normal(&s);
+    .normal(s);
     // ω is a world-frame small rotation: tilt is its x and z, heading its y.
-    let (tilt, heading) = match n.covariance() {
+    match n.covariance() {
         Some(c) => {
             let var = |i: usize| c[(OMEGA + i) * NPARAM + OMEGA + i].max(0.0);
             (
@@ -724,7 +730,12 @@ fn summarise(problem: &Problem, s: State) -> Fit {
             )
         }
         None => (f64::INFINITY, f64::INFINITY),
-    };
+    }
+}
+
+fn summarise(problem: &Problem, s: State) -> Fit {
+    let (tilt, heading) = frame_sigmas(problem, &s, SIGMA_LEAN);
+    let upright_tilt_sigma_deg = frame_sigmas(problem, &s, LEAN_HELD).0;
     let (mut sq, mut rows) = (0.0, 0usize);
     let (mut each_sq, mut each_rows) = ([0.0; ACROSS.len()], [0usize; ACROSS.len()]);
     for (f, frame) in problem.cues.frames.iter().enumerate() {
@@ -763,7 +774,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
     }
     let shape_rms = (shape_sq / count.max(1) as f64).sqrt();
     Fit {
-        cost: n.cost,
+        cost: problem.cost(&s),
         shape_rms,
         rotation: s.rotation,
         translation: s.translation,
@@ -772,6 +783,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         tilt_sigma_deg: tilt,
         heading_sigma_deg: heading,
         assumed_level_sigma_deg: None,
+        upright_tilt_sigma_deg,
         bone_rms_m: if rows > 0 {
             (sq / rows as f64).sqrt()
         } else {

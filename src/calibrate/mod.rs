@@ -519,7 +519,7 @@ fn fit_level_mode(
                 free.rotation.inverse() * DVec3::Y,
                 body_fit::nearest_axis(free.rotation),
             );
-            if off < 4.0 && off < (3.0 * free.tilt_sigma_deg).max(0.5) {
+            if off < 4.0 && off < (3.0 * free.upright_tilt_sigma_deg).max(0.5) {
                 let mut l = run(Level::Level, free.rotation, free.translation);
                 // What the level fit knows of tilt is the transmitter's being level; if it is
                 // not, the tilt is known only as well as the free fit knew it.
@@ -561,6 +561,7 @@ pub fn with_truth(
         tilt_sigma_deg: 0.0,
         heading_sigma_deg: 0.0,
         assumed_level_sigma_deg: None,
+        upright_tilt_sigma_deg: 0.0,
         bone_rms_m: 0.0,
         bone_rms_each_m: [0.0; body_fit::ACROSS.len()],
         bone_rows: 0,

@@ -286,7 +286,7 @@ pub(super) fn assess(
         .filter(|s| fit.take_frames > 0 && *s > TILT_DOUBT_DEG)
     {
         q.warnings.push(format!(
-            "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to ±{s:.1}° (septet calibrate --transmitter level or tilted says which; a take where the actor walks a few steps pins a tilt)"
+            "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to ±{s:.1}° (septet calibrate --transmitter level or tilted, or \"transmitter\" in session.json, says which; a take where the actor walks a few steps pins a tilt)"
         ));
     }
     if fit.tilt_sigma_deg > TILT_DOUBT_DEG && !fit.level {

@@ -73,8 +73,14 @@ fn check_standing(s: &Shared, dir: &std::path::Path, height_m: f64) -> Result<Ca
         return Err("waiting for the first samples…".into());
     }
     let source = actor_source(s, height_m).map_err(|e| e.to_string())?;
-    crate::calibrate::calibrate(&rec, &source, &s.session.sensor_map, "the standing capture")
-        .map_err(|e| e.to_string())
+    crate::calibrate::calibrate_with(
+        &rec,
+        &source,
+        &s.session.sensor_map,
+        "the standing capture",
+        s.session.transmitter,
+    )
+    .map_err(|e| e.to_string())
 }
 
 /// Each site's sensor in the world as a calibration found it standing.
@@ -133,7 +139,7 @@ impl CalibrateScreen {
                 &src,
                 &out,
                 &s.session.sensor_map,
-                crate::calibrate::TransmitterMode::Auto,
+                s.session.transmitter,
             )
         });
         match result {
