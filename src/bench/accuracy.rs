@@ -505,7 +505,7 @@ fn print_scenario(
         let pct = |k: usize| 100.0 * k as f64 / n as f64;
         let _ = writeln!(
             out,
-            "\nWhat the calibration says of itself: the device frame's error is within twice the σ it states for tilt in {:.0} % of draws, for heading in {:.0} % (a true σ: 95 %)",
+            "\nWhat the calibration says of itself: the device frame's error is within twice the σ it states for tilt in {:.0} % of draws, for heading in {:.0} % (a true σ: 95 % for heading, 95–98 % for tilt, which has two axes)",
             pct(tilt),
             pct(heading)
         );

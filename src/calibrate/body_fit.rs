@@ -721,9 +721,9 @@ fn frame_sigmas(problem: &Problem, s: &State, lean_sigma: f64) -> (f64, f64) {
     }
     .normal(s);
     // ω is a world-frame small rotation: tilt is its x and z, heading its y.
-    match n.covariance() {
-        Some(c) => {
-            let var = |i: usize| c[(OMEGA + i) * NPARAM + OMEGA + i].max(0.0);
+    match n.variances(&[OMEGA, OMEGA + 1, OMEGA + 2]) {
+        Some(v) => {
+            let var = |i: usize| v[i].max(0.0);
             (
                 (var(0) + var(2)).sqrt().to_degrees(),
                 var(1).sqrt().to_degrees(),

@@ -56,7 +56,8 @@ impl Calibration {
             "level": f.level, "tilt_sigma_deg": f.tilt_sigma_deg, "heading_sigma_deg": f.heading_sigma_deg,
             "take_frames": f.take_frames, "stances": f.stances, "bone_rms_cm": f.bone_rms_cm,
         });
-        if let Some(s) = f.assumed_level_sigma_deg.filter(|s| s.is_finite()) {
+        if let Some(s) = f.assumed_level_sigma_deg {
+            // serde_json writes a σ the fit could not find (infinite) as null.
             fit["assumed_level_tilt_sigma_deg"] = json!(s);
         }
         json!({
@@ -142,18 +143,22 @@ impl Calibration {
                 .and_then(Value::as_f64)
                 .unwrap_or(0.0)
         };
+        // A σ the fit could not find is written as null (JSON has no infinity); one absent
+        // is from a calibration written before it was kept.
+        let sigma = |k: &str| match f.and_then(|f| f.get(k)) {
+            Some(Value::Null) => Some(f64::INFINITY),
+            Some(v) => v.as_f64(),
+            None => None,
+        };
         let fit = FitSummary {
             level: f
                 .and_then(|f| f.get("level"))
                 .and_then(Value::as_bool)
                 .unwrap_or(false),
-            tilt_sigma_deg: num("tilt_sigma_deg"),
-            heading_sigma_deg: num("heading_sigma_deg"),
-            // Absent in calibrations written before it, and whenever the level was told.
-            assumed_level_sigma_deg: f
-                .and_then(|f| f.get("assumed_level_tilt_sigma_deg"))
-                .and_then(Value::as_f64)
-                .filter(|s| s.is_finite()),
+            tilt_sigma_deg: sigma("tilt_sigma_deg").unwrap_or(0.0),
+            heading_sigma_deg: sigma("heading_sigma_deg").unwrap_or(0.0),
+            // Absent whenever the level was told, and in calibrations written before it.
+            assumed_level_sigma_deg: sigma("assumed_level_tilt_sigma_deg"),
             take_frames: num("take_frames") as usize,
             stances: num("stances") as usize,
             bone_rms_cm: num("bone_rms_cm"),

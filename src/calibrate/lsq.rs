@@ -75,19 +75,17 @@ impl Normal {
         solve_dense(a, b, n)
     }
 
-    /// The inverse of JᵀJ (the parameters' covariance up to the residuals' scale).
-    pub fn covariance(&self) -> Option<Vec<f64>> {
-        let n = self.n;
-        let mut inv = vec![0.0; n * n];
-        for k in 0..n {
-            let mut e = vec![0.0; n];
-            e[k] = 1.0;
-            let col = solve_dense(self.jtj.clone(), e, n)?;
-            for i in 0..n {
-                inv[i * n + k] = col[i];
-            }
-        }
-        Some(inv)
+    /// The variances of parameters `which`: their diagonal entries of (JᵀJ)⁻¹ (the
+    /// covariance up to the residuals' scale), one solve each rather than the whole inverse.
+    pub fn variances(&self, which: &[usize]) -> Option<Vec<f64>> {
+        which
+            .iter()
+            .map(|&k| {
+                let mut e = vec![0.0; self.n];
+                e[k] = 1.0;
+                solve_dense(self.jtj.clone(), e, self.n).map(|col| col[k])
+            })
+            .collect()
     }
 }
 
@@ -149,9 +147,9 @@ mod tests {
             (s[0] - 1.0).abs() < 1e-12 && (s[1] - 2.0).abs() < 1e-12,
             "{s:?}"
         );
-        let c = n.covariance().unwrap();
+        let v = n.variances(&[0, 1]).unwrap();
         // (JᵀJ)⁻¹ of [[3,3],[3,5]] is [[5,-3],[-3,3]]/6.
-        assert!((c[0] - 5.0 / 6.0).abs() < 1e-12 && (c[1] + 0.5).abs() < 1e-12);
+        assert!((v[0] - 5.0 / 6.0).abs() < 1e-12 && (v[1] - 0.5).abs() < 1e-12);
         assert!(solve_dense(vec![0.0; 4], vec![1.0, 1.0], 2).is_none());
     }
 }

@@ -140,22 +140,32 @@ pub(super) fn swap_advice(map: &SensorMap, likely: &SensorMap) -> String {
     )
 }
 
+/// "±1.2°", or "±∞°" for a σ the fit could not find.
+fn plus_minus(sigma_deg: f64) -> String {
+    if sigma_deg.is_finite() {
+        format!("±{sigma_deg:.1}°")
+    } else {
+        "±∞°".into()
+    }
+}
+
 fn frame_words(f: &FitSummary) -> String {
     let (tilt, transmitter) = match f.assumed_level_sigma_deg {
         Some(s) => (
             format!(
-                "±{:.1}° tilt if the transmitter is level, as the sensors suggest (±{s:.1}° if it is not)",
-                f.tilt_sigma_deg
+                "{} tilt if the transmitter is level, as the sensors suggest ({} if it is not)",
+                plus_minus(f.tilt_sigma_deg),
+                plus_minus(s)
             ),
             "transmitter taken as level",
         ),
-        None if f.level => (
-            format!("±{:.1}° tilt", f.tilt_sigma_deg),
-            "transmitter level",
-        ),
         None => (
-            format!("±{:.1}° tilt", f.tilt_sigma_deg),
-            "transmitter tilted",
+            format!("{} tilt", plus_minus(f.tilt_sigma_deg)),
+            if f.level {
+                "transmitter level"
+            } else {
+                "transmitter tilted"
+            },
         ),
     };
     let from = if f.take_frames > 0 {
@@ -169,8 +179,8 @@ fn frame_words(f: &FitSummary) -> String {
         "from standing alone".to_string()
     };
     format!(
-        "device frame known to {tilt} and ±{:.1}° heading ({transmitter}, {from})",
-        f.heading_sigma_deg
+        "device frame known to {tilt} and {} heading ({transmitter}, {from})",
+        plus_minus(f.heading_sigma_deg)
     )
 }
 
@@ -278,27 +288,23 @@ pub(super) fn assess(
     if let Some(doubt) = take_bones_m.and_then(|rms| mount_doubts(map, rms)) {
         q.warnings.push(doubt);
     }
-    // Standing alone, a tilt is never known well (an actor leans a degree or so): the frame's
-    // words say so, and the take `septet solve` refines with settles it. Still unsettled
-    // after the take, it is worth a warning.
-    if let Some(s) = fit
-        .assumed_level_sigma_deg
-        .filter(|s| fit.take_frames > 0 && *s > TILT_DOUBT_DEG)
-    {
-        q.warnings.push(format!(
-            "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to ±{s:.1}° (septet calibrate --transmitter level or tilted, or \"transmitter\" in session.json, says which; a take where the actor walks a few steps pins a tilt)"
-        ));
-    }
-    if fit.tilt_sigma_deg > TILT_DOUBT_DEG && !fit.level {
-        let remedy = if fit.take_frames > 0 {
-            ", even with the take: a take where the actor walks a few steps pins it"
-        } else {
-            ": a take with a few steps pins it (septet solve refines with the take)"
-        };
-        q.warnings.push(format!(
-            "the transmitter's tilt is known only to ±{:.1}°{remedy}",
-            fit.tilt_sigma_deg
-        ));
+    // Standing alone, a tilt is never known well (an actor leans a degree or so, which the
+    // sensors cannot tell from a tilted transmitter): the frame's words say so, and the take
+    // `septet solve` refines with settles it. Still unsettled after the take, it is worth a
+    // warning.
+    if fit.take_frames > 0 {
+        if let Some(s) = fit.assumed_level_sigma_deg.filter(|s| *s > TILT_DOUBT_DEG) {
+            q.warnings.push(format!(
+                "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to {} (calibrate again with --transmitter level or tilted, or with \"transmitter\" in session.json in the TUI, to say which; a take where the actor walks a few steps pins a tilt)",
+                plus_minus(s)
+            ));
+        }
+        if fit.tilt_sigma_deg > TILT_DOUBT_DEG && !fit.level {
+            q.warnings.push(format!(
+                "the transmitter's tilt is known only to {}, even with the take: a take where the actor walks a few steps pins it",
+                plus_minus(fit.tilt_sigma_deg)
+            ));
+        }
     }
     q.grade = if !q.blocking.is_empty() {
         "poor"
