@@ -128,11 +128,14 @@ pub struct Basis {
 /// The body's shape as the actor file gives it, bone by bone, with how far an actor's real
 /// standing posture strays from it (the σ of each bone's world vector, m): the trunk leans a
 /// little, arms hang a few degrees out, knees are soft. A bone's σ is its posture's, with the
-/// actor file's own error at both ends.
+/// actor file's own error at both ends. The hips are on the pelvis's bone: only the tape
+/// errs there. The trunk over the pelvis strays a couple of degrees (1 cm over its 20–30 cm);
+/// at 2 cm it let the pelvis slide along it (10 draws, ideal / FOB / real world: 0.84 / 1.05
+/// / 2.52 cm, real-world worst clip 3.31; at 1 cm 0.83 / 1.04 / 2.51, 3.10).
 const SHAPE: [(Joint, Joint, f64); 15] = [
-    (Joint::Pelvis, Joint::LeftHip, 0.008),
-    (Joint::Pelvis, Joint::RightHip, 0.008),
-    (Joint::Pelvis, Joint::Chest, 0.02),
+    (Joint::Pelvis, Joint::LeftHip, 0.004),
+    (Joint::Pelvis, Joint::RightHip, 0.004),
+    (Joint::Pelvis, Joint::Chest, 0.01),
     (Joint::Chest, Joint::Neck, 0.012),
     (Joint::Chest, Joint::LeftShoulder, 0.012),
     (Joint::Chest, Joint::RightShoulder, 0.012),
