@@ -131,7 +131,8 @@ pub struct Basis {
 /// actor file's own error at both ends. The hips are on the pelvis's bone: only the tape
 /// errs there. The trunk over the pelvis strays a couple of degrees (1 cm over its 20–30 cm);
 /// at 2 cm it let the pelvis slide along it (10 draws, ideal / FOB / real world: 0.84 / 1.05
-/// / 2.52 cm, real-world worst clip 3.31; at 1 cm 0.83 / 1.04 / 2.51, 3.10).
+/// / 2.52 cm, real-world worst clip 3.31; at 1 cm, the hips at 4 mm: 0.82 / 1.04 / 2.51,
+/// 3.07).
 const SHAPE: [(Joint, Joint, f64); 15] = [
     (Joint::Pelvis, Joint::LeftHip, 0.004),
     (Joint::Pelvis, Joint::RightHip, 0.004),
