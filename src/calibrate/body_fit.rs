@@ -178,6 +178,9 @@ pub struct Fit {
     /// decides a level transmitter by (measured so; deciding by the σ with the lean took the
     /// transmitter as level more often, 2.52 → 2.54 cm in the real world).
     pub upright_tilt_sigma_deg: f64,
+    /// Set when the operator said the transmitter is level and a free fit puts it further
+    /// off level than it can be wrong: how far off (degrees) and that fit's σ.
+    pub told_level_doubt_deg: Option<(f64, f64)>,
     /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
     pub bone_rms_m: f64,
     /// The same for each bone between sensors (`ACROSS` order), over the frames the fit uses
@@ -784,6 +787,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         heading_sigma_deg: heading,
         assumed_level_sigma_deg: None,
         upright_tilt_sigma_deg,
+        told_level_doubt_deg: None,
         bone_rms_m: if rows > 0 {
             (sq / rows as f64).sqrt()
         } else {

@@ -159,6 +159,7 @@ impl Calibration {
             heading_sigma_deg: sigma("heading_sigma_deg").unwrap_or(0.0),
             // Absent whenever the level was told, and in calibrations written before it.
             assumed_level_sigma_deg: sigma("assumed_level_tilt_sigma_deg"),
+            told_level_doubt_deg: None,
             take_frames: num("take_frames") as usize,
             stances: num("stances") as usize,
             bone_rms_cm: num("bone_rms_cm"),

@@ -88,6 +88,10 @@ pub struct FitSummary {
     /// The tilt's σ had the transmitter not been taken as level (degrees), when the fit took
     /// it as level on its own: `tilt_sigma_deg` holds only if it really is level.
     pub assumed_level_sigma_deg: Option<f64>,
+    /// Said level by the operator, but put further off level by a free fit than it can be
+    /// wrong: how far (degrees) and that fit's σ. Not kept in calib.json (the warning it
+    /// makes is).
+    pub told_level_doubt_deg: Option<(f64, f64)>,
     /// From a take: frames and stances used, RMS of the bone-length rows (cm).
     pub take_frames: usize,
     pub stances: usize,
@@ -502,6 +506,17 @@ const START_TILT_DEG: f64 = 6.0;
 /// How the measured shape residual sets the posture σ for the second fit.
 const POSTURE_SCALE_GAIN: f64 = 1.2;
 
+/// How far off level (degrees) a transmitter said to be level must look, and no longer look
+/// level, before the operator is told the sensors disagree.
+const TOLD_LEVEL_DOUBT_DEG: f64 = 1.0;
+
+/// Whether a free fit `off` degrees off level cannot tell the transmitter from level: what
+/// auto mode takes as level, and what a transmitter said to be level must look. Judged by the
+/// σ with the actor upright, which the rule was measured with.
+fn looks_level(off: f64, free: &Fit) -> bool {
+    off < 4.0 && off < (3.0 * free.upright_tilt_sigma_deg).max(0.5)
+}
+
 /// Fits free, then level if asked or if the sensors cannot tell it from level.
 fn fit_level_mode(
     basis: &Basis,
@@ -514,16 +529,28 @@ fn fit_level_mode(
     let prior = basis.prior(basis.first_guess, scale, first);
     let run =
         |level, rotation, translation| body_fit::fit(&prior, cues, rotation, translation, level);
+    let off_level = |f: &Fit| {
+        angle_deg(
+            f.rotation.inverse() * DVec3::Y,
+            body_fit::nearest_axis(f.rotation),
+        )
+    };
     match basis.mode {
-        TransmitterMode::Level => run(Level::Level, rotation, translation),
+        TransmitterMode::Level => {
+            // Held level as told; a free fit checks what the operator said.
+            let free = run(Level::Free, rotation, translation);
+            let off = off_level(&free);
+            let mut l = run(Level::Level, rotation, translation);
+            if off > TOLD_LEVEL_DOUBT_DEG && !looks_level(off, &free) {
+                l.told_level_doubt_deg = Some((off, free.tilt_sigma_deg));
+            }
+            l
+        }
         TransmitterMode::Tilted => run(Level::Free, rotation, translation),
         TransmitterMode::Auto => {
             let free = run(Level::Free, rotation, translation);
-            let off = angle_deg(
-                free.rotation.inverse() * DVec3::Y,
-                body_fit::nearest_axis(free.rotation),
-            );
-            if off < 4.0 && off < (3.0 * free.upright_tilt_sigma_deg).max(0.5) {
+            let off = off_level(&free);
+            if looks_level(off, &free) {
                 let mut l = run(Level::Level, free.rotation, free.translation);
                 // What the level fit knows of tilt is the transmitter's being level; if it is
                 // not, the tilt is known only as well as the free fit knew it.
@@ -566,6 +593,7 @@ pub fn with_truth(
         heading_sigma_deg: 0.0,
         assumed_level_sigma_deg: None,
         upright_tilt_sigma_deg: 0.0,
+        told_level_doubt_deg: None,
         bone_rms_m: 0.0,
         bone_rms_each_m: [0.0; body_fit::ACROSS.len()],
         bone_rows: 0,
@@ -696,6 +724,7 @@ fn build(
     });
     let summary = FitSummary {
         level: basis.mode == TransmitterMode::Level
+            || fit.assumed_level_sigma_deg.is_some()
             || angle_deg(
                 fit.rotation.inverse() * DVec3::Y,
                 body_fit::nearest_axis(fit.rotation),
@@ -703,6 +732,7 @@ fn build(
         tilt_sigma_deg: fit.tilt_sigma_deg,
         heading_sigma_deg: fit.heading_sigma_deg,
         assumed_level_sigma_deg: fit.assumed_level_sigma_deg,
+        told_level_doubt_deg: fit.told_level_doubt_deg,
         take_frames,
         stances: fit.stance_count,
         bone_rms_cm: fit.bone_rms_m * 100.0,
@@ -919,6 +949,54 @@ mod tests {
             }
         }
         assert!(misses.is_empty(), "{}", misses.join("; "));
+    }
+
+    /// An operator who says the transmitter is level is told when the sensors disagree, and
+    /// only then: over draws whose transmitter is level or tilted 2–10°, refined with a walk.
+    #[test]
+    fn a_transmitter_said_to_be_level_is_doubted_when_it_is_not() {
+        let map = SensorMap::default();
+        let (mut told_wrong, mut told_right) = (0, 0);
+        for seed in 1..9 {
+            let sim = sim(seed);
+            let (take, truth) = sim.take(10_000_000);
+            let r = truth.device_rotation;
+            let true_off = angle_deg(r.inverse() * DVec3::Y, body_fit::nearest_axis(r));
+            let actor = ActorSource::File(Box::new(sim.actor()));
+            let standing = calibrate_with(
+                &sim.standing_recording(0),
+                &actor,
+                &map,
+                "standing",
+                TransmitterMode::Level,
+            )
+            .unwrap();
+            let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+            let refined = standing.refine(&tracks);
+            let doubted = refined
+                .quality
+                .warnings
+                .iter()
+                .any(|w| w.contains("said to be level"));
+            if true_off > 5.0 {
+                assert!(
+                    doubted,
+                    "seed {seed}: {true_off:.1}° off level and not doubted"
+                );
+                told_wrong += 1;
+            } else if true_off < 0.5 {
+                assert!(
+                    !doubted,
+                    "seed {seed}: level and doubted: {:?}",
+                    refined.quality.warnings
+                );
+                told_right += 1;
+            }
+        }
+        assert!(
+            told_wrong > 0 && told_right > 0,
+            "{told_wrong} tilted, {told_right} level"
+        );
     }
 
     #[test]

@@ -150,27 +150,18 @@ fn plus_minus(sigma_deg: f64) -> String {
 }
 
 fn frame_words(f: &FitSummary) -> String {
-    let (tilt, transmitter) = match f.assumed_level_sigma_deg {
-        Some(s) => (
-            format!(
-                "{} tilt if the transmitter is level, as the sensors suggest ({} if it is not)",
-                plus_minus(f.tilt_sigma_deg),
-                plus_minus(s)
-            ),
-            "transmitter taken as level",
+    let tilt = match f.assumed_level_sigma_deg {
+        Some(s) => format!(
+            "{} tilt, the transmitter taken as level ({} if it is not)",
+            plus_minus(f.tilt_sigma_deg),
+            plus_minus(s)
         ),
-        None => (
-            format!("{} tilt", plus_minus(f.tilt_sigma_deg)),
-            if f.level {
-                "transmitter level"
-            } else {
-                "transmitter tilted"
-            },
-        ),
+        None if f.level => format!("{} tilt (transmitter level)", plus_minus(f.tilt_sigma_deg)),
+        None => format!("{} tilt (transmitter tilted)", plus_minus(f.tilt_sigma_deg)),
     };
     let from = if f.take_frames > 0 {
         format!(
-            "from standing and {} frames of the take ({} stance{})",
+            "from standing and {} frames of the take, {} stance{}",
             f.take_frames,
             f.stances,
             if f.stances == 1 { "" } else { "s" }
@@ -179,7 +170,7 @@ fn frame_words(f: &FitSummary) -> String {
         "from standing alone".to_string()
     };
     format!(
-        "device frame known to {tilt} and {} heading ({transmitter}, {from})",
+        "device frame known to {} heading and {tilt}; {from}",
         plus_minus(f.heading_sigma_deg)
     )
 }
@@ -292,17 +283,31 @@ pub(super) fn assess(
     // sensors cannot tell from a tilted transmitter): the frame's words say so, and the take
     // `septet solve` refines with settles it. Still unsettled after the take, it is worth a
     // warning.
+    if let Some((off, sigma)) = fit.told_level_doubt_deg {
+        q.warnings.push(format!(
+            "the transmitter was said to be level, but the sensors put it {off:.1}° off level ({}): check it with a spirit level, or calibrate with --transmitter auto",
+            plus_minus(sigma)
+        ));
+    }
+    // With a few stances on one floor, walking more will not help: what is left is to say.
+    let remedy = if fit.stances >= 3 {
+        "if the transmitter is level, calibrate with --transmitter level"
+    } else {
+        "a take where the actor walks a few steps pins it"
+    };
     if fit.take_frames > 0 {
         if let Some(s) = fit.assumed_level_sigma_deg.filter(|s| *s > TILT_DOUBT_DEG) {
             q.warnings.push(format!(
-                "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to {} (calibrate again with --transmitter level or tilted, or with \"transmitter\" in session.json in the TUI, to say which; a take where the actor walks a few steps pins a tilt)",
+                "the transmitter was taken as level, since the take cannot tell it from level: if it is tilted, its tilt is known only to {} (calibrate again with --transmitter level or tilted, or with \"transmitter\" in session.json in the TUI, to say which)",
                 plus_minus(s)
             ));
         }
         if fit.tilt_sigma_deg > TILT_DOUBT_DEG && !fit.level {
             q.warnings.push(format!(
-                "the transmitter's tilt is known only to {}, even with the take: a take where the actor walks a few steps pins it",
-                plus_minus(fit.tilt_sigma_deg)
+                "the transmitter's tilt is known only to {} after {} stance{} of the take: {remedy}",
+                plus_minus(fit.tilt_sigma_deg),
+                fit.stances,
+                if fit.stances == 1 { "" } else { "s" }
             ));
         }
     }
