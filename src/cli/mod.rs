@@ -161,7 +161,8 @@ pub struct CalibrateArgs {
     #[arg(long, value_parser = sensor_map)]
     pub sensors: Option<crate::sensors::SensorMap>,
     /// Whether the transmitter stands level (one axis vertical): auto (level when the
-    /// sensors cannot tell it from level), level, or tilted.
+    /// sensors cannot tell it from level), level (held level, with a warning if the sensors
+    /// put it off level), or tilted.
     #[arg(long, value_enum, default_value_t = Transmitter::Auto)]
     pub transmitter: Transmitter,
 }
