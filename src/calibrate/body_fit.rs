@@ -390,6 +390,12 @@ pub fn nearest_axis(rotation: DQuat) -> DVec3 {
     e
 }
 
+/// How far (degrees) the device frame of `rotation` (device → world) is from level: the angle
+/// between world up, seen in the device frame, and the device axis nearest it.
+pub fn off_level_deg(rotation: DQuat) -> f64 {
+    crate::math::angle_deg(rotation.inverse() * DVec3::Y, nearest_axis(rotation))
+}
+
 fn level_rows(s: &State, axis: DVec3) -> [Row; 3] {
     let f = |r: DQuat| r.inverse() * DVec3::Y - axis;
     let r0 = f(s.rotation);

@@ -28,7 +28,7 @@ use crate::actor::{Actor, complete_standing};
 use crate::error::{Error, Result};
 use crate::filter::Tracks;
 use crate::formats::mocap_csv::Recording;
-use crate::math::{angle_deg, rotation_arc, rotation_from_two_axes};
+use crate::math::{rotation_arc, rotation_from_two_axes};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::skeleton::{JOINT_COUNT, Joint, PerJoint};
 use body_fit::{Fit, Level, NP, POINTS, Prior, TakeCues, point};
@@ -529,17 +529,11 @@ fn fit_level_mode(
     let prior = basis.prior(basis.first_guess, scale, first);
     let run =
         |level, rotation, translation| body_fit::fit(&prior, cues, rotation, translation, level);
-    let off_level = |f: &Fit| {
-        angle_deg(
-            f.rotation.inverse() * DVec3::Y,
-            body_fit::nearest_axis(f.rotation),
-        )
-    };
     match basis.mode {
         TransmitterMode::Level => {
             // Held level as told; a free fit checks what the operator said.
             let free = run(Level::Free, rotation, translation);
-            let off = off_level(&free);
+            let off = body_fit::off_level_deg(free.rotation);
             let mut l = run(Level::Level, rotation, translation);
             if off > TOLD_LEVEL_DOUBT_DEG && !looks_level(off, &free) {
                 l.told_level_doubt_deg = Some((off, free.tilt_sigma_deg));
@@ -549,7 +543,7 @@ fn fit_level_mode(
         TransmitterMode::Tilted => run(Level::Free, rotation, translation),
         TransmitterMode::Auto => {
             let free = run(Level::Free, rotation, translation);
-            let off = off_level(&free);
+            let off = body_fit::off_level_deg(free.rotation);
             if looks_level(off, &free) {
                 let mut l = run(Level::Level, free.rotation, free.translation);
                 // What the level fit knows of tilt is the transmitter's being level; if it is
@@ -725,10 +719,7 @@ fn build(
     let summary = FitSummary {
         level: basis.mode == TransmitterMode::Level
             || fit.assumed_level_sigma_deg.is_some()
-            || angle_deg(
-                fit.rotation.inverse() * DVec3::Y,
-                body_fit::nearest_axis(fit.rotation),
-            ) < 0.05,
+            || body_fit::off_level_deg(fit.rotation) < 0.05,
         tilt_sigma_deg: fit.tilt_sigma_deg,
         heading_sigma_deg: fit.heading_sigma_deg,
         assumed_level_sigma_deg: fit.assumed_level_sigma_deg,
@@ -869,10 +860,7 @@ impl Calibration {
 
     /// How far the device frame's nearest axis to vertical is from vertical, degrees.
     pub fn device_tilt_deg(&self) -> f64 {
-        angle_deg(
-            self.device_rotation.inverse() * DVec3::Y,
-            body_fit::nearest_axis(self.device_rotation),
-        )
+        body_fit::off_level_deg(self.device_rotation)
     }
 
     pub fn uses_mount(&self, site: Site) -> crate::sensors::Mount {
@@ -884,6 +872,7 @@ impl Calibration {
 mod tests {
     use super::*;
     use crate::formats::bvh_clip::BvhClip;
+    use crate::math::angle_deg;
     use crate::sim::{SimOptions, Simulation};
 
     fn sim(seed: u64) -> Simulation {
@@ -960,8 +949,7 @@ mod tests {
         for seed in 1..9 {
             let sim = sim(seed);
             let (take, truth) = sim.take(10_000_000);
-            let r = truth.device_rotation;
-            let true_off = angle_deg(r.inverse() * DVec3::Y, body_fit::nearest_axis(r));
+            let true_off = body_fit::off_level_deg(truth.device_rotation);
             let actor = ActorSource::File(Box::new(sim.actor()));
             let standing = calibrate_with(
                 &sim.standing_recording(0),

@@ -279,22 +279,16 @@ pub(super) fn assess(
     if let Some(doubt) = take_bones_m.and_then(|rms| mount_doubts(map, rms)) {
         q.warnings.push(doubt);
     }
-    // Standing alone, a tilt is never known well (an actor leans a degree or so, which the
-    // sensors cannot tell from a tilted transmitter): the frame's words say so, and the take
-    // `septet solve` refines with settles it. Still unsettled after the take, it is worth a
-    // warning.
     if let Some((off, sigma)) = fit.told_level_doubt_deg {
         q.warnings.push(format!(
             "the transmitter was said to be level, but the sensors put it {off:.1}° off level ({}): check it with a spirit level, or calibrate with --transmitter auto",
             plus_minus(sigma)
         ));
     }
-    // With a few stances on one floor, walking more will not help: what is left is to say.
-    let remedy = if fit.stances >= 3 {
-        "if the transmitter is level, calibrate with --transmitter level"
-    } else {
-        "a take where the actor walks a few steps pins it"
-    };
+    // Standing alone, a tilt is never known well (an actor leans a degree or so, which the
+    // sensors cannot tell from a tilted transmitter): the frame's words say so, and the take
+    // `septet solve` refines with settles it. Still unsettled after the take, it is worth a
+    // warning.
     if fit.take_frames > 0 {
         if let Some(s) = fit.assumed_level_sigma_deg.filter(|s| *s > TILT_DOUBT_DEG) {
             q.warnings.push(format!(
@@ -303,6 +297,13 @@ pub(super) fn assess(
             ));
         }
         if fit.tilt_sigma_deg > TILT_DOUBT_DEG && !fit.level {
+            // With a few stances on one floor, walking more will not help: what is left is to
+            // say whether it is level.
+            let remedy = if fit.stances >= 3 {
+                "if the transmitter is level, calibrate with --transmitter level"
+            } else {
+                "a take where the actor walks a few steps pins it"
+            };
             q.warnings.push(format!(
                 "the transmitter's tilt is known only to {} after {} stance{} of the take: {remedy}",
                 plus_minus(fit.tilt_sigma_deg),
