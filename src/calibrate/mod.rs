@@ -21,6 +21,7 @@ pub mod fit;
 mod lsq;
 mod report;
 mod standing;
+mod symmetry;
 
 pub use report::{Quality, grade_text};
 
@@ -184,7 +185,7 @@ impl Basis {
     /// rows and their derivatives agree.
     fn prior(&self, first_guess: DQuat, scale: f64, first: Option<&Fit>) -> Prior {
         let tape = if self.measured { 0.01 } else { 0.04 };
-        let j = &self.given.standing;
+        let j = &symmetry::symmetric(&self.given.standing);
         let vector = |a: Joint, b: Joint| {
             let v = j[b.index()] - j[a.index()];
             if matches!(a, Joint::LeftElbow | Joint::RightElbow) {
