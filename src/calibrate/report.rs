@@ -167,7 +167,9 @@ fn frame_words(f: &FitSummary) -> String {
             if f.stances == 1 { "" } else { "s" }
         )
     } else {
-        "from standing alone".to_string()
+        // Standing alone, heading and tilt are always loose; say that the take is what
+        // settles them, so a refined calibration's warnings do not read as the take's fault.
+        "from standing alone, until the take refines it".to_string()
     };
     format!(
         "device frame known to {} heading and {tilt}; {from}",
