@@ -941,6 +941,59 @@ mod tests {
         assert!(misses.is_empty(), "{}", misses.join("; "));
     }
 
+    /// A tape puts the pelvis a few millimetres to one side of the hips; the calibration
+    /// takes it halfway to their midpoint, where skeletons have it (Bandai's walk: on it).
+    /// Measured as how far the pelvis sits from the plane halfway between the hips, in the
+    /// tape-measured file and in the refined calibration's standing posture, over real-world
+    /// draws of a walk (as given, the calibration kept the tape's error: 7.5 mm against the
+    /// file's 7.7; now 4.0).
+    #[test]
+    fn the_pelvis_a_tape_puts_beside_the_hips_is_taken_toward_their_midpoint() {
+        use crate::sim::{Conditions, Noise};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap/bandai_namco/dataset-1_walk_normal_001.bvh");
+        let clip = BvhClip::open(&path, None).unwrap();
+        let map = SensorMap::default();
+        // The pelvis's distance from the plane halfway between the hips (m).
+        let aside = |at: &dyn Fn(Joint) -> DVec3| {
+            let (l, r) = (at(Joint::LeftHip), at(Joint::RightHip));
+            (at(Joint::Pelvis) - 0.5 * (l + r)).dot((l - r).normalize())
+        };
+        let (mut file_mm, mut fitted_mm) = (0.0, 0.0);
+        let seeds = 1..9u64;
+        for seed in seeds.clone() {
+            let sim = Simulation::new(
+                clip.clone(),
+                SimOptions {
+                    seed,
+                    conditions: Conditions::RealWorld,
+                    noise: Noise::Fob,
+                    ..SimOptions::default()
+                },
+            );
+            let actor = sim.actor();
+            let truth = sim.true_standing();
+            let true_aside = aside(&|j| truth[j.index()].unwrap());
+            let source = ActorSource::File(Box::new(actor.clone()));
+            let (take, _) = sim.take(10_000_000);
+            let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+            let c = calibrate(&sim.standing_recording(0), &source, &map, "standing")
+                .unwrap()
+                .refine(&tracks);
+            let joints = c.standing_joints().unwrap();
+            let fitted = |j: Joint| joints.iter().find(|(k, _)| *k == j).unwrap().1;
+            file_mm += 1e3 * (aside(&|j| actor.joint(j)) - true_aside).abs();
+            fitted_mm += 1e3 * (aside(&fitted) - true_aside).abs();
+        }
+        let n = seeds.count() as f64;
+        let (file_mm, fitted_mm) = (file_mm / n, fitted_mm / n);
+        eprintln!("pelvis beside the hips: file {file_mm:.1} mm, fitted {fitted_mm:.1} mm");
+        assert!(
+            fitted_mm < 0.7 * file_mm,
+            "the pelvis is {fitted_mm:.1} mm beside where it is, the tape's {file_mm:.1} mm"
+        );
+    }
+
     /// An operator who says the transmitter is level is told when the sensors disagree, and
     /// only then: over draws whose transmitter is level or tilted 2–10°, refined with a walk.
     #[test]

@@ -32,8 +32,15 @@ pub fn simulate_to_dir(
     take.write(&dir.join("take.csv"), units)?;
     sim.actor().write(&dir.join("actor.json"))?;
     write_truth(&dir.join("truth.json"), &truth, clip)?;
+    // mocap-csv carries no sensor map: a calibration of these files needs to be told it.
+    let map = sim.sensor_map();
+    let told = if *map == crate::sensors::SensorMap::default() {
+        String::new()
+    } else {
+        format!(" (calibrate them with --sensors {})", map.spec())
+    };
     Ok(format!(
-        "{}: {} frames at {:.1} Hz ({}), {} s standing; wrote standing.csv, take.csv, actor.json, truth.json to {}",
+        "{}: {} frames at {:.1} Hz ({}), {} s standing; wrote standing.csv, take.csv, actor.json, truth.json to {}{told}",
         clip.display(),
         take.frames.len(),
         truth.fps,
