@@ -148,7 +148,8 @@ pub fn run_sim(
         let r = calib.refine(&tracks);
         let (t1, h1) = frame_error(&r, &truth);
         crate::say!(
-            "TILT standing {t0:.2}° heading {h0:.2}° → refined {t1:.2}° {h1:.2}°; level {} → {}, stances {}, bone rms {:.2} cm, true tilt {:.1}°",
+            "TILT seed {} standing {t0:.2}° heading {h0:.2}° → refined {t1:.2}° {h1:.2}°; level {} → {}, stances {}, bone rms {:.2} cm, true tilt {:.1}°",
+            sim.options.seed,
             calib.fit.level,
             r.fit.level,
             r.fit.stances,
@@ -316,6 +317,9 @@ fn summarise(names: &[String], runs: &[Vec<std::result::Result<Run, String>>]) -
             if let Some((tilt, heading)) = r.stated_sigma_deg {
                 let w = &mut s.within_2_sigma;
                 w.0 += usize::from(r.tilt_deg <= 2.0 * tilt);
+                if r.tilt_deg > 2.0 * tilt && std::env::var("SEPTET_DIAG_COVER").is_ok() {
+                    crate::say!("MISS {name} d{d} tilt {:.2} stated {:.2}", r.tilt_deg, tilt);
+                }
                 w.1 += usize::from(r.heading_deg.abs() <= 2.0 * heading);
                 w.2 += 1;
             }

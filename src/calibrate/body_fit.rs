@@ -181,6 +181,10 @@ pub struct Fit {
     /// Set when the operator said the transmitter is level and a free fit puts it further
     /// off level than it can be wrong: how far off (degrees) and that fit's σ.
     pub told_level_doubt_deg: Option<(f64, f64)>,
+    /// Set when auto mode held this fit level: the free fit it was made from, its cost and
+    /// its take's bone RMS (m). Fits from several starts are compared by their free fits, so
+    /// a level fit does not lose to a tilted valley for paying for the level it was held to.
+    pub free_valley: Option<(f64, f64)>,
     /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
     pub bone_rms_m: f64,
     /// The same for each bone between sensors (`ACROSS` order), over the frames the fit uses
@@ -794,6 +798,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
         assumed_level_sigma_deg: None,
         upright_tilt_sigma_deg,
         told_level_doubt_deg: None,
+        free_valley: None,
         bone_rms_m: if rows > 0 {
             (sq / rows as f64).sqrt()
         } else {

@@ -492,9 +492,12 @@ fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec
 /// How a start's fit is judged: its cost, and how well the take's bones keep their lengths
 /// as one more term. The fit itself weighs the take's rows lightly (soft tissue makes some
 /// lie), so two valleys can cost the same while one has bones 2.8 cm inconsistent and the
-/// other 0.6 cm.
+/// other 0.6 cm. A fit auto mode held level is judged by the free fit it came from: held
+/// level, it pays for a tilt the free one need not, and a start tilted the other way won
+/// with a valley 7.9° off level (CMU 02_01, real world, a level transmitter).
 fn start_score(fit: &Fit) -> f64 {
-    fit.cost + (fit.bone_rms_m / START_BONE_RMS).powi(2)
+    let (cost, bone_rms_m) = fit.free_valley.unwrap_or((fit.cost, fit.bone_rms_m));
+    cost + (bone_rms_m / START_BONE_RMS).powi(2)
 }
 
 /// The take's bone-length RMS that counts as much as one σ of the fit (m).
@@ -551,6 +554,7 @@ fn fit_level_mode(
                 // not, the tilt is known only as well as the free fit knew it.
                 l.tilt_sigma_deg = l.tilt_sigma_deg.max(0.2);
                 l.assumed_level_sigma_deg = Some(free.tilt_sigma_deg);
+                l.free_valley = Some((free.cost, free.bone_rms_m));
                 l
             } else {
                 free
@@ -589,6 +593,7 @@ pub fn with_truth(
         assumed_level_sigma_deg: None,
         upright_tilt_sigma_deg: 0.0,
         told_level_doubt_deg: None,
+        free_valley: None,
         bone_rms_m: 0.0,
         bone_rms_each_m: [0.0; body_fit::ACROSS.len()],
         bone_rows: 0,
@@ -992,6 +997,39 @@ mod tests {
             fitted_mm < 0.7 * file_mm,
             "the pelvis is {fitted_mm:.1} mm beside where it is, the tape's {file_mm:.1} mm"
         );
+    }
+
+    /// Of the refine's first guesses, one tilted 6° the wrong way finds a valley of its own;
+    /// it used to win against a level fit that paid for being held level (the free fit it
+    /// came from explained the take better). The draw is the bench's draw 6 of CMU 02_01 in
+    /// the real world, whose transmitter is level: refined, it came out 7.9° off level.
+    #[test]
+    fn a_level_transmitter_is_not_lost_to_a_tilted_valley() {
+        use crate::sim::{Conditions, Noise};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap/cmu_mb/02_01.bvh");
+        let sim = Simulation::new(
+            BvhClip::open(&path, None).unwrap(),
+            SimOptions {
+                seed: 4878384221802035029,
+                conditions: Conditions::RealWorld,
+                noise: Noise::Fob,
+                ..SimOptions::default()
+            },
+        );
+        let map = SensorMap::default();
+        let actor = ActorSource::File(Box::new(sim.actor()));
+        let (take, truth) = sim.take(20_000_000);
+        assert!(body_fit::off_level_deg(truth.device_rotation) < 0.3);
+        let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+        let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
+            .unwrap()
+            .refine(&tracks);
+        let error = angle_deg(
+            (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Y,
+            DVec3::Y,
+        );
+        assert!(error < 1.5, "refined {error:.2}° off level");
     }
 
     /// An operator who says the transmitter is level is told when the sensors disagree, and
