@@ -208,7 +208,14 @@ const TAKE_FRAMES: f64 = 30.0;
 const SIGMA_BONE: f64 = 0.008;
 const SIGMA_WITHIN: f64 = 0.002;
 const SIGMA_SYMMETRY: f64 = 0.01;
-const SIGMA_PIVOT: f64 = 0.004;
+/// How far (m) a stance's ankle strays from one fixed point in its shin sensor's frame: the
+/// ankle is no fixed pivot (its axis shifts as it turns, the subtalar joint rolls under it,
+/// the rockers hand over) and the skin moves the sensor. Measured (`bench accuracy
+/// --no-sweeps`, 10 draws, ideal / FOB / real world): 4 mm 0.83 / 1.04 / 2.38 cm, worst pops
+/// 4.6 / 4.6 / 6.8 cm; 6 mm 0.79 / 1.01 / 2.39, pops 3.2 / 3.8 / 6.0 (bye-bye's worst draw
+/// 3.02 → 2.14, CMU 01_01 0.92 → 0.77); 8 mm 0.79 / 1.03 / 2.40, the FOB pop 11.1. Trusted
+/// more, the pivots pull the ankle where the rocking, not the ankle, puts it.
+const SIGMA_PIVOT: f64 = 0.006;
 const SIGMA_FLOOR: f64 = 0.01;
 /// Stances closer than this say nothing of the floor's slope.
 const FLOOR_BASELINE: f64 = 0.3;
