@@ -184,7 +184,7 @@ pub struct Fit {
     /// Set when auto mode held this fit level: the free fit it was made from, its cost and
     /// its take's bone RMS (m). Fits from several starts are compared by their free fits, so
     /// a level fit does not lose to a tilted valley for paying for the level it was held to.
-    pub free_valley: Option<(f64, f64)>,
+    pub free_valley: Option<Valley>,
     /// RMS of the take's bone-length rows (m), and how many rows and stances it used.
     pub bone_rms_m: f64,
     /// The same for each bone between sensors (`ACROSS` order), over the frames the fit uses
@@ -198,6 +198,13 @@ pub struct Fit {
     pub shape_rms: f64,
     /// The fit's final cost (sum of squared rows over their σ, with their weights).
     pub cost: f64,
+}
+
+/// What a fit's valley is judged by: its cost and its take's bone-length RMS (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Valley {
+    pub cost: f64,
+    pub bone_rms_m: f64,
 }
 
 /// How far (m, per axis) a joint may be from the sensor on its segment, a priori.

@@ -185,7 +185,7 @@ impl Basis {
     /// rows and their derivatives agree.
     fn prior(&self, first_guess: DQuat, scale: f64, first: Option<&Fit>) -> Prior {
         let tape = if self.measured { 0.01 } else { 0.04 };
-        let j = &symmetry::symmetric(&self.given.standing);
+        let j = &symmetry::with_hips_levelled(&self.given.standing);
         let vector = |a: Joint, b: Joint| {
             let v = j[b.index()] - j[a.index()];
             if matches!(a, Joint::LeftElbow | Joint::RightElbow) {
@@ -235,7 +235,11 @@ impl Basis {
             standing: self.standing,
             joints: *j,
             shape,
-            lengths: body_fit::LENGTHS.map(|(a, b)| (j[a.index()] - j[b.index()]).length()),
+            // The lengths as the tape gave them.
+            lengths: body_fit::LENGTHS.map(|(a, b)| {
+                let given = &self.given.standing;
+                (given[a.index()] - given[b.index()]).length()
+            }),
             length_sigma: if self.measured { 0.012 } else { 0.03 },
             rotation: (first_guess, FIRST_GUESS_SIGMA),
             distal: Site::ALL.map(|s| self.map.mount(s) == crate::sensors::Mount::Distal),
@@ -496,8 +500,11 @@ fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec
 /// level, it pays for a tilt the free one need not, and a start tilted the other way won
 /// with a valley 7.9° off level (CMU 02_01, real world, a level transmitter).
 fn start_score(fit: &Fit) -> f64 {
-    let (cost, bone_rms_m) = fit.free_valley.unwrap_or((fit.cost, fit.bone_rms_m));
-    cost + (bone_rms_m / START_BONE_RMS).powi(2)
+    let v = fit.free_valley.unwrap_or(body_fit::Valley {
+        cost: fit.cost,
+        bone_rms_m: fit.bone_rms_m,
+    });
+    v.cost + (v.bone_rms_m / START_BONE_RMS).powi(2)
 }
 
 /// The take's bone-length RMS that counts as much as one σ of the fit (m).
@@ -554,7 +561,10 @@ fn fit_level_mode(
                 // not, the tilt is known only as well as the free fit knew it.
                 l.tilt_sigma_deg = l.tilt_sigma_deg.max(0.2);
                 l.assumed_level_sigma_deg = Some(free.tilt_sigma_deg);
-                l.free_valley = Some((free.cost, free.bone_rms_m));
+                l.free_valley = Some(body_fit::Valley {
+                    cost: free.cost,
+                    bone_rms_m: free.bone_rms_m,
+                });
                 l
             } else {
                 free
@@ -951,7 +961,7 @@ mod tests {
     /// Measured as how far the pelvis sits from the plane halfway between the hips, in the
     /// tape-measured file and in the refined calibration's standing posture, over real-world
     /// draws of a walk (as given, the calibration kept the tape's error: 7.5 mm against the
-    /// file's 7.7; now 4.0).
+    /// file's 7.7; now 3.9).
     #[test]
     fn the_pelvis_a_tape_puts_beside_the_hips_is_taken_toward_their_midpoint() {
         use crate::sim::{Conditions, Noise};

@@ -167,8 +167,9 @@ fn frame_words(f: &FitSummary) -> String {
             if f.stances == 1 { "" } else { "s" }
         )
     } else {
-        // Standing alone, heading and tilt are always loose; say that the take is what
-        // settles them, so a refined calibration's warnings do not read as the take's fault.
+        // Standing alone, heading and tilt are always loose, and warnings about them wait
+        // for the take: say that the take settles them, so that the warnings a refine may
+        // then give do not read as the take making it worse.
         "from standing alone, until the take refines it".to_string()
     };
     format!(
