@@ -235,11 +235,8 @@ impl Basis {
             standing: self.standing,
             joints: *j,
             shape,
-            // The lengths as the tape gave them.
-            lengths: body_fit::LENGTHS.map(|(a, b)| {
-                let given = &self.given.standing;
-                (given[a.index()] - given[b.index()]).length()
-            }),
+            // With the hips levelled, as the shape's vectors have them.
+            lengths: body_fit::LENGTHS.map(|(a, b)| (j[a.index()] - j[b.index()]).length()),
             length_sigma: if self.measured { 0.012 } else { 0.03 },
             rotation: (first_guess, FIRST_GUESS_SIGMA),
             distal: Site::ALL.map(|s| self.map.mount(s) == crate::sensors::Mount::Distal),

@@ -7,7 +7,8 @@
 //! skeletons of real clips put their two hips at one height and depth exactly (CMU's and
 //! Bandai's alike), and the pelvis across from their midpoint within a few millimetres
 //! (Bandai's on it, CMU's up to 7 mm to one side: 12_01) — about as far as a tape's error
-//! puts it, so the pelvis goes halfway there. Nothing else is made symmetric: shoulders sit
+//! puts it, so the pelvis goes halfway there (the thighs' lengths a priori follow the hips).
+//! Nothing else is made symmetric: shoulders sit
 //! at heights up to 2.5 cm apart in the same skeletons (131_01), and real left and right
 //! limbs differ in length by a couple of centimetres. A height's proportions are symmetric
 //! already, so this changes only actor files.
@@ -46,8 +47,9 @@ pub fn with_hips_levelled(standing: &[DVec3; JOINT_COUNT]) -> [DVec3; JOINT_COUN
 }
 
 /// How far (degrees) an actor file's hip line may turn from X and still be taken as across:
-/// a tape's error turns it a few degrees.
-const MOST_OFF_ACROSS_DEG: f64 = 20.0;
+/// a tape's error turns it a few degrees, 10° and more with 2 cm per joint (the bench's
+/// sweep, 2.66 cm at 45° against 2.80 at 20°); a file facing X is 90° off.
+const MOST_OFF_ACROSS_DEG: f64 = 45.0;
 
 #[cfg(test)]
 mod tests {
