@@ -900,6 +900,29 @@ mod tests {
         )
     }
 
+    /// A clip of `../shared/mocap`.
+    fn mocap(path: &str) -> BvhClip {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap")
+            .join(path);
+        BvhClip::open(&path, None).unwrap()
+    }
+
+    /// A real-world draw of `clip`: the posture as performed, a tape-measured actor, soft
+    /// tissue, metal nearby, FOB noise.
+    fn real_world(clip: &BvhClip, seed: u64) -> Simulation {
+        use crate::sim::{Conditions, Noise};
+        Simulation::new(
+            clip.clone(),
+            SimOptions {
+                seed,
+                conditions: Conditions::RealWorld,
+                noise: Noise::Fob,
+                ..SimOptions::default()
+            },
+        )
+    }
+
     /// An actor stands a degree or two off vertical, which standing sensors cannot tell from
     /// a tilted transmitter: the tilt σ a calibration states allows for it, standing alone
     /// and refined with the take, level transmitters and tilted ones (real-world draws: the
@@ -907,22 +930,11 @@ mod tests {
     /// lean in its σ, seed 4's refined calibration said ±1.3° and was 4.3° off.
     #[test]
     fn the_tilt_a_calibration_states_allows_for_the_actors_lean() {
-        use crate::sim::{Conditions, Noise};
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/mocap/bandai_namco/dataset-1_dash_happy_001.bvh");
-        let clip = BvhClip::open(&path, None).unwrap();
+        let clip = mocap("bandai_namco/dataset-1_dash_happy_001.bvh");
         let map = SensorMap::default();
         let mut misses = Vec::new();
         for seed in 1..7 {
-            let sim = Simulation::new(
-                clip.clone(),
-                SimOptions {
-                    seed,
-                    conditions: Conditions::RealWorld,
-                    noise: Noise::Fob,
-                    ..SimOptions::default()
-                },
-            );
+            let sim = real_world(&clip, seed);
             let actor = ActorSource::File(Box::new(sim.actor()));
             let standing = calibrate(&sim.standing_recording(0), &actor, &map, "standing")
                 .expect("a real-world standing calibrates");
@@ -961,10 +973,7 @@ mod tests {
     /// file's 7.7; now 3.9).
     #[test]
     fn the_pelvis_a_tape_puts_beside_the_hips_is_taken_toward_their_midpoint() {
-        use crate::sim::{Conditions, Noise};
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/mocap/bandai_namco/dataset-1_walk_normal_001.bvh");
-        let clip = BvhClip::open(&path, None).unwrap();
+        let clip = mocap("bandai_namco/dataset-1_walk_normal_001.bvh");
         let map = SensorMap::default();
         // The pelvis's distance from the plane halfway between the hips (m).
         let aside = |at: &dyn Fn(Joint) -> DVec3| {
@@ -974,15 +983,7 @@ mod tests {
         let (mut file_mm, mut fitted_mm) = (0.0, 0.0);
         let seeds = 1..9u64;
         for seed in seeds.clone() {
-            let sim = Simulation::new(
-                clip.clone(),
-                SimOptions {
-                    seed,
-                    conditions: Conditions::RealWorld,
-                    noise: Noise::Fob,
-                    ..SimOptions::default()
-                },
-            );
+            let sim = real_world(&clip, seed);
             let actor = sim.actor();
             let truth = sim.true_standing();
             let true_aside = aside(&|j| truth[j.index()].unwrap());
@@ -1012,18 +1013,7 @@ mod tests {
     /// the real world, whose transmitter is level: refined, it came out 7.9° off level.
     #[test]
     fn a_level_transmitter_is_not_lost_to_a_tilted_valley() {
-        use crate::sim::{Conditions, Noise};
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/mocap/cmu_mb/02_01.bvh");
-        let sim = Simulation::new(
-            BvhClip::open(&path, None).unwrap(),
-            SimOptions {
-                seed: 4878384221802035029,
-                conditions: Conditions::RealWorld,
-                noise: Noise::Fob,
-                ..SimOptions::default()
-            },
-        );
+        let sim = real_world(&mocap("cmu_mb/02_01.bvh"), 4878384221802035029);
         let map = SensorMap::default();
         let actor = ActorSource::File(Box::new(sim.actor()));
         let (take, truth) = sim.take(20_000_000);
