@@ -484,11 +484,26 @@ fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec
         starts.push(turned(DQuat::from_axis_angle(axis, tilt) * level));
     }
     // Each start on its own core.
-    crate::par::map(starts, 6, |(r, t)| fit_with_mode(basis, cues, r, t))
-        .into_iter()
-        .min_by(|a, b| start_score(a).total_cmp(&start_score(b)))
-        .expect("at least one start")
+    let fits = crate::par::map(starts, 6, |(r, t)| fit_with_mode(basis, cues, r, t));
+    let by_score = |a: &&Fit, b: &&Fit| start_score(a).total_cmp(&start_score(b));
+    let best = fits.iter().min_by(by_score).expect("at least one start");
+    // Where a valley auto mode took as level explains the take as well as the best, the
+    // take cannot tell them apart: the level one, the default auto mode looks for.
+    let level = fits
+        .iter()
+        .filter(|f| f.free_valley.is_some() && start_score(f) <= start_score(best) + START_TIE)
+        .min_by(by_score);
+    level.unwrap_or(best).clone()
 }
+
+/// How much better (in the score's squared σ) a tilted valley must explain the take than
+/// one auto mode takes as level for the refine to keep it. A straight walk's stances say
+/// nothing of how the transmitter leans across it, and two valleys can then score within a
+/// tenth of each other: CMU 12_01's draw 9 (real world, a level transmitter) came out 5.4°
+/// off with ±1.7° stated. Measured (`bench accuracy --no-sweeps`, 10 draws): real-world tilt
+/// 1.04° → 1.02° (max 6.5°) at 1, 0.99° (max 5.5°) at 2, the cm unchanged; at 4 (4 draws) a
+/// tilted transmitter taken as level made FOB's worst tilt 4.6° → 7.3°.
+const START_TIE: f64 = 2.0;
 
 /// How a start's fit is judged: its cost, and how well the take's bones keep their lengths
 /// as one more term. The fit itself weighs the take's rows lightly (soft tissue makes some
@@ -923,6 +938,24 @@ mod tests {
         )
     }
 
+    /// How far (degrees) the device frame's up is from the truth's, calibrated on a draw's
+    /// standing posture and refined with its take as the bench does, for a draw whose
+    /// transmitter is level.
+    fn refined_tilt_error_deg(sim: &Simulation) -> f64 {
+        let map = SensorMap::default();
+        let actor = ActorSource::File(Box::new(sim.actor()));
+        let (take, truth) = sim.take(20_000_000);
+        assert!(body_fit::off_level_deg(truth.device_rotation) < 0.3);
+        let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+        let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
+            .unwrap()
+            .refine(&tracks);
+        angle_deg(
+            (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Y,
+            DVec3::Y,
+        )
+    }
+
     /// An actor stands a degree or two off vertical, which standing sensors cannot tell from
     /// a tilted transmitter: the tilt σ a calibration states allows for it, standing alone
     /// and refined with the take, level transmitters and tilted ones (real-world draws: the
@@ -1013,19 +1046,20 @@ mod tests {
     /// the real world, whose transmitter is level: refined, it came out 7.9° off level.
     #[test]
     fn a_level_transmitter_is_not_lost_to_a_tilted_valley() {
-        let sim = real_world(&mocap("cmu_mb/02_01.bvh"), 4878384221802035029);
-        let map = SensorMap::default();
-        let actor = ActorSource::File(Box::new(sim.actor()));
-        let (take, truth) = sim.take(20_000_000);
-        assert!(body_fit::off_level_deg(truth.device_rotation) < 0.3);
-        let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
-        let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
-            .unwrap()
-            .refine(&tracks);
-        let error = angle_deg(
-            (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Y,
-            DVec3::Y,
-        );
+        let error =
+            refined_tilt_error_deg(&real_world(&mocap("cmu_mb/02_01.bvh"), 4878384221802035029));
+        assert!(error < 1.5, "refined {error:.2}° off level");
+    }
+
+    /// Two valleys that explain a straight walk alike, one level and one tilted 5° across
+    /// the walk: auto mode keeps the level one. The draw is the bench's draw 9 of CMU 12_01 in
+    /// the real world, whose transmitter is level: refined, it came out 5.4° off level.
+    #[test]
+    fn of_two_valleys_a_take_cannot_tell_apart_the_level_one_is_kept() {
+        let error = refined_tilt_error_deg(&real_world(
+            &mocap("cmu_mb/12_01.bvh"),
+            15529793089199167931,
+        ));
         assert!(error < 1.5, "refined {error:.2}° off level");
     }
 
