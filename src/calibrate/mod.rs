@@ -500,10 +500,11 @@ fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec
 /// one auto mode takes as level for the refine to keep it. A straight walk's stances say
 /// nothing of how the transmitter leans across it, and two valleys can then score within a
 /// tenth of each other: CMU 12_01's draw 9 (real world, a level transmitter) came out 5.4°
-/// off with ±1.7° stated. Measured (`bench accuracy --no-sweeps`, 10 draws): real-world tilt
-/// 1.04° → 1.02° (max 6.5°) at 1, 0.99° (max 5.5°) at 2, the cm unchanged; at 4 (4 draws) a
-/// tilted transmitter taken as level made FOB's worst tilt 4.6° → 7.3°.
-const START_TIE: f64 = 2.0;
+/// off with ±1.7° stated. Measured (`bench accuracy`, 10 draws): real-world tilt 1.04° →
+/// 1.02° at 1, the cm unchanged; at 2, 0.99° (max 6.5° → 5.5°), but tilted transmitters taken
+/// as level turned the strap sweep's tilt at 4 and 6 cm 0.68° / 0.77° → 0.85° / 0.95° (at 1,
+/// 0.80° / 0.74°); at 4 (4 draws), FOB's worst tilt 4.6° → 7.3°.
+const START_TIE: f64 = 1.0;
 
 /// How a start's fit is judged: its cost, and how well the take's bones keep their lengths
 /// as one more term. The fit itself weighs the take's rows lightly (soft tissue makes some
