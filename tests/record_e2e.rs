@@ -459,7 +459,25 @@ fn every_record_the_flock_streamed_is_in_the_take() {
         (median - 8333.0).abs() < 250.0,
         "median frame interval {median} µs"
     );
-    assert!(gaps[0] > 2000, "frames bunched: {} µs apart", gaps[0]);
+    // A loaded machine can hand a read over late, and every record in it is then stamped
+    // late by as much: one such read bunches one pair of frames (a single gap of 612 µs
+    // failed a full `cargo test` once). So the pace is held by its spread, which a late read
+    // or two does not move: stamping each record with its read's time spread the intervals
+    // over 6.3–10.4 ms (5th to 95th percentile), stamped as now 8.15–8.51.
+    let at = |p: usize| gaps[(gaps.len() - 1) * p / 100];
+    assert!(
+        at(5) > 7000 && at(95) < 9700,
+        "frame intervals {}–{} µs (5th–95th percentile)",
+        at(5),
+        at(95)
+    );
+    let bunched = gaps.iter().filter(|&&g| g <= 2000).count();
+    assert!(
+        bunched * 100 <= gaps.len(),
+        "{bunched} of {} frame intervals bunched (the least {} µs)",
+        gaps.len(),
+        gaps[0]
+    );
 }
 
 #[test]
