@@ -8,10 +8,10 @@
 //! Bandai's alike), and the pelvis across from their midpoint within a few millimetres
 //! (Bandai's on it, CMU's up to 7 mm to one side: 12_01) — about as far as a tape's error
 //! puts it, so the pelvis goes halfway there (the thighs' lengths a priori follow the hips).
-//! Nothing else is made symmetric: shoulders sit
-//! at heights up to 2.5 cm apart in the same skeletons (131_01), and real left and right
-//! limbs differ in length by a couple of centimetres. A height's proportions are symmetric
-//! already, so this changes only actor files.
+//! Nothing else is made symmetric: shoulders sit at heights up to 2.5 cm apart in the same
+//! skeletons (131_01), and real left and right limbs differ in length by a couple of
+//! centimetres. A height's proportions are symmetric already, so this changes only actor
+//! files.
 //!
 //! Measured (`bench accuracy --no-sweeps --draws 4`, ideal / FOB / real world): as given
 //! 0.82 / 1.04 / 2.55 cm; the hips levelled 0.82 / 1.04 / 2.48; and the pelvis halfway 0.83 /
