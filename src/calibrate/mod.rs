@@ -491,7 +491,9 @@ fn best_start(basis: &Basis, cues: &TakeCues, rotation: DQuat, translation: DVec
     // take cannot tell them apart: the level one, the default auto mode looks for.
     let level = fits
         .iter()
-        .filter(|f| f.free_valley.is_some() && start_score(f) <= start_score(best) + START_TIE)
+        .filter(|f| {
+            f.assumed_level_sigma_deg.is_some() && start_score(f) <= start_score(best) + START_TIE
+        })
         .min_by(by_score);
     level.unwrap_or(best).clone()
 }
