@@ -663,6 +663,8 @@ fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
     ] {
         at[j.index()] = Some(pelvis + w(j) - w(Joint::Pelvis));
     }
+    let chest = at[Joint::Chest.index()].expect("the chest was just placed");
+    at[Joint::Spine.index()] = Some(spine_on_trunk(given, pelvis, chest));
     let len = |a: Joint, b: Joint| {
         let k = body_fit::LENGTHS
             .iter()
@@ -695,6 +697,23 @@ fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
         height_m: given.height_m,
         standing: complete_standing(&at, given.height_m),
     }
+}
+
+/// Where the spine joint sits on the fitted trunk from `pelvis` to `chest`: as the actor file
+/// places it between its own pelvis and chest (the proportions' midpoint when the file has no
+/// spine). The spine is where the solver bends the trunk: a skeleton whose lumbar spine bends
+/// at the pelvis itself (CMU's) put at the midpoint folds its chest short of where the chest
+/// sensor shows it (CMU 05_06 bent double: the neck 13 cm off).
+fn spine_on_trunk(given: &Actor, pelvis: DVec3, chest: DVec3) -> DVec3 {
+    let j0 = |j: Joint| given.joint(j);
+    let (was, now) = (j0(Joint::Chest) - j0(Joint::Pelvis), chest - pelvis);
+    let along = (j0(Joint::Spine) - j0(Joint::Pelvis)).dot(was) / was.length_squared().max(1e-12);
+    if !(0.0..=0.9).contains(&along) {
+        // A spine the file puts below the pelvis or at the chest is a slip of the tape.
+        return pelvis.lerp(chest, 0.5);
+    }
+    let scale = now.length() / was.length().max(1e-9);
+    pelvis + rotation_arc(was, now) * (j0(Joint::Spine) - j0(Joint::Pelvis)) * scale
 }
 
 /// How each sensor's segment was turned, standing, from its rest pose: the forearm and shin
@@ -1040,6 +1059,56 @@ mod tests {
         assert!(
             fitted_mm < 0.7 * file_mm,
             "the pelvis is {fitted_mm:.1} mm beside where it is, the tape's {file_mm:.1} mm"
+        );
+    }
+
+    /// A CMU skeleton bends its lumbar spine at the pelvis itself; the rest skeleton takes the
+    /// spine joint where the actor file has it. A dancer of CMU 05_06 folds forward until the
+    /// chest is below the pelvis: with the spine put halfway up the trunk, the solved chest
+    /// fell short of where its sensor showed it and the neck came out 13 cm off.
+    #[test]
+    fn a_trunk_that_bends_at_the_pelvis_folds_there() {
+        let sim = Simulation::new(
+            mocap("cmu_mb/05_06.bvh"),
+            SimOptions {
+                seed: 3,
+                ..SimOptions::default()
+            },
+        );
+        let map = SensorMap::default();
+        let actor = sim.actor();
+        let (take, truth) = sim.take(10_000_000);
+        let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+        let c = calibrate(
+            &sim.standing_recording(0),
+            &ActorSource::File(Box::new(actor.clone())),
+            &map,
+            "standing",
+        )
+        .unwrap()
+        .refine(&tracks);
+        let planes = [crate::solve::plane::LimbPlane::default(); 4];
+        let (skeleton, poses, _) = crate::solve::solve_tracks(&c, &tracks, planes);
+        let solved = crate::solve::positions(&skeleton, &poses);
+        let offset = ((tracks.t0_us - 10_000_000) as f64 * 1e-6 * truth.fps).round() as usize;
+        let worst = solved
+            .iter()
+            .zip(&truth.frames[offset..])
+            .map(|(s, t)| {
+                let rel = |p: &PerJoint<DVec3>| p[Joint::Neck.index()] - p[Joint::Pelvis.index()];
+                (rel(s) - rel(t)).length()
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 0.03,
+            "the neck is up to {:.1} cm off",
+            worst * 100.0
+        );
+        let spine = (c.actor.joint(Joint::Spine) - c.actor.joint(Joint::Pelvis)).length();
+        let file_spine = (actor.joint(Joint::Spine) - actor.joint(Joint::Pelvis)).length();
+        assert!(
+            (spine - file_spine).abs() < 0.01,
+            "spine {spine:.3} m above the pelvis, the file's {file_spine:.3}"
         );
     }
 
