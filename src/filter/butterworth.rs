@@ -22,6 +22,44 @@ impl Biquad {
         }
     }
 
+    /// The share of white noise's variance that forward-backward filtering leaves in the
+    /// residual `x − filtfilt(x)`: the mean over the band of (1 − |H|²)², |H|² being the
+    /// zero-phase response.
+    pub fn residual_noise_share(&self) -> f64 {
+        self.band_mean(|g| (1.0 - g).powi(2))
+    }
+
+    /// The share of white noise's variance forward-backward filtering lets through: the mean
+    /// over the band of |H|⁴.
+    pub fn passed_noise_share(&self) -> f64 {
+        self.band_mean(|g| g * g)
+    }
+
+    /// The mean over the band (0 to Nyquist) of `f` of the zero-phase response |H|².
+    fn band_mean(&self, f: impl Fn(f64) -> f64) -> f64 {
+        const STEPS: usize = 512;
+        let gain2 = |w: f64| {
+            let z = |k: f64| (w * k).cos();
+            let zs = |k: f64| (w * k).sin();
+            let (br, bi) = (
+                self.b[0] + self.b[1] * z(1.0) + self.b[2] * z(2.0),
+                -(self.b[1] * zs(1.0) + self.b[2] * zs(2.0)),
+            );
+            let (ar, ai) = (
+                1.0 + self.a[0] * z(1.0) + self.a[1] * z(2.0),
+                -(self.a[0] * zs(1.0) + self.a[1] * zs(2.0)),
+            );
+            (br * br + bi * bi) / (ar * ar + ai * ai)
+        };
+        (0..STEPS)
+            .map(|i| {
+                let w = std::f64::consts::PI * (i as f64 + 0.5) / STEPS as f64;
+                f(gain2(w))
+            })
+            .sum::<f64>()
+            / STEPS as f64
+    }
+
     /// Runs the filter over `x` in place, starting from rest at the first value.
     fn run(&self, x: &mut [f64]) {
         let Some(&first) = x.first() else { return };
@@ -86,6 +124,32 @@ mod tests {
         f.filtfilt(&mut fast);
         let amp = fast[100..500].iter().map(|v| v.abs()).fold(0.0, f64::max);
         assert!(amp < 0.05, "fast signal kept amplitude {amp}");
+    }
+
+    /// What the band integrals say of white noise is what filtering white noise does.
+    #[test]
+    fn noise_shares_are_what_filtering_white_noise_leaves() {
+        let mut rng = crate::math::Rng::new(5);
+        let noise: Vec<f64> = (0..200_000).map(|_| rng.gauss()).collect();
+        for (cutoff, rate) in [(2.0, 120.0), (15.0, 120.0), (9.0, 30.0)] {
+            let f = Biquad::low_pass(cutoff, rate);
+            let mut y = noise.clone();
+            f.filtfilt(&mut y);
+            let var = |v: &mut dyn Iterator<Item = f64>| {
+                v.map(|x| x * x).sum::<f64>() / noise.len() as f64
+            };
+            let passed = var(&mut y.iter().copied());
+            let residual = var(&mut noise.iter().zip(&y).map(|(a, b)| a - b));
+            for (what, measured, computed) in [
+                ("passed", passed, f.passed_noise_share()),
+                ("residual", residual, f.residual_noise_share()),
+            ] {
+                assert!(
+                    (measured / computed - 1.0).abs() < 0.05,
+                    "{cutoff} Hz at {rate} Hz: {what} {measured:.4}, computed {computed:.4}"
+                );
+            }
+        }
     }
 
     #[test]

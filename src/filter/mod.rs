@@ -39,11 +39,10 @@ impl Default for FilterOptions {
     }
 }
 
-/// Cutoffs of the adaptive smoother and the speed at which it is fully on the fast one.
+/// Cutoffs of the adaptive smoother (it blends the two copies frame by frame).
 /// Chosen with `septet bench accuracy` (README).
 pub const SLOW_HZ: f64 = 2.0;
 pub const FAST_HZ: f64 = 15.0;
-const FAST_SPEED: f64 = 1.0;
 /// Below these, a sensor's samples are treated as clean and left alone.
 const NOISE_FLOOR_MM: f64 = 0.15;
 const NOISE_FLOOR_DEG: f64 = 0.05;
@@ -365,7 +364,13 @@ fn noise_deg(rot: &[DQuat]) -> f64 {
     (*m / (0.6745 * 18f64.sqrt())).to_degrees()
 }
 
-/// Blends a heavily and a lightly smoothed copy by the local speed.
+/// Blends a heavily and a lightly smoothed copy, frame by frame, by which loses less: the
+/// heavy copy loses the motion it smooths away (what it takes out beyond noise), the light
+/// one keeps the noise it lets through. Both are measured on the pose as a point 0.3 m out
+/// from the sensor sees it (a turn of 1° moves it 5 mm), where most joints are. Judged by
+/// speed instead, as before, a tired run at 30 Hz far from the transmitter was taken as slow
+/// and its trunk's bounce smoothed away (run_tired, FOB noise: 1.77 cm, against 0.91 at a
+/// fixed 6 Hz).
 fn adaptive_smooth(
     slow: &butterworth::Biquad,
     fast: &butterworth::Biquad,
@@ -384,55 +389,74 @@ fn adaptive_smooth(
         smooth(fast, pos, rot);
         return;
     }
-    let noise = local_noise_m(pos, fps);
+    let (raw_pos, raw_rot) = (pos.to_vec(), rot.to_vec());
     let (mut p_slow, mut r_slow) = (pos.to_vec(), rot.to_vec());
     smooth(slow, &mut p_slow, &mut r_slow);
     smooth(fast, pos, rot);
-    let mut w: Vec<f64> = (0..n)
-        .map(|k| {
-            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-            let v = (p_slow[b] - p_slow[a]).length() * fps / (b - a).max(1) as f64;
-            // Small angle: 2·|vector part| of the relative turn (no trigonometry).
-            let d = r_slow[a].inverse() * r_slow[b];
-            let turn = 2.0 * DVec3::new(d.x, d.y, d.z).length() * fps / (b - a).max(1) as f64;
-            // Where the tracker is noisier (far from the transmitter) it takes faster motion
-            // before the light smoothing is worth its noise.
-            let fast_speed = FAST_SPEED * (noise[k] / NOISE_REF_M).max(1.0).powf(0.65);
-            // A turn of 1 rad/s moves a point 0.3 m out by 0.3 m/s.
-            ((v + 0.3 * turn) / fast_speed).min(1.0).powi(2)
-        })
+    // Per frame, six coordinates of how far one copy is from another (m).
+    let apart = |pa: &[DVec3], ra: &[DQuat], k: usize| -> [f64; 6] {
+        let d = (pa[k] - pos[k]).to_array();
+        let t = turn_vector(rot[k], ra[k]) * LEVER_M;
+        [d[0], d[1], d[2], t.x, t.y, t.z]
+    };
+    let noise = local_noise_m(
+        &(0..n)
+            .map(|k| apart(&raw_pos, &raw_rot, k))
+            .collect::<Vec<_>>(),
+        fast.residual_noise_share(),
+        fps,
+    );
+    let mut lost: Vec<f64> = (0..n)
+        .map(|k| apart(&p_slow, &r_slow, k).iter().map(|c| c * c).sum())
         .collect();
-    weight.filtfilt(&mut w);
+    weight.filtfilt(&mut lost);
+    let (passed_fast, passed_slow) = (fast.passed_noise_share(), slow.passed_noise_share());
     for k in 0..n {
-        let a = w[k].clamp(0.0, 1.0);
+        let noise_var = 6.0 * noise[k] * noise[k];
+        // The two copies differ by noise too; only a difference well beyond it (it wanders
+        // that far on a still sensor) is motion the heavy copy loses.
+        let lost = (lost[k] - NOISE_MARGIN * noise_var * (passed_fast - passed_slow)).max(0.0);
+        let kept_noise = noise_var * passed_fast;
+        let a = lost / (lost + kept_noise).max(1e-12);
         pos[k] = p_slow[k].lerp(pos[k], a);
         rot[k] = nlerp(r_slow[k], rot[k], a);
     }
 }
 
-/// The noise the light smoothing is tuned to (m per axis); noisier stretches need faster
-/// motion to get it.
-const NOISE_REF_M: f64 = 0.001;
+/// Where a joint is from its sensor, for weighing a turn against a shift (m).
+const LEVER_M: f64 = 0.3;
+/// How many times the noise's own share of the two copies' difference it must exceed to
+/// count as motion. Measured (`bench accuracy --no-sweeps`, 4 draws, FOB noise): 3: 0.78 cm,
+/// jitter 1.24 (worst joint group 31); 10: 0.76, 1.05 (11); 30: 0.82, 0.97 (6.0); 100: 1.05
+/// (a run's draw 7.8 cm).
+const NOISE_MARGIN: f64 = 5.0;
 
-/// The position noise around each frame (m per axis): the median third difference over about
-/// a second, which motion barely raises at tracker rates and white noise raises by √20·σ.
-fn local_noise_m(pos: &[DVec3], fps: f64) -> Vec<f64> {
-    let n = pos.len();
-    let d: Vec<f64> = pos
-        .windows(4)
-        .flat_map(|w| (w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]).abs().to_array())
-        .collect();
+/// The rotation from `a` to `b` as a vector (rad; small turns, no trigonometry).
+fn turn_vector(a: DQuat, b: DQuat) -> DVec3 {
+    let d = a.inverse() * same_hemisphere(b, a);
+    2.0 * DVec3::new(d.x, d.y, d.z)
+}
+
+/// The noise around each frame (m per coordinate): the median of what the light smoothing
+/// takes out (`residual`, per frame) over about a second, of which white noise leaves `share`
+/// of its variance. Body motion above the light cutoff is slight at any rate, where the
+/// third difference this used to take is centimetres of motion for a run's wrist at 30 Hz.
+fn local_noise_m(residual: &[[f64; 6]], share: f64, fps: f64) -> Vec<f64> {
+    let n = residual.len();
+    let d: Vec<f64> = residual.iter().flatten().map(|c| c.abs()).collect();
     if d.is_empty() {
         return vec![0.0; n];
     }
-    let half = ((0.5 * fps) as usize).max(4) * 3;
+    let scale = 1.0 / (0.6745 * share.max(1e-6).sqrt());
+    let per = 6;
+    let half = ((0.5 * fps) as usize).max(4) * per;
     let step = ((0.1 * fps) as usize).max(1);
     let at = |k: usize| {
-        let c = (3 * k).min(d.len() - 1);
+        let c = (per * k).min(d.len() - 1);
         let mut win: Vec<f64> = d[c.saturating_sub(half)..(c + half).min(d.len())].to_vec();
         let mid = win.len() / 2;
         let (_, m, _) = win.select_nth_unstable_by(mid, f64::total_cmp);
-        *m / (0.6745 * 20f64.sqrt())
+        *m * scale
     };
     let knots: Vec<(usize, f64)> = (0..n).step_by(step).map(|k| (k, at(k))).collect();
     (0..n)
@@ -740,6 +764,44 @@ mod tests {
     fn smooth_path(k: usize) -> DVec3 {
         let t = k as f64 * 0.01;
         DVec3::new(0.3 * (2.0 * t).sin(), 1.0 + 0.1 * t, -0.5)
+    }
+
+    /// A tired run at 30 Hz far from the transmitter (4 mm of noise): the trunk moves at a
+    /// walker's speed and bounces 3 cm at nearly 3 Hz. Judged by speed, the smoother took it
+    /// for slow and smoothed the bounce away; judged by what each copy loses, it keeps it.
+    #[test]
+    fn a_slow_run_keeps_its_bounce_through_the_noise() {
+        let mut rng = crate::math::Rng::new(11);
+        let truth = |k: usize| {
+            let t = k as f64 / 30.0;
+            DVec3::new(
+                1.2 * t,
+                1.0 + 0.03 * (std::f64::consts::TAU * 2.8 * t).sin(),
+                0.0,
+            )
+        };
+        let frames = (0..150)
+            .map(|k| Frame {
+                t_us: 1_000_000 + k as i64 * 33_333,
+                samples: (1..=7)
+                    .map(|id| Sample {
+                        sensor: id,
+                        pos: truth(k) + rng.gauss_vec(0.004),
+                        rot: rng.small_rotation(0.01),
+                    })
+                    .collect(),
+            })
+            .collect();
+        let mut rec = Recording::new(frames);
+        rec.meta.insert("fps".into(), "30".into());
+        let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        assert!(t.repairs[0].smoothed, "the noise is found and smoothed");
+        let rms = ((10..140)
+            .map(|k| (t.pose(0, k).0 - truth(k)).length_squared())
+            .sum::<f64>()
+            / 130.0)
+            .sqrt();
+        assert!(rms < 0.008, "{:.1} mm from the run", rms * 1e3);
     }
 
     #[test]
