@@ -233,18 +233,35 @@ fn key_reduction_reports_and_keeps_the_error_bound() {
     let d = tempfile::tempdir().unwrap();
     let clip = solved(d.path(), "cmu_mb/01_01.bvh");
     let out = d.path().join("reduced.json");
-    let stderr = ok(&sh(&format!(
-        "edit {} --reduce 0.5cm --out {}",
-        p(&clip),
-        p(&out)
+    let reduce = |clip: &Path, out: &Path| {
+        let stderr = ok(&sh(&format!(
+            "edit {} --reduce 0.5cm --out {}",
+            p(clip),
+            p(out)
+        )));
+        let line = stderr
+            .lines()
+            .find(|l| l.starts_with("key reduction"))
+            .unwrap()
+            .to_string();
+        let keys: usize = line.split_whitespace().nth(2).unwrap().parse().unwrap();
+        (keys, line)
+    };
+    let (keys, line) = reduce(&clip, &out);
+    // The solve adds nothing a key reducer has to follow: it keys in no more than the
+    // source motion itself does (a bound on the frames alone asserted an over-smoothed
+    // solve: 13.8 % of the frames where the source needs 21.5 %).
+    let source = d.path().join("source.json");
+    ok(&sh(&format!(
+        "import {} --units cmu --out {}",
+        p(&mocap("cmu_mb/01_01.bvh")),
+        p(&source)
     )));
-    let line = stderr
-        .lines()
-        .find(|l| l.starts_with("key reduction"))
-        .unwrap();
-    let keys: usize = line.split_whitespace().nth(2).unwrap().parse().unwrap();
-    let frames = Clip::read(&clip).unwrap().frames.len();
-    assert!(keys * 100 <= frames * 15, "{line}");
+    let (source_keys, source_line) = reduce(&source, &d.path().join("source_reduced.json"));
+    assert!(
+        keys * 10 <= source_keys * 11,
+        "solved: {line}; the source: {source_line}"
+    );
     // Applied, the keys reproduce every joint within 0.5 cm.
     let x = d.path().join("x.json");
     ok(&sh(&format!("export {} --out {}", p(&out), p(&x))));
