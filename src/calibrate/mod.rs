@@ -708,8 +708,9 @@ fn spine_on_trunk(given: &Actor, pelvis: DVec3, chest: DVec3) -> DVec3 {
     let j0 = |j: Joint| given.joint(j);
     let (was, now) = (j0(Joint::Chest) - j0(Joint::Pelvis), chest - pelvis);
     let along = (j0(Joint::Spine) - j0(Joint::Pelvis)).dot(was) / was.length_squared().max(1e-12);
-    if !(0.0..=0.9).contains(&along) {
-        // A spine the file puts below the pelvis or at the chest is a slip of the tape.
+    // A tape puts a spine at the pelvis a few millimetres below it as often as above; one far
+    // below the pelvis or up at the chest is a slip.
+    if !(-0.25..=0.9).contains(&along) {
         return pelvis.lerp(chest, 0.5);
     }
     let scale = now.length() / was.length().max(1e-9);

@@ -426,9 +426,8 @@ fn adaptive_smooth(
 /// Where a joint is from its sensor, for weighing a turn against a shift (m).
 const LEVER_M: f64 = 0.3;
 /// How many times the noise's own share of the two copies' difference it must exceed to
-/// count as motion. Measured (`bench accuracy --no-sweeps`, 4 draws, FOB noise): 3: 0.78 cm,
-/// jitter 1.24 (worst joint group 31); 10: 0.76, 1.05 (11); 30: 0.82, 0.97 (6.0); 100: 1.05
-/// (a run's draw 7.8 cm).
+/// count as motion. Measured (`bench accuracy --no-sweeps`, 4 draws, FOB noise): 3: 0.76 cm,
+/// jitter 0.98 (worst joint group 9.0); 5: 0.78, 0.94 (6.7); 10: 0.81, 0.89 (5.0).
 const NOISE_MARGIN: f64 = 5.0;
 
 /// The rotation from `a` to `b` as a vector (rad; small turns, no trigonometry).
