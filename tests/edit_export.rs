@@ -248,9 +248,9 @@ fn key_reduction_reports_and_keeps_the_error_bound() {
         (keys, line)
     };
     let (keys, line) = reduce(&clip, &out);
-    // The solve adds nothing a key reducer has to follow: it keys in no more than the
-    // source motion itself does (a bound on the frames alone asserted an over-smoothed
-    // solve: 13.8 % of the frames where the source needs 21.5 %).
+    // The solve adds next to nothing a key reducer has to follow: it keys in at most a tenth
+    // more of its frames than the source motion itself does (a bound on the frames alone
+    // asserted an over-smoothed solve: 13.8 % of the frames where the source needs 21.5 %).
     let source = d.path().join("source.json");
     ok(&sh(&format!(
         "import {} --units cmu --out {}",
@@ -258,8 +258,10 @@ fn key_reduction_reports_and_keeps_the_error_bound() {
         p(&source)
     )));
     let (source_keys, source_line) = reduce(&source, &d.path().join("source_reduced.json"));
+    let share =
+        |keys: usize, clip: &Path| keys as f64 / Clip::read(clip).unwrap().frames.len() as f64;
     assert!(
-        keys * 10 <= source_keys * 11,
+        share(keys, &clip) <= 1.1 * share(source_keys, &source),
         "solved: {line}; the source: {source_line}"
     );
     // Applied, the keys reproduce every joint within 0.5 cm.

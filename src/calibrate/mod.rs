@@ -707,6 +707,10 @@ fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
 fn spine_on_trunk(given: &Actor, pelvis: DVec3, chest: DVec3) -> DVec3 {
     let j0 = |j: Joint| given.joint(j);
     let (was, now) = (j0(Joint::Chest) - j0(Joint::Pelvis), chest - pelvis);
+    if was.length() < 0.05 {
+        // A file whose chest is at its pelvis says nothing of where the spine is between them.
+        return pelvis.lerp(chest, 0.5);
+    }
     let along = (j0(Joint::Spine) - j0(Joint::Pelvis)).dot(was) / was.length_squared().max(1e-12);
     // A tape puts a spine at the pelvis a few millimetres below it as often as above; one far
     // below the pelvis or up at the chest is a slip.

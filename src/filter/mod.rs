@@ -17,9 +17,9 @@ pub enum Smoothing {
     Off,
     /// One Butterworth cutoff in Hz for everything.
     Fixed(f64),
-    /// Only sensors whose samples are noisy, with a cutoff that follows the motion: slow
-    /// where the sensor moves slowly (noise shows most there), fast where it moves fast (so a
-    /// kick or a cartwheel keeps its shape).
+    /// Only sensors whose samples are noisy: a heavy and a light copy blended frame by frame
+    /// by which loses less, the motion the heavy one smooths away or the noise the light one
+    /// keeps (so a still sensor is held still and a kick or a cartwheel keeps its shape).
     Auto,
 }
 
@@ -384,8 +384,9 @@ fn adaptive_smooth(
         return;
     }
     // A stretch shorter than the heavy filter's period (between two steps of a sensor) has no
-    // slow copy to speak of: the heavy filter would drag it toward its mean.
-    if (n as f64) < fps / SLOW_HZ {
+    // slow copy to speak of: the heavy filter would drag it toward its mean. Below 7 Hz the
+    // light copy is the heavier of the two: it alone is used.
+    if (n as f64) < fps / SLOW_HZ || 0.3 * fps <= SLOW_HZ {
         smooth(fast, pos, rot);
         return;
     }
@@ -399,7 +400,7 @@ fn adaptive_smooth(
         let t = turn_vector(rot[k], ra[k]) * LEVER_M;
         [d[0], d[1], d[2], t.x, t.y, t.z]
     };
-    let noise = local_noise_m(
+    let noise_var = local_noise_var(
         &(0..n)
             .map(|k| apart(&raw_pos, &raw_rot, k))
             .collect::<Vec<_>>(),
@@ -412,11 +413,12 @@ fn adaptive_smooth(
     weight.filtfilt(&mut lost);
     let (passed_fast, passed_slow) = (fast.passed_noise_share(), slow.passed_noise_share());
     for k in 0..n {
-        let noise_var = 6.0 * noise[k] * noise[k];
         // The two copies differ by noise too; only a difference well beyond it (it wanders
-        // that far on a still sensor) is motion the heavy copy loses.
-        let lost = (lost[k] - NOISE_MARGIN * noise_var * (passed_fast - passed_slow)).max(0.0);
-        let kept_noise = noise_var * passed_fast;
+        // that far on a still sensor) is motion the heavy copy loses. (The noise's share of
+        // the difference is mean((G_f − G_s)²) over the band; passed_fast − passed_slow is
+        // 10–20 % more, and NOISE_MARGIN was measured with it.)
+        let lost = (lost[k] - NOISE_MARGIN * noise_var[k] * (passed_fast - passed_slow)).max(0.0);
+        let kept_noise = noise_var[k] * passed_fast;
         let a = lost / (lost + kept_noise).max(1e-12);
         pos[k] = p_slow[k].lerp(pos[k], a);
         rot[k] = nlerp(r_slow[k], rot[k], a);
@@ -436,28 +438,33 @@ fn turn_vector(a: DQuat, b: DQuat) -> DVec3 {
     2.0 * DVec3::new(d.x, d.y, d.z)
 }
 
-/// The noise around each frame (m per coordinate): the median of what the light smoothing
-/// takes out (`residual`, per frame) over about a second, of which white noise leaves `share`
-/// of its variance. Body motion above the light cutoff is slight at any rate, where the
+/// The noise around each frame: the variance (m²) over the six coordinates of what the light
+/// smoothing takes out (`residual`, per frame), from the medians over about a second of its
+/// shift and of its turn apart (a tracker's two may differ), of which white noise leaves
+/// `share` of its variance. Body motion above the light cutoff is slight at any rate, where the
 /// third difference this used to take is centimetres of motion for a run's wrist at 30 Hz.
-fn local_noise_m(residual: &[[f64; 6]], share: f64, fps: f64) -> Vec<f64> {
+fn local_noise_var(residual: &[[f64; 6]], share: f64, fps: f64) -> Vec<f64> {
     let n = residual.len();
-    let d: Vec<f64> = residual.iter().flatten().map(|c| c.abs()).collect();
-    if d.is_empty() {
-        return vec![0.0; n];
+    if n == 0 {
+        return Vec::new();
     }
     let scale = 1.0 / (0.6745 * share.max(1e-6).sqrt());
-    let per = 6;
-    let half = ((0.5 * fps) as usize).max(4) * per;
+    let half = ((0.5 * fps) as usize).max(4);
     let step = ((0.1 * fps) as usize).max(1);
-    let at = |k: usize| {
-        let c = (per * k).min(d.len() - 1);
-        let mut win: Vec<f64> = d[c.saturating_sub(half)..(c + half).min(d.len())].to_vec();
+    // σ² of three coordinates from the median of their magnitudes over the window at `k`.
+    let group = |k: usize, first: usize| {
+        let mut win: Vec<f64> = residual[k.saturating_sub(half)..(k + half).min(n)]
+            .iter()
+            .flat_map(|r| r[first..first + 3].iter().map(|c| c.abs()))
+            .collect();
         let mid = win.len() / 2;
         let (_, m, _) = win.select_nth_unstable_by(mid, f64::total_cmp);
-        *m * scale
+        3.0 * (*m * scale).powi(2)
     };
-    let knots: Vec<(usize, f64)> = (0..n).step_by(step).map(|k| (k, at(k))).collect();
+    let knots: Vec<(usize, f64)> = (0..n)
+        .step_by(step)
+        .map(|k| (k, group(k, 0) + group(k, 3)))
+        .collect();
     (0..n)
         .map(|k| {
             let i = (k / step).min(knots.len() - 1);
