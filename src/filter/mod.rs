@@ -345,12 +345,8 @@ fn noise_deg(rot: &[DQuat]) -> f64 {
     let mut d: Vec<f64> = rot
         .windows(4)
         .map(|w| {
-            // The step between neighbouring samples as a rotation vector; small, so twice
-            // the vector part of the relative quaternion (no trigonometry).
-            let v = |a: DQuat, b: DQuat| {
-                let d = a.inverse() * crate::math::same_hemisphere(b, a);
-                2.0 * DVec3::new(d.x, d.y, d.z)
-            };
+            // The steps between neighbouring samples as rotation vectors.
+            let v = turn_vector;
             let (v1, v2, v3) = (v(w[0], w[1]), v(w[1], w[2]), v(w[2], w[3]));
             (v3 - 2.0 * v2 + v1).length()
         })
