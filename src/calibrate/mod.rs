@@ -539,9 +539,26 @@ const TOLD_LEVEL_DOUBT_DEG: f64 = 1.0;
 /// Whether a free fit `off` degrees off level cannot tell the transmitter from level: what
 /// auto mode takes as level, and what a transmitter said to be level must look. Judged by the
 /// σ with the actor upright, which the rule was measured with.
+///
+/// The two hypotheses weighed alike: a level transmitter, whose fitted tilt is the fit's
+/// Gaussian error about zero, against one tilted anywhere within `TILTED_RANGE_DEG` of level
+/// (transmitters on a stand or a wall lean a few degrees to face the capture area), whose
+/// tilt is then uniform over that disc. Level wins where its density is the higher:
+/// `exp(-d²/2σ²) / 2πσ² > 1 / πR²`. Below σ ≈ 1° this is within 3σ as before; at the σ of a
+/// take with three stances (1.4°) it stops at 3.6° where "within 3σ" took 4.3° (capped at 4):
+/// CMU 05_06's draw 9, a transmitter 3.2° off level fitted 3.7 ± 1.4°, was taken as level and
+/// came out 4.1° off, the shin's half-turns popping its ankle 7.2 cm. Measured (`bench
+/// accuracy`, 10 draws, ideal / FOB / real world): within 3σ 0.64 / 0.78 / 2.26 cm, tilt
+/// 0.42° / 0.49° / 1.01°; this rule 0.63 / 0.78 / 2.27 cm, tilt 0.39° / 0.46° / 1.03°, the
+/// ideal worst draw 3.12 → 1.79 cm and worst pop 7.2 → 3.1 cm. A flat 2.5° cap gave the ideal
+/// 0.31° but the real world 1.20° (its level transmitters' free fits stray further).
 fn looks_level(off: f64, free: &Fit) -> bool {
-    off < 4.0 && off < (3.0 * free.upright_tilt_sigma_deg).max(0.5)
+    let var = 2.0 * free.upright_tilt_sigma_deg.clamp(0.17, 3.0).powi(2);
+    off < 4.0 && off * off < var * (TILTED_RANGE_DEG * TILTED_RANGE_DEG / var).ln()
 }
+
+/// How far from level (degrees) a transmitter not set level is taken to lean, at most.
+const TILTED_RANGE_DEG: f64 = 10.0;
 
 /// Fits free, then level if asked or if the sensors cannot tell it from level.
 fn fit_level_mode(
@@ -570,6 +587,15 @@ fn fit_level_mode(
         TransmitterMode::Auto => {
             let free = run(Level::Free, rotation, translation);
             let off = body_fit::off_level_deg(free.rotation);
+            if std::env::var("SEPTET_X_LV").is_ok() && first.is_some() {
+                eprintln!(
+                    "LV off {off:.2} sigma {:.2} upright {:.2} cost {:.1} bone {:.2}",
+                    free.tilt_sigma_deg,
+                    free.upright_tilt_sigma_deg,
+                    free.cost,
+                    free.bone_rms_m * 100.0
+                );
+            }
             if looks_level(off, &free) {
                 let mut l = run(Level::Level, free.rotation, free.translation);
                 // What the level fit knows of tilt is the transmitter's being level; if it is
