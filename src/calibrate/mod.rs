@@ -995,10 +995,17 @@ mod tests {
     /// standing posture and refined with its take as the bench does, for a draw whose
     /// transmitter is level.
     fn refined_tilt_error_deg(sim: &Simulation) -> f64 {
+        let truth = sim.take(20_000_000).1;
+        assert!(body_fit::off_level_deg(truth.device_rotation) < 0.3);
+        refined_up_error_deg(sim)
+    }
+
+    /// How far (degrees) the device frame's up is from the truth's, calibrated and refined as
+    /// the bench does, whatever the transmitter.
+    fn refined_up_error_deg(sim: &Simulation) -> f64 {
         let map = SensorMap::default();
         let actor = ActorSource::File(Box::new(sim.actor()));
         let (take, truth) = sim.take(20_000_000);
-        assert!(body_fit::off_level_deg(truth.device_rotation) < 0.3);
         let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
         let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
             .unwrap()
@@ -1152,6 +1159,26 @@ mod tests {
         let error =
             refined_tilt_error_deg(&real_world(&mocap("cmu_mb/02_01.bvh"), 4878384221802035029));
         assert!(error < 1.5, "refined {error:.2}° off level");
+    }
+
+    /// A transmitter 3.2° off level, which a take of three stances fits 3.7 ± 1.4° off: a
+    /// level transmitter is no likelier to show that than a tilted one, and auto mode keeps
+    /// the tilt. Taken for level (it was within 3σ), it came out 4.1° off and the shin's
+    /// half-turns popped the ankle 7.2 cm. The draw is the bench's draw 9 of CMU 05_06 in ideal
+    /// conditions.
+    #[test]
+    fn a_small_tilt_the_take_shows_is_not_taken_for_level() {
+        let sim = Simulation::new(
+            mocap("cmu_mb/05_06.bvh"),
+            SimOptions {
+                seed: 4556595553224363796,
+                ..SimOptions::default()
+            },
+        );
+        let truth = sim.take(20_000_000).1;
+        assert!(body_fit::off_level_deg(truth.device_rotation) > 2.0);
+        let error = refined_up_error_deg(&sim);
+        assert!(error < 1.5, "refined {error:.2}° off the truth's up");
     }
 
     /// Two valleys that explain a straight walk alike, one level and one tilted 5° across
