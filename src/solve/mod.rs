@@ -106,11 +106,16 @@ fn halfway(a: DQuat, b: DQuat) -> DQuat {
 /// the knees see best; the prior keeps half of it.
 const PELVIS_TURN_PRIOR: f64 = 0.01;
 
-/// How far a clavicle turns from its chest-rigid place: 1 radian (elevation and protraction
-/// of a real shoulder girdle stay within about this; the arm's own sensor decides the rest),
-/// as its cosine and sine (this runs twice a frame).
-const CLAVICLE_LIMIT_COS: f64 = 0.540_302_305_868_139_8;
-const CLAVICLE_LIMIT_SIN: f64 = 0.841_470_984_807_896_5;
+/// How far a clavicle turns from its chest-rigid place: half a radian (29°), about as far as
+/// a real shoulder girdle retracts, protracts or rises (the arm's own sensor decides the rest),
+/// as its cosine and sine (this runs twice a frame). At a whole radian an elbow a few
+/// centimetres off, swinging fast, dragged the shoulder with it: dance-short's right shoulder
+/// stepped 8 cm in one frame at 30 Hz where the truth's stepped 2.3. Measured (`bench
+/// accuracy`, 4 draws, ideal / FOB / real world): 1 rad 0.62 / 0.78 / 2.26 cm, real-world
+/// worst pop 5.6 cm; 0.7 rad the same; 0.5 rad and 0.35 rad the same cm, worst pop 5.2 (05_06's
+/// ankle; dance-short's shoulder 5.6 → 3.7).
+const CLAVICLE_LIMIT_COS: f64 = 0.877_582_561_890_372_8;
+const CLAVICLE_LIMIT_SIN: f64 = 0.479_425_538_604_203;
 
 /// One shoulder's question: where it goes on the clavicle's sphere (centre `parent`, radius
 /// `r`) from its chest-rigid place `rigid`, slid over the sphere toward upper-arm length `l1`
@@ -706,6 +711,38 @@ mod tests {
         calib.device_rotation = DQuat::IDENTITY;
         calib.device_translation = DVec3::ZERO;
         Solver::new(&calib, [LimbPlane::default(); 4])
+    }
+
+    /// A fast arm swing (a dancer at 30 Hz, the wrist 20 cm a frame) with the sensor's elbow a
+    /// few centimetres off: the shoulder follows the clavicle only as far as a shoulder girdle
+    /// turns. Let go to a whole radian, dance-short's right shoulder stepped 8 cm in one frame
+    /// where the truth's stepped 2.3 (a 5.6 cm pop). The bench's draw 0 of the clip in the
+    /// real world, run as the bench runs it.
+    #[test]
+    fn a_fast_arm_swing_does_not_throw_the_shoulder() {
+        use crate::sim::{Conditions, Noise, SimOptions};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/mocap/bandai_namco/dataset-1_dance-short_normal_001.bvh");
+        let clip = crate::formats::bvh_clip::BvhClip::open(&path, None).unwrap();
+        let options = SimOptions {
+            noise: Noise::Fob,
+            conditions: Conditions::RealWorld,
+            seed: 4050369089813048460,
+            ..SimOptions::default()
+        };
+        let run = crate::bench::accuracy::run_sim(
+            &clip,
+            options,
+            false,
+            &Default::default(),
+            Default::default(),
+        )
+        .unwrap();
+        let pop = run.accuracy.pop_cm;
+        assert!(
+            pop < 4.5,
+            "a joint stepped {pop:.1} cm beyond the truth in one frame"
+        );
     }
 
     #[test]
