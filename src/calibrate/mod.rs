@@ -672,8 +672,8 @@ fn standing_world(basis: &Basis, fit: &Fit) -> [DVec3; NP] {
 }
 
 /// The rest skeleton: the trunk as the fit found it, limbs straight along the actor file's
-/// directions with the fitted lengths.
-fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
+/// directions, each bone as long as the fit's standing joints stand apart.
+fn rest_actor(given: &Actor, world: &[DVec3; NP]) -> Actor {
     let w = |j: Joint| world[point(j)];
     let j0 = |j: Joint| given.joint(j);
     let pelvis = j0(Joint::Pelvis);
@@ -691,13 +691,13 @@ fn rest_actor(given: &Actor, fit: &Fit, world: &[DVec3; NP]) -> Actor {
     }
     let chest = at[Joint::Chest.index()].expect("the chest was just placed");
     at[Joint::Spine.index()] = Some(spine_on_trunk(given, pelvis, chest));
-    let len = |a: Joint, b: Joint| {
-        let k = body_fit::LENGTHS
-            .iter()
-            .position(|l| *l == (a, b))
-            .expect("a fitted length");
-        fit.lengths[k]
-    };
+    // Each bone as long as its two fitted joints stand apart. The fit's own length for a bone
+    // between two sensors is what the take's frames say, and a shoulder is no fixed point of
+    // the chest: with the arm raised the clavicle carries it out along the arm, so the frames
+    // made the upper arm 1.2–2.0 cm longer than it is (CMU 05_06, its dancer's arms up), and
+    // the solver, keeping that length to the forearm sensor's elbow, raised the shoulder on
+    // its clavicle in every frame. Standing, the clavicle rests.
+    let len = |a: Joint, b: Joint| (w(b) - w(a)).length();
     let extend = |from: Joint, to: Joint, at: &mut PerJoint<Option<DVec3>>| {
         let dir = (j0(to) - j0(from)).normalize_or(-DVec3::Y);
         at[to.index()] = Some(at[from.index()].unwrap() + dir * len(from, to));
@@ -786,7 +786,7 @@ fn build(
     let pelvis = standing_world(basis, &fit)[point(Joint::Pelvis)];
     fit.translation -= DVec3::new(pelvis.x, 0.0, pelvis.z);
     let world = standing_world(basis, &fit);
-    let actor = rest_actor(&basis.given, &fit, &world);
+    let actor = rest_actor(&basis.given, &world);
     let mounts = Site::ALL.map(|site| {
         let (_, q) = basis.standing[site.index()];
         let turn = standing_turn(site, sensor_map, &actor, &world);
