@@ -205,6 +205,51 @@ fn shoulders_on_clavicles(q: [Clavicle; 2]) -> [DVec3; 2] {
     })
 }
 
+/// The pole-vector heuristic's direction for a limb's middle joint (world): elbows back, a
+/// little out and down, knees forward and a little out, turned with the limb's parent.
+fn pole_direction(limb: Limb, parent_rot: DQuat) -> DVec3 {
+    let side = if matches!(limb, Limb::LeftArm | Limb::LeftLeg) {
+        1.0
+    } else {
+        -1.0
+    };
+    let pole = if limb.is_arm() {
+        DVec3::new(0.25 * side, -0.2, -1.0)
+    } else {
+        DVec3::new(0.15 * side, 0.0, 1.0)
+    };
+    parent_rot * pole
+}
+
+/// How far a limb of `ik`'s lengths is flexed (degrees, 0 straight) to span `reach`.
+fn flexion_deg(ik: &TwoBone, reach: f64) -> f64 {
+    let (l1, l2) = (ik.l1, ik.l2);
+    ((reach * reach - l1 * l1 - l2 * l2) / (2.0 * l1 * l2))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees()
+}
+
+/// Below this flexion (degrees) a hand sensor's elbow side is the pole's; the hand's own hint
+/// takes over across `HAND_HINT_RAMP_DEG` above it.
+const HAND_HINT_FROM_DEG: f64 = 40.0;
+const HAND_HINT_RAMP_DEG: f64 = 40.0;
+
+/// The elbow's bend direction with a sensor on the hand. The hand's frame, taken for the
+/// forearm's at a straight wrist, puts the elbow `L2·sin(wrist angle)` off: a wrist bent 30°
+/// moves it 12 cm, more than an elbow bent 30° stands off the shoulder-to-wrist line (5 cm), so
+/// at small bends it names the wrong side as often as not (CMU 01_01, a walk: 100–200 frames a
+/// draw with the right elbow 90–100° off). There the trunk's pole (elbows back) decides, and
+/// the hand's hint takes over as the elbow bends far past anything the wrist can fake.
+/// Measured (`bench accuracy --scenario "hands and feet" --draws 4 --no-sweeps`, arm flips /
+/// elbows cm / mean cm): the hand alone 3 050 / 5.99 / 2.36; the pole alone 5 666 / 7.10 /
+/// 2.51; the pole up to 30°, 40°, 50° (each ramped over 40°) 1 944 / 5.16 / 2.24, 2 037 / 4.93
+/// / 2.20, 2 117 / 4.90 / 2.20.
+fn hand_bend_hint(hand: DVec3, pole: DVec3, flexion_deg: f64) -> DVec3 {
+    let w = ((flexion_deg - HAND_HINT_FROM_DEG) / HAND_HINT_RAMP_DEG).clamp(0.0, 1.0);
+    hand.normalize_or_zero() * w + pole.normalize_or_zero() * (1.0 - w)
+}
+
 impl Solver {
     pub fn new(calib: &Calibration, planes: [LimbPlane; 4]) -> Solver {
         let skeleton = Skeleton::from_standing(&calib.actor.standing);
@@ -487,21 +532,19 @@ impl Solver {
                 // bend direction.
                 ((r_seg * c.rest_hinge).cross(axis), None)
             };
+            // A hand sensor names the elbow's side only once the elbow bends well past what the
+            // wrist can: at a small bend the trunk's pole does (see `hand_bend_hint`).
+            let hand = !proximal && c.limb.is_arm();
+            let sensor_unit = if hand { None } else { sensor_unit };
+            let sensor_bend = if hand {
+                let pole = perpendicular(pole_direction(c.limb, parent_rot), axis);
+                hand_bend_hint(sensor_bend, pole, flexion_deg(&c.ik, reach))
+            } else {
+                sensor_bend
+            };
             let hint = match plane.mode {
                 PlaneMode::Sensor => sensor_bend,
-                PlaneMode::Pole => {
-                    let side = if matches!(c.limb, Limb::LeftArm | Limb::LeftLeg) {
-                        1.0
-                    } else {
-                        -1.0
-                    };
-                    let pole = if c.limb.is_arm() {
-                        DVec3::new(0.25 * side, -0.2, -1.0)
-                    } else {
-                        DVec3::new(0.15 * side, 0.0, 1.0)
-                    };
-                    parent_rot * pole
-                }
+                PlaneMode::Pole => pole_direction(c.limb, parent_rot),
                 PlaneMode::Continuity => self.previous_bend[k].unwrap_or(sensor_bend),
             };
             let mut bend = match (plane.mode, sensor_unit) {
@@ -749,7 +792,8 @@ mod tests {
     fn a_hand_sensor_bends_the_elbow_all_the_way_without_a_flip() {
         // The elbow flexes from straight to 150°, the wrist straight. The elbow's side came
         // from the hand's rest bend direction alone, which crosses the shoulder-to-wrist line
-        // past 130° and threw the whole arm half round.
+        // past 130° and threw the whole arm half round. Below 80° the trunk's pole has its say
+        // (`hand_bend_hint`), so the elbow is on the hand's side there, not exactly where it is.
         let mut solver = distal_solver(Site::LeftWrist);
         let sk = solver.skeleton.clone();
         let mut previous: Option<DQuat> = None;
@@ -766,10 +810,22 @@ mod tests {
                 "the wrist is where its sensor is, at {step}°"
             );
             let elbow = solved.positions[Joint::LeftElbow.index()];
-            assert!(
-                (elbow - truth.positions[Joint::LeftElbow.index()]).length() < 1e-6,
-                "the elbow bends toward where the hand's frame puts it, at {step}°"
-            );
+            let true_elbow = truth.positions[Joint::LeftElbow.index()];
+            if step as f64 >= HAND_HINT_FROM_DEG + HAND_HINT_RAMP_DEG {
+                assert!(
+                    (elbow - true_elbow).length() < 1e-6,
+                    "the elbow bends toward where the hand's frame puts it, at {step}°"
+                );
+            } else if step >= 10 {
+                let shoulder = solved.positions[Joint::LeftShoulder.index()];
+                let axis = (wrist - shoulder).normalize();
+                let side = |e: DVec3| perpendicular(e - shoulder, axis);
+                let off = crate::math::angle_deg(side(elbow), side(true_elbow));
+                assert!(
+                    off < 45.0,
+                    "the elbow is {off:.0}° off the hand's side at {step}°"
+                );
+            }
             if let Some(p) = previous {
                 let turn = crate::math::angle_between(p, forearm).to_degrees();
                 assert!(
@@ -788,6 +844,44 @@ mod tests {
             let j = Site::ALL[i].segment(solver.mounts[i]).index();
             (truth.positions[j], truth.rotations[j])
         })
+    }
+
+    /// A walker's arm: the elbow bent 20–40°, the wrist bent back 20–45° (a hand swinging
+    /// loose), or the elbow at 60° and the wrist back 20–30°. The hand's frame, taken for the
+    /// forearm's at a straight wrist, puts the elbow past the shoulder-to-wrist line: alone it
+    /// threw the elbow half round (180° off, in all but three of these). At such bends the
+    /// trunk's pole keeps it on its side (14° off, the pole's own lean; 97° at 60° with the
+    /// wrist back 45°, where the hand has half the say).
+    #[test]
+    fn a_hand_sensor_with_the_wrist_bent_back_keeps_a_small_bend_on_its_side() {
+        let mut solver = distal_solver(Site::LeftWrist);
+        let sk = solver.skeleton.clone();
+        let bends = [20.0f64, 30.0, 40.0]
+            .into_iter()
+            .flat_map(|f| [20.0f64, 30.0, 45.0].map(|w| (f, w)))
+            .chain([(60.0, 20.0), (60.0, 30.0)]);
+        for (flex_deg, wrist_deg) in bends {
+            solver.reset();
+            let mut pose = Pose::rest(&sk);
+            pose.rotations[Joint::LeftElbow.index()] =
+                DQuat::from_rotation_x(-flex_deg.to_radians());
+            pose.rotations[Joint::LeftWrist.index()] =
+                DQuat::from_rotation_x(wrist_deg.to_radians());
+            let truth = pose.forward(&sk);
+            let solved = solver.solve(&sensors_on(&solver, &pose)).0.forward(&sk);
+            let at = |p: &crate::skeleton::WorldPose, j: Joint| p.positions[j.index()];
+            let shoulder = at(&solved, Joint::LeftShoulder);
+            let axis = (at(&solved, Joint::LeftWrist) - shoulder).normalize();
+            let side = |e: DVec3| perpendicular(e - shoulder, axis);
+            let off = crate::math::angle_deg(
+                side(at(&solved, Joint::LeftElbow)),
+                side(at(&truth, Joint::LeftElbow)),
+            );
+            assert!(
+                off < 45.0,
+                "elbow bent {flex_deg}°, wrist back {wrist_deg}°: the elbow {off:.0}° off its side"
+            );
+        }
     }
 
     #[test]
