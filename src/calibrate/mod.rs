@@ -587,15 +587,6 @@ fn fit_level_mode(
         TransmitterMode::Auto => {
             let free = run(Level::Free, rotation, translation);
             let off = body_fit::off_level_deg(free.rotation);
-            if std::env::var("SEPTET_X_LV").is_ok() && first.is_some() {
-                eprintln!(
-                    "LV off {off:.2} sigma {:.2} upright {:.2} cost {:.1} bone {:.2}",
-                    free.tilt_sigma_deg,
-                    free.upright_tilt_sigma_deg,
-                    free.cost,
-                    free.bone_rms_m * 100.0
-                );
-            }
             if looks_level(off, &free) {
                 let mut l = run(Level::Level, free.rotation, free.translation);
                 // What the level fit knows of tilt is the transmitter's being level; if it is
