@@ -117,6 +117,15 @@ const PELVIS_TURN_PRIOR: f64 = 0.01;
 const CLAVICLE_LIMIT_COS: f64 = 0.877_582_561_890_372_8;
 const CLAVICLE_LIMIT_SIN: f64 = 0.479_425_538_604_203;
 
+/// How much of the way toward upper-arm length from the forearm sensor's elbow a shoulder goes
+/// over its clavicle's sphere. That elbow is itself a centimetre or two off (where it sits in
+/// the forearm sensor's frame is calibrated), and a shoulder taken all the way carries that
+/// error into the trunk; the chest-rigid place is the other estimate, and the two are weighed.
+/// Measured (`bench accuracy`, 4 draws, ideal / FOB / real world): all the way 0.61 / 0.77 /
+/// 2.26 cm; 0.9 0.61 / 0.77 / 2.25; 0.75 0.61 / 0.76 / 2.24; 0.6 0.62 / 0.77 / 2.24; half 0.62 /
+/// 0.77 / 2.24. At 0.75, 10 draws: real-world shoulders 2.03 → 1.97 cm, jitter 0.95 → 0.93.
+const CLAVICLE_SHARE: f64 = 0.75;
+
 /// One shoulder's question: where it goes on the clavicle's sphere (centre `parent`, radius
 /// `r`) from its chest-rigid place `rigid`, slid over the sphere toward upper-arm length `l1`
 /// from the sensor's elbow `elbow`, within the clavicle's limit of where it started. A few steps of
@@ -420,6 +429,14 @@ impl Solver {
         };
         let queries = [query(0), query(1)];
         let shoulders = shoulders_on_clavicles(queries);
+        // Part of the way only, over the clavicle's sphere (see `CLAVICLE_SHARE`).
+        let shoulders: [DVec3; 2] = std::array::from_fn(|k| {
+            let q = queries[k];
+            let toward = q.rigid.lerp(shoulders[k], CLAVICLE_SHARE) - q.parent;
+            toward
+                .try_normalize()
+                .map_or(q.rigid, |d| q.parent + d * q.r)
+        });
         std::array::from_fn(|k| {
             let (c, q) = (&self.limbs[k], queries[k]);
             let moves = self.planes[k].mode == PlaneMode::Sensor
