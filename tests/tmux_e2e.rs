@@ -238,9 +238,12 @@ fn demo_plays_trims_exports_and_quits_cleanly() {
 #[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
 fn works_at_80_by_24_and_shows_help() {
     let t = Tmux::start("small", 80, 24);
-    let s = t.wait_for("frame ");
+    // The whole first screen: a capture can catch the terminal halfway through drawing it
+    // (the timeline's "frame" up, the footer not yet), so wait for both.
+    let s = t.wait_until("the first screen with its footer", |s| {
+        s.contains("frame ") && s.contains("? help")
+    });
     assert!(s.lines().next().unwrap().contains("4 Export"), "{s}");
-    assert!(s.contains("? help"), "{s}");
     t.keys(&["?"]);
     t.wait_for("play / pause");
     t.keys(&["Escape", "v"]);
