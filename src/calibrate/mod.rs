@@ -986,14 +986,14 @@ mod tests {
     /// standing posture and refined with its take as the bench does, for a draw whose
     /// transmitter is level.
     fn refined_tilt_error_deg(sim: &Simulation) -> f64 {
-        let truth = sim.take(20_000_000).1;
-        assert!(body_fit::off_level_deg(truth.device_rotation) < 0.3);
-        refined_up_error_deg(sim)
+        let (error, truth_rotation) = refined_up_error_deg(sim);
+        assert!(body_fit::off_level_deg(truth_rotation) < 0.3);
+        error
     }
 
     /// How far (degrees) the device frame's up is from the truth's, calibrated and refined as
-    /// the bench does, whatever the transmitter.
-    fn refined_up_error_deg(sim: &Simulation) -> f64 {
+    /// the bench does, whatever the transmitter; with the true device rotation.
+    fn refined_up_error_deg(sim: &Simulation) -> (f64, DQuat) {
         let map = SensorMap::default();
         let actor = ActorSource::File(Box::new(sim.actor()));
         let (take, truth) = sim.take(20_000_000);
@@ -1001,10 +1001,11 @@ mod tests {
         let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
             .unwrap()
             .refine(&tracks);
-        angle_deg(
+        let error = angle_deg(
             (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Y,
             DVec3::Y,
-        )
+        );
+        (error, truth.device_rotation)
     }
 
     /// An actor stands a degree or two off vertical, which standing sensors cannot tell from
@@ -1166,9 +1167,8 @@ mod tests {
                 ..SimOptions::default()
             },
         );
-        let truth = sim.take(20_000_000).1;
-        assert!(body_fit::off_level_deg(truth.device_rotation) > 2.0);
-        let error = refined_up_error_deg(&sim);
+        let (error, truth_rotation) = refined_up_error_deg(&sim);
+        assert!(body_fit::off_level_deg(truth_rotation) > 2.0);
         assert!(error < 1.5, "refined {error:.2}° off the truth's up");
     }
 

@@ -429,25 +429,16 @@ impl Solver {
         };
         let queries = [query(0), query(1)];
         let shoulders = shoulders_on_clavicles(queries);
-        // Part of the way only, over the clavicle's sphere (see `CLAVICLE_SHARE`).
-        let shoulders: [DVec3; 2] = std::array::from_fn(|k| {
-            let q = queries[k];
-            let toward = q.rigid.lerp(shoulders[k], CLAVICLE_SHARE) - q.parent;
-            toward
-                .try_normalize()
-                .map_or(q.rigid, |d| q.parent + d * q.r)
-        });
         std::array::from_fn(|k| {
             let (c, q) = (&self.limbs[k], queries[k]);
             let moves = self.planes[k].mode == PlaneMode::Sensor
                 && self.mounts[c.site.index()] == Mount::Proximal;
-            if !moves {
+            // Part of the way only, over the clavicle's sphere (see `CLAVICLE_SHARE`).
+            let toward = (q.rigid.lerp(shoulders[k], CLAVICLE_SHARE) - q.parent).try_normalize();
+            let (true, Some(toward)) = (moves, toward) else {
                 return (q.rigid, r_chest);
-            }
-            // Both ends of the arc are clavicle-long: scaled to unit, no lengths needed.
-            let inv = c.root_len_inv;
-            let r_clav =
-                unit_arc((q.rigid - q.parent) * inv, (shoulders[k] - q.parent) * inv) * r_chest;
+            };
+            let r_clav = unit_arc((q.rigid - q.parent) * c.root_len_inv, toward) * r_chest;
             (q.parent + r_clav * off(c.root), r_clav)
         })
     }
