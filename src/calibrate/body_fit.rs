@@ -72,6 +72,19 @@ pub const ACROSS: [usize; 5] = [0, 1, 4, 5, 8];
 /// and still count.
 const ACROSS_LIMIT_DEG: [f64; 5] = [70.0, 70.0, 50.0, 50.0, 30.0];
 const WITHIN: [usize; 4] = [2, 3, 6, 7];
+/// The upper arms (`LENGTHS` order; left, right).
+const UPPER_ARMS: [usize; 2] = [4, 5];
+/// An upper arm raised this far (degrees, from standing, in the chest sensor's frame) lifts
+/// its shoulder girdle: below it the shoulder stays put (the scapula barely turns in the
+/// first 30° of elevation).
+const SHRUG_FROM_DEG: f64 = 20.0;
+/// How far a shoulder shrugs a priori (m per radian raised, each axis of the chest sensor's
+/// frame). The glenohumeral centre rises and moves some 2–4 cm over an arm raised 90°, but
+/// the looser the shrug, the less a swinging arm's rows say of where the shoulder is: 4
+/// draws, ideal / real world, bye-bye 1.41 → 0.96 / 2.57 → 2.07 cm at 3 cm/rad with every
+/// real-world walk worse (mean 2.24 → 2.27); at 1.5 cm/rad 1.41 → 1.0 and 2.46 → 2.18 (10
+/// draws), the real-world mean 2.25 → 2.26.
+const SIGMA_SHRUG: f64 = 0.015;
 const LEFT_RIGHT: [(usize, usize); 4] = [(0, 1), (2, 3), (4, 5), (6, 7)];
 
 const OMEGA: usize = 0;
@@ -80,7 +93,9 @@ const PTS: usize = 6;
 const LENS: usize = PTS + 3 * NP;
 /// The actor's lean standing (a small world rotation about X and Z of the whole posture).
 const LEAN: usize = LENS + NL;
-pub const NPARAM: usize = LEAN + 2;
+/// Each shoulder's shrug (left, right): see `State::shrug`.
+const SHRUG: usize = LEAN + 2;
+pub const NPARAM: usize = SHRUG + 6;
 
 /// What the standing posture and the actor file say of the body's shape: the world vector
 /// from one fitted joint to another (or a joint's world place, with no `from`), within σ.
@@ -134,10 +149,12 @@ impl Prior {
 #[derive(Clone, Debug, Default)]
 pub struct TakeCues {
     pub frames: Vec<[(DVec3, DQuat); SITE_COUNT]>,
-    /// Per frame, which of the bones between sensors (`ACROSS` order) to use: only where the
-    /// limb is near its standing place, so the clavicle (raised arms), a bent neck chain or
-    /// hips that move on the pelvis do not bend the fit. Empty: every frame.
-    pub use_bone: Vec<[bool; ACROSS.len()]>,
+    /// Per frame, how far (degrees) each bone between sensors (`ACROSS` order) has turned
+    /// from its standing place in its proximal sensor's frame. A bone counts only near its
+    /// standing place, so the clavicle (raised arms), a bent neck chain or hips that move on
+    /// the pelvis do not bend the fit; a raised arm's shoulder shrugs (`State::shrug`).
+    /// Empty: every frame counts, none raised.
+    pub bone_turn_deg: Vec<[f64; ACROSS.len()]>,
     /// Per ankle (left, right): runs of frames (indices into `frames_all`) where the foot
     /// stands, with every frame of the run.
     pub stances: [Vec<Vec<(DVec3, DQuat)>>; 2],
@@ -149,7 +166,20 @@ impl TakeCues {
     /// Whether the take's frame `frame` (an index into `frames`) uses bone `bone` (`ACROSS`
     /// order): every frame does when no mask was made.
     fn uses_bone(&self, frame: usize, bone: usize) -> bool {
-        self.use_bone.get(frame).is_none_or(|u| u[bone])
+        self.bone_turn_deg
+            .get(frame)
+            .is_none_or(|u| u[bone] < ACROSS_LIMIT_DEG[bone])
+    }
+
+    /// How far (rad) the upper arm of bone `bone` (`ACROSS` order) is raised past where its
+    /// shoulder starts to shrug, in the take's frame `frame`: 0 for other bones.
+    fn raised(&self, frame: usize, bone: usize) -> f64 {
+        if !UPPER_ARMS.contains(&ACROSS[bone]) {
+            return 0.0;
+        }
+        self.bone_turn_deg
+            .get(frame)
+            .map_or(0.0, |u| (u[bone] - SHRUG_FROM_DEG).max(0.0).to_radians())
     }
 }
 
@@ -256,6 +286,12 @@ struct State {
     /// world rotation vector about X and Z, rad): a person stands a degree or two off
     /// vertical, which the standing sensors cannot tell from a tilted transmitter.
     lean: DVec3,
+    /// How far each shoulder (left, right) moves in the chest sensor's frame per radian its
+    /// upper arm is raised past `SHRUG_FROM_DEG` (m/rad): the shoulder girdle turns with a
+    /// raised arm (the scapulohumeral rhythm), so the take's upper-arm rows see the shoulder
+    /// off its standing place. Held rigid, a waving arm dragged the fitted shoulder 2 cm back
+    /// and the heading 5–7° round with it.
+    shrug: [DVec3; 2],
 }
 
 impl State {
@@ -271,6 +307,9 @@ impl State {
             *l += dx[LENS + k];
         }
         s.lean += DVec3::new(dx[LEAN], 0.0, dx[LEAN + 1]);
+        for (k, m) in s.shrug.iter_mut().enumerate() {
+            *m += v(SHRUG + 3 * k);
+        }
         s
     }
 }
@@ -353,7 +392,8 @@ fn seat_rows(s: &State, standing: &[(DVec3, DQuat); SITE_COUNT], seat: &Seat) ->
     })
 }
 
-/// |(p_a + Q_a X_a) − (p_b + Q_b X_b)| − L over σ.
+/// |(p_a + Q_a (X_a + r·m)) − (p_b + Q_b X_b)| − L over σ, where for an upper arm `m` is
+/// its shoulder's shrug and `r` how far the arm is raised (rad, `TakeCues::raised`).
 fn bone_row(
     s: &State,
     a: usize,
@@ -361,9 +401,12 @@ fn bone_row(
     b: usize,
     pb: (DVec3, DQuat),
     l: usize,
+    raised: f64,
 ) -> Row {
+    let shrug = UPPER_ARMS.iter().position(|&u| u == l);
+    let shift = shrug.map_or(DVec3::ZERO, |side| s.shrug[side] * raised);
     let (qa, qb) = (DMat3::from_quat(pa.1), DMat3::from_quat(pb.1));
-    let d = (pa.0 + qa * s.points[a]) - (pb.0 + qb * s.points[b]);
+    let d = (pa.0 + qa * (s.points[a] + shift)) - (pb.0 + qb * s.points[b]);
     let len = d.length().max(1e-9);
     let u = d / len;
     let (ga, gb) = (qa.transpose() * u, qb.transpose() * u);
@@ -372,6 +415,11 @@ fn bone_row(
         row = row
             .with(PTS + 3 * a + c, ga[c])
             .with(PTS + 3 * b + c, -gb[c]);
+    }
+    if let Some(side) = shrug.filter(|_| raised > 0.0) {
+        for c in 0..3 {
+            row = row.with(SHRUG + 3 * side + c, ga[c] * raised);
+        }
     }
     row.with(LENS + l, -1.0).scaled(1.0 / SIGMA_BONE)
 }
@@ -484,6 +532,10 @@ impl Problem<'_> {
                 1.0,
             );
         }
+        for i in SHRUG..SHRUG + 6 {
+            let m = s.shrug[(i - SHRUG) / 3][(i - SHRUG) % 3];
+            each(&Row::new(m).with(i, 1.0).scaled(1.0 / SIGMA_SHRUG), 1.0);
+        }
         for i in [LEAN, LEAN + 1] {
             let v = if i == LEAN { s.lean.x } else { s.lean.z };
             each(&Row::new(v).with(i, 1.0).scaled(1.0 / self.lean_sigma), 1.0);
@@ -536,6 +588,11 @@ impl Problem<'_> {
                     continue;
                 }
                 let (a, b) = (point(ja), point(jb));
+                let raised = if f > 0 {
+                    self.cues.raised(f - 1, i)
+                } else {
+                    0.0
+                };
                 let row = bone_row(
                     s,
                     a,
@@ -543,6 +600,7 @@ impl Problem<'_> {
                     b,
                     frame[POINTS[b].0.index()],
                     l,
+                    raised,
                 );
                 let w = huber(row.r, 2.0) * take_weight;
                 each(&row, w);
@@ -650,6 +708,7 @@ fn initial(prior: &Prior, rotation: DQuat, translation: DVec3) -> State {
         points,
         lengths: prior.lengths,
         lean: DVec3::ZERO,
+        shrug: [DVec3::ZERO; 2],
     }
 }
 
@@ -700,13 +759,13 @@ pub fn fit(
     summarise(&problem, s)
 }
 
-/// Which frames' bones are near their standing place, with the joints where `points` has
-/// them (see `TakeCues::use_bone`).
-pub fn bone_masks(
+/// How far each frame's bones have turned from their standing place, with the joints where
+/// `points` has them (see `TakeCues::bone_turn_deg`).
+pub fn bone_turns(
     frames: &[[(DVec3, DQuat); SITE_COUNT]],
     standing: &[(DVec3, DQuat); SITE_COUNT],
     points: &[DVec3; NP],
-) -> Vec<[bool; ACROSS.len()]> {
+) -> Vec<[f64; ACROSS.len()]> {
     // The bone in its proximal sensor's frame (for the neck: the head sensor's turn
     // against the chest's).
     let bone = |f: &[(DVec3, DQuat); SITE_COUNT], l: usize| -> DVec3 {
@@ -728,12 +787,11 @@ pub fn bone_masks(
         .map(|f| {
             std::array::from_fn(|i| {
                 let l = ACROSS[i];
-                let angle = if LENGTHS[l].0 == Joint::Neck {
+                if LENGTHS[l].0 == Joint::Neck {
                     crate::math::angle_between(turn(f), rest_turn).to_degrees()
                 } else {
                     crate::math::angle_deg(bone(f, l), rest[i])
-                };
-                angle < ACROSS_LIMIT_DEG[i]
+                }
             })
         })
         .collect()
@@ -781,6 +839,7 @@ fn summarise(problem: &Problem, s: State) -> Fit {
                 b,
                 frame[POINTS[b].0.index()],
                 l,
+                problem.cues.raised(f, i),
             );
             let r2 = (r.r * SIGMA_BONE).powi(2);
             sq += r2;
@@ -840,6 +899,7 @@ mod tests {
             points,
             lengths: [0.4; NL],
             lean: DVec3::ZERO,
+            shrug: [DVec3::ZERO; 2],
         };
         let mut standing = [(DVec3::ZERO, DQuat::IDENTITY); SITE_COUNT];
         standing[Site::LeftAnkle.index()] = (

@@ -49,7 +49,7 @@ pub fn from_tracks(tracks: &Tracks, ankle_points: [DVec3; 2]) -> TakeCues {
         .collect();
     let mut cues = TakeCues {
         frames,
-        use_bone: Vec::new(),
+        bone_turn_deg: Vec::new(),
         stances: [Vec::new(), Vec::new()],
         floor: [Vec::new(), Vec::new()],
     };

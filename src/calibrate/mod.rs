@@ -856,14 +856,14 @@ impl Calibration {
             cues::keep_floor_stances(&mut cues.floor, standing, rotation.inverse() * DVec3::Y);
         };
         on_floor(&mut cues, &first, self.device_rotation);
-        cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &first);
+        cues.bone_turn_deg = body_fit::bone_turns(&cues.frames, &basis.standing, &first);
         let mut fit = best_start(basis, &cues, self.device_rotation, self.device_translation);
         for _ in 0..2 {
             let again = cues::from_tracks(tracks, cues::ankle_points(&fit.points));
             cues.stances = again.stances;
             cues.floor = again.floor;
             on_floor(&mut cues, &fit.points, fit.rotation);
-            cues.use_bone = body_fit::bone_masks(&cues.frames, &basis.standing, &fit.points);
+            cues.bone_turn_deg = body_fit::bone_turns(&cues.frames, &basis.standing, &fit.points);
             fit = fit_with_mode(basis, &cues, fit.rotation, fit.translation);
         }
         let mut basis = basis.clone();
@@ -1170,6 +1170,44 @@ mod tests {
         let (error, truth_rotation) = refined_up_error_deg(&sim);
         assert!(body_fit::off_level_deg(truth_rotation) > 2.0);
         assert!(error < 1.5, "refined {error:.2}° off the truth's up");
+    }
+
+    /// A take waving one arm overhead: the shoulder girdle rises and turns with the arm, and
+    /// the upper arm's rows see the shoulder off its standing place. Held rigid on the chest,
+    /// the fitted shoulder went back and the device frame's heading round with it: 7.3°, 7.4°
+    /// and 9.6° off on these draws (the bench's draws 5, 6 and 4 of bye-bye in ideal
+    /// conditions), 8.1° on average; with the shrug the rows allow for, 5.2°, 5.6° and 7.7°.
+    #[test]
+    fn a_waving_arm_turns_the_heading_less() {
+        let clip = mocap("bandai_namco/dataset-1_byebye_normal_001.bvh");
+        let map = SensorMap::default();
+        let seeds = [
+            12582969509729946576,
+            12582969509729938657,
+            12582969509729954495,
+        ];
+        let mean = seeds
+            .iter()
+            .map(|&seed| {
+                let sim = Simulation::new(
+                    clip.clone(),
+                    SimOptions {
+                        seed,
+                        ..SimOptions::default()
+                    },
+                );
+                let actor = ActorSource::File(Box::new(sim.actor()));
+                let (take, truth) = sim.take(20_000_000);
+                let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+                let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
+                    .unwrap()
+                    .refine(&tracks);
+                let forward = (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Z;
+                angle_deg(DVec3::new(forward.x, 0.0, forward.z), DVec3::Z)
+            })
+            .sum::<f64>()
+            / seeds.len() as f64;
+        assert!(mean < 7.0, "refined heading {mean:.2}° off on average");
     }
 
     /// Two valleys that explain a straight walk alike, one level and one tilted 5° across
