@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 struct Tmux {
     socket: String,
     name: String,
-    _dir: tempfile::TempDir,
+    dir: tempfile::TempDir,
     session: PathBuf,
 }
 
@@ -32,13 +32,17 @@ impl Tmux {
         let t = Tmux {
             socket: format!("septet-test-{}-{tag}", std::process::id()),
             name: "t".into(),
-            _dir: dir,
+            dir,
             session,
         };
+        // The line settings before and after, to compare (`line_settings_restored`).
+        let stty = |when: &str| format!("stty -g > {}/stty.{when}", t.dir.path().display());
         let cmd = format!(
-            "{} {} {extra}; echo EXIT=$?; sleep 60",
+            "{}; {} {} {extra}; echo EXIT=$?; {}; sleep 60",
+            stty("before"),
             env!("CARGO_BIN_EXE_septet"),
-            t.session.display()
+            t.session.display(),
+            stty("after")
         );
         let ok = Command::new("tmux")
             .args([
@@ -60,6 +64,26 @@ impl Tmux {
             .expect("tmux is installed (CI installs it; locally: apt-get install tmux)");
         assert!(ok.success());
         t
+    }
+
+    /// After septet has exited: the terminal's line settings (echo, canonical input, ...)
+    /// are what they were before it started.
+    fn assert_line_settings_restored(&self) {
+        let read =
+            |when: &str| std::fs::read_to_string(self.dir.path().join(format!("stty.{when}")));
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        let after = loop {
+            match read("after") {
+                Ok(s) if !s.trim().is_empty() => break s,
+                _ if std::time::Instant::now() > deadline => panic!("stty ran after septet"),
+                _ => std::thread::sleep(Duration::from_millis(100)),
+            }
+        };
+        assert_eq!(
+            read("before").unwrap(),
+            after,
+            "stty -g before and after septet"
+        );
     }
 
     fn tmux(&self, args: &[&str]) -> String {
@@ -232,6 +256,7 @@ fn demo_plays_trims_exports_and_quits_cleanly() {
         "0 0 1",
         "alternate screen off, mouse off, cursor shown"
     );
+    t.assert_line_settings_restored();
 }
 
 #[test]
@@ -250,6 +275,8 @@ fn works_at_80_by_24_and_shows_help() {
     t.wait_for("side view");
     t.keys(&["q"]);
     t.wait_for("EXIT=0");
+    // The picture probe had left echo and line editing off.
+    t.assert_line_settings_restored();
 }
 
 #[test]
@@ -389,7 +416,7 @@ fn trying_the_demo_changes_no_file_of_the_repository() {
     let t = Tmux {
         socket,
         name: "t".into(),
-        _dir: tempfile::tempdir().unwrap(),
+        dir: tempfile::tempdir().unwrap(),
         session: data.join("septet/demo"),
     };
     let ok = Command::new("tmux")

@@ -211,11 +211,14 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         previous(info);
     }));
 
+    // Raw mode first, so the terminal's own settings are what is saved and put back at the
+    // end: the picture probe sets its own mode, and where a terminal does not answer it
+    // (tmux) it returned without putting the terminal back, and no echo was left after quit.
+    enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
+    let _guard = TerminalGuard;
     // Asked before the event loop reads stdin: which pictures the terminal shows.
     app.edit.graphics = widgets::graphics::Graphics::detect();
     watch_for_hangup();
-    enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
-    let _guard = TerminalGuard;
     execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture)
         .map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))
