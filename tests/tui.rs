@@ -571,6 +571,26 @@ fn repeated_plane_changes_over_a_range_replace_each_other() {
 }
 
 #[test]
+fn plane_keys_change_the_marked_range_with_the_playhead_outside_it() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(120.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(240.0);
+    app.update(Action::MarkOut);
+    app.shared.seek(268.0);
+    for a in [Action::CyclePlane, Action::SwivelPlus, Action::SwivelPlus] {
+        app.update(a);
+    }
+    let planes = &app.shared.edits().unwrap().planes;
+    assert_eq!(planes.len(), 1, "one edit for one range: {planes:?}");
+    assert_eq!((planes[0].from, planes[0].to), (120, 240));
+    assert_eq!(planes[0].plane.mode.name(), "pole", "{planes:?}");
+    assert_eq!(planes[0].plane.swivel_deg, 10.0, "{planes:?}");
+    assert!(app.shared.status.contains("pole +10°"), "{}", app.shared.status);
+}
+
+#[test]
 fn a_clip_made_with_t_keeps_its_link_to_the_take() {
     let (d, mut app) = demo();
     app.update(Action::Stop);

@@ -171,7 +171,14 @@ impl EditScreen {
             return;
         }
         let (from, to) = s.marks.range().unwrap_or((0, n - 1));
-        let mut plane = EditScreen::plane_at(s, self.limb, s.current());
+        // The range's own choice is what a key changes: with the playhead outside the marks,
+        // the playhead's frame's choice would overwrite it.
+        let at = if (from..=to).contains(&s.current()) {
+            s.current()
+        } else {
+            from
+        };
+        let mut plane = EditScreen::plane_at(s, self.limb, at);
         match action {
             Action::CyclePlane => {
                 plane.mode = match plane.mode {
