@@ -214,6 +214,9 @@ pub fn prepare(
 ) -> Result<Prepared> {
     let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)
         .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
+    if let Some(m) = scale_problem(&tracks) {
+        return Err(Error::failed(format!("{raw_name}: {m}")));
+    }
     let calib = if refine {
         calib.refine(&tracks)
     } else {
@@ -235,6 +238,37 @@ pub fn prepare(
             crate::filter::Smoothing::Off => "off".into(),
             crate::filter::Smoothing::Fixed(hz) => format!("{hz} Hz"),
         },
+    })
+}
+
+/// The take is not a person's size: its head sensor's median distance from the ankles' over
+/// the take (about 1.4 m standing or walking, 0.6 m crouched) is outside 0.3–3 m, which a
+/// header's wrong units make (the calibration, in metres, would solve it as a doll or a
+/// giant and call the result good).
+fn scale_problem(tracks: &Tracks) -> Option<String> {
+    let n = tracks.len();
+    if n == 0 {
+        return None;
+    }
+    let step = n.div_ceil(1000).max(1);
+    let mut spans: Vec<f64> = (0..n)
+        .step_by(step)
+        .map(|k| {
+            let at = |s: Site| tracks.pose(s.index(), k).0;
+            (at(Site::Head) - (at(Site::LeftAnkle) + at(Site::RightAnkle)) / 2.0).length()
+        })
+        .filter(|d| d.is_finite())
+        .collect();
+    if spans.is_empty() {
+        return None;
+    }
+    let mid = spans.len() / 2;
+    let (_, &mut span, _) = spans.select_nth_unstable_by(mid, f64::total_cmp);
+    (!(0.3..=3.0).contains(&span)).then(|| {
+        format!(
+            "the head sensor is {span:.3} m from the ankles' over the take (a person: 0.6–2 m){}",
+            crate::calibrate::units_hint(span)
+        )
     })
 }
 

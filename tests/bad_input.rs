@@ -168,6 +168,24 @@ fn centimetres_labelled_metres_are_caught() {
     assert!(e.contains("centimetres"), "{e}");
 }
 
+/// A take whose header says centimetres where the calibration was in metres is refused, not
+/// solved as a doll and called good.
+#[test]
+fn a_take_in_other_units_than_its_header_says_is_refused() {
+    let (_t, d) = session();
+    let bad = d.join("take_cm.csv");
+    edit_lines(&d.join("take.csv"), &bad, |k, l| {
+        Some(match k {
+            1 if l.contains("units=m") => l.replace("units=m", "units=cm"),
+            1 if l.starts_with('#') => format!("{l} units=cm"),
+            _ => l.into(),
+        })
+    });
+    let e = fails(&solve(&d, &bad), 1);
+    assert!(e.contains("take_cm.csv") && e.contains("units="), "{e}");
+    assert!(!d.join("out.json").exists(), "nothing written");
+}
+
 /// `src` with the two wrist sensors' ids (4 and 5) swapped, written to `dst`.
 fn swap_wrist_ids(src: &Path, dst: &Path) {
     edit_lines(src, dst, |_, l| {

@@ -587,7 +587,11 @@ fn plane_keys_change_the_marked_range_with_the_playhead_outside_it() {
     assert_eq!((planes[0].from, planes[0].to), (120, 240));
     assert_eq!(planes[0].plane.mode.name(), "pole", "{planes:?}");
     assert_eq!(planes[0].plane.swivel_deg, 10.0, "{planes:?}");
-    assert!(app.shared.status.contains("pole +10°"), "{}", app.shared.status);
+    assert!(
+        app.shared.status.contains("pole +10°"),
+        "{}",
+        app.shared.status
+    );
 }
 
 #[test]

@@ -24,6 +24,7 @@ mod standing;
 mod symmetry;
 
 pub use report::{Quality, grade_text};
+pub use standing::units_hint;
 
 use crate::actor::{Actor, complete_standing};
 use crate::error::{Error, Result};

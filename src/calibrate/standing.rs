@@ -67,6 +67,27 @@ pub fn still_reading(rec: &Recording, id: u8) -> Option<Still> {
     })
 }
 
+/// What a head-to-ankles sensor distance of `span_m` (about 1.4 m on an adult) says of the
+/// header's units, as the end of a sentence.
+pub fn units_hint(span_m: f64) -> &'static str {
+    match span_m {
+        s if s > 30.0 && s < 300.0 => {
+            " — the positions look like centimetres; set units=cm in the header"
+        }
+        s if s > 300.0 => " — the positions look like millimetres; set units=mm in the header",
+        s if s > 3.0 && s < 10.0 => {
+            " — the positions look like inches or feet; check units= in the header"
+        }
+        s if s > 0.0045 && s < 0.045 => {
+            " — the positions look like metres read as centimetres or inches; check units= in the header"
+        }
+        s if s < 0.0045 => {
+            " — the positions look like metres read as millimetres; check units= in the header"
+        }
+        _ => " — check units= in the header and the sensor ids",
+    }
+}
+
 /// Every sensor's standing reading, checked: all present, a person's size, standing still.
 pub fn readings(rec: &Recording, map: &SensorMap) -> Result<[Still; SITE_COUNT], String> {
     if rec.frames.is_empty() {
@@ -89,18 +110,9 @@ pub fn readings(rec: &Recording, map: &SensorMap) -> Result<[Still; SITE_COUNT],
     // Units: head-to-ankle sensor distance is about 1.4 m on an adult.
     let span = (at(Site::Head) - (at(Site::LeftAnkle) + at(Site::RightAnkle)) / 2.0).length();
     if !(0.5..=3.0).contains(&span) {
-        let hint = match span {
-            s if s > 30.0 && s < 300.0 => {
-                " — the positions look like centimetres; set units=cm in the header"
-            }
-            s if s > 300.0 => " — the positions look like millimetres; set units=mm in the header",
-            s if s > 3.0 && s < 10.0 => {
-                " — the positions look like inches or feet; check units= in the header"
-            }
-            _ => " — check units= in the header and the sensor ids",
-        };
         return Err(format!(
-            "head and ankle sensors are {span:.2} m apart, not a standing person{hint}"
+            "head and ankle sensors are {span:.2} m apart, not a standing person{}",
+            units_hint(span)
         ));
     }
     // Stillness first: nothing else means anything if the actor moved.
