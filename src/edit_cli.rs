@@ -162,7 +162,8 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
         )
     })?;
     let here = input.parent().unwrap_or(Path::new("."));
-    // As written at solve time, else beside the clip, else where a session keeps it.
+    // As written at solve time (from the clip's folder; before, from where solve ran), else
+    // beside the clip, else where a session keeps it.
     let find = |key: &str, session_dir: &str| -> Result<PathBuf> {
         let p = solve.get(key).and_then(|v| v.as_str()).ok_or_else(|| {
             Error::file(
@@ -173,6 +174,7 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
         let p = PathBuf::from(p);
         let name = p.file_name().unwrap_or_default().to_owned();
         [
+            here.join(&p),
             p.clone(),
             here.join(&name),
             here.join("..").join(session_dir).join(&name),
@@ -354,7 +356,9 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
             deg.map_or(String::new(), |_| format!(", {:.2}°", r.max_deg))
         ));
     }
-    edited.saved().write(out, args.positions)?;
+    let mut saved = edited.saved();
+    crate::pipeline::relink(&mut saved, input, out);
+    saved.write(out, args.positions)?;
     notes.push(format!(
         "wrote {} (edits carried: {} keys, {} filters, {} plane edits{})",
         out.display(),

@@ -274,8 +274,16 @@ fn scale_problem(tracks: &Tracks) -> Option<String> {
 
 impl Prepared {
     /// What the clip says of its solve (the `solve` field), with the solver's counts.
-    fn report(&self, counts: &crate::solve::SolveCounts) -> Value {
+    /// `out`: where the clip is written, so the files it names are named from its folder.
+    fn report(&self, counts: &crate::solve::SolveCounts, out: Option<&Path>) -> Value {
         let (tracks, calib, planes) = (&self.tracks, &self.calib, &self.planes);
+        let (source, calibration) = match out {
+            Some(out) => (
+                named_from_clip(&self.raw_name, out),
+                named_from_clip(&self.calib_path, out),
+            ),
+            None => (self.raw_name.clone(), self.calib_path.clone()),
+        };
         let sensors: Vec<Value> = Site::ALL
             .iter()
             .map(|s| {
@@ -285,7 +293,7 @@ impl Prepared {
             })
             .collect();
         json!({
-            "source": self.raw_name, "calibration": self.calib_path, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
+            "source": source, "calibration": calibration, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
             "smoothing": self.smoothing, "sensors": sensors,
             "flagged_frames": tracks.filled.iter().filter(|f| **f).count(),
             "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),
@@ -304,7 +312,7 @@ impl Prepared {
     /// The solved clip, in memory.
     pub fn solve(self) -> Solved {
         let (skeleton, poses, counts) = solve_tracks(&self.calib, &self.tracks, self.planes);
-        let report = self.report(&counts);
+        let report = self.report(&counts, None);
         let mut clip = Clip::new(&self.name, self.tracks.fps, skeleton, poses);
         clip.extra.insert("solve".into(), report.clone());
         if let Some(f) = self.flagged() {
@@ -363,7 +371,7 @@ impl Prepared {
         let report = std::cell::RefCell::new(Value::Null);
         let trailer = || {
             let counts = counts.lock().map(|c| *c).unwrap_or_default();
-            let r = self.report(&counts);
+            let r = self.report(&counts, Some(out));
             *report.borrow_mut() = r.clone();
             let mut m = serde_json::Map::new();
             m.insert("solve".into(), r);
@@ -376,6 +384,49 @@ impl Prepared {
             crate::clip::write::write(w, &doc, frames, trailer, progress)
         })?;
         Ok(report.into_inner())
+    }
+}
+
+/// `path` (as typed, from the working folder) as named from the folder of the clip at `out`:
+/// a clip moved with its session, or edited from another folder, still finds its take and
+/// calibration. As typed where either cannot be resolved.
+fn named_from_clip(path: &str, out: &Path) -> String {
+    let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
+    let (Ok(target), Ok(dir)) = (
+        std::fs::canonicalize(path),
+        std::fs::canonicalize(dir.unwrap_or(Path::new("."))),
+    ) else {
+        return path.into();
+    };
+    let (t, d): (Vec<_>, Vec<_>) = (target.components().collect(), dir.components().collect());
+    let common = t.iter().zip(&d).take_while(|(a, b)| a == b).count();
+    let mut rel = std::path::PathBuf::new();
+    for _ in common..d.len() {
+        rel.push("..");
+    }
+    for c in &t[common..] {
+        rel.push(c);
+    }
+    rel.to_string_lossy().into_owned()
+}
+
+/// The take and calibration a clip read from `from` names (`solve.source`, `solve.calibration`,
+/// from its folder), named instead from the folder of `to`, where it is written next. Names
+/// that do not lead to a file from `from`'s folder are kept as they are.
+pub fn relink(clip: &mut Clip, from: &Path, to: &Path) {
+    let here = from.parent().unwrap_or(Path::new(""));
+    let Some(solve) = clip.extra.get_mut("solve").and_then(Value::as_object_mut) else {
+        return;
+    };
+    for key in ["source", "calibration"] {
+        let Some(p) = solve.get(key).and_then(Value::as_str).map(Path::new) else {
+            continue;
+        };
+        let found = here.join(p);
+        if p.is_relative() && found.exists() {
+            let named = named_from_clip(&found.to_string_lossy(), to);
+            solve.insert(key.into(), Value::String(named));
+        }
     }
 }
 

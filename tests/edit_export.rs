@@ -419,3 +419,65 @@ fn bad_edit_arguments_are_usage_errors() {
         2,
     );
 }
+
+/// Runs septet in the folder `dir`.
+fn septet_in(dir: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_septet"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("septet runs")
+}
+
+/// A clip solved with paths typed from one folder names its take and calibration from its
+/// own folder: a plane edit run from anywhere else re-solves, and so does one of the clip it
+/// writes to a third folder.
+#[test]
+fn a_clip_finds_its_take_whatever_folder_it_was_solved_or_edited_from() {
+    let t = tempfile::tempdir().unwrap();
+    let root = t.path();
+    copy_dir(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo"),
+        &root.join("demo"),
+    );
+    std::fs::create_dir_all(root.join("work/clips")).unwrap();
+    ok(&septet_in(
+        &root.join("work"),
+        &[
+            "solve",
+            "--raw",
+            "../demo/takes/walk.csv",
+            "--calibration",
+            "../demo/calib.json",
+            "--out",
+            "clips/o.json",
+        ],
+    ));
+    let edited = root.join("elsewhere/e.json");
+    std::fs::create_dir_all(edited.parent().unwrap()).unwrap();
+    let o = root.join("work/clips/o.json");
+    let said = ok(&septet_in(
+        Path::new("/"),
+        &[
+            "edit",
+            p(&o),
+            "--plane",
+            "left_arm=pole:15@0..1",
+            "--out",
+            p(&edited),
+        ],
+    ));
+    assert!(said.contains("re-solved 343 frames"), "{said}");
+    let again = ok(&septet_in(
+        Path::new("/"),
+        &[
+            "edit",
+            p(&edited),
+            "--plane",
+            "left_arm=pole:20@0..1",
+            "--out",
+            p(&root.join("x.json")),
+        ],
+    ));
+    assert!(again.contains("re-solved 343 frames"), "{again}");
+}
