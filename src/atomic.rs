@@ -2,9 +2,10 @@
 //! a reader never sees half a file, and a crash leaves either the old file or the new one.
 //!
 //! Only a regular file is ever replaced. A symlink is followed and its target replaced
-//! beside it (the link stays a link); a FIFO or a character device (`/dev/stdout`, a pipe)
-//! is written straight into, since it cannot be replaced; a folder, a socket or a block
-//! device is refused. A new file gets the mode the umask gives (0666 less the umask); a
+//! beside it (the link stays a link); a FIFO or a character device (a pipe, a terminal) is
+//! written straight into, since it cannot be replaced, and `/dev/stdout` is septet's own
+//! standard output as the shell set it up (a pipe, `>`, or `>>` appending); a folder, a
+//! socket or a block device is refused. A new file gets the mode the umask gives (0666 less the umask); a
 //! replaced file keeps its mode.
 
 use crate::error::{Error, Result};
@@ -66,6 +67,13 @@ fn resolve(path: &Path) -> Result<Target> {
         };
         let t = meta.file_type();
         if t.is_symlink() {
+            // A descriptor's link in /proc (`/dev/stdout` → /proc/self/fd/1 → "pipe:[…]")
+            // names no path; the kernel follows it to what the descriptor is.
+            if let Ok(m) = std::fs::metadata(&path)
+                && is_stream(&m.file_type())
+            {
+                return Ok(Target::Stream(path));
+            }
             let link = std::fs::read_link(&path).map_err(|e| Error::io(&path, e))?;
             path = match path.parent() {
                 Some(dir) => dir.join(link),
@@ -101,6 +109,13 @@ pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
+    if names_stdout(path) {
+        // What the shell made of it (`>` truncated, `>>` appends, `|` a pipe): written into
+        // as it is, never reopened or replaced.
+        let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+        fill(&mut w).map_err(|e| Error::io(path, e))?;
+        return w.flush().map_err(|e| Error::io(path, e));
+    }
     let (path, keep) = match resolve(path)? {
         Target::Stream(p) => return write_stream(&p, fill),
         Target::File { path, keep } => (path, keep),
@@ -145,6 +160,13 @@ pub fn write_atomic(
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+/// Whether `path` names this process's standard output.
+fn names_stdout(path: &Path) -> bool {
+    ["/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"]
+        .iter()
+        .any(|p| path == Path::new(p))
 }
 
 /// A FIFO or a device: written straight into (there is nothing to replace atomically).

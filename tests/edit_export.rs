@@ -481,3 +481,25 @@ fn a_clip_finds_its_take_whatever_folder_it_was_solved_or_edited_from() {
     ));
     assert!(again.contains("re-solved 343 frames"), "{again}");
 }
+
+/// `--out /dev/stdout` writes into whatever the shell made of it: here a pipe.
+#[test]
+fn an_export_to_dev_stdout_goes_down_a_pipe() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+    let out = septet(&[
+        "export",
+        p(&demo),
+        "--out",
+        "/dev/stdout",
+        "--format",
+        "bvh",
+    ]);
+    ok(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.starts_with("HIERARCHY"),
+        "{}",
+        &text[..text.len().min(200)]
+    );
+    assert!(text.contains("Frames: 343"), "the whole clip");
+}
