@@ -104,7 +104,8 @@ impl BvhOptions {
     pub fn read_map(path: &Path, base: BvhOptions) -> Result<BvhOptions> {
         let mut opts = base;
         let text = crate::input::read_document_text(path, "a bone map")?;
-        let t: toml::Table = toml::from_str(&text).map_err(|e| Error::file(path, e))?;
+        let t: toml::Table = toml::from_str(&text)
+            .map_err(|e| Error::file(path, crate::formats::toml_words::toml_error(&text, &e)))?;
         if let Some(b) = t.get("bones").and_then(|v| v.as_table()) {
             for (k, v) in b {
                 if Joint::from_name(k).is_none() {

@@ -5,3 +5,4 @@ pub mod bvh_map;
 pub mod json;
 pub mod mocap_csv;
 pub mod number;
+pub mod toml_words;

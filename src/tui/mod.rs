@@ -86,7 +86,11 @@ pub fn load_config_from(
                     theme_from_file = theme_name.is_some();
                 }
             }
-            Err(e) => warnings.push(format!("{}: {e} (using defaults)", path.display())),
+            Err(e) => warnings.push(format!(
+                "{}: {} (using defaults)",
+                path.display(),
+                crate::formats::toml_words::toml_error(&text, &e)
+            )),
         }
     }
     let theme = match theme_name {

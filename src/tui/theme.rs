@@ -64,7 +64,8 @@ fn hex(table: &toml::Table, key: &str, section: &str) -> std::result::Result<[u8
 
 impl Theme {
     pub fn parse(text: &str) -> std::result::Result<Theme, String> {
-        let f: ThemeFile = toml::from_str(text).map_err(|e| e.to_string())?;
+        let f: ThemeFile =
+            toml::from_str(text).map_err(|e| crate::formats::toml_words::toml_error(text, &e))?;
         let u = |k: &str| hex(&f.ui, k, "ui");
         let g = |k: &str| hex(&f.figure, k, "figure");
         Ok(Theme {
