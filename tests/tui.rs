@@ -336,6 +336,36 @@ fn the_export_screen_offers_every_choice_and_says_what_it_will_write() {
 }
 
 #[test]
+fn the_export_name_is_a_file_name_with_its_extension_shown_as_typed() {
+    use ratatui::crossterm::event::KeyCode;
+    let (_d, mut app) = demo();
+    app.update(Action::ScreenExport);
+    // The screen opens on its last row (export); the name is the one above.
+    app.key(&key(KeyCode::Up));
+    app.key(&key(KeyCode::Enter));
+    for _ in 0..20 {
+        app.key(&key(KeyCode::Backspace));
+    }
+    for c in "../clips".chars() {
+        app.key(&key(KeyCode::Char(c)));
+    }
+    assert!(
+        app.shared.status.contains("a file name alone"),
+        "{}",
+        app.shared.status
+    );
+    // The preview follows the typing, before Enter.
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("will write exports/clips.json"), "{text}");
+    for c in ".BVH".chars() {
+        app.key(&key(KeyCode::Char(c)));
+    }
+    app.key(&key(KeyCode::Enter));
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("will write exports/clips.json"), "{text}");
+}
+
+#[test]
 fn undo_redo_and_the_quit_prompt() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);

@@ -122,15 +122,22 @@ impl ExportScreen {
         })
     }
 
-    /// The file name: typed, or the clip's name with the range it holds.
+    /// The file name: as it is being typed, or as typed, or the clip's name with the range it
+    /// holds; always with the format's extension (a typed .json or .bvh is taken for it).
     fn file_name(&self, s: &Shared) -> String {
-        if let Some(n) = &self.name {
+        let typed = self
+            .editing
+            .as_deref()
+            .filter(|t| !t.trim().is_empty())
+            .or(self.name.as_deref());
+        if let Some(n) = typed {
             let n = n.trim();
-            return if n.contains('.') {
-                n.to_string()
-            } else {
-                format!("{n}.{}", self.ext())
-            };
+            let lower = n.to_ascii_lowercase();
+            let stem = [".json", ".bvh"]
+                .iter()
+                .find(|e| lower.ends_with(*e) && lower.len() > e.len())
+                .map_or(n, |e| &n[..n.len() - e.len()]);
+            return format!("{stem}.{}", self.ext());
         }
         let clip = s
             .loaded
@@ -148,14 +155,10 @@ impl ExportScreen {
         }
     }
 
-    /// Where the file goes: under the session's exports/ unless the name says otherwise.
+    /// Where the file goes: the session's exports/ (the name is a file name alone; `septet
+    /// export --out` writes anywhere).
     pub fn target(&self, s: &Shared) -> PathBuf {
-        let name = PathBuf::from(self.file_name(s));
-        if name.is_absolute() {
-            name
-        } else {
-            s.session.exports_dir().join(name)
-        }
+        s.session.exports_dir().join(self.file_name(s))
     }
 
     fn bvh_options(&self) -> Result<BvhOptions, String> {
@@ -338,7 +341,13 @@ impl Component for ExportScreen {
     fn key(&mut self, k: &KeyEvent, s: &mut Shared) -> bool {
         if let Some(text) = &mut self.editing {
             match k.code {
-                KeyCode::Char(c) if !c.is_control() && c != '/' => text.push(c),
+                KeyCode::Char('/' | '\\') => {
+                    s.status = "a file name alone: exports go in exports/ (septet export --out writes anywhere)".into();
+                }
+                KeyCode::Char('.') if text.is_empty() => {
+                    s.status = "a file name cannot start with a dot (it would be hidden)".into();
+                }
+                KeyCode::Char(c) if !c.is_control() => text.push(c),
                 KeyCode::Backspace => {
                     text.pop();
                 }
