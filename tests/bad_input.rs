@@ -303,6 +303,26 @@ fn missing_and_corrupt_files_are_named() {
     assert!(e.contains("take.csv:1:") && e.contains("HIERARCHY"), "{e}");
 }
 
+/// A clip copied only in part fails wherever the cut fell (often inside a number); the message
+/// says the file is cut short instead of pointing at a quaternion that is not there.
+#[test]
+fn a_clip_cut_short_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json"))
+            .unwrap();
+    let cut = dir.path().join("cut.json");
+    std::fs::write(&cut, &whole[..whole.len() / 2]).unwrap();
+    let out = dir.path().join("out.bvh");
+    let e = fails(&septet(&["export", p(&cut), "--out", p(&out)]), 1);
+    assert!(e.contains("cut.json") && e.contains("cut short"), "{e}");
+    assert!(!out.exists(), "nothing is written from a clip cut short");
+    // The whole clip is not reported cut short.
+    let full = dir.path().join("full.json");
+    std::fs::write(&full, &whole).unwrap();
+    ok(&septet(&["export", p(&full), "--out", p(&out)]));
+}
+
 #[test]
 fn bad_usage_exits_2() {
     fails(

@@ -43,7 +43,10 @@ pub(super) fn read_one_thread(
     let parts = Document
         .deserialize(&mut de)
         .and_then(|d| de.end().map(|_| d))
-        .map_err(|e| Error::line(path, e.line(), clean(&e)))?;
+        .map_err(|e| match cut_short(path) {
+            Some(m) => Error::file(path, m),
+            None => Error::line(path, e.line(), clean(&e)),
+        })?;
     finish(path, parts.head, parts.frames)
 }
 
@@ -176,6 +179,29 @@ impl<R: std::io::Read> std::io::Read for Counted<'_, R> {
         }
         Ok(n)
     }
+}
+
+/// Why a clip that failed to parse did, when it is cut short: a JSON document ends with its
+/// closing brace, and a file that does not (a copy or a write cut off) fails wherever the cut
+/// fell, often inside a quaternion, which alone would send the user looking for a bad one.
+fn cut_short(path: &Path) -> Option<String> {
+    use std::io::{Read, Seek, SeekFrom};
+    // Only a file can be read again (a FIFO's writer is gone, and opening it would wait).
+    if !std::fs::metadata(path).ok()?.is_file() {
+        return None;
+    }
+    let mut f = std::fs::File::open(path).ok()?;
+    let size = f.metadata().ok()?.len();
+    if size == 0 {
+        return None;
+    }
+    f.seek(SeekFrom::Start(size.saturating_sub(256))).ok()?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail).ok()?;
+    let last = tail.iter().rev().find(|b| !b.is_ascii_whitespace())?;
+    (*last != b'}').then(|| {
+        format!("the file ends in the middle of the clip, at byte {size} (cut short: copied or written only in part?)")
+    })
 }
 
 /// A serde_json error in words: a check that failed says what it found; a syntax error says
