@@ -81,7 +81,7 @@ pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String>
         return None;
     }
     let mut s = format!(
-        "{}: {} malformed line(s) skipped",
+        "{}: {} problem(s) in its lines, each line or frame skipped",
         path.display(),
         problems.len()
     );

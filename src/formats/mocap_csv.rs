@@ -229,6 +229,8 @@ trait Sink {
         units: Units,
         problems: Vec<LineProblem>,
     ) -> Self;
+    /// Takes back the last frame, which holds the sensors in `seen` (a bit per id).
+    fn drop_last_frame(&mut self, seen: u32);
 }
 
 impl Sink for Recording {
@@ -243,6 +245,10 @@ impl Sink for Recording {
         if let Some(f) = self.frames.last_mut() {
             f.samples.push(*s);
         }
+    }
+
+    fn drop_last_frame(&mut self, _: u32) {
+        self.frames.pop();
     }
 
     fn finish(
@@ -272,6 +278,15 @@ impl Sink for Columns {
             pos: s.pos.to_array().map(|v| v as f32),
             rot: [q.w, q.x, q.y, q.z].map(|v| v as f32),
         });
+    }
+
+    fn drop_last_frame(&mut self, seen: u32) {
+        self.frame_times.pop();
+        for (id, column) in self.by_sensor.iter_mut().enumerate() {
+            if seen & (1 << id) != 0 {
+                column.pop();
+            }
+        }
     }
 
     fn finish(
@@ -444,6 +459,10 @@ struct Parser<S> {
     seen_data: bool,
     /// The frame being filled: its `t_us` and the sensors it has (a bit per id).
     frame: Option<(i64, u32)>,
+    /// The sensors the frame before it had.
+    before: u32,
+    /// The number of the last line taken.
+    last_line: usize,
 }
 
 impl<S: Sink> Parser<S> {
@@ -455,12 +474,15 @@ impl<S: Sink> Parser<S> {
             problems: Vec::new(),
             seen_data: false,
             frame: None,
+            before: 0,
+            last_line: 0,
         }
     }
 
     /// Takes line `line_no` (without its newline). Err only for a header that makes the data
     /// meaningless.
     fn line(&mut self, line_no: usize, line: &str) -> std::result::Result<(), LineProblem> {
+        self.last_line = line_no;
         let line = line.trim_end_matches('\r');
         if line.trim().is_empty() {
             return Ok(());
@@ -490,6 +512,7 @@ impl<S: Sink> Parser<S> {
     /// Takes raw line `line_no`: a plain data line straight from its bytes, anything else as
     /// text.
     fn raw_line(&mut self, line_no: usize, bytes: &[u8]) -> std::result::Result<(), LineProblem> {
+        self.last_line = line_no;
         if self.seen_data
             && bytes.first().is_some_and(u8::is_ascii_digit)
             && let Some(l) = fast_line(bytes, self.scale())
@@ -527,6 +550,7 @@ impl<S: Sink> Parser<S> {
                 self.problem(line_no, message);
             }
             _ => {
+                self.before = self.frame.map_or(0, |(_, seen)| seen);
                 self.frame = Some((l.t_us, bit));
                 self.sink.new_frame(l.t_us);
                 self.sink.sample(l.t_us, &l.sample);
@@ -566,6 +590,27 @@ impl<S: Sink> Parser<S> {
         self.problems.push(LineProblem { line, message });
     }
 
+    /// At the end of the file: a take cut off inside a frame (a copy cut short, a recorder
+    /// killed mid-write) ends with a frame that lacks sensors the frame before it had. Filling
+    /// them in would invent a pose the device never sent, so that frame is dropped, in words.
+    fn drop_cut_frame(&mut self) {
+        let Some((t, seen)) = self.frame else { return };
+        if seen == self.before || seen & self.before != seen {
+            return;
+        }
+        self.sink.drop_last_frame(seen);
+        self.frame = None;
+        let missing: Vec<String> = (0..32)
+            .filter(|id| self.before & !seen & (1 << id) != 0)
+            .map(|id| id.to_string())
+            .collect();
+        let message = format!(
+            "the file ends inside the frame at t_us {t} (sensor(s) {} missing): that frame is dropped",
+            missing.join(", ")
+        );
+        self.problem(self.last_line, message);
+    }
+
     fn finish(self) -> S {
         let units = self.units.unwrap_or(Units::Metres);
         self.sink.finish(self.meta, units, self.problems)
@@ -582,6 +627,7 @@ pub fn parse(text: &str) -> std::result::Result<Recording, LineProblem> {
         }
         p.line(n + 1, raw)?;
     }
+    p.drop_cut_frame();
     Ok(p.finish())
 }
 
@@ -627,7 +673,14 @@ fn read_in_pieces(path: &Path, size: u64, pieces: usize) -> Result<Columns> {
         if let Some((meta, units)) = head {
             (p.meta, p.units, p.seen_data) = (meta.clone(), units, true);
         }
-        Ok::<_, std::io::Error>(read_lines(r, p))
+        // Only the file's end can cut a frame short; a piece's end is where the next begins.
+        let last = k + 2 == bounds.len();
+        Ok::<_, std::io::Error>(read_lines(r, p).map(|(mut p, n)| {
+            if last {
+                p.drop_cut_frame();
+            }
+            (p, n)
+        }))
     };
     let first = parse_piece(0, None).map_err(io)?;
     let (first, first_lines) = first.map_err(|e| match e {
@@ -685,7 +738,9 @@ pub fn read_from(r: impl std::io::BufRead) -> std::result::Result<Recording, Rea
 }
 
 fn read_into<S: Sink>(r: impl std::io::BufRead, sink: S) -> std::result::Result<S, ReadError> {
-    Ok(read_lines(r, Parser::new(sink))?.0.finish())
+    let mut p = read_lines(r, Parser::new(sink))?.0;
+    p.drop_cut_frame();
+    Ok(p.finish())
 }
 
 /// Feeds every line of `r` to `p`; the parser and how many lines there were.
@@ -859,6 +914,34 @@ mod tests {
         assert_eq!(pieces.problems.len(), 2);
         assert_eq!(pieces.problems[1].line, text.lines().count());
         assert_eq!(pieces.by_sensor[3][5].pos, [0.055, -0.02, 0.03]);
+    }
+
+    /// A file cut inside its last frame: that frame is dropped (not filled in), in words, by
+    /// every reader; a frame whose sensors simply dropped out earlier is kept.
+    #[test]
+    fn a_frame_the_file_ends_inside_is_dropped() {
+        let mut text = String::from("# mocap-csv v1 units=m\n");
+        for n in 0..5 {
+            let sensors: &[u8] = if n == 2 { &[1, 2] } else { &[1, 2, 3] };
+            for s in sensors {
+                text.push_str(&format!("{},{s},0.1,0.2,0.3,1,0,0,0\n", 1000 * n));
+            }
+        }
+        let cut = &text[..text.len() - 40];
+        let rec = parse(cut).unwrap();
+        assert_eq!(rec.frames.len(), 4, "{:?}", rec.problems);
+        assert_eq!(rec.frames[2].samples.len(), 2, "a dropout mid-take is kept");
+        assert_eq!(rec.problems.len(), 2, "{:?}", rec.problems);
+        assert!(rec.problems[1].message.contains("t_us 4000 (sensor(s) 2, 3 missing)"));
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cut.csv");
+        std::fs::write(&path, cut).unwrap();
+        assert_eq!(Recording::read(&path).unwrap().frames, rec.frames);
+        let cols = read_in_pieces(&path, cut.len() as u64, 2).unwrap();
+        assert_eq!(cols.frame_times, [0, 1000, 2000, 3000]);
+        assert_eq!(cols.by_sensor[1].len(), 4);
+        assert_eq!(cols.by_sensor[3].len(), 3);
+        assert_eq!(parse(&text).unwrap().frames.len(), 5, "a whole file keeps its last frame");
     }
 
     #[test]
