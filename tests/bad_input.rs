@@ -94,7 +94,10 @@ fn truncated_nan_and_non_unit_lines_are_reported_and_skipped() {
     std::fs::write(&bad, lines.join("\n")).unwrap();
     let e = ok(&solve(&d, &bad));
     assert!(e.contains("4 problem(s) in its lines"), "{e}");
-    assert!(e.contains("(sensor(s) 7 missing): that frame is dropped"), "{e}");
+    assert!(
+        e.contains("(sensor(s) 7 missing): that frame is dropped"),
+        "{e}"
+    );
     assert!(
         e.contains("damaged.csv:11:") && e.contains("damaged.csv:21:") && e.contains("not unit"),
         "{e}"

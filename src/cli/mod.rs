@@ -73,6 +73,8 @@ pub struct SimulateArgs {
     /// Sample rate in Hz (default: the clip's).
     #[arg(long, value_parser = rate)]
     pub rate: Option<f64>,
+    /// Sensor noise: none, or a device's (FOB: Ascension Flock of Birds; spiky: with
+    /// outliers).
     #[arg(long, value_enum, default_value_t = NoiseArg::None)]
     pub noise: NoiseArg,
     /// Seed of the body's build, the straps, the transmitter and the noise.
@@ -129,8 +131,12 @@ pub struct SimulateArgs {
 
 #[derive(Args, Debug)]
 pub struct RecordArgs {
+    /// The tracker, KIND:PORT[@BAUD][,OPTIONS]: flock:/dev/ttyUSB0@115200,birds=7[,ert],
+    /// fastrak:/dev/ttyS0@115200[,binary], liberty:/dev/ttyS0@115200,stations=8, or
+    /// csv:PORT (mocap-csv lines; csv:- reads stdin). README: Trackers and recording.
     #[arg(long)]
     pub device: String,
+    /// The take's folder (SESSION_DIR/takes/NAME); a folder that holds a take is refused.
     #[arg(long)]
     pub out: PathBuf,
     /// Stop after S seconds (default: until SIGTERM/SIGINT/SIGHUP).
@@ -140,20 +146,25 @@ pub struct RecordArgs {
 
 #[derive(Args, Debug)]
 pub struct ExportRawArgs {
+    /// The take's folder, as `record` wrote it.
     pub take: PathBuf,
+    /// The mocap-csv file to write.
     #[arg(long)]
     pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
+    /// The standing posture: a mocap-csv file or a take folder of the actor standing still.
     #[arg(long)]
     pub raw: PathBuf,
+    /// The actor file (septet-actor JSON: joint places, taken as a tape measurement).
     #[arg(long, conflicts_with = "height", required_unless_present = "height")]
     pub actor: Option<PathBuf>,
     /// Actor's height in metres, when there is no actor file.
     #[arg(long, value_parser = height)]
     pub height: Option<f64>,
+    /// The calibration file to write (septet-calibration JSON).
     #[arg(long)]
     pub out: PathBuf,
     /// Which sensor id is on which site, e.g. left_wrist=5,right_wrist=4@hand (sites not
@@ -169,10 +180,13 @@ pub struct CalibrateArgs {
 
 #[derive(Args, Debug)]
 pub struct SolveArgs {
+    /// The take: a mocap-csv file or a take folder.
     #[arg(long)]
     pub raw: PathBuf,
+    /// The calibration file `septet calibrate` wrote.
     #[arg(long)]
     pub calibration: PathBuf,
+    /// The clip to write (septet-clip JSON).
     #[arg(long)]
     pub out: PathBuf,
     /// Also write every joint's world position.
@@ -195,6 +209,7 @@ pub struct SolveArgs {
 
 #[derive(Args, Debug)]
 pub struct EditArgs {
+    /// The clip to edit (septet-clip JSON); it is read, never changed.
     pub clip: PathBuf,
     /// Keep A..B seconds (inside the trim the clip has, if any).
     #[arg(long)]
@@ -226,16 +241,19 @@ pub struct EditArgs {
     /// Also write world positions of the unedited frames.
     #[arg(long)]
     pub positions: bool,
+    /// The edited clip to write (may be the clip itself).
     #[arg(long)]
     pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
 pub struct ExportArgs {
+    /// The clip to export (septet-clip JSON).
     pub clip: PathBuf,
     /// json or bvh (default: from the --out file's extension).
     #[arg(long, value_enum)]
     pub format: Option<ExportFormatArg>,
+    /// Frame rate of the export (default: the clip's).
     #[arg(long, value_parser = fps)]
     pub fps: Option<f64>,
     /// BVH bone-name map (TOML: [bones] pelvis = "Hips" …, optional order and units).
@@ -250,23 +268,27 @@ pub struct ExportArgs {
     /// BVH units (default cm).
     #[arg(long, value_enum)]
     pub units: Option<BvhUnits>,
+    /// The file to write (/dev/stdout writes to standard output).
     #[arg(long)]
     pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
 pub struct ImportArgs {
+    /// The BVH file to import.
     pub bvh: PathBuf,
     /// The file's units: m, cm, mm, in, cmu, or metres per unit (default: guessed from the
     /// figure's proportions, and said).
     #[arg(long)]
     pub units: Option<String>,
+    /// The clip to write (septet-clip JSON).
     #[arg(long)]
     pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
+    /// Which benchmark (README: Benchmarks).
     #[arg(value_enum)]
     pub what: BenchTarget,
     /// Folder of BVH clips (default ../shared/mocap).
@@ -306,7 +328,7 @@ pub struct BenchArgs {
     /// (comma-separated: tape, posture, tissue, metal, sway).
     #[arg(long, default_value = "", value_parser = crate::sim::Factors::parse)]
     pub without: crate::sim::Factors,
-    /// readers: mutated inputs per reader.
+    /// readers: mutated inputs per reader (the default takes over an hour; 3000 about 13 s).
     #[arg(long, default_value_t = 1_000_000)]
     pub inputs: usize,
 }
@@ -346,4 +368,29 @@ fn not_a_session(s: &std::path::Path) -> Error {
         crate::error::quote(&s.display().to_string(), 60),
         commands.join(", ")
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    /// `--help` is where an operator looks first: every argument of every command says what it
+    /// is for.
+    #[test]
+    fn every_argument_has_a_help_line() {
+        fn walk(cmd: &clap::Command, path: &str, missing: &mut Vec<String>) {
+            for arg in cmd.get_arguments() {
+                let id = arg.get_id().as_str();
+                if !["help", "version"].contains(&id) && arg.get_help().is_none() {
+                    missing.push(format!("{path} {id}"));
+                }
+            }
+            for sub in cmd.get_subcommands() {
+                walk(sub, &format!("{path} {}", sub.get_name()), missing);
+            }
+        }
+        let mut missing = Vec::new();
+        walk(&super::Cli::command(), "septet", &mut missing);
+        assert!(missing.is_empty(), "no help for: {missing:?}");
+    }
 }

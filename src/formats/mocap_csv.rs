@@ -932,7 +932,11 @@ mod tests {
         assert_eq!(rec.frames.len(), 4, "{:?}", rec.problems);
         assert_eq!(rec.frames[2].samples.len(), 2, "a dropout mid-take is kept");
         assert_eq!(rec.problems.len(), 2, "{:?}", rec.problems);
-        assert!(rec.problems[1].message.contains("t_us 4000 (sensor(s) 2, 3 missing)"));
+        assert!(
+            rec.problems[1]
+                .message
+                .contains("t_us 4000 (sensor(s) 2, 3 missing)")
+        );
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("cut.csv");
         std::fs::write(&path, cut).unwrap();
@@ -941,7 +945,11 @@ mod tests {
         assert_eq!(cols.frame_times, [0, 1000, 2000, 3000]);
         assert_eq!(cols.by_sensor[1].len(), 4);
         assert_eq!(cols.by_sensor[3].len(), 3);
-        assert_eq!(parse(&text).unwrap().frames.len(), 5, "a whole file keeps its last frame");
+        assert_eq!(
+            parse(&text).unwrap().frames.len(),
+            5,
+            "a whole file keeps its last frame"
+        );
     }
 
     #[test]
