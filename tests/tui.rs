@@ -122,6 +122,42 @@ fn every_screen_fits_every_size_without_cutting_text() {
     }
 }
 
+/// At 80×24 the Edit hint bar offers what an editor does every minute (trim, undo, save), a
+/// status message longer than a row wraps whole onto the rows above, and help's last line wraps.
+#[test]
+fn at_80_columns_hints_status_and_help_are_whole() {
+    use ratatui::crossterm::event::KeyCode;
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.screen = Screen::Edit;
+    let said = "could not write /home/operator/capture/sessions/2026-12-22/exports/walk.bvh: \
+                no space left on device (nothing of the clip was lost) END";
+    app.shared.status = said.into();
+    let (text, _) = render(&mut app, 80, 24);
+    let lines: Vec<&str> = text.lines().collect();
+    let hints = lines[21];
+    for k in [
+        "space play",
+        "j k l shuttle",
+        "T trim",
+        "u undo",
+        "^S save",
+        "? help",
+    ] {
+        assert!(hints.contains(k), "{k:?} not on the hint bar: {hints}");
+    }
+    let shown = format!("{} {}", lines[22].trim_end(), lines[23].trim_end());
+    assert_eq!(shown, said, "the status wraps whole:\n{text}");
+    app.shared.status.clear();
+    app.update(Action::Help);
+    app.key(&key(KeyCode::End));
+    let (help, _) = render(&mut app, 80, 24);
+    assert!(
+        help.contains("drag a [ or ]") && help.contains("│mark "),
+        "{help}"
+    );
+}
+
 #[test]
 fn help_fits_any_size_and_scrolls_and_searches() {
     use ratatui::crossterm::event::KeyCode;

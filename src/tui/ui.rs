@@ -15,11 +15,15 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     let st = Styles::new(&app.shared.theme, app.shared.depth);
     let area = f.area();
     f.render_widget(Block::new().style(st.base), area);
+    // A long message (an error naming a file, where the demo's copy lives) wraps onto up to
+    // three rows instead of being cut at the edge of an 80-column terminal.
+    let said = super::widgets::wrap(&app.shared.status, area.width.max(1) as usize);
+    let said_rows = said.len().clamp(1, 3) as u16;
     let [tabs, body, hints, status] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(3),
         Constraint::Length(1),
-        Constraint::Length(1),
+        Constraint::Length(said_rows),
     ])
     .areas(area);
     draw_tabs(f, app, tabs, &st);
@@ -44,10 +48,8 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     } else {
         st.dim
     };
-    f.render_widget(
-        Paragraph::new(Line::styled(app.shared.status.clone(), style)).style(st.base),
-        status,
-    );
+    let said: Vec<Line> = said.into_iter().map(|l| Line::styled(l, style)).collect();
+    f.render_widget(Paragraph::new(said).style(st.base), status);
     if app.help.open {
         app.help.draw(f, area, &app.shared.keymap, &st);
     }

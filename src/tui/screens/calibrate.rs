@@ -12,6 +12,7 @@ use crate::skeleton::Joint;
 use crate::tui::action::Action;
 use crate::tui::shared::Shared;
 use crate::tui::style::Styles;
+use crate::tui::widgets::hints::Hint;
 use crate::tui::widgets::scene::{Canvas, following};
 use glam::DVec3;
 use ratatui::Frame;
@@ -470,13 +471,13 @@ impl Component for CalibrateScreen {
         );
     }
 
-    fn hints(&self, _s: &Shared) -> Vec<(Action, &'static str)> {
+    fn hints(&self, _s: &Shared) -> Vec<Hint> {
         vec![
-            (Action::Confirm, "calibrate"),
-            (Action::Simulator, ""),
-            (Action::ZoomIn, "taller"),
-            (Action::ZoomOut, "shorter"),
-            (Action::Quit, ""),
+            Hint::one(Action::Confirm, "calibrate"),
+            Hint::one(Action::Simulator, ""),
+            Hint::one(Action::ZoomIn, "taller"),
+            Hint::one(Action::ZoomOut, "shorter"),
+            Hint::one(Action::Quit, ""),
         ]
     }
 }

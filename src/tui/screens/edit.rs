@@ -14,6 +14,7 @@ use crate::tui::action::Action;
 use crate::tui::shared::Shared;
 use crate::tui::style::Styles;
 use crate::tui::widgets::graphics::Graphics;
+use crate::tui::widgets::hints::Hint;
 use crate::tui::widgets::scene::{Canvas, following};
 use crate::tui::widgets::timeline::Timeline;
 use ratatui::Frame;
@@ -605,19 +606,23 @@ impl Component for EditScreen {
         s.hit.timeline = tl.draw(f, timeline, st);
     }
 
-    fn hints(&self, _s: &Shared) -> Vec<(Action, &'static str)> {
+    fn hints(&self, _s: &Shared) -> Vec<Hint> {
+        // At 80 columns the first eight fit: what an editor does every minute. The rest
+        // follow as the terminal widens; the help lists everything.
         vec![
-            (Action::PlayPause, ""),
-            (Action::ShuttleReverse, ""),
-            (Action::Stop, ""),
-            (Action::ShuttleForward, ""),
-            (Action::MarkIn, ""),
-            (Action::MarkOut, ""),
-            (Action::AddKey, ""),
-            (Action::Trim, ""),
-            (Action::NextView, ""),
-            (Action::Save, ""),
-            (Action::Quit, ""),
+            Hint::one(Action::PlayPause, ""),
+            Hint {
+                actions: &[Action::ShuttleReverse, Action::Stop, Action::ShuttleForward],
+                word: "shuttle",
+            },
+            Hint::one(Action::MarkIn, ""),
+            Hint::one(Action::MarkOut, ""),
+            Hint::one(Action::AddKey, ""),
+            Hint::one(Action::Trim, "trim"),
+            Hint::one(Action::Undo, ""),
+            Hint::one(Action::Save, ""),
+            Hint::one(Action::NextView, ""),
+            Hint::one(Action::Quit, ""),
         ]
     }
 }

@@ -11,6 +11,7 @@ use crate::tui::action::Action;
 use crate::tui::export_job::{ExportJob, Written};
 use crate::tui::shared::Shared;
 use crate::tui::style::Styles;
+use crate::tui::widgets::hints::Hint;
 use crate::tui::widgets::scene::Canvas;
 use ratatui::Frame;
 use ratatui::crossterm::event::{KeyCode, KeyEvent};
@@ -489,11 +490,11 @@ impl Component for ExportScreen {
         }
     }
 
-    fn hints(&self, _s: &Shared) -> Vec<(Action, &'static str)> {
+    fn hints(&self, _s: &Shared) -> Vec<Hint> {
         vec![
-            (Action::Confirm, "export"),
-            (Action::CycleFormat, ""),
-            (Action::Quit, ""),
+            Hint::one(Action::Confirm, "export"),
+            Hint::one(Action::CycleFormat, ""),
+            Hint::one(Action::Quit, ""),
         ]
     }
 }

@@ -10,6 +10,7 @@ pub mod record;
 use super::action::Action;
 use super::shared::Shared;
 use super::style::Styles;
+use super::widgets::hints::Hint;
 use super::widgets::scene::Canvas;
 use ratatui::Frame;
 use ratatui::crossterm::event::KeyEvent;
@@ -68,5 +69,5 @@ pub trait Component {
     );
 
     /// The keys the hint bar offers, most used first (a word, or "" for the usual one).
-    fn hints(&self, shared: &Shared) -> Vec<(Action, &'static str)>;
+    fn hints(&self, shared: &Shared) -> Vec<Hint>;
 }

@@ -10,6 +10,7 @@ use crate::skeleton::Joint;
 use crate::tui::action::Action;
 use crate::tui::shared::Shared;
 use crate::tui::style::Styles;
+use crate::tui::widgets::hints::Hint;
 use crate::tui::widgets::scene::{Canvas, following};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -213,9 +214,9 @@ impl Component for RecordScreen {
         );
     }
 
-    fn hints(&self, s: &Shared) -> Vec<(Action, &'static str)> {
+    fn hints(&self, s: &Shared) -> Vec<Hint> {
         vec![
-            (
+            Hint::one(
                 Action::Record,
                 if s.recording.is_some() {
                     "stop"
@@ -223,9 +224,9 @@ impl Component for RecordScreen {
                     "record"
                 },
             ),
-            (Action::Simulator, ""),
-            (Action::PlayPause, ""),
-            (Action::Quit, ""),
+            Hint::one(Action::Simulator, ""),
+            Hint::one(Action::PlayPause, ""),
+            Hint::one(Action::Quit, ""),
         ]
     }
 }

@@ -5,6 +5,7 @@
 use crate::tui::action::Action;
 use crate::tui::keymap::KeyMap;
 use crate::tui::style::Styles;
+use crate::tui::widgets::wrap;
 use ratatui::Frame;
 use ratatui::crossterm::event::{KeyCode, KeyEvent};
 use ratatui::layout::Rect;
@@ -37,23 +38,6 @@ fn entries(keymap: &KeyMap, filter: &str) -> Vec<(String, &'static str)> {
             filter.is_empty() || h.to_lowercase().contains(&filter) || k.contains(&filter)
         })
         .collect()
-}
-
-/// `text` broken into lines of at most `width` characters at spaces.
-fn wrap(text: &str, width: usize) -> Vec<String> {
-    let mut lines = vec![String::new()];
-    for word in text.split(' ') {
-        let last = lines.last_mut().unwrap();
-        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > width {
-            lines.push(word.to_string());
-        } else {
-            if !last.is_empty() {
-                last.push(' ');
-            }
-            last.push_str(word);
-        }
-    }
-    lines
 }
 
 impl Help {
@@ -141,10 +125,11 @@ impl Help {
                 ]));
             }
         }
-        lines.push(Line::styled(
-            "mouse: click a tab; click or drag on the timeline to scrub; drag a [ or ] mark",
-            st.dim,
-        ));
+        let mouse =
+            "mouse: click a tab; click or drag on the timeline to scrub; drag a [ or ] mark";
+        for part in wrap(mouse, inner.width as usize) {
+            lines.push(Line::styled(part, st.dim));
+        }
         let footer = 1;
         let visible = (inner.height as usize).saturating_sub(footer).max(1);
         self.page = visible;

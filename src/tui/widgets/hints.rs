@@ -33,24 +33,63 @@ pub fn short(a: Action) -> &'static str {
     }
 }
 
-/// "space play  j rev …  ? help" in at most `width` columns: the first actions that fit, with
-/// help always shown.
+/// One entry of the hint bar: the keys of its actions (one, or a few that go together, as
+/// j k l) and the word for them ("" for the action's usual word).
+pub struct Hint {
+    pub actions: &'static [Action],
+    pub word: &'static str,
+}
+
+impl Hint {
+    pub fn one(action: Action, word: &'static str) -> Hint {
+        // Each action's own one-element slice, so a Hint can be built from a value.
+        let actions: &'static [Action] = std::slice::from_ref(
+            Action::ALL
+                .iter()
+                .find(|a| **a == action)
+                .expect("every action is in ALL"),
+        );
+        Hint { actions, word }
+    }
+}
+
+/// A key's label on the bar: ctrl- written ^ as terminals print it, to leave room for words.
+fn bar_label(key: &str) -> String {
+    match key.strip_prefix("ctrl-") {
+        Some(rest) if rest.chars().count() == 1 => format!("^{}", rest.to_uppercase()),
+        _ => key.to_string(),
+    }
+}
+
+/// "space play  j k l shuttle …  ? help" in at most `width` columns: the first entries that
+/// fit, with help always shown.
 pub fn line(
     keymap: &KeyMap,
-    actions: &[(Action, &'static str)],
+    hints: &[Hint],
     width: usize,
     key: ratatui::style::Style,
     word: ratatui::style::Style,
 ) -> Line<'static> {
-    let label = |a: Action| keymap.keys_for(a).first().cloned();
+    let label = |a: Action| keymap.keys_for(a).first().map(|k| bar_label(k));
     let help = label(Action::Help).map(|k| (k, "help"));
     let mut used = help
         .as_ref()
         .map_or(0, |(k, w)| k.chars().count() + 1 + w.len());
     let mut spans: Vec<Span> = Vec::new();
-    for (a, w) in actions {
-        let Some(k) = label(*a) else { continue };
-        let w = if w.is_empty() { short(*a) } else { w };
+    for h in hints {
+        let Some(keys) = h
+            .actions
+            .iter()
+            .map(|a| label(*a))
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        let k = keys.join(" ");
+        let w = match (h.word, h.actions) {
+            ("", [a]) => short(*a),
+            (w, _) => w,
+        };
         let cost = k.chars().count() + 1 + w.chars().count() + 2;
         if used + cost > width {
             continue;
