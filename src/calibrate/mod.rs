@@ -992,9 +992,9 @@ mod tests {
         error
     }
 
-    /// How far (degrees) the device frame's up is from the truth's, calibrated and refined as
-    /// the bench does, whatever the transmitter; with the true device rotation.
-    fn refined_up_error_deg(sim: &Simulation) -> (f64, DQuat) {
+    /// The calibration of `sim`'s actor file and standing, refined with its take as the bench
+    /// does; the device rotation's truth with it.
+    fn refined_as_the_bench_does(sim: &Simulation) -> (Calibration, DQuat) {
         let map = SensorMap::default();
         let actor = ActorSource::File(Box::new(sim.actor()));
         let (take, truth) = sim.take(20_000_000);
@@ -1002,11 +1002,18 @@ mod tests {
         let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
             .unwrap()
             .refine(&tracks);
+        (c, truth.device_rotation)
+    }
+
+    /// How far (degrees) the device frame's up is from the truth's, calibrated and refined as
+    /// the bench does, whatever the transmitter; with the true device rotation.
+    fn refined_up_error_deg(sim: &Simulation) -> (f64, DQuat) {
+        let (c, truth_rotation) = refined_as_the_bench_does(sim);
         let error = angle_deg(
-            (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Y,
+            (c.device_rotation * truth_rotation.inverse()) * DVec3::Y,
             DVec3::Y,
         );
-        (error, truth.device_rotation)
+        (error, truth_rotation)
     }
 
     /// An actor stands a degree or two off vertical, which standing sensors cannot tell from
@@ -1181,7 +1188,6 @@ mod tests {
     #[test]
     fn a_waving_arm_turns_the_heading_less() {
         let clip = mocap("bandai_namco/dataset-1_byebye_normal_001.bvh");
-        let map = SensorMap::default();
         let seeds = [
             12582969509729946576,
             12582969509729938657,
@@ -1197,13 +1203,8 @@ mod tests {
                         ..SimOptions::default()
                     },
                 );
-                let actor = ActorSource::File(Box::new(sim.actor()));
-                let (take, truth) = sim.take(20_000_000);
-                let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
-                let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing")
-                    .unwrap()
-                    .refine(&tracks);
-                let forward = (c.device_rotation * truth.device_rotation.inverse()) * DVec3::Z;
+                let (c, truth_rotation) = refined_as_the_bench_does(&sim);
+                let forward = (c.device_rotation * truth_rotation.inverse()) * DVec3::Z;
                 angle_deg(DVec3::new(forward.x, 0.0, forward.z), DVec3::Z)
             })
             .sum::<f64>()
