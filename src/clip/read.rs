@@ -505,7 +505,11 @@ mod tests {
             e.contains(":4:") && e.contains("frames[1].rotations.head is not a unit quaternion"),
             "{e}"
         );
+        // Cut short: said so, not blamed on the JSON where the cut fell.
         std::fs::write(&p, format!("{{{head},\"frames\":[{frame},")).unwrap();
+        let e = Clip::read(&p).unwrap_err().to_string();
+        assert!(e.contains("cut short"), "{e}");
+        std::fs::write(&p, format!("{{{head},\"frames\":[{frame},]}}")).unwrap();
         let e = Clip::read(&p).unwrap_err().to_string();
         assert!(e.contains("not valid JSON"), "{e}");
         std::fs::write(&p, r#"{"format":"other","frames":[]}"#).unwrap();
