@@ -21,6 +21,8 @@ pub struct SensorHealth {
     pub flips: usize,
     /// Samples that jumped away and back (one-sample spikes).
     pub spikes: usize,
+    /// Samples the device gave at its full scale (the sensor beyond its range).
+    pub clipped: usize,
 }
 
 impl SensorHealth {
@@ -31,6 +33,7 @@ impl SensorHealth {
             (self.dropouts, "drop"),
             (self.flips, "flip"),
             (self.spikes, "spike"),
+            (self.clipped, "clipped"),
         ] {
             if n > 0 {
                 parts.push(format!("{n} {what}"));
@@ -76,6 +79,7 @@ impl HealthMonitor {
         self.seen |= bit;
         let (h, t) = (&mut self.sensors[id], &mut self.tracks[id]);
         h.samples += 1;
+        h.clipped += usize::from(r.clipped);
         h.last_seen_us = r.host_us;
         t.recent.push_back(r.host_us);
         while t.recent.front().is_some_and(|&f| r.host_us - f > 1_000_000) {
@@ -109,6 +113,22 @@ impl HealthMonitor {
         Reading { pos, ..*r }
     }
 
+    /// Time goes on with or without readings: a sensor that has sent nothing for a while
+    /// has a rate that falls to what the last second really held (a vanished device shows
+    /// 0 Hz, not the rate it had).
+    pub fn tick(&mut self, now_us: i64) {
+        for (h, t) in self.sensors.iter_mut().zip(&mut self.tracks) {
+            while t.recent.front().is_some_and(|&f| now_us - f > 1_000_000) {
+                t.recent.pop_front();
+            }
+            if t.recent.len() < 2 {
+                h.rate_hz = 0.0;
+            } else if now_us - t.recent[t.recent.len() - 1] > 250_000 {
+                h.rate_hz = (t.recent.len() - 1) as f64;
+            }
+        }
+    }
+
     /// A frame is over: whoever was seen before and is not in it dropped out.
     fn close_frame(&mut self) {
         let missing = self.seen & !self.in_frame;
@@ -131,6 +151,7 @@ mod tests {
             sensor,
             pos,
             rot: glam::DQuat::IDENTITY,
+            clipped: false,
         }
     }
 
@@ -169,5 +190,25 @@ mod tests {
         assert_eq!(three.flips, 1);
         assert_eq!(three.spikes, 1);
         assert_eq!(three.trouble(), "23 drop 1 flip 1 spike");
+    }
+
+    /// A device gone quiet shows its rate falling to nothing, not the rate it had; a sample at
+    /// the device's full scale is counted and named.
+    #[test]
+    fn a_silent_sensor_falls_to_zero_hz_and_clipping_is_named() {
+        let mut m = HealthMonitor::default();
+        for k in 0..120 {
+            let mut r = reading(k * 8333, 6, DVec3::new(0.1, -0.9144, k as f64 * 1e-3));
+            r.clipped = k >= 100;
+            m.observe(&r);
+        }
+        m.tick(120 * 8333);
+        assert!((m.sensors[6].rate_hz - 120.0).abs() < 1.5);
+        m.tick(120 * 8333 + 600_000);
+        let half = m.sensors[6].rate_hz;
+        assert!(half > 30.0 && half < 60.0, "{half} Hz in the last second");
+        m.tick(120 * 8333 + 1_100_000);
+        assert_eq!(m.sensors[6].rate_hz, 0.0);
+        assert_eq!(m.sensors[6].trouble(), "20 clipped");
     }
 }

@@ -216,6 +216,7 @@ mod tests {
                     sensor: s,
                     pos: DVec3::splat(k as f64),
                     rot: DQuat::IDENTITY,
+                    clipped: false,
                 })
                 .collect();
             w.samples(&r).unwrap();

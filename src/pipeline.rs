@@ -94,6 +94,48 @@ pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String>
     Some(s)
 }
 
+/// Sensors one of whose coordinates holds exactly still while the others move: the device
+/// clipped it at the edge of its range (a Flock bird beyond 36 in gives full scale), or the
+/// axis is stuck. Real samples always differ in their last digits; a held value for at least
+/// a fifth of a sensor's samples and half a second is no measurement. One warning per sensor.
+pub fn held_axes(rec: &Columns, map: &SensorMap) -> Vec<String> {
+    let fps = rec.fps().unwrap_or(120.0);
+    let mut said = Vec::new();
+    for (id, column) in rec.by_sensor.iter().enumerate() {
+        let mut held = [0usize; 3];
+        for w in column.windows(2) {
+            let (a, b) = (w[0].pos, w[1].pos);
+            for axis in 0..3 {
+                let others_move = (0..3).any(|o| o != axis && a[o] != b[o]);
+                held[axis] += usize::from(a[axis] == b[axis] && others_move);
+            }
+        }
+        let n = column.len().max(1);
+        let Some(axis) = (0..3).max_by_key(|&a| held[a]) else {
+            continue;
+        };
+        if held[axis] * 5 < n || (held[axis] as f64) < fps / 2.0 {
+            continue;
+        }
+        let value = column
+            .windows(2)
+            .find(|w| w[0].pos[axis] == w[1].pos[axis])
+            .map_or(0.0, |w| w[0].pos[axis]);
+        let who = Site::ALL
+            .into_iter()
+            .find(|s| map.id(*s) as usize == id)
+            .map_or(format!("sensor {id}"), |s| map.describe(s));
+        said.push(format!(
+            "warning: {who}: its {} holds at exactly {value:.4} m in {} of {n} samples while \
+             it moves otherwise: the device clipped it at the edge of its range (too far from \
+             the transmitter?), and those positions are not where the sensor was",
+            ["x", "y", "z"][axis],
+            held[axis],
+        ));
+    }
+    said
+}
+
 /// The sensor map to calibrate `raw` with: the one given (`--sensors`), else the one the take
 /// was recorded with (its header.json), else the default; with a note saying which, when it
 /// is not simply the default.
@@ -154,6 +196,7 @@ pub fn calibrate_file(
 ) -> Result<(Calibration, Vec<String>)> {
     let rec = read_raw(raw)?;
     let mut notes: Vec<String> = problems_summary(raw, &rec.problems).into_iter().collect();
+    notes.extend(held_axes(&Columns::from_recording(&rec), map));
     let calib =
         crate::calibrate::calibrate_with(&rec, source, map, &raw.display().to_string(), mode)?;
     calib.write(out)?;

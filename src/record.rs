@@ -56,6 +56,22 @@ impl Status {
     }
 }
 
+/// The sensors that had no clipped sample before (`before`, per id) and have one now.
+fn newly_clipped(before: &[usize; 17], health: &HealthMonitor) -> Vec<u8> {
+    (1..=16u8)
+        .filter(|&id| before[id as usize] == 0 && health.sensors[id as usize].clipped > 0)
+        .collect()
+}
+
+/// What the take and the operator are told when a sensor first goes beyond the device's range.
+fn clipped_words(sensor: u8) -> String {
+    format!(
+        "sensor {sensor} is beyond the device's range: its position is clipped at full scale \
+         (where it is not) while it stays there; a larger scale (scale=72) or an Extended \
+         Range Transmitter (ert) reaches further"
+    )
+}
+
 /// Set when the terminal the recorder was started from has vanished: every recording closes
 /// its take at once.
 pub static HANGUP: AtomicBool = AtomicBool::new(false);
@@ -133,7 +149,15 @@ pub fn record(
                         to.dir.display()
                     )));
                 }
+                let clipped_before = health.sensors.clone().map(|h| h.clipped);
                 let repaired: Vec<Reading> = readings.iter().map(|r| health.observe(r)).collect();
+                for id in newly_clipped(&clipped_before, &health) {
+                    let said = clipped_words(id);
+                    take.event(&said)?;
+                    status.message = said;
+                    progress(&status);
+                }
+                health.tick(start.elapsed().as_micros() as i64);
                 status.sensors = health.sensors.clone();
                 if let Some(live) = &live
                     && !repaired.is_empty()
@@ -163,6 +187,8 @@ pub fn record(
                 }
                 std::thread::sleep(wait);
                 status.elapsed_s = start.elapsed().as_secs_f64();
+                health.tick(start.elapsed().as_micros() as i64);
+                status.sensors = health.sensors.clone();
                 match crate::device::open(spec) {
                     Ok(h) => {
                         host = h;

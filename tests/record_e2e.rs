@@ -661,3 +661,56 @@ fn a_flock_with_an_extended_range_transmitter_not_in_the_device_string_is_named(
     );
     assert!(err.contains("add ,ert to the device string"), "{err}");
 }
+
+/// A bird farther from a standard-range transmitter than its 36 in full scale clips (DESIGN.md:
+/// report it): the recorder says so as it happens, the take keeps the word, the sensor's
+/// health counts it, and a solve of the take names the axis held at the range's edge.
+#[test]
+fn a_bird_beyond_the_transmitters_range_is_reported_as_clipped() {
+    let (_dev, pty) = Device::start(&["--protocol", "flock", "--baud", "230400"]);
+    let d = tempfile::tempdir().unwrap();
+    let take = d.path().join("take");
+    let log = record(&format!("flock:{pty}@230400,birds=7"), &take, 2.0);
+    let samples = std::fs::read_to_string(take.join("samples.csv")).unwrap();
+    let noted: Vec<&str> = samples
+        .lines()
+        .filter(|l| l.starts_with('#') && l.contains("beyond the device's range"))
+        .collect();
+    assert!(
+        !noted.is_empty(),
+        "the take says which bird clipped:\n{log}"
+    );
+    assert!(log.contains("clipped"), "the operator is told: {log}");
+    let calib = d.path().join("calib.json");
+    let sim = d.path().join("sim");
+    ok(&septet(&[
+        "simulate",
+        "--clip",
+        p(&mocap("cmu_mb/02_01.bvh")),
+        "--out",
+        p(&sim),
+    ]));
+    ok(&septet(&[
+        "calibrate",
+        "--raw",
+        p(&sim.join("standing.csv")),
+        "--actor",
+        p(&sim.join("actor.json")),
+        "--out",
+        p(&calib),
+    ]));
+    let out = septet(&[
+        "solve",
+        "--raw",
+        p(&take),
+        "--calibration",
+        p(&calib),
+        "--out",
+        p(&d.path().join("clip.json")),
+    ]);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("holds at exactly") && said.contains("clipped it at the edge of its range"),
+        "{said}"
+    );
+}

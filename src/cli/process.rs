@@ -43,6 +43,9 @@ pub fn solve(a: SolveArgs) -> Result<()> {
     if let Some(s) = pipeline::problems_summary(&a.raw, &rec.problems) {
         progress.note(&s);
     }
+    for w in pipeline::held_axes(&rec, &calib.sensor_map) {
+        progress.note(&w);
+    }
     let prepared = pipeline::prepare(
         rec,
         &a.raw.display().to_string(),

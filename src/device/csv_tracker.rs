@@ -29,6 +29,7 @@ impl Tracker for CsvTracker {
             sensor: l.sample.sensor,
             pos: l.sample.pos,
             rot: l.sample.rot,
+            clipped: false,
         }));
         Ok(out.len() - before)
     }

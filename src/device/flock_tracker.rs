@@ -74,6 +74,7 @@ impl FlockTracker {
                 sensor,
                 pos: DVec3::from_array(r.pos_in) * 0.0254,
                 rot: normalized_or_identity(q),
+                clipped: r.clipped,
             });
         }
     }

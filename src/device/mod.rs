@@ -21,6 +21,9 @@ pub struct Reading {
     pub sensor: u8,
     pub pos: DVec3,
     pub rot: DQuat,
+    /// The device said the position is at its full scale: the sensor is farther than the
+    /// range, and the position is the range's edge, not where the sensor is.
+    pub clipped: bool,
 }
 
 /// What every tracker driver does, whatever its protocol: it is opened and configured by

@@ -160,6 +160,7 @@ impl Tracker for PolhemusTracker {
                 sensor: r.station,
                 pos: DVec3::from_array(r.pos) * 0.0254, // inches, as start-up left them
                 rot: normalized_or_identity(q),
+                clipped: false,
             });
         }
         Ok(out.len() - before)
