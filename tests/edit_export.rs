@@ -503,3 +503,71 @@ fn an_export_to_dev_stdout_goes_down_a_pipe() {
     );
     assert!(text.contains("Frames: 343"), "the whole clip");
 }
+
+/// The largest step (cm) of `joint` from one frame to the next, root-relative, beyond the step
+/// the unedited clip takes there.
+fn worst_extra_step(edited: &Clip, unedited: &Clip, joint: Joint) -> (f64, usize) {
+    let (e, o) = (positions(edited), positions(unedited));
+    let rel = |p: &[septet::skeleton::PerJoint<glam::DVec3>], k: usize| {
+        p[k][joint.index()] - p[k][Joint::Pelvis.index()]
+    };
+    (1..e.len().min(o.len()))
+        .map(|k| {
+            let extra =
+                (rel(&e, k) - rel(&e, k - 1)).length() - (rel(&o, k) - rel(&o, k - 1)).length();
+            (extra * 100.0, k)
+        })
+        .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a })
+}
+
+/// A plane edit that changes the mode eases in and out over 0.2 s as docs/clip-format.md
+/// says, like a swivel does (it switched at once: the elbow stepped 1.6 cm in a frame at the
+/// range's edges), and continuity with a swivel keeps the knee where the swivel puts it (the
+/// swivel was added again every frame: the knee went round behind the leg and jumped 39 cm
+/// back at the range's end).
+#[test]
+fn a_plane_mode_edit_eases_in_and_out_without_a_step() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&manifest("sessions/demo"), dir.path());
+    let clip = dir.path().join("clips/walk.json");
+    let unedited = dir.path().join("o.json");
+    ok(&septet(&["export", p(&clip), "--out", p(&unedited)]));
+    let unedited = Clip::read(&unedited).unwrap();
+    for (plane, joint, limit_cm) in [
+        ("left_arm=pole@1..2", Joint::LeftElbow, 0.5),
+        ("right_leg=continuity:20@0.5..1.5", Joint::RightKnee, 0.8),
+    ] {
+        let edited = dir.path().join("e.json");
+        let out = dir.path().join("e_out.json");
+        ok(&septet(&[
+            "edit",
+            p(&clip),
+            "--plane",
+            plane,
+            "--out",
+            p(&edited),
+        ]));
+        ok(&septet(&["export", p(&edited), "--out", p(&out)]));
+        let e = Clip::read(&out).unwrap();
+        let (step, at) = worst_extra_step(&e, &unedited, joint);
+        assert!(
+            step < limit_cm,
+            "{plane}: a {step:.2} cm step at frame {at}"
+        );
+        if plane.contains("continuity") {
+            let p = positions(&e);
+            for (k, f) in p.iter().enumerate() {
+                let (hip, knee, ankle) = (
+                    f[Joint::RightHip.index()],
+                    f[Joint::RightKnee.index()],
+                    f[Joint::RightAnkle.index()],
+                );
+                let forward = knee.z - (hip.z + ankle.z) / 2.0;
+                assert!(
+                    forward > -0.02,
+                    "frame {k}: the knee {forward:.3} m behind the leg"
+                );
+            }
+        }
+    }
+}

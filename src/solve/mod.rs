@@ -559,11 +559,12 @@ impl Solver {
                 (PlaneMode::Sensor, Some(unit)) => unit,
                 _ => perpendicular_direction(axis, hint, sensor_bend),
             };
+            let swivel = DQuat::from_axis_angle(
+                axis,
+                (plane.swivel_deg * c.limb.swivel_sign()).to_radians(),
+            );
             if plane.swivel_deg != 0.0 {
-                bend = DQuat::from_axis_angle(
-                    axis,
-                    (plane.swivel_deg * c.limb.swivel_sign()).to_radians(),
-                ) * bend;
+                bend = swivel * bend;
             }
             // How far the limb bends: where the sensor rides the forearm (shin), from the
             // angle between the upper segment's direction (root to the sensor's elbow) and the
@@ -581,7 +582,13 @@ impl Solver {
                 }
                 None => c.ik.solve_in_plane(root, end_s, axis, bend),
             };
-            self.previous_bend[k] = Some(sol.bend);
+            // Continuity follows the plane before its swivel: kept after it, the swivel would
+            // be added again every frame and turn the knee round (20° a frame at 120 Hz).
+            self.previous_bend[k] = Some(if plane.swivel_deg != 0.0 {
+                swivel.inverse() * sol.bend
+            } else {
+                sol.bend
+            });
             // Out of reach: what the sensors asked for, beyond what the skeleton can reach.
             flags.clamped[k] = sol.clamped || reach > c.ik.l1 + c.ik.l2 + 1e-9;
 
@@ -686,7 +693,9 @@ pub fn resolve_with_planes(
 }
 
 /// The same for frames `from..=to` only, in place: an edit on a stretch of an hour-long take
-/// re-solves that stretch.
+/// re-solves that stretch. A swivel eases in and out by itself; a change of mode cannot be
+/// taken a fraction of the way, so where one eases in the limb is the unedited solve turned
+/// toward the edited one (each of its joints slerped), which means solving those frames twice.
 #[allow(clippy::too_many_arguments)]
 pub fn resolve_range(
     calib: &Calibration,
@@ -699,11 +708,23 @@ pub fn resolve_range(
     to: usize,
 ) {
     let ramp = (0.2 * fps).max(1.0);
-    let mut solver = Solver::new(calib, [LimbPlane::default(); 4]);
-    solver.skeleton = skeleton.clone();
+    let unedited = LimbPlane::default();
+    let new_solver = || {
+        let mut s = Solver::new(calib, [unedited; 4]);
+        s.skeleton = skeleton.clone();
+        s
+    };
+    let mut solver = new_solver();
+    // The unedited solve runs through the whole stretch when a mode changes anywhere in it, so
+    // its own frame-to-frame state (the continuity of planes and shoulders) is its own.
+    let mut base = edits
+        .iter()
+        .any(|e| e.plane.mode != unedited.mode)
+        .then(new_solver);
     let to = to.min(raw.len().min(frames.len()).saturating_sub(1));
     for k in from..=to {
-        let mut planes = [LimbPlane::default(); 4];
+        let mut planes = [unedited; 4];
+        let mut easing: Vec<(Limb, f64)> = Vec::new();
         for limb in Limb::ALL {
             if let Some(e) = edits
                 .iter()
@@ -713,14 +734,51 @@ pub fn resolve_range(
                 let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
                 let w = (edge / ramp).min(1.0);
                 let w = w * w * (3.0 - 2.0 * w);
+                let mode_changes = e.plane.mode != unedited.mode;
+                if mode_changes && w < 1.0 {
+                    easing.push((limb, w));
+                }
                 planes[limb.index()] = LimbPlane {
                     mode: e.plane.mode,
-                    swivel_deg: e.plane.swivel_deg * w,
+                    swivel_deg: e.plane.swivel_deg * if mode_changes { 1.0 } else { w },
                 };
             }
         }
         solver.planes = planes;
-        frames[k] = solver.solve(&raw[k]).0;
+        let mut pose = solver.solve(&raw[k]).0;
+        if let Some(b) = base.as_mut() {
+            let before = b.solve(&raw[k]).0;
+            for (limb, w) in easing {
+                ease_limb(&mut pose, &before, limb, w);
+            }
+        }
+        frames[k] = pose;
+    }
+}
+
+/// The joints whose rotations place a limb (local rotations: the trunk stays as it is).
+fn limb_joints(limb: Limb) -> [Joint; 4] {
+    use Joint as J;
+    match limb {
+        Limb::LeftArm => [J::LeftClavicle, J::LeftShoulder, J::LeftElbow, J::LeftWrist],
+        Limb::RightArm => [
+            J::RightClavicle,
+            J::RightShoulder,
+            J::RightElbow,
+            J::RightWrist,
+        ],
+        Limb::LeftLeg => [J::LeftHip, J::LeftKnee, J::LeftAnkle, J::LeftToe],
+        Limb::RightLeg => [J::RightHip, J::RightKnee, J::RightAnkle, J::RightToe],
+    }
+}
+
+/// `pose`'s limb a share `w` of the way from `before`'s to its own.
+fn ease_limb(pose: &mut Pose, before: &Pose, limb: Limb, w: f64) {
+    for j in limb_joints(limb) {
+        let i = j.index();
+        let (a, b) = (before.rotations[i], pose.rotations[i]);
+        let b = if a.dot(b) < 0.0 { -b } else { b };
+        pose.rotations[i] = a.slerp(b, w).normalize();
     }
 }
 
