@@ -766,3 +766,36 @@ fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
     let l = app.shared.loaded.as_ref().unwrap();
     assert_eq!(l.health.len(), 7, "every sensor's health from the take");
 }
+
+/// On a trimmed clip the TUI holds keys, marks and plane edits inside what the trim keeps, as
+/// the command line does (a key at 0 s on a clip trimmed to 1..2 s changed its first 0.25 s);
+/// a plane edit with no marks covers the kept range; K on a key says what to do instead.
+#[test]
+fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.edit(|e| e.trim = Some((120, 240)));
+    app.shared.seek(30.0);
+    for a in [Action::AddKey, Action::MarkIn, Action::MarkOut] {
+        app.update(a);
+        assert!(
+            app.shared.status.contains("outside the kept range 1..2 s"),
+            "{a:?}: {}",
+            app.shared.status
+        );
+    }
+    let e = app.shared.edits().unwrap();
+    assert!(e.keys.is_empty() && app.shared.marks.range().is_none());
+    app.update(Action::CyclePlane);
+    let planes = &app.shared.edits().unwrap().planes;
+    assert_eq!((planes[0].from, planes[0].to), (120, 240), "{planes:?}");
+    app.shared.seek(150.0);
+    app.update(Action::AddKey);
+    app.update(Action::AddKey);
+    assert!(
+        app.shared.status.contains("already"),
+        "{}",
+        app.shared.status
+    );
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
+}

@@ -91,8 +91,34 @@ impl EditScreen {
         s.edits().map(|e| e.plane_at(limb, k)).unwrap_or_default()
     }
 
+    /// What the trim keeps (first, last frame), when the clip is trimmed.
+    fn kept(s: &Shared) -> Option<(usize, usize)> {
+        s.loaded.as_ref().and_then(|l| l.edited.edits.trim)
+    }
+
+    /// Whether frames `a..=b` lie inside what the trim keeps; if not, the status says why (keys,
+    /// ranges and marks must, as on the command line: docs/clip-format.md).
+    fn inside_trim(s: &mut Shared, (a, b): (usize, usize), what: &str) -> bool {
+        match EditScreen::kept(s) {
+            Some((from, to)) if a < from || b > to => {
+                let fps = s.fps();
+                s.status = format!(
+                    "{what} would be outside the kept range {}..{} (the clip is trimmed; \
+                     septet edit --untrim widens it)",
+                    crate::error::fps_words(from as f64 / fps),
+                    seconds_words(to as f64 / fps)
+                );
+                false
+            }
+            _ => true,
+        }
+    }
+
     fn mark(&mut self, s: &mut Shared, out: bool) {
         let cur = s.current();
+        if !EditScreen::inside_trim(s, (cur, cur), "a mark here") {
+            return;
+        }
         if out {
             s.marks.mark_out = Some(cur);
             if s.marks.mark_in.is_some_and(|i| i >= cur) {
@@ -118,7 +144,16 @@ impl EditScreen {
             .edits()
             .is_some_and(|e| e.keys.iter().any(|k| k.frame == cur));
         match action {
-            Action::AddKey if !has_key && s.loaded.is_some() => {
+            Action::AddKey if !EditScreen::inside_trim(s, (cur, cur), "a keyframe here") => {}
+            Action::AddKey if has_key => {
+                let words = |a: Action| s.keymap.keys_for(a).first().cloned().unwrap_or_default();
+                s.status = format!(
+                    "a keyframe is already at frame {cur}: {} changes its interpolation, {} deletes it",
+                    words(Action::CycleInterp),
+                    words(Action::DeleteKey)
+                );
+            }
+            Action::AddKey if s.loaded.is_some() => {
                 s.edit(|e| {
                     e.keys.push(Key {
                         frame: cur,
@@ -171,7 +206,14 @@ impl EditScreen {
         if n == 0 {
             return;
         }
-        let (from, to) = s.marks.range().unwrap_or((0, n - 1));
+        let (from, to) = s
+            .marks
+            .range()
+            .or(EditScreen::kept(s))
+            .unwrap_or((0, n - 1));
+        if !EditScreen::inside_trim(s, (from, to), "a plane edit on the marked frames") {
+            return;
+        }
         // The range's own choice is what a key changes: with the playhead outside the marks,
         // the playhead's frame's choice would overwrite it.
         let at = if (from..=to).contains(&s.current()) {
@@ -212,11 +254,17 @@ impl EditScreen {
     /// `T`: the selection as a clip of its own in clips/, still linked to the take (plane
     /// edits re-solve, the ghost shows) and carrying the edits that touch it.
     fn clip_of_selection(&mut self, s: &mut Shared) {
-        let Some(l) = &s.loaded else { return };
+        if s.loaded.is_none() {
+            return;
+        }
         let Some((a, b)) = s.marks.range() else {
             s.status = "set in (i) and out (o) marks first".into();
             return;
         };
+        if !EditScreen::inside_trim(s, (a, b), "a clip of the marked frames") {
+            return;
+        }
+        let Some(l) = &s.loaded else { return };
         let mut clip = l.edited.excerpt(a, b);
         clip.name = format!("{}_{a}-{b}", l.edited.base.name);
         let path = s
