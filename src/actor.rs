@@ -108,14 +108,7 @@ impl Actor {
         if v.get("format").and_then(Value::as_str) != Some("septet-actor") {
             return Err("not a septet-actor file (\"format\" must be \"septet-actor\")".into());
         }
-        match v.get("version").and_then(Value::as_u64) {
-            Some(1) => {}
-            other => {
-                return Err(format!(
-                    "septet-actor version {other:?} is not supported (1 is)"
-                ));
-            }
-        }
+        crate::formats::json::version_one(v, "septet-actor")?;
         let joints = v
             .get("standing_joints")
             .and_then(Value::as_object)

@@ -427,6 +427,10 @@ pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFo
             format_name(b)
         ))),
         (Some(f), _) | (None, Some(f)) => Ok(f),
+        (None, None) if out.is_dir() => Err(Error::usage(format!(
+            "--out {named} is a folder: name a file in it, e.g. {}",
+            out.join("walk.bvh").display()
+        ))),
         (None, None) => Err(Error::usage(format!(
             "--out {named}: name the file .json or .bvh, or give --format json|bvh"
         ))),

@@ -64,8 +64,14 @@ pub fn describe_io(err: &std::io::Error) -> String {
         NotADirectory => "a part of the path is not a folder".into(),
         AlreadyExists => "it already exists".into(),
         BrokenPipe => "the output was closed (broken pipe)".into(),
+        ReadOnlyFilesystem => "the folder is on a read-only file system".into(),
         _ if err.raw_os_error() == Some(28) => "the disk is full".into(),
-        _ => err.to_string(),
+        // The temporary file's own name is no business of the operator's (tempfile wraps
+        // its errors with it): the cause underneath is.
+        _ => match err.get_ref().and_then(|inner| inner.source()) {
+            Some(cause) => cause.to_string(),
+            None => err.to_string(),
+        },
     }
 }
 

@@ -78,9 +78,7 @@ impl Calibration {
                 "not a septet calibration (\"format\" must be \"septet-calibration\")".into(),
             );
         }
-        if v.get("version").and_then(Value::as_u64) != Some(1) {
-            return Err("calibration version is not 1".into());
-        }
+        crate::formats::json::version_one(v, "septet-calibration")?;
         let actor = Actor::from_json(v.get("actor").ok_or("no actor")?)
             .map_err(|e| format!("actor: {e}"))?;
         let d = v.get("device_to_world").ok_or("no device_to_world")?;

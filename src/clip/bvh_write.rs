@@ -106,6 +106,19 @@ impl BvhOptions {
         let text = crate::input::read_document_text(path, "a bone map")?;
         let t: toml::Table = toml::from_str(&text)
             .map_err(|e| Error::file(path, crate::formats::toml_words::toml_error(&text, &e)))?;
+        // A misspelt table or key would otherwise be a map that silently changes nothing.
+        if let Some(k) = t
+            .keys()
+            .find(|k| !["bones", "order", "units"].contains(&k.as_str()))
+        {
+            return Err(Error::file(
+                path,
+                format!(
+                    "{}: not part of a bone map (it has [bones], order and units)",
+                    crate::error::quote(k, 24)
+                ),
+            ));
+        }
         if let Some(b) = t.get("bones").and_then(|v| v.as_table()) {
             for (k, v) in b {
                 if Joint::from_name(k).is_none() {
@@ -114,12 +127,15 @@ impl BvhOptions {
                         format!("[bones] {k}: not a canonical joint name"),
                     ));
                 }
-                let name = v
-                    .as_str()
-                    .filter(|s| !s.is_empty() && !s.contains(char::is_whitespace))
-                    .ok_or_else(|| {
-                        Error::file(path, format!("[bones] {k}: the BVH name must be one word"))
-                    })?;
+                let name = v.as_str().filter(|s| is_bvh_name(s)).ok_or_else(|| {
+                    Error::file(
+                        path,
+                        format!(
+                            "[bones] {k}: the BVH name must be one word of letters, digits, \
+                             _ - . : (not a BVH keyword such as End, JOINT or {{)"
+                        ),
+                    )
+                })?;
                 opts.names.insert(k.clone(), name.to_string());
             }
         }
@@ -156,6 +172,25 @@ impl BvhOptions {
             .cloned()
             .unwrap_or_else(|| j.name().to_string())
     }
+}
+
+/// Whether a BVH reader takes `s` as a joint's name: one word, none of the format's own
+/// keywords or braces (`JOINT End` or `JOINT {` would end the hierarchy where it stands).
+fn is_bvh_name(s: &str) -> bool {
+    const KEYWORDS: [&str; 9] = [
+        "HIERARCHY",
+        "ROOT",
+        "JOINT",
+        "End",
+        "OFFSET",
+        "CHANNELS",
+        "MOTION",
+        "Frames:",
+        "Frame",
+    ];
+    !s.is_empty()
+        && s.chars().all(|c| c.is_alphanumeric() || "_-.:".contains(c))
+        && !KEYWORDS.contains(&s)
 }
 
 fn num(x: f64) -> String {
@@ -424,5 +459,17 @@ mod tests {
                 .to_string()
                 .contains("Same")
         );
+        // Names a BVH reader would take for its own words, and a misspelt table.
+        for bad in [
+            "[bones]\npelvis = \"End\"\n",
+            "[bones]\npelvis = \"{\"\n",
+            "[bonez]\npelvis = \"Hips\"\n",
+        ] {
+            std::fs::write(&p, bad).unwrap();
+            let e = BvhOptions::read_map(&p, BvhOptions::default())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("map.toml"), "{bad}: {e}");
+        }
     }
 }

@@ -339,9 +339,7 @@ impl Clip {
         if v.get("format").and_then(Value::as_str) != Some("septet-clip") {
             return Err("not a septet clip (\"format\" must be \"septet-clip\")".into());
         }
-        if v.get("version").and_then(Value::as_u64) != Some(1) {
-            return Err("septet-clip version must be 1".into());
-        }
+        crate::formats::json::version_one(v, "septet-clip")?;
         let fps = v
             .get("fps")
             .and_then(Value::as_f64)

@@ -5,6 +5,26 @@ use crate::error::{Error, Result};
 use serde_json::Value;
 use std::path::Path;
 
+/// Checks a document's `"version"` is 1, the only one septet reads; the error names what the
+/// file has ("septet-actor version 9 is not supported (1 is)", "… has no version").
+pub fn version_one(v: &Value, format: &str) -> std::result::Result<(), String> {
+    match v.get("version") {
+        Some(n) if n.as_u64() == Some(1) => Ok(()),
+        None => Err(format!(
+            "{format} file has no \"version\" (1 is what septet reads)"
+        )),
+        Some(n) => {
+            let found = match n {
+                Value::Number(x) => x.to_string(),
+                other => crate::error::quote(&other.to_string(), 16),
+            };
+            Err(format!(
+                "{format} version {found} is not supported (1 is): written by another septet?"
+            ))
+        }
+    }
+}
+
 /// Reads a small JSON document (an actor, a calibration, ground truth) and hands it to
 /// `parse`; errors name the file, and the line for a syntax error.
 pub fn read_document<T>(
@@ -58,5 +78,20 @@ mod tests {
             "p has a non-number"
         );
         assert!(numbers::<4>(None, "q", "[w,x,y,z]").is_err());
+    }
+
+    #[test]
+    fn a_version_septet_cannot_read_is_named_as_found() {
+        let v = |t: &str| serde_json::from_str::<Value>(t).unwrap();
+        assert!(version_one(&v(r#"{"version":1}"#), "septet-actor").is_ok());
+        let e = version_one(&v(r#"{"version":9}"#), "septet-actor").unwrap_err();
+        assert!(
+            e.starts_with("septet-actor version 9 is not supported"),
+            "{e}"
+        );
+        let e = version_one(&v(r#"{"version":"2"}"#), "septet-clip").unwrap_err();
+        assert!(e.contains("version \"2\""), "{e}");
+        let e = version_one(&v("{}"), "septet-calibration").unwrap_err();
+        assert!(e.contains("has no \"version\""), "{e}");
     }
 }
