@@ -319,8 +319,13 @@ fn records_a_take_from_a_simulated_flock_on_the_record_screen() {
     std::thread::sleep(Duration::from_millis(1500));
     t.keys(&["R"]);
     t.wait_for("take saved");
-    // The take is solved into a clip and opened on the Edit screen.
-    t.wait_for("opened as clips/take_001.json");
+    // The take is solved into a clip and opened on the Edit screen, with the solve's verdict
+    // (the status wraps over the bottom rows: read them as one text).
+    let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let s = t.wait_until("the solved take opened", |s| {
+        flat(s).contains("opened as clips/take_001.json")
+    });
+    assert!(flat(&s).contains("cm RMS from the actor file's"), "{s}");
     t.keys(&["q"]);
     t.wait_for("EXIT=0");
     drop(sim);

@@ -404,7 +404,14 @@ impl Shared {
         };
         let (clip, saved) = (job.clip.clone(), job.saved.clone());
         self.solving = None;
-        let Err(e) = outcome else {
+        let verdict = match outcome {
+            Ok(v) => v,
+            Err(e) => {
+                self.status = format!("{saved}; solving it failed: {e}");
+                return false;
+            }
+        };
+        {
             self.session.clips.push(clip.clone());
             self.session.clips.sort();
             let k = self
@@ -416,7 +423,7 @@ impl Shared {
             let named = self.session_relative(&clip);
             return match self.open_clip(k) {
                 Ok(()) => {
-                    self.status = format!("{saved}; opened as {named}");
+                    self.status = format!("{saved}; opened as {named}: {verdict}");
                     true
                 }
                 Err(e) => {
@@ -424,8 +431,6 @@ impl Shared {
                     false
                 }
             };
-        };
-        self.status = format!("{saved}; solving it failed: {e}");
-        false
+        }
     }
 }

@@ -14,7 +14,8 @@ pub struct SolveJob {
     pub clip: PathBuf,
     /// What the recorder said when the take closed (frames, gaps).
     pub saved: String,
-    job: Job<crate::error::Result<()>>,
+    /// The solve's verdict in words once written (the calibration's grade, repairs).
+    job: Job<crate::error::Result<String>>,
 }
 
 /// `clips/NAME.json` for a take, not overwriting a clip that is already there.
@@ -28,6 +29,35 @@ pub fn clip_path_for(clips_dir: &Path, take: &Path) -> PathBuf {
         .unwrap_or_else(|| clips_dir.join(format!("{name}.json")))
 }
 
+/// What `septet solve` would say of the take, short enough for the status line: the refined
+/// calibration's grade and its first figure, how many frames had a sensor filled in, and how
+/// the first warning (`septet solve` prints them all).
+fn verdict(prepared: &crate::pipeline::Prepared, held: &[String]) -> String {
+    let q = &prepared.calib.quality;
+    let mut s = format!(
+        "{}, joints {:.1} cm RMS from the actor file's",
+        q.grade, q.fit_rms_cm
+    );
+    let filled = prepared.tracks.filled.iter().filter(|f| **f).count();
+    if filled > 0 {
+        s.push_str(&format!(
+            "; {filled} of {} frames had a sensor filled in",
+            prepared.tracks.len()
+        ));
+    }
+    let warnings: Vec<&String> = q.warnings.iter().chain(held).collect();
+    match warnings.as_slice() {
+        [] => {}
+        [one] => s.push_str(&format!("; {}", one.trim_start_matches("warning: "))),
+        [first, rest @ ..] => s.push_str(&format!(
+            "; {} (and {} more warning(s), which septet solve prints)",
+            first.trim_start_matches("warning: "),
+            rest.len()
+        )),
+    }
+    s
+}
+
 impl SolveJob {
     pub fn start(
         take: PathBuf,
@@ -39,7 +69,8 @@ impl SolveJob {
         let job = Job::spawn(move |set| {
             let rec = crate::pipeline::read_columns(&t)?;
             set(0.3);
-            let solved = crate::pipeline::solve_recording(
+            let held = crate::pipeline::held_axes(&rec, &calibration.sensor_map);
+            let prepared = crate::pipeline::prepare(
                 rec,
                 &t.display().to_string(),
                 &calibration,
@@ -48,6 +79,8 @@ impl SolveJob {
                 &FilterOptions::default(),
                 true,
             )?;
+            let verdict = verdict(&prepared, &held);
+            let solved = prepared.solve();
             set(0.7);
             // The clip carries the take's name (solve_recording names it after the take),
             // which links it back to the take whatever the file is called.
@@ -56,7 +89,8 @@ impl SolveJob {
             }
             solved
                 .clip
-                .write_with_progress(&c, true, &mut |p| set(0.7 + 0.3 * p))
+                .write_with_progress(&c, true, &mut |p| set(0.7 + 0.3 * p))?;
+            Ok(verdict)
         });
         SolveJob {
             take,
@@ -71,7 +105,7 @@ impl SolveJob {
     }
 
     /// The outcome once the thread has finished (taken once), None while it runs.
-    pub fn outcome(&mut self) -> Option<crate::error::Result<()>> {
+    pub fn outcome(&mut self) -> Option<crate::error::Result<String>> {
         Some(self.job.outcome()?.unwrap_or_else(|_| {
             Err(crate::error::Error::failed(
                 "solving the take stopped unexpectedly",
