@@ -411,26 +411,24 @@ impl Shared {
                 return false;
             }
         };
-        {
-            self.session.clips.push(clip.clone());
-            self.session.clips.sort();
-            let k = self
-                .session
-                .clips
-                .iter()
-                .position(|c| *c == clip)
-                .unwrap_or(0);
-            let named = self.session_relative(&clip);
-            return match self.open_clip(k) {
-                Ok(()) => {
-                    self.status = format!("{saved}; opened as {named}: {verdict}");
-                    true
-                }
-                Err(e) => {
-                    self.status = format!("{saved}; solved into {named}, but: {e}");
-                    false
-                }
-            };
+        self.session.clips.push(clip.clone());
+        self.session.clips.sort();
+        let k = self
+            .session
+            .clips
+            .iter()
+            .position(|c| *c == clip)
+            .unwrap_or(0);
+        let named = self.session_relative(&clip);
+        match self.open_clip(k) {
+            Ok(()) => {
+                self.status = format!("{saved}; opened as {named}: {verdict}");
+                true
+            }
+            Err(e) => {
+                self.status = format!("{saved}; solved into {named}, but: {e}");
+                false
+            }
         }
     }
 }
