@@ -268,6 +268,17 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         "--group",
         "all, trunk, left_arm, right_arm, left_leg, right_leg",
     )?;
+    // Said and ignored would look like done: they shape new keys only.
+    if args.keys.is_empty() && args.reduce.is_none() && args.interp.is_some() {
+        return Err(Error::usage(
+            "--interp sets how new keys interpolate: give them with --key T (or --reduce)",
+        ));
+    }
+    if args.keys.is_empty() && args.group.is_some() {
+        return Err(Error::usage(
+            "--group says which joints new keys hold: give them with --key T",
+        ));
+    }
     let mut clip = Clip::read(input)?;
     require_frames(&clip, input, "edit")?;
     let mut notes = Vec::new();

@@ -410,6 +410,8 @@ fn bad_edit_arguments_are_usage_errors() {
         "--interp bouncy --key 1",
         "--fps -3",
         "--group tail --key 1",
+        "--interp cubic",
+        "--group left_arm",
     ] {
         let e = fails(&sh(&format!("edit {} {bad} --out {}", p(&clip), p(&o))), 2);
         assert!(!e.is_empty());

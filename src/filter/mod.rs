@@ -647,7 +647,9 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
     let mut rot = Vec::with_capacity(len);
     let mut filled = Vec::with_capacity(len);
     let (mut ip, mut iq) = (0usize, 0usize);
-    let mut longest: f64 = 0.0;
+    // The longest run of frames filled in, in seconds (a run at the take's start or end is
+    // as long as it is, not twice the distance to the nearest sample).
+    let (mut longest, mut run): (f64, usize) = (0.0, 0);
     for k in 0..len {
         let t = k as f64 * period;
         let (p, np) = interpolate(&pos_keep, &mut ip, t, |r| r.pos, |a, b, u| a.lerp(b, u));
@@ -667,10 +669,10 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
             },
         );
         let near = np.min(nq);
-        filled.push(near > 0.5 * period);
-        if near > 0.5 * period {
-            longest = longest.max(near * 2.0);
-        }
+        let gap = near > 0.5 * period;
+        filled.push(gap);
+        run = if gap { run + 1 } else { 0 };
+        longest = longest.max(run as f64 * period);
         pos.push(p.as_vec3());
         rot.push(q.as_quat());
     }
@@ -839,6 +841,29 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A gap is as long as the stretch without samples: one at the take's start was said to
+    /// be twice that (a sensor missing for the first second: "longest gap 2.02 s").
+    #[test]
+    fn a_gap_at_the_start_is_as_long_as_it_is() {
+        let rec = recording(300, |k, id| match (id, k) {
+            (4, 0..100) | (5, 150..200) => None,
+            _ => Some(smooth_path(k)),
+        });
+        let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        let (start, middle) = (t.repairs[3], t.repairs[4]);
+        assert_eq!((start.filled, middle.filled), (100, 50));
+        assert!(
+            (start.longest_gap_s - 1.0).abs() < 0.011,
+            "{}",
+            start.longest_gap_s
+        );
+        assert!(
+            (middle.longest_gap_s - 0.5).abs() < 0.011,
+            "{}",
+            middle.longest_gap_s
+        );
     }
 
     #[test]
