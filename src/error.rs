@@ -68,8 +68,12 @@ pub fn describe_io(err: &std::io::Error) -> String {
         _ if err.raw_os_error() == Some(28) => "the disk is full".into(),
         // The temporary file's own name is no business of the operator's (tempfile wraps
         // its errors with it): the cause underneath is.
-        _ => match err.get_ref().and_then(|inner| inner.source()) {
-            Some(cause) => cause.to_string(),
+        _ => match err
+            .get_ref()
+            .and_then(|inner| inner.source())
+            .and_then(|cause| cause.downcast_ref::<std::io::Error>())
+        {
+            Some(cause) => describe_io(cause),
             None => err.to_string(),
         },
     }

@@ -35,6 +35,8 @@ pub struct TakeWriter {
     last_sync: Instant,
     frame: Vec<Reading>,
     last_t: i64,
+    /// The sensors of the last frame written (a bit per id).
+    last_sensors: u32,
     pub frames: usize,
     pub bytes: usize,
 }
@@ -83,6 +85,7 @@ impl TakeWriter {
             last_sync: Instant::now(),
             frame: Vec::new(),
             last_t: i64::MIN,
+            last_sensors: 0,
             frames: 0,
             bytes: 0,
         })
@@ -122,6 +125,7 @@ impl TakeWriter {
             .unwrap_or(0)
             .max(self.last_t.saturating_add(1));
         self.last_t = t;
+        self.last_sensors = sensor_bits(&self.frame);
         for r in std::mem::take(&mut self.frame) {
             let (p, q) = (r.pos, r.rot);
             writeln!(
@@ -162,12 +166,25 @@ impl TakeWriter {
         Ok(())
     }
 
-    /// Writes the last frame and syncs; returns how many frames the take holds.
+    /// Writes the last frame and syncs; returns how many frames the take holds. A recording
+    /// stops between two reads, seldom between two frames: a last frame with fewer sensors
+    /// than the one before is the device's next frame begun, not a dropout, and is left out
+    /// (its bytes are in raw.bin).
     pub fn close(mut self) -> Result<usize> {
+        let pending = sensor_bits(&self.frame);
+        if pending != self.last_sensors && pending & self.last_sensors == pending {
+            self.frame.clear();
+        }
         self.flush_frame()?;
         self.sync()?;
         Ok(self.frames)
     }
+}
+
+fn sensor_bits(frame: &[Reading]) -> u32 {
+    frame
+        .iter()
+        .fold(0, |bits, r| bits | 1u32 << (r.sensor % 32))
 }
 
 /// Whether `path` is a take folder.
@@ -203,6 +220,31 @@ pub fn open_take(dir: &Path) -> Result<Recording> {
 mod tests {
     use super::*;
     use glam::{DQuat, DVec3};
+
+    /// A recording stopped between two reads, in the middle of the device's next frame: that
+    /// frame's first sensors are not written as a frame that lost the rest.
+    #[test]
+    fn a_take_stopped_mid_frame_ends_with_its_last_whole_frame() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("t1");
+        let mut w = TakeWriter::create(&dir, "csv:-", None).unwrap();
+        let reading = |k: i64, s: u8| Reading {
+            host_us: k * 8333,
+            sensor: s,
+            pos: DVec3::splat(k as f64),
+            rot: DQuat::IDENTITY,
+            clipped: false,
+        };
+        for k in 0..3 {
+            let r: Vec<Reading> = (1..=7).map(|s| reading(k, s)).collect();
+            w.samples(&r).unwrap();
+        }
+        w.samples(&[reading(3, 1), reading(3, 2)]).unwrap();
+        assert_eq!(w.close().unwrap(), 3);
+        let rec = open_take(&dir).unwrap();
+        assert_eq!((rec.frames.len(), rec.problems.len()), (3, 0));
+        assert!(rec.frames.iter().all(|f| f.samples.len() == 7));
+    }
 
     #[test]
     fn a_cut_take_reopens_with_what_was_synced() {

@@ -5,7 +5,7 @@ use crate::calibrate::{ActorSource, Calibration};
 use crate::clip::Clip;
 use crate::error::{Error, Result};
 use crate::filter::{FilterOptions, Tracks};
-use crate::formats::mocap_csv::{Columns, LineProblem, Recording};
+use crate::formats::mocap_csv::{Columns, LineProblem, RawSample, Recording};
 use crate::sensors::{SITE_COUNT, SensorMap, Site};
 use crate::solve::plane::{Limb, LimbPlane};
 use crate::solve::{SensorPose, solve_tracks};
@@ -94,46 +94,99 @@ pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String>
     Some(s)
 }
 
-/// Sensors one of whose coordinates holds exactly still while the others move: the device
-/// clipped it at the edge of its range (a Flock bird beyond 36 in gives full scale), or the
-/// axis is stuck. Real samples always differ in their last digits; a held value for at least
-/// a fifth of a sensor's samples and half a second is no measurement. One warning per sensor.
+/// Sensors one of whose coordinates holds exactly one value for half a second or more while
+/// the sensor moves centimetres along the others: the device clipped it at the edge of its
+/// range (a Flock bird beyond 36 in gives full scale), or the axis is stuck. A tracker's
+/// steps are a tenth of a millimetre, so a slow or still sensor repeats a value for a few
+/// samples, never through that much motion. One warning per sensor, for its longest run.
 pub fn held_axes(rec: &Columns, map: &SensorMap) -> Vec<String> {
     let fps = rec.fps().unwrap_or(120.0);
+    let min_run = (fps / 2.0).ceil() as usize;
     let mut said = Vec::new();
     for (id, column) in rec.by_sensor.iter().enumerate() {
-        let mut held = [0usize; 3];
-        for w in column.windows(2) {
-            let (a, b) = (w[0].pos, w[1].pos);
-            for axis in 0..3 {
-                let others_move = (0..3).any(|o| o != axis && a[o] != b[o]);
-                held[axis] += usize::from(a[axis] == b[axis] && others_move);
-            }
-        }
-        let n = column.len().max(1);
-        let Some(axis) = (0..3).max_by_key(|&a| held[a]) else {
+        let Some(run) = (0..3)
+            .filter_map(|axis| longest_held(column, axis, min_run))
+            .max_by_key(|r| r.samples)
+        else {
             continue;
         };
-        if held[axis] * 5 < n || (held[axis] as f64) < fps / 2.0 {
-            continue;
-        }
-        let value = column
-            .windows(2)
-            .find(|w| w[0].pos[axis] == w[1].pos[axis])
-            .map_or(0.0, |w| w[0].pos[axis]);
         let who = Site::ALL
             .into_iter()
             .find(|s| map.id(*s) as usize == id)
             .map_or(format!("sensor {id}"), |s| map.describe(s));
+        let t0 = column.first().map_or(0, |r| r.t_us);
         said.push(format!(
-            "warning: {who}: its {} holds at exactly {value:.4} m in {} of {n} samples while \
-             it moves otherwise: the device clipped it at the edge of its range (too far from \
-             the transmitter?), and those positions are not where the sensor was",
-            ["x", "y", "z"][axis],
-            held[axis],
+            "warning: {who}: its {} holds at exactly {:.4} m for {:.1} s from {:.1} s into the \
+             take ({} samples held in all) while it moves {:.0} cm otherwise: the device \
+             clipped it at the edge of its range (too far from the transmitter?), and those \
+             positions are not where the sensor was",
+            ["x", "y", "z"][run.axis],
+            run.value,
+            run.samples as f64 / fps,
+            (column[run.start].t_us - t0) as f64 * 1e-6,
+            run.held_in_all,
+            run.moved_m * 100.0,
         ));
     }
     said
+}
+
+/// A stretch of samples whose coordinate `axis` holds one value.
+struct HeldRun {
+    axis: usize,
+    start: usize,
+    samples: usize,
+    value: f32,
+    /// How far the sensor moved along the other two axes meanwhile (m, path length).
+    moved_m: f64,
+    /// Samples in every such stretch of this axis.
+    held_in_all: usize,
+}
+
+/// How far (m) a sensor must move along its other axes while one holds for it to count.
+const HELD_WHILE_MOVING_M: f64 = 0.02;
+
+/// The longest stretch of at least `min_run` samples whose `axis` holds one value while the
+/// sensor moves `HELD_WHILE_MOVING_M` along the others.
+fn longest_held(column: &[RawSample], axis: usize, min_run: usize) -> Option<HeldRun> {
+    let moved = |a: usize, b: usize| -> f64 {
+        column[a..=b]
+            .windows(2)
+            .map(|w| {
+                (0..3)
+                    .filter(|&o| o != axis)
+                    .map(|o| (w[1].pos[o] - w[0].pos[o]).abs() as f64)
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    let mut best: Option<HeldRun> = None;
+    let mut held_in_all = 0;
+    let mut start = 0;
+    for k in 1..=column.len() {
+        if k < column.len() && column[k].pos[axis] == column[start].pos[axis] {
+            continue;
+        }
+        let samples = k - start;
+        if samples >= min_run {
+            let moved_m = moved(start, k - 1);
+            if moved_m >= HELD_WHILE_MOVING_M {
+                held_in_all += samples;
+                if best.as_ref().is_none_or(|b| samples > b.samples) {
+                    best = Some(HeldRun {
+                        axis,
+                        start,
+                        samples,
+                        value: column[start].pos[axis],
+                        moved_m,
+                        held_in_all: 0,
+                    });
+                }
+            }
+        }
+        start = k;
+    }
+    best.map(|b| HeldRun { held_in_all, ..b })
 }
 
 /// The sensor map to calibrate `raw` with: the one given (`--sensors`), else the one the take
@@ -586,3 +639,66 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
 }
 
 pub const SENSOR_COUNT: usize = SITE_COUNT;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::mocap_csv::{Frame, Sample};
+    use glam::{DQuat, DVec3};
+
+    /// Sensor 1 along `path` (frame k at 120 Hz), its positions on a Flock's 0.11 mm steps.
+    fn take(mut path: impl FnMut(usize) -> DVec3) -> Columns {
+        let step = 0.9144 / 8192.0;
+        let frames = (0..600)
+            .map(|k| Frame {
+                t_us: k as i64 * 8333,
+                samples: vec![Sample {
+                    sensor: 1,
+                    pos: (path(k) / step).round() * step,
+                    rot: DQuat::IDENTITY,
+                }],
+            })
+            .collect();
+        let mut rec = Recording::new(frames);
+        rec.meta.insert("fps".into(), "120".into());
+        Columns::from_recording(&rec)
+    }
+
+    /// A still sensor, a slow noisy one (1 cm/s, a tracker's 0.3 mm of noise on 0.11 mm steps)
+    /// and a still noisy one repeat values for a few samples at a time:
+    /// no warning. One axis held at full scale while the sensor walks: a warning that says
+    /// which axis, the value and for how long.
+    #[test]
+    fn only_an_axis_held_through_motion_is_called_clipped() {
+        let map = SensorMap::default();
+        let mut rng = crate::math::Rng::new(3);
+        let quiet = [
+            take(|_| DVec3::new(0.3, -0.2, 0.5)),
+            take(|k| DVec3::new(0.3 + k as f64 * 0.01 / 120.0, -0.2, 0.5) + rng.gauss_vec(0.0003)),
+            take(|_| DVec3::new(0.3, -0.2, 0.5) + rng.gauss_vec(0.0003)),
+        ];
+        for (n, t) in quiet.iter().enumerate() {
+            assert!(
+                held_axes(t, &map).is_empty(),
+                "take {n}: {:?}",
+                held_axes(t, &map)
+            );
+        }
+        let walk = |k: usize| DVec3::new(k as f64 * 0.01, (k as f64 * 0.1).sin() * 0.05, 0.5);
+        let clipped = take(|k| {
+            let p = walk(k);
+            if (120..360).contains(&k) {
+                DVec3::new(p.x, p.y, 0.9144)
+            } else {
+                p
+            }
+        });
+        let said = held_axes(&clipped, &map);
+        assert_eq!(said.len(), 1, "{said:?}");
+        assert!(
+            said[0].contains("its z holds at exactly 0.9144 m for 2.0 s from 1.0 s"),
+            "{}",
+            said[0]
+        );
+    }
+}

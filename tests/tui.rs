@@ -148,6 +148,16 @@ fn at_80_columns_hints_status_and_help_are_whole() {
     }
     let shown = format!("{} {}", lines[22].trim_end(), lines[23].trim_end());
     assert_eq!(shown, said, "the status wraps whole:\n{text}");
+    // Its own lines stay lines; what three rows cannot hold ends in an ellipsis.
+    app.shared.status = "calibration: good\n  warning: the left wrist moved".into();
+    let (text, _) = render(&mut app, 80, 24);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[22].trim_end(), "calibration: good", "{text}");
+    assert_eq!(lines[23].trim(), "warning: the left wrist moved", "{text}");
+    app.shared.status = "word ".repeat(100);
+    let (text, _) = render(&mut app, 80, 24);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[20].contains("? help") && lines[23].trim_end().ends_with('…'), "{text}");
     app.shared.status.clear();
     app.update(Action::Help);
     app.key(&key(KeyCode::End));

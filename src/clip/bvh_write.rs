@@ -460,16 +460,19 @@ mod tests {
                 .contains("Same")
         );
         // Names a BVH reader would take for its own words, and a misspelt table.
-        for bad in [
-            "[bones]\npelvis = \"End\"\n",
-            "[bones]\npelvis = \"{\"\n",
-            "[bonez]\npelvis = \"Hips\"\n",
+        for (bad, why) in [
+            ("[bones]\npelvis = \"End\"\n", "not a BVH keyword"),
+            ("[bones]\npelvis = \"{\"\n", "not a BVH keyword"),
+            (
+                "[bonez]\npelvis = \"Hips\"\n",
+                "bonez: not part of a bone map",
+            ),
         ] {
             std::fs::write(&p, bad).unwrap();
             let e = BvhOptions::read_map(&p, BvhOptions::default())
                 .unwrap_err()
                 .to_string();
-            assert!(e.contains("map.toml"), "{bad}: {e}");
+            assert!(e.contains("map.toml") && e.contains(why), "{bad}: {e}");
         }
     }
 }

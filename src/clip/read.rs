@@ -43,9 +43,9 @@ pub(super) fn read_one_thread(
     let parts = Document
         .deserialize(&mut de)
         .and_then(|d| de.end().map(|_| d))
-        .map_err(|e| match cut_short(path) {
-            Some(m) => Error::file(path, m),
-            None => Error::line(path, e.line(), clean(&e)),
+        .map_err(|e| match e.is_eof() {
+            true => Error::file(path, cut_short(path)),
+            false => Error::line(path, e.line(), clean(&e)),
         })?;
     finish(path, parts.head, parts.frames)
 }
@@ -181,27 +181,17 @@ impl<R: std::io::Read> std::io::Read for Counted<'_, R> {
     }
 }
 
-/// Why a clip that failed to parse did, when it is cut short: a JSON document ends with its
-/// closing brace, and a file that does not (a copy or a write cut off) fails wherever the cut
-/// fell, often inside a quaternion, which alone would send the user looking for a bad one.
-fn cut_short(path: &Path) -> Option<String> {
-    use std::io::{Read, Seek, SeekFrom};
-    // Only a file can be read again (a FIFO's writer is gone, and opening it would wait).
-    if !std::fs::metadata(path).ok()?.is_file() {
-        return None;
-    }
-    let mut f = std::fs::File::open(path).ok()?;
-    let size = f.metadata().ok()?.len();
-    if size == 0 {
-        return None;
-    }
-    f.seek(SeekFrom::Start(size.saturating_sub(256))).ok()?;
-    let mut tail = Vec::new();
-    f.read_to_end(&mut tail).ok()?;
-    let last = tail.iter().rev().find(|b| !b.is_ascii_whitespace())?;
-    (*last != b'}').then(|| {
-        format!("the file ends in the middle of the clip, at byte {size} (cut short: copied or written only in part?)")
-    })
+/// A clip whose JSON ends before the document does (a copy or a write cut off), in words:
+/// the parser fails wherever the cut fell, often inside a quaternion, which alone would send
+/// the user looking for a bad one.
+fn cut_short(path: &Path) -> String {
+    let size = std::fs::metadata(path)
+        .ok()
+        .filter(|m| m.is_file())
+        .map_or(String::new(), |m| format!(", at byte {}", m.len()));
+    format!(
+        "the file ends in the middle of the clip{size} (cut short: copied or written only in part?)"
+    )
 }
 
 /// A serde_json error in words: a check that failed says what it found; a syntax error says
@@ -507,6 +497,10 @@ mod tests {
         );
         // Cut short: said so, not blamed on the JSON where the cut fell.
         std::fs::write(&p, format!("{{{head},\"frames\":[{frame},")).unwrap();
+        let e = Clip::read(&p).unwrap_err().to_string();
+        assert!(e.contains("cut short"), "{e}");
+        // Cut just after a frame's closing brace.
+        std::fs::write(&p, format!("{{{head},\"frames\":[{frame}")).unwrap();
         let e = Clip::read(&p).unwrap_err().to_string();
         assert!(e.contains("cut short"), "{e}");
         std::fs::write(&p, format!("{{{head},\"frames\":[{frame},]}}")).unwrap();

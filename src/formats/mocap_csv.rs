@@ -460,8 +460,8 @@ struct Parser<S> {
     /// The frame being filled: its `t_us` and the sensors it has (a bit per id).
     frame: Option<(i64, u32)>,
     /// The sensors the frame before it had.
-    before: u32,
-    /// The number of the last line taken.
+    previous_frame_sensors: u32,
+    /// The number of the last data line taken, or of the last line found wrong.
     last_line: usize,
 }
 
@@ -474,7 +474,7 @@ impl<S: Sink> Parser<S> {
             problems: Vec::new(),
             seen_data: false,
             frame: None,
-            before: 0,
+            previous_frame_sensors: 0,
             last_line: 0,
         }
     }
@@ -482,7 +482,6 @@ impl<S: Sink> Parser<S> {
     /// Takes line `line_no` (without its newline). Err only for a header that makes the data
     /// meaningless.
     fn line(&mut self, line_no: usize, line: &str) -> std::result::Result<(), LineProblem> {
-        self.last_line = line_no;
         let line = line.trim_end_matches('\r');
         if line.trim().is_empty() {
             return Ok(());
@@ -512,7 +511,6 @@ impl<S: Sink> Parser<S> {
     /// Takes raw line `line_no`: a plain data line straight from its bytes, anything else as
     /// text.
     fn raw_line(&mut self, line_no: usize, bytes: &[u8]) -> std::result::Result<(), LineProblem> {
-        self.last_line = line_no;
         if self.seen_data
             && bytes.first().is_some_and(u8::is_ascii_digit)
             && let Some(l) = fast_line(bytes, self.scale())
@@ -531,6 +529,7 @@ impl<S: Sink> Parser<S> {
 
     /// A decoded data line into its frame.
     fn data(&mut self, line_no: usize, l: Line) {
+        self.last_line = line_no;
         let bit = 1u32 << l.sample.sensor;
         match self.frame {
             Some((t, ref mut seen)) if t == l.t_us => {
@@ -550,7 +549,7 @@ impl<S: Sink> Parser<S> {
                 self.problem(line_no, message);
             }
             _ => {
-                self.before = self.frame.map_or(0, |(_, seen)| seen);
+                self.previous_frame_sensors = self.frame.map_or(0, |(_, seen)| seen);
                 self.frame = Some((l.t_us, bit));
                 self.sink.new_frame(l.t_us);
                 self.sink.sample(l.t_us, &l.sample);
@@ -587,21 +586,28 @@ impl<S: Sink> Parser<S> {
     }
 
     fn problem(&mut self, line: usize, message: String) {
+        self.last_line = line;
         self.problems.push(LineProblem { line, message });
     }
 
     /// At the end of the file: a take cut off inside a frame (a copy cut short, a recorder
-    /// killed mid-write) ends with a frame that lacks sensors the frame before it had. Filling
-    /// them in would invent a pose the device never sent, so that frame is dropped, in words.
+    /// killed mid-write) ends with a broken line and a frame that lacks sensors the frame
+    /// before it had. Filling them in would invent a pose the device never sent, so that
+    /// frame is dropped, in words. A whole last line is a dropout like any other.
     fn drop_cut_frame(&mut self) {
         let Some((t, seen)) = self.frame else { return };
-        if seen == self.before || seen & self.before != seen {
+        let before = self.previous_frame_sensors;
+        let cut = self
+            .problems
+            .last()
+            .is_some_and(|p| p.line == self.last_line);
+        if !cut || seen == before || seen & before != seen {
             return;
         }
         self.sink.drop_last_frame(seen);
         self.frame = None;
         let missing: Vec<String> = (0..32)
-            .filter(|id| self.before & !seen & (1 << id) != 0)
+            .filter(|id| before & !seen & (1 << id) != 0)
             .map(|id| id.to_string())
             .collect();
         let message = format!(
@@ -950,6 +956,10 @@ mod tests {
             5,
             "a whole file keeps its last frame"
         );
+        // Whole lines: a last frame without a sensor is a dropout, kept like any other.
+        let short = text.trim_end().rsplit_once('\n').unwrap().0.to_string() + "\n";
+        let rec = parse(&short).unwrap();
+        assert_eq!((rec.frames.len(), rec.problems.len()), (5, 0));
     }
 
     #[test]

@@ -695,7 +695,8 @@ pub fn resolve_with_planes(
 /// The same for frames `from..=to` only, in place: an edit on a stretch of an hour-long take
 /// re-solves that stretch. A swivel eases in and out by itself; a change of mode cannot be
 /// taken a fraction of the way, so where one eases in the limb is the unedited solve turned
-/// toward the edited one (each of its joints slerped), which means solving those frames twice.
+/// toward the edited one (each of its joints slerped), which means solving those frames twice
+/// (the unedited planes keep no state from frame to frame: only continuity does).
 #[allow(clippy::too_many_arguments)]
 pub fn resolve_range(
     calib: &Calibration,
@@ -715,12 +716,7 @@ pub fn resolve_range(
         s
     };
     let mut solver = new_solver();
-    // The unedited solve runs through the whole stretch when a mode changes anywhere in it, so
-    // its own frame-to-frame state (the continuity of planes and shoulders) is its own.
-    let mut base = edits
-        .iter()
-        .any(|e| e.plane.mode != unedited.mode)
-        .then(new_solver);
+    let mut base = new_solver();
     let to = to.min(raw.len().min(frames.len()).saturating_sub(1));
     for k in from..=to {
         let mut planes = [unedited; 4];
@@ -746,8 +742,8 @@ pub fn resolve_range(
         }
         solver.planes = planes;
         let mut pose = solver.solve(&raw[k]).0;
-        if let Some(b) = base.as_mut() {
-            let before = b.solve(&raw[k]).0;
+        if !easing.is_empty() {
+            let before = base.solve(&raw[k]).0;
             for (limb, w) in easing {
                 ease_limb(&mut pose, &before, limb, w);
             }

@@ -30,8 +30,8 @@ pub fn clip_path_for(clips_dir: &Path, take: &Path) -> PathBuf {
 }
 
 /// What `septet solve` would say of the take, short enough for the status line: the refined
-/// calibration's grade and its first figure, how many frames had a sensor filled in, and how
-/// the first warning (`septet solve` prints them all).
+/// calibration's grade and its first figure, how many frames had a sensor filled in, and the
+/// first warning (`septet solve` prints them all).
 fn verdict(prepared: &crate::pipeline::Prepared, held: &[String]) -> String {
     let q = &prepared.calib.quality;
     let mut s = format!(

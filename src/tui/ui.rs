@@ -17,8 +17,8 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     f.render_widget(Block::new().style(st.base), area);
     // A long message (an error naming a file, where the demo's copy lives) wraps onto up to
     // three rows instead of being cut at the edge of an 80-column terminal.
-    let said = super::widgets::wrap(&app.shared.status, area.width.max(1) as usize);
-    let said_rows = said.len().clamp(1, 3) as u16;
+    let said = status_rows(&app.shared.status, area.width.max(1) as usize, 3);
+    let said_rows = said.len().max(1) as u16;
     let [tabs, body, hints, status] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(3),
@@ -56,6 +56,22 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     if let Some(p) = app.prompt {
         p.draw(f, area, &st);
     }
+}
+
+/// The status message in at most `max` rows of `width`: its own lines, each wrapped at
+/// spaces, and a row that cannot show the rest ending in `…`.
+fn status_rows(text: &str, width: usize, max: usize) -> Vec<String> {
+    let mut rows: Vec<String> = text
+        .lines()
+        .flat_map(|l| super::widgets::wrap(l, width))
+        .collect();
+    if rows.len() > max {
+        rows.truncate(max);
+        let last = &mut rows[max - 1];
+        let keep = width.saturating_sub(1).min(last.chars().count());
+        *last = last.chars().take(keep).collect::<String>() + "…";
+    }
+    rows
 }
 
 fn draw_tabs(f: &mut Frame, app: &mut App, area: Rect, st: &Styles) {

@@ -91,9 +91,10 @@ impl EditScreen {
         s.edits().map(|e| e.plane_at(limb, k)).unwrap_or_default()
     }
 
-    /// What the trim keeps (first, last frame), when the clip is trimmed.
+    /// What the trim keeps (first, last frame, within the clip), when the clip is trimmed.
     fn kept(s: &Shared) -> Option<(usize, usize)> {
-        s.loaded.as_ref().and_then(|l| l.edited.edits.trim)
+        let edited = &s.loaded.as_ref()?.edited;
+        edited.edits.trim.and(edited.kept())
     }
 
     /// Whether frames `a..=b` lie inside what the trim keeps; if not, the status says why (keys,
@@ -320,13 +321,16 @@ impl EditScreen {
                 Dragging::Playhead
             });
         }
+        // A mark dragged past the trim stops at its edge (marks stay inside what is kept).
+        let (lo, hi) = EditScreen::kept(s).unwrap_or((0, usize::MAX));
+        let mark_at = k.clamp(lo, hi);
         match self.dragging.unwrap_or(Dragging::Playhead) {
-            Dragging::In if s.marks.mark_out.is_none_or(|o| k < o) => {
-                s.marks.mark_in = Some(k);
+            Dragging::In if s.marks.mark_out.is_none_or(|o| mark_at < o) => {
+                s.marks.mark_in = Some(mark_at);
                 s.dirty = true;
             }
-            Dragging::Out if s.marks.mark_in.is_none_or(|i| k > i) => {
-                s.marks.mark_out = Some(k);
+            Dragging::Out if s.marks.mark_in.is_none_or(|i| mark_at > i) => {
+                s.marks.mark_out = Some(mark_at);
                 s.dirty = true;
             }
             Dragging::Playhead => {
