@@ -365,27 +365,14 @@ fn a_recorder_killed_with_sigkill_leaves_a_take_that_opens_and_solves() {
     );
     // The take's raw bytes are all there too, and it solves like a file.
     assert!(std::fs::metadata(take.join("raw.bin")).unwrap().len() > 100 * 105);
-    let sim = d.path().join("sim");
-    ok(&septet(&[
-        "simulate",
-        "--clip",
-        p(&mocap("cmu_mb/02_01.bvh")),
-        "--out",
-        p(&sim),
-    ]));
-    ok(&sh(&format!(
-        "calibrate --raw {} --actor {} --out {}",
-        p(&sim.join("standing.csv")),
-        p(&sim.join("actor.json")),
-        p(&d.path().join("c.json"))
-    )));
+    let calib = simulated_calibration(d.path());
     // The take folder solves as it is (same device frame as the simulator's standing.csv),
     // and exports as mocap-csv.
     let clip = d.path().join("clip.json");
     let log = ok(&sh(&format!(
         "solve --raw {} --calibration {} --out {}",
         p(&take),
-        p(&d.path().join("c.json")),
+        p(&calib),
         p(&clip)
     )));
     assert!(
@@ -395,6 +382,26 @@ fn a_recorder_killed_with_sigkill_leaves_a_take_that_opens_and_solves() {
     let csv = d.path().join("take.csv");
     ok(&sh(&format!("export-raw {} --out {}", p(&take), p(&csv))));
     assert!(std::fs::read_to_string(&csv).unwrap().lines().count() > 700);
+}
+
+/// The calibration of the simulator's standing actor (the clip the pty plays), in `dir`.
+fn simulated_calibration(dir: &Path) -> PathBuf {
+    let sim = dir.join("sim");
+    ok(&septet(&[
+        "simulate",
+        "--clip",
+        p(&mocap("cmu_mb/02_01.bvh")),
+        "--out",
+        p(&sim),
+    ]));
+    let calib = dir.join("c.json");
+    ok(&sh(&format!(
+        "calibrate --raw {} --actor {} --out {}",
+        p(&sim.join("standing.csv")),
+        p(&sim.join("actor.json")),
+        p(&calib)
+    )));
+    calib
 }
 
 /// Per-sensor sample counts of a take.
@@ -681,24 +688,7 @@ fn a_bird_beyond_the_transmitters_range_is_reported_as_clipped() {
         "the take says which bird clipped:\n{log}"
     );
     assert!(log.contains("clipped"), "the operator is told: {log}");
-    let calib = d.path().join("calib.json");
-    let sim = d.path().join("sim");
-    ok(&septet(&[
-        "simulate",
-        "--clip",
-        p(&mocap("cmu_mb/02_01.bvh")),
-        "--out",
-        p(&sim),
-    ]));
-    ok(&septet(&[
-        "calibrate",
-        "--raw",
-        p(&sim.join("standing.csv")),
-        "--actor",
-        p(&sim.join("actor.json")),
-        "--out",
-        p(&calib),
-    ]));
+    let calib = simulated_calibration(d.path());
     let out = septet(&[
         "solve",
         "--raw",

@@ -157,7 +157,10 @@ fn at_80_columns_hints_status_and_help_are_whole() {
     app.shared.status = "word ".repeat(100);
     let (text, _) = render(&mut app, 80, 24);
     let lines: Vec<&str> = text.lines().collect();
-    assert!(lines[20].contains("? help") && lines[23].trim_end().ends_with('…'), "{text}");
+    assert!(
+        lines[20].contains("? help") && lines[23].trim_end().ends_with('…'),
+        "{text}"
+    );
     app.shared.status.clear();
     app.update(Action::Help);
     app.key(&key(KeyCode::End));
