@@ -51,6 +51,15 @@ struct Track {
     last: Vec<DVec3>,
 }
 
+impl Track {
+    /// Keeps only the arrival times of the second up to `now_us`.
+    fn forget_before(&mut self, now_us: i64) {
+        while self.recent.front().is_some_and(|&f| now_us - f > 1_000_000) {
+            self.recent.pop_front();
+        }
+    }
+}
+
 /// Watches the readings of up to 16 sensors.
 #[derive(Clone, Debug, Default)]
 pub struct HealthMonitor {
@@ -82,9 +91,7 @@ impl HealthMonitor {
         h.clipped += usize::from(r.clipped);
         h.last_seen_us = r.host_us;
         t.recent.push_back(r.host_us);
-        while t.recent.front().is_some_and(|&f| r.host_us - f > 1_000_000) {
-            t.recent.pop_front();
-        }
+        t.forget_before(r.host_us);
         let span_s = ((r.host_us - t.recent[0]) as f64 / 1e6).max(1e-3);
         h.rate_hz = if t.recent.len() > 1 {
             (t.recent.len() - 1) as f64 / span_s
@@ -118,9 +125,7 @@ impl HealthMonitor {
     /// 0 Hz, not the rate it had).
     pub fn tick(&mut self, now_us: i64) {
         for (h, t) in self.sensors.iter_mut().zip(&mut self.tracks) {
-            while t.recent.front().is_some_and(|&f| now_us - f > 1_000_000) {
-                t.recent.pop_front();
-            }
+            t.forget_before(now_us);
             if t.recent.len() < 2 {
                 h.rate_hz = 0.0;
             } else if now_us - t.recent[t.recent.len() - 1] > 250_000 {

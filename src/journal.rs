@@ -172,7 +172,7 @@ impl TakeWriter {
     /// (its bytes are in raw.bin).
     pub fn close(mut self) -> Result<usize> {
         let pending = sensor_bits(&self.frame);
-        if pending != self.last_sensors && pending & self.last_sensors == pending {
+        if crate::formats::mocap_csv::lacks_sensors_of(pending, self.last_sensors) {
             self.frame.clear();
         }
         self.flush_frame()?;

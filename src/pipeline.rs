@@ -110,9 +110,9 @@ pub fn held_axes(rec: &Columns, map: &SensorMap) -> Vec<String> {
         else {
             continue;
         };
-        let who = Site::ALL
-            .into_iter()
-            .find(|s| map.id(*s) as usize == id)
+        let who = u8::try_from(id)
+            .ok()
+            .and_then(|id| map.site_of(id))
             .map_or(format!("sensor {id}"), |s| map.describe(s));
         let t0 = column.first().map_or(0, |r| r.t_us);
         said.push(format!(
@@ -391,7 +391,7 @@ impl Prepared {
         json!({
             "source": source, "calibration": calibration, "frames": counts.frames, "rejected_lines": tracks.rejected_lines,
             "smoothing": self.smoothing, "sensors": sensors,
-            "flagged_frames": tracks.filled.iter().filter(|f| **f).count(),
+            "flagged_frames": tracks.flagged_frames(),
             "out_of_reach": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(counts.clamped[l.index()]))).collect::<serde_json::Map<_, _>>(),
             "planes": Limb::ALL.iter().map(|l| (l.name().to_string(), json!(planes[l.index()]))).collect::<serde_json::Map<_, _>>(),
             "calibration_used": calib.to_json(),
@@ -625,7 +625,7 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
             parts.push(format!("  {}: {}", map.describe(s), bits.join(", ")));
         }
     }
-    let flagged = tracks.filled.iter().filter(|f| **f).count();
+    let flagged = tracks.flagged_frames();
     if parts.is_empty() {
         format!("{} frames, nothing to repair", tracks.len())
     } else {

@@ -149,7 +149,8 @@ pub fn record(
                         to.dir.display()
                     )));
                 }
-                let clipped_before = health.sensors.clone().map(|h| h.clipped);
+                let clipped_before: [usize; 17] =
+                    std::array::from_fn(|i| health.sensors[i].clipped);
                 let repaired: Vec<Reading> = readings.iter().map(|r| health.observe(r)).collect();
                 for id in newly_clipped(&clipped_before, &health) {
                     let said = clipped_words(id);

@@ -361,8 +361,8 @@ fn likely_swap(
 ) -> Option<SensorMap> {
     // Each sensor's standing place once; a candidate map only deals them out anew.
     let place_of = |id: u8| {
-        let site = Site::ALL.into_iter().find(|&s| map.id(s) == id);
-        site.map_or(DVec3::ZERO, |s| still[s.index()].pos)
+        map.site_of(id)
+            .map_or(DVec3::ZERO, |s| still[s.index()].pos)
     };
     let rough = |m: &SensorMap| {
         let device: Vec<DVec3> = Site::ALL.iter().map(|&s| place_of(m.id(s))).collect();

@@ -90,6 +90,11 @@ impl Tracks {
         self.filled.is_empty()
     }
 
+    /// Frames where at least one sensor was filled in.
+    pub fn flagged_frames(&self) -> usize {
+        self.filled.iter().filter(|f| **f).count()
+    }
+
     /// Sensor `site`'s (index in `Site::ALL`) pose at frame `k`.
     #[inline]
     pub fn pose(&self, site: usize, k: usize) -> (DVec3, DQuat) {

@@ -601,7 +601,7 @@ impl<S: Sink> Parser<S> {
             .problems
             .last()
             .is_some_and(|p| p.line == self.last_line);
-        if !cut || seen == before || seen & before != seen {
+        if !cut || !lacks_sensors_of(seen, before) {
             return;
         }
         self.sink.drop_last_frame(seen);
@@ -621,6 +621,12 @@ impl<S: Sink> Parser<S> {
         let units = self.units.unwrap_or(Units::Metres);
         self.sink.finish(self.meta, units, self.problems)
     }
+}
+
+/// Whether a frame with the sensors `frame` (a bit per id) is the frame `before` with some
+/// left out and none added: how a frame begun but not finished looks.
+pub fn lacks_sensors_of(frame: u32, before: u32) -> bool {
+    frame != before && frame & before == frame
 }
 
 /// Parses a whole mocap-csv text. Err only for a header that makes the data meaningless.

@@ -773,8 +773,7 @@ fn ease_limb(pose: &mut Pose, before: &Pose, limb: Limb, w: f64) {
     for j in limb_joints(limb) {
         let i = j.index();
         let (a, b) = (before.rotations[i], pose.rotations[i]);
-        let b = if a.dot(b) < 0.0 { -b } else { b };
-        pose.rotations[i] = a.slerp(b, w).normalize();
+        pose.rotations[i] = a.slerp(crate::math::same_hemisphere(b, a), w).normalize();
     }
 }
 

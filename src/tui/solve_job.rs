@@ -38,7 +38,7 @@ fn verdict(prepared: &crate::pipeline::Prepared, held: &[String]) -> String {
         "{}, joints {:.1} cm RMS from the actor file's",
         q.grade, q.fit_rms_cm
     );
-    let filled = prepared.tracks.filled.iter().filter(|f| **f).count();
+    let filled = prepared.tracks.flagged_frames();
     if filled > 0 {
         s.push_str(&format!(
             "; {filled} of {} frames had a sensor filled in",
