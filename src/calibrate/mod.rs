@@ -16,6 +16,7 @@
 
 pub mod body_fit;
 mod cues;
+mod extension;
 mod file;
 pub mod fit;
 mod lsq;
@@ -175,7 +176,12 @@ const FOLLOW_LIMIT_DEG: f64 = 10.0;
 const FIRST_GUESS_SIGMA: f64 = 0.3;
 
 /// A relaxed arm is never quite straight: the forearm hangs this far forward of the upper
-/// arm's line (radians) when an actor stands "arms straight down".
+/// arm's line (radians) when an actor stands "arms straight down". Only the standing posture
+/// says how a forearm runs in its sensor's frame, so this prior trades the straight-armed
+/// actor against the bent-armed one; a take that straightens the arm further corrects a
+/// forearm fitted too straight (`extension`), never one fitted too bent. Measured with that
+/// bound (`bench accuracy --no-sweeps --draws 4`, ideal FOB / real world): 0 rad 0.58 / 2.24
+/// cm, 0.05 0.64 / 2.22, 0.09 0.74 / 2.20, 0.13 0.85 / 2.19.
 const RELAXED_ELBOW: f64 = 0.09;
 
 impl Basis {
@@ -867,6 +873,11 @@ impl Calibration {
             cues.bone_turn_deg = body_fit::bone_turns(&cues.frames, &basis.standing, &fit.points);
             fit = fit_with_mode(basis, &cues, fit.rotation, fit.translation);
         }
+        // Where the take straightens an arm further than the fitted forearm allows, the
+        // forearm is turned (the wrist is where only the standing posture put it).
+        extension::bound(&mut fit.points, fit.rotation, &basis.standing, &cues, |s| {
+            self.sensor_map.mount(s) == crate::sensors::Mount::Proximal
+        });
         let mut basis = basis.clone();
         basis.refined = true;
         let stillness = std::array::from_fn(|k| {
@@ -1210,6 +1221,64 @@ mod tests {
             .sum::<f64>()
             / seeds.len() as f64;
         assert!(mean < 7.0, "refined heading {mean:.2}° off on average");
+    }
+
+    /// An elbow never bends backwards: a forearm fitted 10° straighter than it is (in its
+    /// sensor's frame) is turned back where the take straightens the arm (to within the
+    /// bound's 2° allowance and the frames it lets by: 2.2° and 2.9° at 8°), and a forearm
+    /// where it really is stays put. The true joints of a draw of a walk,
+    /// in its sensors' frames, with the take's frames as the refine sees them.
+    #[test]
+    fn a_forearm_fitted_straighter_than_the_take_allows_is_turned_back() {
+        let sim = Simulation::new(
+            mocap("bandai_namco/dataset-1_walk_normal_001.bvh"),
+            SimOptions {
+                seed: 3,
+                ..SimOptions::default()
+            },
+        );
+        let map = SensorMap::default();
+        let (take, truth) = sim.take(20_000_000);
+        let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
+        let actor = ActorSource::File(Box::new(sim.actor()));
+        let c = calibrate(&sim.standing_recording(5_000_000), &actor, &map, "standing").unwrap();
+        let standing = c.basis.as_ref().unwrap().standing;
+        let (rotation, origin) = (truth.device_rotation, sim.transmitter.origin);
+        let joints = sim.true_standing();
+        let true_points: [DVec3; NP] = std::array::from_fn(|k| {
+            let (site, joint) = POINTS[k];
+            let (p, q) = standing[site.index()];
+            q.inverse() * (rotation.inverse() * (joints[joint.index()].unwrap() - origin) - p)
+        });
+        let cues = cues::from_tracks(&tracks, cues::ankle_points(&true_points));
+        let turned_deg = |points: &mut [DVec3; NP]| {
+            extension::bound(points, rotation, &standing, &cues, |_| true).map(f64::to_degrees)
+        };
+        let mut points = true_points;
+        let held = turned_deg(&mut points);
+        assert!(
+            held.iter().all(|t| *t < 3.0),
+            "true forearms turned {held:?}°"
+        );
+        for (elbow, wrist) in [
+            (Joint::LeftElbow, Joint::LeftWrist),
+            (Joint::RightElbow, Joint::RightWrist),
+        ] {
+            let (e, w) = (point(elbow), point(wrist));
+            let mut points = true_points;
+            let site = POINTS[w].0;
+            let along = (points[w] - points[e]).normalize();
+            let forward = standing[site.index()].1.inverse() * (rotation.inverse() * DVec3::Z);
+            let hinge = along.cross(forward).normalize();
+            points[w] = points[e]
+                + DQuat::from_axis_angle(hinge, -10f64.to_radians()) * (points[w] - points[e]);
+            turned_deg(&mut points);
+            let off_deg = angle_deg(points[w] - points[e], true_points[w] - true_points[e]);
+            assert!(
+                off_deg < 3.5,
+                "{wrist:?}: the forearm left {off_deg:.1}° off"
+            );
+        }
     }
 
     /// Two valleys that explain a straight walk alike, one level and one tilted 5° across
