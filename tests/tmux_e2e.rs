@@ -281,7 +281,7 @@ fn works_at_80_by_24_and_shows_help() {
 
 #[test]
 #[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
-fn sigterm_restores_the_terminal() {
+fn sigterm_restores_the_terminal_and_says_so() {
     let t = Tmux::start("term", 90, 26);
     t.wait_for("frame ");
     let pattern = t.session.display().to_string();
@@ -290,7 +290,10 @@ fn sigterm_restores_the_terminal() {
         .status()
         .unwrap();
     assert!(killed.success(), "septet was running");
-    t.wait_for("EXIT=0");
+    // Not a success (DESIGN.md's exit statuses: 1, any other failure), and a word on stderr
+    // of what became of the edits.
+    let s = t.wait_for("EXIT=1");
+    assert!(s.contains("stopped by SIGTERM: nothing was unsaved"), "{s}");
     let modes = t.tmux(&[
         "display-message",
         "-p",
@@ -299,6 +302,31 @@ fn sigterm_restores_the_terminal() {
         "#{alternate_on} #{mouse_any_flag}",
     ]);
     assert_eq!(modes.trim(), "0 0");
+}
+
+/// A closed SSH session sends SIGHUP: an unsaved keyframe is saved into its clip before
+/// septet ends, and septet says so.
+#[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
+fn sighup_saves_unsaved_edits_and_says_so() {
+    let t = Tmux::start("hup", 90, 26);
+    t.wait_for("frame ");
+    t.keys(&["l", "l", "K"]);
+    t.wait_for("keyframe at frame");
+    let pattern = t.session.display().to_string();
+    let hung_up = Command::new("pkill")
+        .args(["-HUP", "-f", &format!("septet {pattern}$")])
+        .status()
+        .unwrap();
+    assert!(hung_up.success(), "septet was running");
+    let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let s = t.wait_until("septet ended", |s| flat(s).contains("EXIT=1"));
+    assert!(flat(&s).contains("stopped by SIGHUP: saved"), "{s}");
+    let clip: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(t.session.join("clips/walk.json")).unwrap())
+            .unwrap();
+    let keys = clip["edits"]["keys"].as_array().map_or(0, Vec::len);
+    assert_eq!(keys, 1, "the keyframe saved: {}", clip["edits"]);
 }
 
 #[test]

@@ -37,7 +37,7 @@ use ratatui::crossterm::terminal::{
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 use theme::Theme;
 
@@ -204,9 +204,10 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         app.shared.status = w.clone();
     }
 
-    let stop = Arc::new(AtomicBool::new(false));
+    // The signal that asks us to stop (0: none yet).
+    let stop = Arc::new(AtomicUsize::new(0));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
+        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)
             .map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
     }
     let previous = std::panic::take_hook();
@@ -239,25 +240,47 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         let _ = sim.kill();
         let _ = sim.wait();
     }
-    result
+    result?;
+    match stop.load(Ordering::Relaxed) {
+        0 => Ok(()),
+        // Said after the guard has put the terminal back, with what became of the edits; the
+        // exit status (1, DESIGN.md's "any other failure") tells a script that septet did not
+        // quit on its own.
+        sig => Err(Error::failed(format!(
+            "stopped by {}: {}",
+            signal_name(sig as i32),
+            app.shared.status
+        ))),
+    }
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        signal_hook::consts::SIGHUP => "SIGHUP",
+        _ => "a signal",
+    }
 }
 
 /// The event loop: draw, wait for input until the next frame is due, update.
 pub fn run_loop<B: Backend>(
     terminal: &mut Terminal<B>,
     app: &mut App,
-    stop: &AtomicBool,
+    stop: &AtomicUsize,
 ) -> Result<()> {
     let mut canvas = widgets::scene::Canvas::default();
     let mut last = Instant::now();
     let frame_time = Duration::from_micros(16_667);
     while !app.quit {
-        if stop.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) != 0 {
             // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
             app.shared.stop_recording();
-            if app.shared.dirty {
+            app.shared.status = if app.shared.dirty {
                 app.shared.save();
-            }
+                app.shared.status.clone()
+            } else {
+                "nothing was unsaved".into()
+            };
             break;
         }
         let drawn = Instant::now();
