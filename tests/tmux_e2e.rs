@@ -86,6 +86,16 @@ impl Tmux {
         );
     }
 
+    /// Sends septet (the one on this session) a signal, as `pkill SIGNAL` would.
+    fn signal(&self, signal: &str) {
+        let pattern = format!("septet {}$", self.session.display());
+        let sent = Command::new("pkill")
+            .args([signal, "-f", &pattern])
+            .status()
+            .unwrap();
+        assert!(sent.success(), "septet was running");
+    }
+
     fn tmux(&self, args: &[&str]) -> String {
         let mut all = vec!["-L", &self.socket];
         all.extend_from_slice(args);
@@ -284,12 +294,7 @@ fn works_at_80_by_24_and_shows_help() {
 fn sigterm_restores_the_terminal_and_says_so() {
     let t = Tmux::start("term", 90, 26);
     t.wait_for("frame ");
-    let pattern = t.session.display().to_string();
-    let killed = Command::new("pkill")
-        .args(["-TERM", "-f", &format!("septet {pattern}$")])
-        .status()
-        .unwrap();
-    assert!(killed.success(), "septet was running");
+    t.signal("-TERM");
     // Not a success (DESIGN.md's exit statuses: 1, any other failure), and a word on stderr
     // of what became of the edits.
     let s = t.wait_for("EXIT=1");
@@ -313,12 +318,7 @@ fn sighup_saves_unsaved_edits_and_says_so() {
     t.wait_for("frame ");
     t.keys(&["l", "l", "K"]);
     t.wait_for("keyframe at frame");
-    let pattern = t.session.display().to_string();
-    let hung_up = Command::new("pkill")
-        .args(["-HUP", "-f", &format!("septet {pattern}$")])
-        .status()
-        .unwrap();
-    assert!(hung_up.success(), "septet was running");
+    t.signal("-HUP");
     let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
     let s = t.wait_until("septet ended", |s| flat(s).contains("EXIT=1"));
     assert!(flat(&s).contains("stopped by SIGHUP: saved"), "{s}");

@@ -962,13 +962,7 @@ mod tests {
     fn sim(seed: u64) -> Simulation {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../shared/mocap/bandai_namco/dataset-1_walk-back_normal_001.bvh");
-        Simulation::new(
-            BvhClip::open(&path, None).unwrap(),
-            SimOptions {
-                seed,
-                ..SimOptions::default()
-            },
-        )
+        ideal(BvhClip::open(&path, None).unwrap(), seed)
     }
 
     /// A clip of `../shared/mocap`.
@@ -977,6 +971,17 @@ mod tests {
             .join("../shared/mocap")
             .join(path);
         BvhClip::open(&path, None).unwrap()
+    }
+
+    /// An ideal draw of `clip` (the posture as the actor file says, no noise).
+    fn ideal(clip: BvhClip, seed: u64) -> Simulation {
+        Simulation::new(
+            clip,
+            SimOptions {
+                seed,
+                ..SimOptions::default()
+            },
+        )
     }
 
     /// A real-world draw of `clip`: the posture as performed, a tape-measured actor, soft
@@ -1117,13 +1122,7 @@ mod tests {
     /// fell short of where its sensor showed it and the neck came out 13 cm off.
     #[test]
     fn a_trunk_that_bends_at_the_pelvis_folds_there() {
-        let sim = Simulation::new(
-            mocap("cmu_mb/05_06.bvh"),
-            SimOptions {
-                seed: 3,
-                ..SimOptions::default()
-            },
-        );
+        let sim = ideal(mocap("cmu_mb/05_06.bvh"), 3);
         let map = SensorMap::default();
         let actor = sim.actor();
         let (take, truth) = sim.take(10_000_000);
@@ -1179,13 +1178,7 @@ mod tests {
     /// conditions.
     #[test]
     fn a_small_tilt_the_take_shows_is_not_taken_for_level() {
-        let sim = Simulation::new(
-            mocap("cmu_mb/05_06.bvh"),
-            SimOptions {
-                seed: 4556595553224363796,
-                ..SimOptions::default()
-            },
-        );
+        let sim = ideal(mocap("cmu_mb/05_06.bvh"), 4556595553224363796);
         let (error, truth_rotation) = refined_up_error_deg(&sim);
         assert!(body_fit::off_level_deg(truth_rotation) > 2.0);
         assert!(error < 1.5, "refined {error:.2}° off the truth's up");
@@ -1207,13 +1200,7 @@ mod tests {
         let mean = seeds
             .iter()
             .map(|&seed| {
-                let sim = Simulation::new(
-                    clip.clone(),
-                    SimOptions {
-                        seed,
-                        ..SimOptions::default()
-                    },
-                );
+                let sim = ideal(clip.clone(), seed);
                 let (c, truth_rotation) = refined_as_the_bench_does(&sim);
                 let forward = (c.device_rotation * truth_rotation.inverse()) * DVec3::Z;
                 angle_deg(DVec3::new(forward.x, 0.0, forward.z), DVec3::Z)
@@ -1230,13 +1217,7 @@ mod tests {
     /// in its sensors' frames, with the take's frames as the refine sees them.
     #[test]
     fn a_forearm_fitted_straighter_than_the_take_allows_is_turned_back() {
-        let sim = Simulation::new(
-            mocap("bandai_namco/dataset-1_walk_normal_001.bvh"),
-            SimOptions {
-                seed: 3,
-                ..SimOptions::default()
-            },
-        );
+        let sim = ideal(mocap("bandai_namco/dataset-1_walk_normal_001.bvh"), 3);
         let map = SensorMap::default();
         let (take, truth) = sim.take(20_000_000);
         let tracks = crate::filter::clean(&take, &map, &Default::default()).unwrap();
