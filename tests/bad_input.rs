@@ -9,19 +9,8 @@ use std::path::{Path, PathBuf};
 fn session() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().to_path_buf();
-    ok(&septet(&[
-        "simulate",
-        "--clip",
-        p(&mocap("bandai_namco/dataset-1_walk-back_normal_001.bvh")),
-        "--out",
-        p(&d),
-    ]));
-    ok(&sh(&format!(
-        "calibrate --raw {} --actor {} --out {}",
-        p(&d.join("standing.csv")),
-        p(&d.join("actor.json")),
-        p(&d.join("calib.json"))
-    )));
+    common::simulated(&d, "bandai_namco/dataset-1_walk-back_normal_001.bvh", &[]);
+    common::calibrated(&d, "calib.json");
     (dir, d)
 }
 

@@ -52,28 +52,10 @@ fn positions(c: &Clip) -> Vec<septet::skeleton::PerJoint<glam::DVec3>> {
 
 /// A solved clip of a real take, with its take and calibration beside it.
 fn solved(dir: &Path, bvh: &str) -> PathBuf {
-    ok(&septet(&[
-        "simulate",
-        "--clip",
-        p(&mocap(bvh)),
-        "--out",
-        p(dir),
-        "--noise",
-        "fob",
-    ]));
-    ok(&sh(&format!(
-        "calibrate --raw {} --actor {} --out {}",
-        p(&dir.join("standing.csv")),
-        p(&dir.join("actor.json")),
-        p(&dir.join("calib.json"))
-    )));
+    common::simulated(dir, bvh, &["--noise", "fob"]);
+    let calib = common::calibrated(dir, "calib.json");
     let clip = dir.join("clip.json");
-    ok(&sh(&format!(
-        "solve --raw {} --calibration {} --out {} --positions",
-        p(&dir.join("take.csv")),
-        p(&dir.join("calib.json")),
-        p(&clip)
-    )));
+    common::solved(dir, &calib, &clip, &["--positions"]);
     clip
 }
 

@@ -302,35 +302,9 @@ fn accuracy_holds_over_clips_and_draws() {
 fn solve_reports_repairs_of_a_spiky_take() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    ok(&septet(&[
-        "simulate",
-        "--clip",
-        p(&mocap("cmu_mb/12_01.bvh")),
-        "--out",
-        p(d),
-        "--noise",
-        "spiky",
-        "--seed",
-        "3",
-    ]));
-    ok(&septet(&[
-        "calibrate",
-        "--raw",
-        p(&d.join("standing.csv")),
-        "--actor",
-        p(&d.join("actor.json")),
-        "--out",
-        p(&d.join("c.json")),
-    ]));
-    let stderr = ok(&septet(&[
-        "solve",
-        "--raw",
-        p(&d.join("take.csv")),
-        "--calibration",
-        p(&d.join("c.json")),
-        "--out",
-        p(&d.join("o.json")),
-    ]));
+    common::simulated(d, "cmu_mb/12_01.bvh", &["--noise", "spiky", "--seed", "3"]);
+    let calib = common::calibrated(d, "c.json");
+    let stderr = common::solved(d, &calib, &d.join("o.json"), &[]);
     assert!(stderr.contains("position spike"), "{stderr}");
     assert!(stderr.contains("hemisphere-flipped"), "{stderr}");
     assert!(stderr.contains("filled in"), "{stderr}");
@@ -349,31 +323,11 @@ fn solve_reports_repairs_of_a_spiky_take() {
 fn plane_modes_and_swivel_change_the_elbow_not_the_wrist() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    ok(&septet(&[
-        "simulate",
-        "--clip",
-        p(&mocap("bandai_namco/dataset-1_punch_normal_001.bvh")),
-        "--out",
-        p(d),
-    ]));
-    ok(&septet(&[
-        "calibrate",
-        "--raw",
-        p(&d.join("standing.csv")),
-        "--actor",
-        p(&d.join("actor.json")),
-        "--out",
-        p(&d.join("c.json")),
-    ]));
+    common::simulated(d, "bandai_namco/dataset-1_punch_normal_001.bvh", &[]);
+    let calib = common::calibrated(d, "c.json");
     let solve = |name: &str, extra: &[&str]| {
         let out = d.join(name);
-        ok(&sh(&format!(
-            "solve --raw {} --calibration {} --out {} {}",
-            p(&d.join("take.csv")),
-            p(&d.join("c.json")),
-            p(&out),
-            extra.join(" ")
-        )));
+        common::solved(d, &calib, &out, extra);
         let c = Clip::read(&out).unwrap();
         c.frames
             .iter()
@@ -435,34 +389,13 @@ fn a_take_tells_foot_sensors_calibrated_as_shin_sensors() {
     let solve_says = |clip: &str, conditions: &str, sensors: Option<&str>| -> String {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let source = mocap(clip);
-        let mut args = vec!["simulate", "--clip", p(&source), "--out", p(d)];
-        args.extend(["--noise", "fob", "--conditions", conditions, "--seed", "2"]);
+        let mut args = vec!["--noise", "fob", "--conditions", conditions, "--seed", "2"];
         if let Some(s) = sensors {
             args.extend(["--sensors", s]);
         }
-        ok(&septet(&args));
-        let (standing, actor) = (d.join("standing.csv"), d.join("actor.json"));
-        let calib = d.join("calib.json");
-        ok(&septet(&[
-            "calibrate",
-            "--raw",
-            p(&standing),
-            "--actor",
-            p(&actor),
-            "--out",
-            p(&calib),
-        ]));
-        let (take, out) = (d.join("take.csv"), d.join("clip.json"));
-        ok(&septet(&[
-            "solve",
-            "--raw",
-            p(&take),
-            "--calibration",
-            p(&calib),
-            "--out",
-            p(&out),
-        ]))
+        common::simulated(d, clip, &args);
+        let calib = common::calibrated(d, "calib.json");
+        common::solved(d, &calib, &d.join("clip.json"), &[])
     };
     let feet = "left_ankle=6@foot,right_ankle=7@foot";
     let said = solve_says("cmu_mb/02_01.bvh", "ideal", Some(feet));

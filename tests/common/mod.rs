@@ -47,6 +47,47 @@ pub fn sh(cmdline: &str) -> Output {
     septet(&args)
 }
 
+/// `septet simulate --clip CLIP --out DIR EXTRA...` (the clip under ../shared/mocap): DIR gets
+/// standing.csv, take.csv and actor.json.
+pub fn simulated(dir: &Path, clip: &str, extra: &[&str]) -> String {
+    let source = mocap(clip);
+    let mut args = vec!["simulate", "--clip", p(&source), "--out", p(dir)];
+    args.extend_from_slice(extra);
+    ok(&septet(&args))
+}
+
+/// `septet calibrate` of a simulated DIR's standing.csv with its actor.json into DIR/NAME.
+pub fn calibrated(dir: &Path, name: &str) -> PathBuf {
+    let calib = dir.join(name);
+    ok(&septet(&[
+        "calibrate",
+        "--raw",
+        p(&dir.join("standing.csv")),
+        "--actor",
+        p(&dir.join("actor.json")),
+        "--out",
+        p(&calib),
+    ]));
+    calib
+}
+
+/// `septet solve` of a simulated DIR's take.csv with `calib` into `out`, with `extra`
+/// arguments; returns what it said on stderr.
+pub fn solved(dir: &Path, calib: &Path, out: &Path, extra: &[&str]) -> String {
+    let take = dir.join("take.csv");
+    let mut args = vec![
+        "solve",
+        "--raw",
+        p(&take),
+        "--calibration",
+        p(calib),
+        "--out",
+        p(out),
+    ];
+    args.extend_from_slice(extra);
+    ok(&septet(&args))
+}
+
 /// Copies a folder tree (a session) somewhere writable.
 pub fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
