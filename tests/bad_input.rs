@@ -123,6 +123,8 @@ fn a_sensor_missing_throughout_is_named() {
         1,
     );
     assert!(e.contains("sensor 5 (right wrist)"), "{e}");
+    // And which sensors there are: a wrong map shows at once.
+    assert!(e.contains("it has sensors 1, 2, 3, 4, 6, 7"), "{e}");
 }
 
 #[test]

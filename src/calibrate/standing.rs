@@ -98,9 +98,21 @@ pub fn readings(rec: &Recording, map: &SensorMap) -> Result<[Still; SITE_COUNT],
         match still_reading(rec, map.id(site)) {
             Some(s) => still.push(s),
             None => {
+                let mut present: Vec<u8> = rec
+                    .frames
+                    .iter()
+                    .flat_map(|f| f.samples.iter().map(|s| s.sensor))
+                    .collect();
+                present.sort_unstable();
+                present.dedup();
+                let ids: Vec<String> = present.iter().map(u8::to_string).collect();
                 return Err(format!(
-                    "{} has no samples in the standing recording",
-                    map.describe(site)
+                    "{} has no samples in the standing recording (it has sensor{} {}): \
+                     septet calibrates all seven; check that sensor's cable, or the sensor map \
+                     (--sensors) if it sits under another id",
+                    map.describe(site),
+                    if ids.len() == 1 { "" } else { "s" },
+                    ids.join(", ")
                 ));
             }
         }

@@ -201,6 +201,11 @@ pub fn clean_columns(
     // Rounded: sample clocks tick in whole microseconds, so k·period drifts from them a little.
     let len = (t_end / period).round() as usize + 1;
     let rejected_lines = cols.problems.len();
+    // Which ids the take does hold, for a sensor that has none (a wrong map shows at once).
+    let present: Vec<String> = (1..cols.by_sensor.len())
+        .filter(|&id| !cols.by_sensor[id].is_empty())
+        .map(|id| id.to_string())
+        .collect();
     let jobs: Vec<(Site, Vec<Raw>)> = Site::ALL
         .iter()
         .map(|&site| (site, raw_of(&mut cols, map.id(site), t0_us)))
@@ -209,7 +214,13 @@ pub fn clean_columns(
     // Each sensor on its own, on every core.
     let per_site = crate::par::map(jobs, SITE_COUNT, |(site, mut raw)| {
         if raw.is_empty() {
-            return Err(format!("{} has no samples", map.describe(site)));
+            return Err(format!(
+                "{} has no samples (the take has sensor{} {}): septet solves with all seven; \
+                 check that sensor's cable, or the sensor map if it sits under another id",
+                map.describe(site),
+                if present.len() == 1 { "" } else { "s" },
+                present.join(", ")
+            ));
         }
         let mut rep = SensorRepairs {
             samples: raw.len(),
@@ -997,9 +1008,11 @@ mod tests {
     }
 
     #[test]
-    fn a_sensor_missing_throughout_is_named() {
+    fn a_sensor_missing_throughout_is_named_with_the_ids_there_are() {
         let rec = recording(10, |_, id| (id != 5).then_some(DVec3::ONE));
         let e = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap_err();
         assert!(e.contains("sensor 5 (right wrist)"), "{e}");
+        // With the ids the take does have: a map that names the wrong ones shows at once.
+        assert!(e.contains("the take has sensors 1, 2, 3, 4, 6, 7"), "{e}");
     }
 }
