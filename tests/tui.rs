@@ -288,6 +288,40 @@ fn playback_advances_and_shuttles() {
     assert_eq!(app.shared.current(), 0);
 }
 
+/// A trimmed clip plays, starts and ends within what it keeps (the frames cut off are not
+/// the clip's any more: only `septet edit --untrim` brings them back).
+#[test]
+fn a_trimmed_clip_plays_and_navigates_within_what_it_keeps() {
+    let (_d, mut app) = demo();
+    app.shared.edit(|e| e.trim = Some((100, 200)));
+    app.update(Action::Start);
+    assert_eq!(app.shared.current(), 100);
+    app.update(Action::End);
+    assert_eq!(app.shared.current(), 200);
+    app.update(Action::PlayPause);
+    for _ in 0..40 {
+        app.tick(0.05);
+        let k = app.shared.current();
+        assert!((100..=200).contains(&k), "played to frame {k}");
+    }
+    app.update(Action::Stop);
+    app.update(Action::JumpBack);
+    app.update(Action::JumpBack);
+    assert_eq!(app.shared.current(), 100, "a jump back stops at the trim");
+}
+
+/// A key for another screen says which screen it works on (it named the current one).
+#[test]
+fn a_key_for_another_screen_names_that_screen() {
+    let (_d, mut app) = demo();
+    app.update(Action::CycleFormat);
+    assert!(
+        app.shared.status.contains("works on the Export screen"),
+        "{}",
+        app.shared.status
+    );
+}
+
 /// Exports run on their own thread: tick until it reports.
 fn finish_export(app: &mut App) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
@@ -789,6 +823,13 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
     app.update(Action::Stop);
     app.shared.edit(|e| e.trim = Some((120, 240)));
     app.shared.seek(30.0);
+    assert_eq!(
+        app.shared.current(),
+        120,
+        "the playhead stays inside the trim"
+    );
+    // Were it outside (the clip's frames as the playhead left them, say), nothing is put there.
+    app.shared.frame = 30.0;
     for a in [Action::AddKey, Action::MarkIn, Action::MarkOut] {
         app.update(a);
         assert!(

@@ -60,12 +60,31 @@ impl App {
     }
 
     pub fn screen_ref(&self) -> &dyn Component {
-        match self.screen {
+        self.component(self.screen)
+    }
+
+    fn component(&self, screen: Screen) -> &dyn Component {
+        match screen {
             Screen::Calibrate => &self.calibrate,
             Screen::Record => &self.record,
             Screen::Edit => &self.edit,
             Screen::Export => &self.export,
         }
+    }
+
+    /// The screens whose hint bars offer `action` (where it does something).
+    fn screens_offering(&self, action: Action) -> Vec<&'static str> {
+        Screen::ALL
+            .into_iter()
+            .filter(|&sc| sc != self.screen)
+            .filter(|&sc| {
+                self.component(sc)
+                    .hints(&self.shared)
+                    .iter()
+                    .any(|h| h.actions.contains(&action))
+            })
+            .map(|sc| sc.title())
+            .collect()
     }
 
     /// A key from the terminal: the prompt's answer, the help's scrolling and search, a
@@ -172,8 +191,9 @@ impl App {
             }
             Action::JumpForward => s.seek(s.frame + fps),
             Action::JumpBack => s.seek(s.frame - fps),
+            // The first and last frame the clip keeps (a trimmed clip's ends).
             Action::Start => s.seek(0.0),
-            Action::End => s.seek(s.frame_count() as f64),
+            Action::End => s.seek(f64::MAX),
             Action::Undo | Action::Redo => {
                 let undo = action == Action::Undo;
                 s.status = match (s.undo_redo(undo), undo) {
@@ -204,11 +224,13 @@ impl App {
             Action::Cancel => {}
             // An action for another screen: say where it works.
             other => {
-                s.status = format!(
-                    "{} works on another screen ({})",
-                    crate::tui::widgets::hints::short(other),
-                    self.screen.title()
-                );
+                let name = crate::tui::widgets::hints::short(other);
+                let elsewhere = self.screens_offering(other);
+                self.shared.status = if elsewhere.is_empty() {
+                    format!("{name} does nothing on the {} screen", self.screen.title())
+                } else {
+                    format!("{name} works on the {} screen", elsewhere.join(" and "))
+                };
             }
         }
     }

@@ -113,9 +113,19 @@ impl Shared {
         self.loaded.as_ref().map_or(30.0, |l| l.edited.base.fps)
     }
 
+    /// Moves the playhead to `frame`, within the frames the trim keeps (the others are out of
+    /// the clip as exported; only `septet edit --untrim` brings them back).
     pub fn seek(&mut self, frame: f64) {
-        let last = self.frame_count().saturating_sub(1) as f64;
-        self.frame = frame.clamp(0.0, last);
+        let (first, last) = self.kept_range();
+        self.frame = frame.clamp(first as f64, last as f64);
+    }
+
+    /// The frames the clip keeps: the trim's, else every frame (0, 0 with none).
+    pub fn kept_range(&self) -> (usize, usize) {
+        self.loaded
+            .as_ref()
+            .and_then(|l| l.edited.kept())
+            .unwrap_or((0, 0))
     }
 
     pub fn edits(&self) -> Option<&Edits> {
@@ -243,7 +253,8 @@ impl Shared {
         };
         self.loaded = Some(loaded);
         self.clip_index = k;
-        self.frame = 0.0;
+        // The first frame the clip keeps.
+        self.seek(0.0);
         self.dirty = false;
         // Re-solve where the saved plane edits apply (nothing if there are none).
         self.replan(&[]);
@@ -357,10 +368,10 @@ impl Shared {
 
     /// Playback loops within the marks when both are set.
     fn play_range(&self) -> (usize, usize) {
-        let last = self.frame_count().saturating_sub(1);
+        let (first, last) = self.kept_range();
         match self.marks.range() {
-            Some((a, b)) => (a, b.min(last)),
-            None => (0, last),
+            Some((a, b)) => (a.clamp(first, last), b.clamp(first, last)),
+            None => (first, last),
         }
     }
 

@@ -55,6 +55,11 @@ impl Default for CalibrateScreen {
     }
 }
 
+/// Whether the session has an actor file (which gives the height).
+fn has_actor_file(s: &Shared) -> bool {
+    s.session.dir.join("actor.json").exists()
+}
+
 fn actor_source(s: &Shared, height_m: f64) -> crate::error::Result<ActorSource> {
     let actor = s.session.dir.join("actor.json");
     if actor.exists() {
@@ -282,7 +287,7 @@ impl CalibrateScreen {
 
     fn session_lines(&self, s: &Shared, st: &Styles) -> Vec<Line<'static>> {
         let mut lines = Vec::new();
-        let actor = if s.session.dir.join("actor.json").exists() {
+        let actor = if has_actor_file(s) {
             "actor.json".to_string()
         } else {
             format!("height {:.2} m (+/- to change)", self.height_m)
@@ -362,6 +367,11 @@ impl Component for CalibrateScreen {
     fn update(&mut self, action: Action, s: &mut Shared) -> bool {
         match action {
             Action::Confirm => self.step(s),
+            Action::ZoomIn | Action::ZoomOut if has_actor_file(s) => {
+                s.status = "the height is the actor file's (actor.json): edit it there, or \
+                            remove it to calibrate from a height"
+                    .into();
+            }
             Action::ZoomIn | Action::ZoomOut => {
                 let d = if action == Action::ZoomIn {
                     0.01
@@ -369,6 +379,7 @@ impl Component for CalibrateScreen {
                     -0.01
                 };
                 self.height_m = (self.height_m + d).clamp(1.0, 2.3);
+                s.status = format!("height {:.2} m", self.height_m);
             }
             Action::Simulator => s.start_simulator(),
             _ => return false,
@@ -471,14 +482,18 @@ impl Component for CalibrateScreen {
         );
     }
 
-    fn hints(&self, _s: &Shared) -> Vec<Hint> {
-        vec![
+    fn hints(&self, s: &Shared) -> Vec<Hint> {
+        let mut hints = vec![
             Hint::one(Action::Confirm, "calibrate"),
             Hint::one(Action::Simulator, ""),
-            Hint::one(Action::ZoomIn, "taller"),
-            Hint::one(Action::ZoomOut, "shorter"),
-            Hint::one(Action::Quit, ""),
-        ]
+        ];
+        // The height is the operator's to set only without an actor file.
+        if !has_actor_file(s) {
+            hints.push(Hint::one(Action::ZoomIn, "taller"));
+            hints.push(Hint::one(Action::ZoomOut, "shorter"));
+        }
+        hints.push(Hint::one(Action::Quit, ""));
+        hints
     }
 }
 
