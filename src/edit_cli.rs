@@ -282,8 +282,12 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     let mut clip = Clip::read(input)?;
     require_frames(&clip, input, "edit")?;
     let mut notes = Vec::new();
+    // The carried edits are read on the clip's own frames, then moved onto the resampled ones.
+    let mut edits = edits_of(&clip, input)?;
     if let Some(fps) = args.fps {
+        let from_fps = clip.fps;
         clip = clip.resample(fps);
+        edits = edits.resampled(from_fps, clip.fps, clip.frames.len().saturating_sub(1));
         notes.push(format!(
             "resampled to {} fps: {}",
             fps_words(fps),
@@ -291,7 +295,7 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         ));
     }
     let n = clip.frames.len();
-    let mut edited = Edited::new(clip.clone(), edits_of(&clip, input)?);
+    let mut edited = Edited::new(clip.clone(), edits);
     if args.untrim {
         edited.apply(|e| e.trim = None);
     }

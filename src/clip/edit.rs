@@ -146,6 +146,52 @@ impl Edits {
         })
     }
 
+    /// The same edits on a clip resampled from `from_fps` to `to_fps` whose last frame is
+    /// `last`: each frame goes to the one nearest its time, and a time past the new last frame
+    /// (a clip's end falls between the new rate's frames) to the last. Keys that land on one
+    /// frame become one; a range keeps at least two frames where the clip has them.
+    pub fn resampled(&self, from_fps: f64, to_fps: f64, last: usize) -> Edits {
+        let at = |k: usize| ((k as f64 * to_fps / from_fps).round() as usize).min(last);
+        let range = |(a, b): (usize, usize)| {
+            let (a, b) = (at(a), at(b));
+            if b > a {
+                (a, b)
+            } else {
+                (a.min(last.saturating_sub(1)), (a + 1).min(last))
+            }
+        };
+        let mut keys: Vec<Key> = self
+            .keys
+            .iter()
+            .map(|k| Key {
+                frame: at(k.frame),
+                ..*k
+            })
+            .collect();
+        keys.dedup_by_key(|k| k.frame);
+        Edits {
+            trim: self.trim.map(range),
+            keys,
+            filters: self
+                .filters
+                .iter()
+                .map(|f| {
+                    let (from, to) = range((f.from, f.to));
+                    FilterEdit { from, to, ..*f }
+                })
+                .collect(),
+            planes: self
+                .planes
+                .iter()
+                .map(|p| {
+                    let (from, to) = range((p.from, p.to));
+                    PlaneEdit { from, to, ..*p }
+                })
+                .collect(),
+            marks: self.marks.map(range),
+        }
+    }
+
     /// Reads edits back; unknown fields are ignored, malformed entries reported.
     pub fn from_json(v: &serde_json::Value, fps: f64, frames: usize) -> Result<Edits, String> {
         use serde_json::Value;
@@ -883,6 +929,38 @@ mod tests {
         });
         let back = Edits::from_json(&e.to_json(60.0), 60.0, 100).unwrap();
         assert_eq!(back, e);
+    }
+
+    /// Resampled from 120 to 30 fps (2752 frames → 688, the end at 22.9 s where it was at
+    /// 22.925 s): edits that reached the old end reach the new one, keys that meet become one.
+    #[test]
+    fn edits_follow_a_clip_resampled_to_the_frames_nearest_their_times() {
+        let key = |frame| Key {
+            frame,
+            interp: Interp::Cubic,
+            group: Group::All,
+        };
+        let e = Edits {
+            trim: Some((0, 2751)),
+            keys: vec![key(240), key(241), key(2751)],
+            filters: vec![FilterEdit {
+                filter: FilterKind::Spikes { threshold_deg: 30.0 },
+                from: 1200,
+                to: 1201,
+            }],
+            ..Edits::default()
+        };
+        let r = e.resampled(120.0, 30.0, 687);
+        assert_eq!(r.trim, Some((0, 687)));
+        assert_eq!(
+            r.keys.iter().map(|k| k.frame).collect::<Vec<_>>(),
+            [60, 687]
+        );
+        assert_eq!(
+            (r.filters[0].from, r.filters[0].to),
+            (300, 301),
+            "two frames kept"
+        );
     }
 
     #[test]
