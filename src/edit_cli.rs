@@ -274,6 +274,12 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
             "--interp sets how new keys interpolate: give them with --key T (or --reduce)",
         ));
     }
+    // Reduction sets every key: one given beside it would be thrown away unseen.
+    if args.reduce.is_some() && !args.keys.is_empty() {
+        return Err(Error::usage(
+            "--reduce sets every key of the clip: give --key in an edit of its own, after the reduction",
+        ));
+    }
     if args.keys.is_empty() && args.group.is_some() {
         return Err(Error::usage(
             "--group says which joints new keys hold: give them with --key T",
@@ -358,18 +364,7 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     }
     if let Some(tol) = &args.reduce {
         let (cm, deg) = parse_tolerance(tol)?;
-        let mut current = edited.clone();
-        current.edits.trim = None;
-        let r = reduce(&current.render(), cm, deg, interp);
-        let keys = r.keys.len();
-        edited.apply(|e| e.keys = r.keys.clone());
-        notes.push(format!(
-            "key reduction: {keys} keys for {} ({:.1} %), worst error {:.2} cm{}",
-            frames_words(n),
-            100.0 * keys as f64 / n.max(1) as f64,
-            r.max_cm,
-            deg.map_or(String::new(), |_| format!(", {:.2}°", r.max_deg))
-        ));
+        notes.push(reduce_keys(&mut edited, cm, deg, interp));
     }
     let mut saved = edited.saved();
     crate::pipeline::relink(&mut saved, input, out);
@@ -390,6 +385,48 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         }
     ));
     Ok(notes)
+}
+
+/// Key reduction: keys that reproduce the clip as edited without keys (solved, re-planned,
+/// filtered) within `cm` (and `deg`) over the frames the trim keeps, in place of any keys it
+/// had (a key takes its pose from those frames, so keys fitted to a keyed motion would give
+/// neither). Returns what it did in words.
+fn reduce_keys(edited: &mut Edited, cm: f64, deg: Option<f64>, interp: Interp) -> String {
+    let (a, b) = edited.kept().unwrap_or((0, 0));
+    let replaced = edited.edits.keys.len();
+    let mut unkeyed = edited.clone();
+    unkeyed.edits.trim = None;
+    unkeyed.edits.keys.clear();
+    let mut kept = unkeyed.render();
+    kept.frames = kept.frames[a..=b].to_vec();
+    let r = reduce(&kept, cm, deg, interp);
+    let keys: Vec<Key> = r
+        .keys
+        .iter()
+        .map(|k| Key {
+            frame: k.frame + a,
+            ..*k
+        })
+        .collect();
+    let count = keys.len();
+    edited.apply(|e| e.keys = keys);
+    let frames = b - a + 1;
+    format!(
+        "key reduction: {count} keys for {}{} ({:.1} %), worst error {:.2} cm{}{}",
+        frames_words(frames),
+        if edited.edits.trim.is_some() {
+            " kept"
+        } else {
+            ""
+        },
+        100.0 * count as f64 / frames as f64,
+        r.max_cm,
+        deg.map_or(String::new(), |_| format!(", {:.2}°", r.max_deg)),
+        match replaced {
+            0 => String::new(),
+            k => format!("; the clip's {k} earlier key(s) replaced"),
+        }
+    )
 }
 
 #[derive(Debug, Default)]

@@ -262,6 +262,53 @@ fn key_reduction_reports_and_keeps_the_error_bound() {
     validate(&[&out, &x]);
 }
 
+/// Reduced, a clip that already had keys gets keys that reproduce it as solved (a key takes
+/// its pose from the solved frames): they replace the old ones, and the error is the one
+/// said. Before, keys fitted to the keyed motion came out up to 39 cm from it and 54 cm from
+/// the solve, while the note said 0.99 cm. A key given beside --reduce is refused, not lost.
+#[test]
+fn key_reduction_of_a_keyed_clip_replaces_its_keys_within_the_bound() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = solved(d.path(), "cmu_mb/01_01.bvh");
+    let keyed = d.path().join("keyed.json");
+    ok(&sh(&format!(
+        "edit {} --key 2 --key 6 --interp linear --out {}",
+        p(&clip),
+        p(&keyed)
+    )));
+    let reduced = d.path().join("reduced.json");
+    let said = ok(&sh(&format!(
+        "edit {} --reduce 1cm --out {}",
+        p(&keyed),
+        p(&reduced)
+    )));
+    assert!(
+        said.contains("the clip's 2 earlier key(s) replaced"),
+        "{said}"
+    );
+    let x = d.path().join("x.json");
+    ok(&sh(&format!("export {} --out {}", p(&reduced), p(&x))));
+    let (a, b) = (
+        positions(&Clip::read(&clip).unwrap()),
+        positions(&Clip::read(&x).unwrap()),
+    );
+    let worst = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p - *q).length()))
+        .fold(0.0, f64::max);
+    assert!(worst <= 0.01 + 1e-6, "worst {worst}");
+    let e = fails(
+        &sh(&format!(
+            "edit {} --reduce 1cm --key 3 --out {}",
+            p(&clip),
+            p(&x)
+        )),
+        2,
+    );
+    assert!(e.contains("--reduce sets every key"), "{e}");
+}
+
 /// World joint positions by the third-party reader bvhio, in file units, by joint name.
 fn bvhio_positions(bvh: &Path) -> (Vec<String>, Vec<Vec<glam::DVec3>>) {
     let out = Command::new(python::python())

@@ -944,7 +944,9 @@ mod tests {
             trim: Some((0, 2751)),
             keys: vec![key(240), key(241), key(2751)],
             filters: vec![FilterEdit {
-                filter: FilterKind::Spikes { threshold_deg: 30.0 },
+                filter: FilterKind::Spikes {
+                    threshold_deg: 30.0,
+                },
                 from: 1200,
                 to: 1201,
             }],
