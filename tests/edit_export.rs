@@ -564,20 +564,34 @@ fn a_plane_mode_edit_eases_in_and_out_without_a_step() {
     let unedited = dir.path().join("o.json");
     ok(&septet(&["export", p(&clip), "--out", p(&unedited)]));
     let unedited = Clip::read(&unedited).unwrap();
-    for (plane, joint, limit_cm) in [
-        ("left_arm=pole@1..2", Joint::LeftElbow, 0.5),
-        ("right_leg=continuity:20@0.5..1.5", Joint::RightKnee, 0.8),
+    // A later edit over part of an earlier one eases from it (from the unedited solve, the
+    // elbow and the knee stepped 6 cm where the two met).
+    for (planes, joint, limit_cm) in [
+        (&["left_arm=pole@1..2"][..], Joint::LeftElbow, 0.5),
+        (&["right_leg=continuity:20@0.5..1.5"], Joint::RightKnee, 0.8),
+        (
+            &["left_arm=pole:15@0.5..1.8", "left_arm=continuity@1.2..2.5"],
+            Joint::LeftElbow,
+            0.8,
+        ),
+        (
+            &[
+                "right_leg=pole:20@0.5..1.8",
+                "right_leg=continuity@1.2..2.5",
+            ],
+            Joint::RightKnee,
+            0.8,
+        ),
     ] {
         let edited = dir.path().join("e.json");
         let out = dir.path().join("e_out.json");
-        ok(&septet(&[
-            "edit",
-            p(&clip),
-            "--plane",
-            plane,
-            "--out",
-            p(&edited),
-        ]));
+        let mut args = vec!["edit", p(&clip)];
+        for plane in planes {
+            args.extend(["--plane", plane]);
+        }
+        args.extend(["--out", p(&edited)]);
+        ok(&septet(&args));
+        let plane = planes.join(" ");
         ok(&septet(&["export", p(&edited), "--out", p(&out)]));
         let e = Clip::read(&out).unwrap();
         let (step, at) = worst_extra_step(&e, &unedited, joint);

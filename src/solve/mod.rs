@@ -720,29 +720,40 @@ pub fn resolve_range(
     let to = to.min(raw.len().min(frames.len()).saturating_sub(1));
     for k in from..=to {
         let mut planes = [unedited; 4];
+        // What each easing limb eases from: the edit beneath the topmost one (a later edit
+        // over part of an earlier one eases from it, not from the unedited solve, which put a
+        // 6 cm step where the two met), or the unedited plane.
+        let mut beneath = [unedited; 4];
         let mut easing: Vec<(Limb, f64)> = Vec::new();
         for limb in Limb::ALL {
-            if let Some(e) = edits
+            let mut covering = edits
                 .iter()
                 .rev()
-                .find(|e| e.limb == limb && (e.from..=e.to).contains(&k))
-            {
+                .filter(|e| e.limb == limb && (e.from..=e.to).contains(&k));
+            if let Some(e) = covering.next() {
+                let under = covering.next().map_or(unedited, |u| u.plane);
                 let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
                 let w = (edge / ramp).min(1.0);
                 let w = w * w * (3.0 - 2.0 * w);
-                let mode_changes = e.plane.mode != unedited.mode;
+                let mode_changes = e.plane.mode != under.mode;
                 if mode_changes && w < 1.0 {
                     easing.push((limb, w));
+                    beneath[limb.index()] = under;
                 }
                 planes[limb.index()] = LimbPlane {
                     mode: e.plane.mode,
-                    swivel_deg: e.plane.swivel_deg * if mode_changes { 1.0 } else { w },
+                    swivel_deg: if mode_changes {
+                        e.plane.swivel_deg
+                    } else {
+                        under.swivel_deg + (e.plane.swivel_deg - under.swivel_deg) * w
+                    },
                 };
             }
         }
         solver.planes = planes;
         let mut pose = solver.solve(&raw[k]).0;
         if !easing.is_empty() {
+            base.planes = beneath;
             let before = base.solve(&raw[k]).0;
             for (limb, w) in easing {
                 ease_limb(&mut pose, &before, limb, w);
