@@ -131,7 +131,22 @@ impl Actor {
             .map(|j| j.name())
             .collect();
         if !missing.is_empty() {
-            return Err(format!("standing_joints lacks {}", missing.join(", ")));
+            let unknown: Vec<&str> = joints
+                .keys()
+                .filter(|n| Joint::from_name(n).is_none())
+                .map(String::as_str)
+                .collect();
+            return Err(format!(
+                "standing_joints lacks {}{}",
+                missing.join(", "),
+                match unknown.as_slice() {
+                    [] => String::new(),
+                    names => format!(
+                        " (it has {}, which septet does not know: a misspelling?)",
+                        names.join(", ")
+                    ),
+                }
+            ));
         }
         let head_y = given[Joint::Head.index()].unwrap().y;
         let height_m = v
@@ -148,6 +163,8 @@ impl Actor {
                 "the head stands {head_y} above the floor for a height of {height_m} m: are standing_joints in metres?"
             ));
         }
+        let required = |j: Joint| given[j.index()].expect("required joints are there");
+        standing_as_designed(&required, height_m)?;
         let name = v
             .get("name")
             .and_then(Value::as_str)
@@ -171,6 +188,88 @@ impl Actor {
     pub fn write(&self, path: &Path) -> Result<()> {
         crate::atomic::write_json_atomic(path, &self.to_json())
     }
+}
+
+/// Whether an actor file's required joints stand as DESIGN.md's standing posture has them:
+/// upright and facing +Z, arms hanging, each joint on its side and above the next one down,
+/// left and right bones alike. A joint typed wrong (a wrist 5 m up, a knee half a metre out)
+/// is named here: the calibration would blame the standing recording for it.
+fn standing_as_designed(
+    at: &dyn Fn(Joint) -> DVec3,
+    height_m: f64,
+) -> std::result::Result<(), String> {
+    use Joint::*;
+    let name = |j: Joint| format!("standing_joints.{}", j.name());
+    for j in Joint::REQUIRED_IN_ACTOR {
+        let p = at(j);
+        if p.y < -0.1
+            || p.y > 1.1 * height_m
+            || p.x.abs() > 0.4 * height_m
+            || p.z.abs() > 0.3 * height_m
+        {
+            return Err(format!(
+                "{} is at [{:.2}, {:.2}, {:.2}] m, off a person {height_m:.2} m tall standing over the origin \
+                 (metres, Y up, facing +Z)",
+                name(j),
+                p.x,
+                p.y,
+                p.z
+            ));
+        }
+    }
+    // Each chain from the top down: arms hang, legs stand.
+    let chains: [&[Joint]; 5] = [
+        &[Head, Neck, Pelvis],
+        &[LeftShoulder, LeftElbow, LeftWrist],
+        &[RightShoulder, RightElbow, RightWrist],
+        &[LeftHip, LeftKnee, LeftAnkle],
+        &[RightHip, RightKnee, RightAnkle],
+    ];
+    for chain in chains {
+        for w in chain.windows(2) {
+            if at(w[1]).y >= at(w[0]).y {
+                return Err(format!(
+                    "{} ({:.2} m up) is not below {} ({:.2} m): the standing posture has the \
+                     arms hanging and the legs straight",
+                    name(w[1]),
+                    at(w[1]).y,
+                    name(w[0]),
+                    at(w[0]).y
+                ));
+            }
+        }
+    }
+    for (l, r) in [(LeftShoulder, RightShoulder), (LeftHip, RightHip)] {
+        if at(l).x <= at(r).x {
+            return Err(format!(
+                "{} is not to the left of {} (+X is the actor's left, facing +Z)",
+                name(l),
+                name(r)
+            ));
+        }
+    }
+    let bones = [
+        (LeftShoulder, LeftElbow, RightShoulder, RightElbow),
+        (LeftElbow, LeftWrist, RightElbow, RightWrist),
+        (LeftHip, LeftKnee, RightHip, RightKnee),
+        (LeftKnee, LeftAnkle, RightKnee, RightAnkle),
+    ];
+    for (a, b, c, d) in bones {
+        let (left, right) = ((at(b) - at(a)).length(), (at(d) - at(c)).length());
+        if left > 1.3 * right || right > 1.3 * left {
+            return Err(format!(
+                "{} is {:.2} m from {}, {} {:.2} m from {}: no two sides of one \
+                 person differ by a third; check the one that is off",
+                name(b),
+                left,
+                a.name(),
+                name(d),
+                right,
+                c.name()
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn round_mm(v: DVec3) -> [f64; 3] {
@@ -238,6 +337,34 @@ mod tests {
             .unwrap()
             .remove("left_knee");
         assert!(Actor::from_json(&v).unwrap_err().contains("left_knee"));
+    }
+
+    /// A joint typed wrong is named in the actor file (the calibration blamed the standing
+    /// recording: "the left arm is 174° from vertical"), and a misspelt name is shown.
+    #[test]
+    fn a_joint_typed_wrong_is_named() {
+        let base = Actor::from_height(1.7).to_json();
+        let with = |joint: &str, p: [f64; 3]| {
+            let mut v = base.clone();
+            v["standing_joints"][joint] = serde_json::json!(p);
+            Actor::from_json(&v).unwrap_err()
+        };
+        let e = with("left_wrist", [0.17, 5.0, 0.0]);
+        assert!(e.contains("standing_joints.left_wrist is at [0.17, 5.00"), "{e}");
+        let e = with("left_knee", [0.5, 0.53, 0.0]);
+        assert!(e.contains("standing_joints.left_knee is 0.6"), "{e}");
+        let e = with("left_elbow", [0.2, 1.5, 0.0]);
+        assert!(e.contains("left_elbow (1.50 m up) is not below"), "{e}");
+        let e = with("left_shoulder", [-0.3, 1.4, 0.0]);
+        assert!(e.contains("left_shoulder is not to the left"), "{e}");
+        let mut v = base.clone();
+        let joints = v["standing_joints"].as_object_mut().unwrap();
+        let knee = joints.remove("left_knee").unwrap();
+        joints.insert("left_kneee".into(), knee);
+        let e = Actor::from_json(&v).unwrap_err();
+        assert!(e.contains("lacks left_knee (it has left_kneee"), "{e}");
+        // As it is, and as a tape measures it (a couple of centimetres off), it stands.
+        assert!(Actor::from_json(&base).is_ok());
     }
 
     #[test]

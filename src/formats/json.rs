@@ -32,9 +32,35 @@ pub fn read_document<T>(
     parse: impl FnOnce(&Value) -> std::result::Result<T, String>,
 ) -> Result<T> {
     let text = crate::input::read_document_text(path, "a JSON document")?;
-    let v: Value = serde_json::from_str(&text)
-        .map_err(|e| Error::line(path, e.line(), format!("not valid JSON: {e}")))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| {
+        Error::line(
+            path,
+            e.line(),
+            format!("not valid JSON: {e}{}", non_number_hint(&text, &e)),
+        )
+    })?;
     parse(&v).map_err(|m| Error::file(path, m))
+}
+
+/// What a JSON error at a `NaN` or `Infinity` (written by Python's json, JavaScript and
+/// others) is: JSON has no such numbers.
+fn non_number_hint(text: &str, e: &serde_json::Error) -> &'static str {
+    let Some(line) = text.lines().nth(e.line().saturating_sub(1)) else {
+        return "";
+    };
+    let at = line
+        .char_indices()
+        .nth(e.column().saturating_sub(1))
+        .map_or(line.len(), |(i, _)| i);
+    let rest = line[at..].trim_start_matches('-');
+    if ["NaN", "Infinity", "inf", "nan"]
+        .iter()
+        .any(|w| rest.starts_with(w))
+    {
+        " (NaN and Infinity are not JSON numbers: give every coordinate as a number)"
+    } else {
+        ""
+    }
 }
 
 /// `v` as exactly N finite numbers; the error says `{what} must be {shape}` or names a
