@@ -350,7 +350,10 @@ mod tests {
             Actor::from_json(&v).unwrap_err()
         };
         let e = with("left_wrist", [0.17, 5.0, 0.0]);
-        assert!(e.contains("standing_joints.left_wrist is at [0.17, 5.00"), "{e}");
+        assert!(
+            e.contains("standing_joints.left_wrist is at [0.17, 5.00"),
+            "{e}"
+        );
         let e = with("left_knee", [0.5, 0.53, 0.0]);
         assert!(e.contains("standing_joints.left_knee is 0.6"), "{e}");
         let e = with("left_elbow", [0.2, 1.5, 0.0]);

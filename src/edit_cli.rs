@@ -44,8 +44,13 @@ pub fn parse_range(s: &str, what: &str) -> Result<(f64, f64)> {
         a.trim().parse().map_err(|_| bad())?,
         b.trim().parse().map_err(|_| bad())?,
     );
-    if !(a.is_finite() && b.is_finite() && a >= 0.0) {
+    if !(a.is_finite() && b.is_finite()) {
         return Err(bad());
+    }
+    if a < 0.0 {
+        return Err(Error::usage(format!(
+            "{what} {s} starts before the clip's first frame: times count from 0 s"
+        )));
     }
     if b < a {
         return Err(Error::usage(format!(

@@ -99,6 +99,16 @@ fn out_of_range_is_an_error_that_says_so_never_a_clamp() {
         ),
         ("--trim 2..10", "ends past the clip's end, 2.85 s"),
         ("--trim 2..1", "reversed"),
+        // A negative time is a time before the first frame, not an unknown option.
+        (
+            "--trim -1..2",
+            "--trim -1..2 starts before the clip's first frame",
+        ),
+        ("--key -1", "--key -1: give a time in seconds, 0 or more"),
+        (
+            "--plane left_arm=pole:400",
+            "past a half turn; give -180 to 180",
+        ),
         ("--trim 1..1", "empty"),
         ("--key 10", "--key 10 is past the clip's end, 2.85 s"),
         ("--plane left_arm=pole@5..9", "past the clip's end"),

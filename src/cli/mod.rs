@@ -212,13 +212,13 @@ pub struct EditArgs {
     /// The clip to edit (septet-clip JSON); it is read, never changed.
     pub clip: PathBuf,
     /// Keep A..B seconds (inside the trim the clip has, if any).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub trim: Option<String>,
     /// Clear the trim first (a --trim otherwise narrows the one the clip has).
     #[arg(long)]
     pub untrim: bool,
     /// A keyframe at T seconds (repeatable); between keys the motion is interpolated.
-    #[arg(long = "key")]
+    #[arg(long = "key", allow_hyphen_values = true)]
     pub keys: Vec<f64>,
     /// Interpolation of the new keys: step, linear, slerp, cubic, ease.
     #[arg(long)]
@@ -260,7 +260,7 @@ pub struct ExportArgs {
     #[arg(long)]
     pub bones: Option<PathBuf>,
     /// Only A..B seconds, on the clip's timeline (inside its trim).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
     /// BVH rotation order (default ZXY).
     #[arg(long, value_enum, ignore_case = true)]

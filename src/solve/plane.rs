@@ -106,6 +106,13 @@ pub fn parse_plane_arg(s: &str) -> Result<(Limb, LimbPlane), String> {
             .filter(|x| x.is_finite())
             .ok_or(format!("'{d}': swivel must be degrees"))?,
     };
+    // A swivel past a half turn is the same plane the other way round (and a typo more
+    // likely than meant).
+    if swivel_deg.abs() > 180.0 {
+        return Err(format!(
+            "'{s}': a swivel of {swivel_deg}° is past a half turn; give -180 to 180"
+        ));
+    }
     Ok((limb, LimbPlane { mode, swivel_deg }))
 }
 

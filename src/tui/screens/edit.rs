@@ -231,8 +231,9 @@ impl EditScreen {
                     PlaneMode::Continuity => PlaneMode::Sensor,
                 }
             }
-            Action::SwivelPlus => plane.swivel_deg += 5.0,
-            _ => plane.swivel_deg -= 5.0,
+            // Within a half turn either way, as the command line takes it.
+            Action::SwivelPlus => plane.swivel_deg = (plane.swivel_deg + 5.0).min(180.0),
+            _ => plane.swivel_deg = (plane.swivel_deg - 5.0).max(-180.0),
         }
         let limb = self.limb;
         s.edit(|e| e.set_plane(limb, plane, from, to));
