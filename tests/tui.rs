@@ -310,6 +310,28 @@ fn a_trimmed_clip_plays_and_navigates_within_what_it_keeps() {
     assert_eq!(app.shared.current(), 100, "a jump back stops at the trim");
 }
 
+/// A session whose first clip is damaged opens the next one that reads, and says which it
+/// could not (the Edit screen stayed empty until `n`).
+#[test]
+fn a_damaged_first_clip_is_named_and_the_next_one_opened() {
+    let dir = tempfile::tempdir().unwrap();
+    common::copy_dir(&septet::session::demo_dir(), dir.path());
+    let walk = std::fs::read(dir.path().join("clips/walk.json")).unwrap();
+    std::fs::write(dir.path().join("clips/a_cut.json"), &walk[..walk.len() / 2]).unwrap();
+    let app = App::new(
+        Session::open(dir.path()).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    );
+    assert!(app.shared.loaded.is_some(), "{}", app.shared.status);
+    let status = &app.shared.status;
+    assert!(
+        status.contains("a_cut.json") && status.contains("opened clips/walk.json instead"),
+        "{status}"
+    );
+}
+
 /// A key for another screen says which screen it works on (it named the current one).
 #[test]
 fn a_key_for_another_screen_names_that_screen() {

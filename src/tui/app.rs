@@ -46,7 +46,7 @@ impl App {
             quit: false,
         };
         let s = &mut app.shared;
-        let opened = s.open_clip(0);
+        let opened = s.open_first_readable();
         s.status = match (first_word, opened) {
             (Some(w), _) => w,
             (None, Err(_)) if s.session.clips.is_empty() => {

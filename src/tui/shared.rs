@@ -229,6 +229,28 @@ impl Shared {
         Ok(())
     }
 
+    /// Opens the session's first clip that reads; a clip that does not is named, with the
+    /// one opened instead (a damaged first clip left the Edit screen empty).
+    pub fn open_first_readable(&mut self) -> Result<(), String> {
+        let mut failed: Vec<String> = Vec::new();
+        for k in 0..self.session.clips.len() {
+            match self.open_clip(k) {
+                Ok(()) => {
+                    if let Some(first) = failed.first() {
+                        let opened = self.session_relative(&self.session.clips[k]);
+                        self.status = format!("{first}; opened {opened} instead");
+                    }
+                    return Ok(());
+                }
+                Err(e) => failed.push(e),
+            }
+        }
+        Err(failed
+            .into_iter()
+            .next()
+            .unwrap_or_else(|| "no such clip".into()))
+    }
+
     /// Opens clip `k` on its own thread; the screen keeps drawing and says how far it is.
     pub fn open_clip_in_background(&mut self, k: usize) {
         let Some(path) = self.session.clips.get(k).cloned() else {
