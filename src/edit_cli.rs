@@ -334,6 +334,14 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     }
     for spec in &args.filters {
         let f = parse_filter(spec, &edited.timeline())?;
+        // The same filter over the same frames again is a repeat, as a key or a plane edit
+        // given twice is: it is not run twice.
+        if edited.edits.filters.contains(&f) {
+            notes.push(format!(
+                "--filter {spec}: the clip has that filter on those frames already; not added again"
+            ));
+            continue;
+        }
         edited.apply(|e| e.filters.push(f));
     }
     if !args.planes.is_empty() {

@@ -284,3 +284,17 @@ fn the_default_one_euro_filter_leaves_clean_motion_alone() {
     );
     assert!(mean < 0.003 && worst < 0.03, "mean {mean} worst {worst}");
 }
+
+/// The same filter on the same frames given twice (in one edit or two) is run once, as a
+/// key or a plane edit given twice is, and septet says so.
+#[test]
+fn a_filter_given_twice_is_kept_once() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = demo(d.path());
+    let (o1, o2) = (d.path().join("o1.json"), d.path().join("o2.json"));
+    let f = "--filter butterworth:4@1..2";
+    let said = ok(&edit(&clip, &format!("{f} {f}"), &o1));
+    assert!(said.contains("not added again"), "{said}");
+    ok(&edit(&o1, f, &o2));
+    assert_eq!(edits(&o2)["filters"].as_array().unwrap().len(), 1);
+}

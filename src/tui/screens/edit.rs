@@ -598,12 +598,29 @@ impl Component for EditScreen {
                 };
                 self.plot_joint = Joint::ALL[j];
             }
-            Action::ToggleGhost => self.show_ghost = !self.show_ghost,
-            Action::TogglePath => self.show_path = !self.show_path,
+            Action::ToggleGhost => {
+                self.show_ghost = !self.show_ghost;
+                let raw = s.loaded.as_ref().is_some_and(|l| !l.ghost.is_empty());
+                s.status = match (self.show_ghost, raw) {
+                    (false, _) => "sensor ghost off".into(),
+                    (true, true) => "sensor ghost on: where the sensors put each joint".into(),
+                    (true, false) => {
+                        "sensor ghost on, but this clip has no take beside it to show".into()
+                    }
+                };
+            }
+            Action::TogglePath => {
+                self.show_path = !self.show_path;
+                s.status = format!(
+                    "joint path {} ({}; p and P choose the joint)",
+                    if self.show_path { "on" } else { "off" },
+                    self.plot_joint.name()
+                );
+            }
             Action::HiRes => {
                 self.graphics.enabled = !self.graphics.enabled;
                 s.status = match self.graphics.protocol() {
-                    None => "no picture protocol was found: the terminal must say it shows sixel, kitty or iTerm2 images and how big a cell is (xterm answers the size only with allowWindowOps); the half-block figure works everywhere, SEPTET_GRAPHICS=sixel|kitty|iterm2 forces one".into(),
+                    None => "no picture protocol here (sixel, kitty or iTerm2 with a cell size): the half-block figure stays; SEPTET_GRAPHICS=sixel|kitty|iterm2 forces one".into(),
                     Some(p) => format!(
                         "{p} picture of the figure {}",
                         if self.graphics.enabled { "on" } else { "off (half blocks)" }
