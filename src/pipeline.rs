@@ -626,7 +626,7 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
         }
     }
     let flagged = tracks.flagged_frames();
-    if parts.is_empty() {
+    let summary = if parts.is_empty() {
         format!("{} frames, nothing to repair", tracks.len())
     } else {
         format!(
@@ -635,6 +635,14 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
             flagged,
             parts.join("\n")
         )
+    };
+    match tracks.unused_ids.as_slice() {
+        [] => summary,
+        ids => format!(
+            "{summary}\n  the take also has sensor{} {}, which the sensor map puts nowhere: not used",
+            if ids.len() == 1 { "" } else { "s" },
+            ids.iter().map(u8::to_string).collect::<Vec<_>>().join(", ")
+        ),
     }
 }
 

@@ -79,6 +79,8 @@ pub struct Tracks {
     pub filled: Vec<bool>,
     pub repairs: [SensorRepairs; SITE_COUNT],
     pub rejected_lines: usize,
+    /// Sensor ids the take has samples of that the sensor map puts nowhere (not used).
+    pub unused_ids: Vec<u8>,
 }
 
 impl Tracks {
@@ -116,6 +118,7 @@ impl Tracks {
             filled: vec![false; len],
             repairs: [SensorRepairs::default(); SITE_COUNT],
             rejected_lines: 0,
+            unused_ids: Vec::new(),
         }
     }
 }
@@ -202,9 +205,15 @@ pub fn clean_columns(
     let len = (t_end / period).round() as usize + 1;
     let rejected_lines = cols.problems.len();
     // Which ids the take does hold, for a sensor that has none (a wrong map shows at once).
-    let present: Vec<String> = (1..cols.by_sensor.len())
+    let present_ids: Vec<u8> = (1..cols.by_sensor.len())
         .filter(|&id| !cols.by_sensor[id].is_empty())
-        .map(|id| id.to_string())
+        .filter_map(|id| u8::try_from(id).ok())
+        .collect();
+    let present: Vec<String> = present_ids.iter().map(u8::to_string).collect();
+    let unused_ids: Vec<u8> = present_ids
+        .iter()
+        .copied()
+        .filter(|&id| Site::ALL.iter().all(|&s| map.id(s) != id))
         .collect();
     let jobs: Vec<(Site, Vec<Raw>)> = Site::ALL
         .iter()
@@ -252,6 +261,7 @@ pub fn clean_columns(
         filled: vec![false; len],
         repairs: [SensorRepairs::default(); SITE_COUNT],
         rejected_lines,
+        unused_ids,
     };
     let mut turns: [Vec<usize>; SITE_COUNT] = std::array::from_fn(|_| Vec::new());
     for (site, result) in Site::ALL.into_iter().zip(per_site) {
@@ -1014,5 +1024,20 @@ mod tests {
         assert!(e.contains("sensor 5 (right wrist)"), "{e}");
         // With the ids the take does have: a map that names the wrong ones shows at once.
         assert!(e.contains("the take has sensors 1, 2, 3, 4, 6, 7"), "{e}");
+    }
+
+    /// A sensor the map puts nowhere is named (its samples are not used).
+    #[test]
+    fn a_sensor_the_map_does_not_place_is_named() {
+        let mut rec = recording(10, |_, _| Some(DVec3::ONE));
+        for f in &mut rec.frames {
+            f.samples.push(Sample {
+                sensor: 9,
+                pos: DVec3::ONE,
+                rot: DQuat::IDENTITY,
+            });
+        }
+        let t = clean(&rec, &SensorMap::default(), &FilterOptions::default()).unwrap();
+        assert_eq!(t.unused_ids, [9]);
     }
 }
