@@ -332,6 +332,30 @@ fn a_damaged_first_clip_is_named_and_the_next_one_opened() {
     );
 }
 
+/// Switching clips saves the one left and keeps its undo steps: back on it, `u` undoes what
+/// was done before the switch ("nothing to undo" before).
+#[test]
+fn a_clip_left_and_opened_again_keeps_its_undo_steps() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(60.0);
+    app.update(Action::AddKey);
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
+    // The demo has one clip: the next clip is the same one, read again from its file.
+    app.update(Action::NextClip);
+    assert!(!app.shared.dirty, "saved on the way out");
+    assert_eq!(
+        app.shared.edits().unwrap().keys.len(),
+        1,
+        "read back with its key"
+    );
+    app.update(Action::Undo);
+    assert_eq!(app.shared.status, "undone");
+    assert!(app.shared.edits().unwrap().keys.is_empty());
+    app.update(Action::Redo);
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
+}
+
 /// A key for another screen says which screen it works on (it named the current one).
 #[test]
 fn a_key_for_another_screen_names_that_screen() {

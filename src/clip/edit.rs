@@ -329,6 +329,13 @@ impl Edits {
     }
 }
 
+/// An edited clip's undo and redo steps, apart from it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct History {
+    undo: Vec<Edits>,
+    redo: Vec<Edits>,
+}
+
 /// A solved clip with its edits, evaluated lazily per frame.
 #[derive(Clone, Debug)]
 pub struct Edited {
@@ -380,6 +387,21 @@ impl Edited {
                 self.refilter();
             }
         }
+    }
+
+    /// The undo and redo steps, taken out: kept aside while another clip is open, to be given
+    /// back when this one is opened again with the edits it was left with.
+    pub fn take_history(&mut self) -> History {
+        History {
+            undo: std::mem::take(&mut self.undo),
+            redo: std::mem::take(&mut self.redo),
+        }
+    }
+
+    /// Gives back steps [`Edited::take_history`] took (the edits must be the ones left).
+    pub fn restore_history(&mut self, history: History) {
+        self.undo = history.undo;
+        self.redo = history.redo;
     }
 
     pub fn undo(&mut self) -> bool {

@@ -8,7 +8,7 @@ use super::loaded::{BACKGROUND_BYTES, LoadJob, Loaded, TakeJob, load};
 use super::recorder::LiveTake;
 use super::solve_job::{SolveJob, clip_path_for};
 use super::theme::Theme;
-use crate::clip::edit::{Edits, PlaneEdit};
+use crate::clip::edit::{Edits, History, PlaneEdit};
 use crate::render::cells::ColorDepth;
 use crate::sensors::Site;
 use crate::session::Session;
@@ -72,6 +72,11 @@ pub struct Shared {
     pub recording: Option<LiveTake>,
     /// The built-in tracker simulator replaying this session's recordings, when started here.
     pub simulator: Option<std::process::Child>,
+    /// Each clip left for another: its path, the edits it was left (and saved) with, and its
+    /// undo steps, given back when it opens again with those edits.
+    histories: Vec<(PathBuf, Edits, History)>,
+    /// What saving the clip left said, for the status line once the next one is open.
+    left_saved: Option<String>,
 }
 
 impl Shared {
@@ -97,6 +102,8 @@ impl Shared {
             solving: None,
             recording: None,
             simulator: None,
+            histories: Vec::new(),
+            left_saved: None,
         }
     }
 
@@ -219,6 +226,9 @@ impl Shared {
         let Some(path) = self.session.clips.get(k).cloned() else {
             return Err("no such clip".into());
         };
+        // Saved before anything is read: the clip opened may be this one (`n` in a session
+        // of one clip), which read first came back without the edits just made.
+        self.save_before_leaving();
         let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         if size > BACKGROUND_BYTES {
             self.open_clip_in_background(k);
@@ -256,18 +266,40 @@ impl Shared {
         let Some(path) = self.session.clips.get(k).cloned() else {
             return;
         };
+        self.save_before_leaving();
         self.status = format!("opening {}…", self.session_relative(&path));
         self.loading = Some(LoadJob::start(k, path, self.session.clone()));
     }
 
-    /// Makes a loaded clip the one being edited. Unsaved edits of the clip it replaces are
-    /// saved first (edits never change the solved frames, so saving is safe): switching clips
-    /// loses nothing.
-    fn install(&mut self, k: usize, loaded: Loaded, note: Option<String>) {
-        let mut saved = None;
+    /// Makes a loaded clip the one being edited, the one it replaces saved (if it was not
+    /// already, when the new one started opening) with its undo steps kept aside.
+    /// Unsaved edits of the open clip saved (edits never change the solved frames, so saving
+    /// is safe): switching clips loses nothing. What the save said stays on the status line.
+    fn save_before_leaving(&mut self) {
         if self.dirty && self.loaded.is_some() {
             self.save();
-            saved = Some(self.status.clone());
+            self.left_saved = Some(self.status.clone());
+        }
+    }
+
+    fn install(&mut self, k: usize, mut loaded: Loaded, note: Option<String>) {
+        self.save_before_leaving();
+        let saved = self.left_saved.take();
+        // The undo steps of the clip left stay with it (unless its save failed: then its
+        // edits are not what a reopen reads, and the steps would undo into another clip).
+        if let Some(left) = self.loaded.as_mut().filter(|_| !self.dirty) {
+            let history = left.edited.take_history();
+            let (path, edits) = (left.path.clone(), left.edited.edits.clone());
+            self.histories.retain(|(p, _, _)| *p != path);
+            self.histories.push((path, edits, history));
+        }
+        if let Some(i) = self
+            .histories
+            .iter()
+            .position(|(p, e, _)| *p == loaded.path && *e == loaded.edited.edits)
+        {
+            let (_, _, history) = self.histories.swap_remove(i);
+            loaded.edited.restore_history(history);
         }
         self.marks = Marks {
             mark_in: loaded.edited.edits.marks.map(|t| t.0),
