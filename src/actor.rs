@@ -194,6 +194,11 @@ impl Actor {
 /// upright and facing +Z, arms hanging, each joint on its side and above the next one down,
 /// left and right bones alike. A joint typed wrong (a wrist 5 m up, a knee half a metre out)
 /// is named here: the calibration would blame the standing recording for it.
+/// How far (m) one limb bone of an actor file may be from its other side's: a tape a couple
+/// of centimetres off at each end makes a few centimetres (the bench's sweep puts joints 2 cm
+/// RMS off: 7 cm at worst); a joint typed wrong makes tens.
+const SIDES_APART_M: f64 = 0.12;
+
 fn standing_as_designed(
     at: &dyn Fn(Joint) -> DVec3,
     height_m: f64,
@@ -256,10 +261,10 @@ fn standing_as_designed(
     ];
     for (a, b, c, d) in bones {
         let (left, right) = ((at(b) - at(a)).length(), (at(d) - at(c)).length());
-        if left > 1.3 * right || right > 1.3 * left {
+        if (left - right).abs() > SIDES_APART_M {
             return Err(format!(
-                "{} is {:.2} m from {}, {} {:.2} m from {}: no two sides of one \
-                 person differ by a third; check the one that is off",
+                "{} is {:.2} m from {}, {} {:.2} m from {}: no person's two sides \
+                 differ by that much; check the one that is off",
                 name(b),
                 left,
                 a.name(),
