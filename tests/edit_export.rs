@@ -582,6 +582,21 @@ fn a_plane_mode_edit_eases_in_and_out_without_a_step() {
             Joint::RightKnee,
             0.8,
         ),
+        // Overlapping by less than the ease (the earlier one ends inside the later one's
+        // ramp), and continuity beneath another edit.
+        (
+            &["left_arm=pole:15@0.5..1.3", "left_arm=continuity@1.2..2.5"],
+            Joint::LeftElbow,
+            0.8,
+        ),
+        (
+            &[
+                "right_leg=continuity:20@0.5..1.8",
+                "right_leg=pole@1.2..2.5",
+            ],
+            Joint::RightKnee,
+            0.8,
+        ),
     ] {
         let edited = dir.path().join("e.json");
         let out = dir.path().join("e_out.json");

@@ -694,9 +694,11 @@ pub fn resolve_with_planes(
 
 /// The same for frames `from..=to` only, in place: an edit on a stretch of an hour-long take
 /// re-solves that stretch. A swivel eases in and out by itself; a change of mode cannot be
-/// taken a fraction of the way, so where one eases in the limb is the unedited solve turned
-/// toward the edited one (each of its joints slerped), which means solving those frames twice
-/// (the unedited planes keep no state from frame to frame: only continuity does).
+/// taken a fraction of the way, so where one eases in the limb is the solve of what lies
+/// beneath turned toward the edited one (each of its joints slerped), which means solving
+/// those frames once more for each layer beneath (`layers`: the edits under it, each with
+/// its own ease). Each layer has its own solver, for its continuity, which picks up the top
+/// solver's where its ease starts (until then that layer was the top).
 #[allow(clippy::too_many_arguments)]
 pub fn resolve_range(
     calib: &Calibration,
@@ -709,58 +711,84 @@ pub fn resolve_range(
     to: usize,
 ) {
     let ramp = (0.2 * fps).max(1.0);
-    let unedited = LimbPlane::default();
     let new_solver = || {
-        let mut s = Solver::new(calib, [unedited; 4]);
+        let mut s = Solver::new(calib, [LimbPlane::default(); 4]);
         s.skeleton = skeleton.clone();
         s
     };
-    let mut solver = new_solver();
-    let mut base = new_solver();
+    // The top layer's solver, then one per layer beneath, with the frame each last solved.
+    let mut solvers: Vec<(Solver, Option<usize>)> =
+        (0..MAX_LAYERS).map(|_| (new_solver(), None)).collect();
     let to = to.min(raw.len().min(frames.len()).saturating_sub(1));
     for k in from..=to {
-        let mut planes = [unedited; 4];
-        // What each easing limb eases from: the edit beneath the topmost one (a later edit
-        // over part of an earlier one eases from it, not from the unedited solve, which put a
-        // 6 cm step where the two met), or the unedited plane.
-        let mut beneath = [unedited; 4];
-        let mut easing: Vec<(Limb, f64)> = Vec::new();
-        for limb in Limb::ALL {
-            let mut covering = edits
-                .iter()
-                .rev()
-                .filter(|e| e.limb == limb && (e.from..=e.to).contains(&k));
-            if let Some(e) = covering.next() {
-                let under = covering.next().map_or(unedited, |u| u.plane);
-                let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
-                let w = (edge / ramp).min(1.0);
-                let w = w * w * (3.0 - 2.0 * w);
-                let mode_changes = e.plane.mode != under.mode;
-                if mode_changes && w < 1.0 {
-                    easing.push((limb, w));
-                    beneath[limb.index()] = under;
-                }
-                planes[limb.index()] = LimbPlane {
-                    mode: e.plane.mode,
-                    swivel_deg: if mode_changes {
-                        e.plane.swivel_deg
-                    } else {
-                        under.swivel_deg + (e.plane.swivel_deg - under.swivel_deg) * w
-                    },
-                };
+        let stages: [Vec<(LimbPlane, f64)>; 4] = Limb::ALL.map(|l| layers(edits, l, k, ramp));
+        let depth = stages.iter().map(Vec::len).max().unwrap_or(1);
+        let carried = solvers[0].0.previous_bend;
+        // Depth d solves each limb's d-th stage from the top (its lowest, if it has fewer).
+        let mut poses: Vec<Pose> = Vec::with_capacity(depth);
+        for (d, (solver, last)) in solvers.iter_mut().enumerate().take(depth) {
+            if d > 0 && *last != Some(k.wrapping_sub(1)) {
+                solver.previous_bend = carried;
             }
+            solver.planes = std::array::from_fn(|i| {
+                let st = &stages[i];
+                st[st.len().saturating_sub(1 + d)].0
+            });
+            poses.push(solver.solve(&raw[k]).0);
+            *last = Some(k);
         }
-        solver.planes = planes;
-        let mut pose = solver.solve(&raw[k]).0;
-        if !easing.is_empty() {
-            base.planes = beneath;
-            let before = base.solve(&raw[k]).0;
-            for (limb, w) in easing {
-                ease_limb(&mut pose, &before, limb, w);
+        // Each limb from its lowest stage up, each eased toward the one above it.
+        let mut pose = poses[0].clone();
+        for limb in Limb::ALL {
+            let st = &stages[limb.index()];
+            if st.len() < 2 {
+                continue;
+            }
+            let mut eased = poses[st.len() - 1].clone();
+            for (d, &(_, w)) in st.iter().enumerate().skip(1) {
+                let mut up = poses[st.len() - 1 - d].clone();
+                ease_limb(&mut up, &eased, limb, w);
+                eased = up;
+            }
+            for j in limb_joints(limb) {
+                pose.rotations[j.index()] = eased.rotations[j.index()];
             }
         }
         frames[k] = pose;
     }
+}
+
+/// The most layers of a limb's plane edits solved at one frame (the unedited plane and two
+/// changes of mode easing over it; where ramps of more cross, the lowest are taken whole).
+const MAX_LAYERS: usize = 3;
+
+/// A limb's plane at one frame as stages, lowest first, each with how far it has eased in
+/// over what is beneath it (1: whole, and nothing beneath counts). The edits covering the
+/// frame, oldest first, each ease in and out over `ramp` frames: a swivel on the stage beneath
+/// when the mode is the same, else as a stage of its own.
+fn layers(edits: &[plane::PlaneEdit], limb: Limb, k: usize, ramp: f64) -> Vec<(LimbPlane, f64)> {
+    let mut stages = vec![(LimbPlane::default(), 1.0)];
+    for e in edits
+        .iter()
+        .filter(|e| e.limb == limb && (e.from..=e.to).contains(&k))
+    {
+        let edge = ((k - e.from) as f64 + 1.0).min((e.to - k) as f64 + 1.0);
+        let w = (edge / ramp).min(1.0);
+        let w = w * w * (3.0 - 2.0 * w);
+        let top = stages.last_mut().expect("a stage");
+        if e.plane.mode == top.0.mode {
+            top.0.swivel_deg += (e.plane.swivel_deg - top.0.swivel_deg) * w;
+        } else if w >= 1.0 {
+            stages = vec![(e.plane, 1.0)];
+        } else {
+            stages.push((e.plane, w));
+        }
+    }
+    if stages.len() > MAX_LAYERS {
+        stages.drain(..stages.len() - MAX_LAYERS);
+        stages[0].1 = 1.0;
+    }
+    stages
 }
 
 /// The joints whose rotations place a limb (local rotations: the trunk stays as it is).
