@@ -738,15 +738,15 @@ pub fn resolve_range(
             *last = Some(k);
         }
         // Each limb from its lowest stage up, each eased toward the one above it.
-        let mut pose = poses[0].clone();
+        let mut pose = poses[0];
         for limb in Limb::ALL {
             let st = &stages[limb.index()];
             if st.len() < 2 {
                 continue;
             }
-            let mut eased = poses[st.len() - 1].clone();
+            let mut eased = poses[st.len() - 1];
             for (d, &(_, w)) in st.iter().enumerate().skip(1) {
-                let mut up = poses[st.len() - 1 - d].clone();
+                let mut up = poses[st.len() - 1 - d];
                 ease_limb(&mut up, &eased, limb, w);
                 eased = up;
             }
