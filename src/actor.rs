@@ -190,15 +190,15 @@ impl Actor {
     }
 }
 
-/// Whether an actor file's required joints stand as DESIGN.md's standing posture has them:
-/// upright and facing +Z, arms hanging, each joint on its side and above the next one down,
-/// left and right bones alike. A joint typed wrong (a wrist 5 m up, a knee half a metre out)
-/// is named here: the calibration would blame the standing recording for it.
 /// How far (m) one limb bone of an actor file may be from its other side's: a tape a couple
 /// of centimetres off at each end makes a few centimetres (the bench's sweep puts joints 2 cm
 /// RMS off: 7 cm at worst); a joint typed wrong makes tens.
 const SIDES_APART_M: f64 = 0.12;
 
+/// Whether an actor file's required joints stand as DESIGN.md's standing posture has them:
+/// upright and facing +Z, arms hanging, each joint on its side and above the next one down,
+/// left and right bones alike. A joint typed wrong (a wrist 5 m up, a knee half a metre out)
+/// is named here: the calibration would blame the standing recording for it.
 fn standing_as_designed(
     at: &dyn Fn(Joint) -> DVec3,
     height_m: f64,

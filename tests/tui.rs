@@ -356,6 +356,27 @@ fn a_clip_left_and_opened_again_keeps_its_undo_steps() {
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
 }
 
+/// Where the clip left cannot be saved (its file replaced by a folder here), switching
+/// clips keeps it open with its edits, and says why (it used to open the next and drop them).
+#[test]
+fn a_clip_whose_save_fails_is_not_left() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(60.0);
+    app.update(Action::AddKey);
+    let file = d.path().join("clips/walk.json");
+    std::fs::remove_file(&file).unwrap();
+    std::fs::create_dir(&file).unwrap();
+    app.update(Action::NextClip);
+    assert!(app.shared.dirty, "{}", app.shared.status);
+    assert!(
+        app.shared.status.contains("stays open"),
+        "{}",
+        app.shared.status
+    );
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
+}
+
 /// A key for another screen says which screen it works on (it named the current one).
 #[test]
 fn a_key_for_another_screen_names_that_screen() {

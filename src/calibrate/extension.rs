@@ -22,6 +22,10 @@ const SHARE: f64 = 0.05;
 /// fitted (a shoulder and an elbow a centimetre or so off each), and some elbows do
 /// hyperextend a little. 0° and 4° measured the same to 0.05 cm at the wrists.
 const ALLOWANCE_DEG: f64 = 2.0;
+/// The most a forearm is turned (degrees): a relaxed elbow hangs bent 15° at most, and more
+/// would be a shoulder the chest sensor does not carry (an arm raised overhead lifts it).
+/// The bench's turns reach 13°.
+const MOST_TURN_DEG: f64 = 15.0;
 
 /// Turns each forearm's wrist about its elbow, in its sensor's frame, so that no more than
 /// `SHARE` of the take's frames bend the elbow backwards. `rotation`: device → world;
@@ -81,7 +85,7 @@ pub fn bound(
         }
         let k = ((flexion.len() as f64 * SHARE) as usize).min(flexion.len() - 1);
         let (_, low, _) = flexion.select_nth_unstable_by(k, f64::total_cmp);
-        let turn = -*low - ALLOWANCE_DEG.to_radians();
+        let turn = (-*low - ALLOWANCE_DEG.to_radians()).min(MOST_TURN_DEG.to_radians());
         if turn <= 0.0 {
             return 0.0;
         }

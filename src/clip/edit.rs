@@ -152,9 +152,10 @@ impl Edits {
     /// frame become one; a range keeps at least two frames where the clip has them.
     pub fn resampled(&self, from_fps: f64, to_fps: f64, last: usize) -> Edits {
         let at = |k: usize| ((k as f64 * to_fps / from_fps).round() as usize).min(last);
-        let range = |(a, b): (usize, usize)| {
-            let (a, b) = (at(a), at(b));
-            if b > a {
+        // Only a range the new rate collapses is widened (one already a frame long stays so).
+        let range = |(a0, b0): (usize, usize)| {
+            let (a, b) = (at(a0), at(b0));
+            if b > a || b0 == a0 {
                 (a, b)
             } else {
                 (a.min(last.saturating_sub(1)), (a + 1).min(last))
@@ -168,7 +169,9 @@ impl Edits {
                 ..*k
             })
             .collect();
-        keys.dedup_by_key(|k| k.frame);
+        // Keys of one group that meet become one; keys of other groups stay.
+        keys.sort_by_key(|k| (k.frame, k.group as u8));
+        keys.dedup_by(|a, b| a.frame == b.frame && a.group == b.group);
         Edits {
             trim: self.trim.map(range),
             keys,
@@ -974,11 +977,21 @@ mod tests {
             }],
             ..Edits::default()
         };
+        let mut e = e;
+        e.keys.insert(
+            1,
+            Key {
+                group: Group::LeftArm,
+                ..key(240)
+            },
+        );
         let r = e.resampled(120.0, 30.0, 687);
         assert_eq!(r.trim, Some((0, 687)));
+        let keys: Vec<_> = r.keys.iter().map(|k| (k.frame, k.group)).collect();
         assert_eq!(
-            r.keys.iter().map(|k| k.frame).collect::<Vec<_>>(),
-            [60, 687]
+            keys,
+            [(60, Group::All), (60, Group::LeftArm), (687, Group::All)],
+            "keys of one group that meet become one, of two groups both stay"
         );
         assert_eq!(
             (r.filters[0].from, r.filters[0].to),

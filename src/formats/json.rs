@@ -43,23 +43,52 @@ pub fn read_document<T>(
 }
 
 /// What a JSON error at a `NaN` or `Infinity` (written by Python's json, JavaScript and
-/// others) is: JSON has no such numbers.
+/// others) is: JSON has no such numbers. serde_json's column counts bytes, and it stops at
+/// the letter it cannot take (the `a` of `nan`), so the word is looked for around it.
 fn non_number_hint(text: &str, e: &serde_json::Error) -> &'static str {
     let Some(line) = text.lines().nth(e.line().saturating_sub(1)) else {
         return "";
     };
-    let at = line
-        .char_indices()
-        .nth(e.column().saturating_sub(1))
-        .map_or(line.len(), |(i, _)| i);
-    let rest = line[at..].trim_start_matches('-');
-    if ["NaN", "Infinity", "inf", "nan"]
+    let at = e.column().saturating_sub(1).min(line.len());
+    let from = line[..at]
+        .rfind(|c: char| !c.is_ascii_alphabetic())
+        .map_or(0, |i| i + 1);
+    let word = line.get(from..).unwrap_or("");
+    if ["nan", "infinity", "inf"]
         .iter()
-        .any(|w| rest.starts_with(w))
+        .any(|w| word.to_ascii_lowercase().starts_with(w))
     {
-        " (NaN and Infinity are not JSON numbers: give every coordinate as a number)"
+        " (NaN and Infinity are not JSON numbers: write each value as a number)"
     } else {
         ""
+    }
+}
+
+#[cfg(test)]
+mod hint_tests {
+    use super::*;
+
+    fn hint(text: &str) -> &'static str {
+        let e = serde_json::from_str::<Value>(text).unwrap_err();
+        non_number_hint(text, &e)
+    }
+
+    /// NaN and Infinity as Python and JavaScript write them are named, wherever on the line
+    /// (after non-ASCII text too); other errors get no such words.
+    #[test]
+    fn a_nan_or_infinity_is_said_to_be_no_json_number() {
+        for text in [
+            r#"{"p": [NaN, 1, 2]}"#,
+            r#"{"p": [nan, 1, 2]}"#,
+            r#"{"p": [1, -Infinity, 2]}"#,
+            r#"{"name": "Zoë Ångström", "p": [1, 2, NaN]}"#,
+            "{\n  \"p\": [1,\n   inf]}",
+        ] {
+            assert!(hint(text).contains("not JSON numbers"), "{text}");
+        }
+        for text in [r#"{"p": [1, 2,]}"#, r#"{"p": [no]}"#, r#"{"p" 1}"#] {
+            assert_eq!(hint(text), "", "{text}");
+        }
     }
 }
 

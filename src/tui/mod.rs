@@ -274,12 +274,23 @@ pub fn run_loop<B: Backend>(
     while !app.quit {
         if stop.load(Ordering::Relaxed) != 0 {
             // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
+            let recording = app.shared.recording.is_some();
             app.shared.stop_recording();
-            app.shared.status = if app.shared.dirty {
+            let take = recording.then(|| app.shared.status.clone());
+            let edits = if app.shared.dirty {
                 app.shared.save();
-                app.shared.status.clone()
+                if app.shared.dirty {
+                    format!("edits NOT saved: {}", app.shared.status)
+                } else {
+                    app.shared.status.clone()
+                }
             } else {
                 "nothing was unsaved".into()
+            };
+            // What became of the take, then of the edits: the last words before exit.
+            app.shared.status = match take {
+                Some(t) => format!("{t}; {edits}"),
+                None => edits,
             };
             break;
         }

@@ -228,13 +228,15 @@ impl Shared {
         };
         // Saved before anything is read: the clip opened may be this one (`n` in a session
         // of one clip), which read first came back without the edits just made.
-        self.save_before_leaving();
+        self.save_before_leaving()?;
         let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         if size > BACKGROUND_BYTES {
             self.open_clip_in_background(k);
             return Ok(());
         }
-        let (loaded, note) = load(path, &self.session, &mut |_| {})?;
+        let (loaded, note) = load(path, &self.session, &mut |_| {}).inspect_err(|_| {
+            self.left_saved = None;
+        })?;
         self.install(k, loaded, note);
         Ok(())
     }
@@ -266,24 +268,39 @@ impl Shared {
         let Some(path) = self.session.clips.get(k).cloned() else {
             return;
         };
-        self.save_before_leaving();
+        if let Err(e) = self.save_before_leaving() {
+            self.status = e;
+            return;
+        }
         self.status = format!("opening {}…", self.session_relative(&path));
         self.loading = Some(LoadJob::start(k, path, self.session.clone()));
     }
 
-    /// Makes a loaded clip the one being edited, the one it replaces saved (if it was not
-    /// already, when the new one started opening) with its undo steps kept aside.
     /// Unsaved edits of the open clip saved (edits never change the solved frames, so saving
-    /// is safe): switching clips loses nothing. What the save said stays on the status line.
-    fn save_before_leaving(&mut self) {
+    /// is safe): switching clips loses nothing. What the save said goes on the status line once
+    /// the next clip is open; a save that fails keeps this clip open (an error saying why).
+    fn save_before_leaving(&mut self) -> Result<(), String> {
         if self.dirty && self.loaded.is_some() {
             self.save();
+            if self.dirty {
+                return Err(format!(
+                    "{}; this clip stays open with its edits (save it, or fix what stops it)",
+                    self.status
+                ));
+            }
             self.left_saved = Some(self.status.clone());
         }
+        Ok(())
     }
 
+    /// Makes a loaded clip the one being edited, the one it replaces saved (if it was not
+    /// already, when the new one started opening) with its undo steps kept aside.
     fn install(&mut self, k: usize, mut loaded: Loaded, note: Option<String>) {
-        self.save_before_leaving();
+        if let Err(e) = self.save_before_leaving() {
+            // Edited while the new one was reading, and that save failed: stay.
+            self.status = e;
+            return;
+        }
         let saved = self.left_saved.take();
         // The undo steps of the clip left stay with it (unless its save failed: then its
         // edits are not what a reopen reads, and the steps would undo into another clip).
@@ -383,7 +400,10 @@ impl Shared {
                             );
                         }
                     }
-                    Err(e) => self.status = e,
+                    Err(e) => {
+                        self.left_saved = None;
+                        self.status = e;
+                    }
                 }
             }
         }
