@@ -48,6 +48,9 @@ impl App {
         let s = &mut app.shared;
         let opened = s.open_first_readable();
         s.status = match (first_word, opened) {
+            // The session's warning first, then what opening found (a clip it could not read).
+            (Some(w), Ok(())) if s.status.contains("instead") => format!("{w}; {}", s.status),
+            (Some(w), Err(e)) if !s.session.clips.is_empty() => format!("{w}; {e}"),
             (Some(w), _) => w,
             (None, Err(_)) if s.session.clips.is_empty() => {
                 "this session has no clips yet: record a take (2) or add clips/NAME.json".into()

@@ -200,8 +200,9 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
             dir.display()
         );
     }
+    // The config's first warning, before what opening the session said.
     if let Some(w) = warnings.first() {
-        app.shared.status = w.clone();
+        app.shared.status = format!("{w}; {}", app.shared.status);
     }
 
     // The signal that asks us to stop (0: none yet).
