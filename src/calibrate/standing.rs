@@ -105,6 +105,15 @@ pub fn readings(rec: &Recording, map: &SensorMap) -> Result<[Still; SITE_COUNT],
                     .collect();
                 present.sort_unstable();
                 present.dedup();
+                let id = map.id(site);
+                if present.contains(&id) {
+                    // Samples, but none that average to an orientation.
+                    return Err(format!(
+                        "{}: its orientations in the standing recording do not average to one \
+                         (they cancel out); check the sensor",
+                        map.describe(site)
+                    ));
+                }
                 let ids: Vec<String> = present.iter().map(u8::to_string).collect();
                 return Err(format!(
                     "{} has no samples in the standing recording (it has sensor{} {}): \
