@@ -249,17 +249,21 @@ fn key_reduction_reports_and_keeps_the_error_bound() {
     // Applied, the keys reproduce every joint within 0.5 cm.
     let x = d.path().join("x.json");
     ok(&sh(&format!("export {} --out {}", p(&out), p(&x))));
-    let (a, b) = (
-        positions(&Clip::read(&clip).unwrap()),
-        positions(&Clip::read(&x).unwrap()),
-    );
-    let worst = a
-        .iter()
-        .zip(&b)
-        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p - *q).length()))
-        .fold(0.0, f64::max);
+    let worst = farthest_apart(&clip, &x);
     assert!(worst <= 0.005 + 1e-6, "worst {worst}");
     validate(&[&out, &x]);
+}
+
+/// The farthest any joint of two clips' frames is apart (m), frame by frame.
+fn farthest_apart(a: &Path, b: &Path) -> f64 {
+    let (a, b) = (
+        positions(&Clip::read(a).unwrap()),
+        positions(&Clip::read(b).unwrap()),
+    );
+    a.iter()
+        .zip(&b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p - *q).length()))
+        .fold(0.0, f64::max)
 }
 
 /// Reduced, a clip that already had keys gets keys that reproduce it as solved (a key takes
@@ -288,15 +292,7 @@ fn key_reduction_of_a_keyed_clip_replaces_its_keys_within_the_bound() {
     );
     let x = d.path().join("x.json");
     ok(&sh(&format!("export {} --out {}", p(&reduced), p(&x))));
-    let (a, b) = (
-        positions(&Clip::read(&clip).unwrap()),
-        positions(&Clip::read(&x).unwrap()),
-    );
-    let worst = a
-        .iter()
-        .zip(&b)
-        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (*p - *q).length()))
-        .fold(0.0, f64::max);
+    let worst = farthest_apart(&clip, &x);
     assert!(worst <= 0.01 + 1e-6, "worst {worst}");
     let e = fails(
         &sh(&format!(
