@@ -408,11 +408,9 @@ fn reduce_keys(edited: &mut Edited, cm: f64, deg: Option<f64>, interp: Interp) -
     let (a, b) = edited.kept().unwrap_or((0, 0));
     let replaced = edited.edits.keys.len();
     let mut unkeyed = edited.clone();
-    unkeyed.edits.trim = None;
     unkeyed.edits.keys.clear();
-    let mut kept = unkeyed.render();
-    kept.frames = kept.frames[a..=b].to_vec();
-    let r = reduce(&kept, cm, deg, interp);
+    // Only the kept frames are rendered (a clip's trim of a minute in an hour costs a minute).
+    let r = reduce(&unkeyed.render_range(a, b, &mut |_| {}), cm, deg, interp);
     let keys: Vec<Key> = r
         .keys
         .iter()

@@ -639,9 +639,8 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
     match tracks.unused_ids.as_slice() {
         [] => summary,
         ids => format!(
-            "{summary}\n  the take also has sensor{} {}, which the sensor map puts nowhere: not used",
-            if ids.len() == 1 { "" } else { "s" },
-            ids.iter().map(u8::to_string).collect::<Vec<_>>().join(", ")
+            "{summary}\n  the take also has {}, which the sensor map puts nowhere: not used",
+            crate::sensors::ids_words(ids)
         ),
     }
 }

@@ -133,6 +133,16 @@ pub struct SensorMap {
     pub mounts: [Mount; SITE_COUNT],
 }
 
+/// Sensor ids in words: "sensor 9", "sensors 1, 2, 3".
+pub fn ids_words(ids: &[u8]) -> String {
+    let list: Vec<String> = ids.iter().map(u8::to_string).collect();
+    format!(
+        "sensor{} {}",
+        if ids.len() == 1 { "" } else { "s" },
+        list.join(", ")
+    )
+}
+
 impl Default for SensorMap {
     fn default() -> Self {
         SensorMap {

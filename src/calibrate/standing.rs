@@ -114,14 +114,12 @@ pub fn readings(rec: &Recording, map: &SensorMap) -> Result<[Still; SITE_COUNT],
                         map.describe(site)
                     ));
                 }
-                let ids: Vec<String> = present.iter().map(u8::to_string).collect();
                 return Err(format!(
-                    "{} has no samples in the standing recording (it has sensor{} {}): \
-                     septet calibrates all seven; check that sensor's cable, or the sensor map \
+                    "{} has no samples in the standing recording (it has {}): septet \
+                     calibrates all seven; check that sensor's cable, or the sensor map \
                      (--sensors) if it sits under another id",
                     map.describe(site),
-                    if ids.len() == 1 { "" } else { "s" },
-                    ids.join(", ")
+                    crate::sensors::ids_words(&present)
                 ));
             }
         }

@@ -209,7 +209,7 @@ pub fn clean_columns(
         .filter(|&id| !cols.by_sensor[id].is_empty())
         .filter_map(|id| u8::try_from(id).ok())
         .collect();
-    let present: Vec<String> = present_ids.iter().map(u8::to_string).collect();
+    let present = crate::sensors::ids_words(&present_ids);
     let unused_ids: Vec<u8> = present_ids
         .iter()
         .copied()
@@ -224,11 +224,9 @@ pub fn clean_columns(
     let per_site = crate::par::map(jobs, SITE_COUNT, |(site, mut raw)| {
         if raw.is_empty() {
             return Err(format!(
-                "{} has no samples (the take has sensor{} {}): septet solves with all seven; \
+                "{} has no samples (the take has {present}): septet solves with all seven; \
                  check that sensor's cable, or the sensor map if it sits under another id",
                 map.describe(site),
-                if present.len() == 1 { "" } else { "s" },
-                present.join(", ")
             ));
         }
         let mut rep = SensorRepairs {

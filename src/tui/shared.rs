@@ -302,9 +302,9 @@ impl Shared {
             return;
         }
         let saved = self.left_saved.take();
-        // The undo steps of the clip left stay with it (unless its save failed: then its
-        // edits are not what a reopen reads, and the steps would undo into another clip).
-        if let Some(left) = self.loaded.as_mut().filter(|_| !self.dirty) {
+        // The undo steps of the clip left stay with it (saved just above, so its edits are what
+        // a reopen reads).
+        if let Some(left) = self.loaded.as_mut() {
             let history = left.edited.take_history();
             let (path, edits) = (left.path.clone(), left.edited.edits.clone());
             self.histories.retain(|(p, _, _)| *p != path);

@@ -91,17 +91,11 @@ impl EditScreen {
         s.edits().map(|e| e.plane_at(limb, k)).unwrap_or_default()
     }
 
-    /// What the trim keeps (first, last frame, within the clip), when the clip is trimmed.
-    fn kept(s: &Shared) -> Option<(usize, usize)> {
-        let edited = &s.loaded.as_ref()?.edited;
-        edited.edits.trim.and(edited.kept())
-    }
-
     /// Whether frames `a..=b` lie inside what the trim keeps; if not, the status says why (keys,
     /// ranges and marks must, as on the command line: docs/clip-format.md).
     fn inside_trim(s: &mut Shared, (a, b): (usize, usize), what: &str) -> bool {
-        match EditScreen::kept(s) {
-            Some((from, to)) if a < from || b > to => {
+        match s.kept_range() {
+            (from, to) if a < from || b > to => {
                 let fps = s.fps();
                 s.status = format!(
                     "{what} would be outside the kept range {}..{} (the clip is trimmed; \
@@ -207,11 +201,7 @@ impl EditScreen {
         if n == 0 {
             return;
         }
-        let (from, to) = s
-            .marks
-            .range()
-            .or(EditScreen::kept(s))
-            .unwrap_or((0, n - 1));
+        let (from, to) = s.marks.range().unwrap_or(s.kept_range());
         if !EditScreen::inside_trim(s, (from, to), "a plane edit on the marked frames") {
             return;
         }
@@ -323,7 +313,7 @@ impl EditScreen {
             });
         }
         // A mark dragged past the trim stops at its edge (marks stay inside what is kept).
-        let (lo, hi) = EditScreen::kept(s).unwrap_or((0, usize::MAX));
+        let (lo, hi) = s.kept_range();
         let mark_at = k.clamp(lo, hi);
         match self.dragging.unwrap_or(Dragging::Playhead) {
             Dragging::In if s.marks.mark_out.is_none_or(|o| mark_at < o) => {
