@@ -181,8 +181,22 @@ const FIRST_GUESS_SIGMA: f64 = 0.3;
 /// actor against the bent-armed one; a take that straightens the arm further corrects a
 /// forearm fitted too straight (`extension`), never one fitted too bent. Measured with that
 /// bound (`bench accuracy --no-sweeps --draws 4`, ideal FOB / real world): 0 rad 0.58 / 2.24
-/// cm, 0.05 0.64 / 2.22, 0.09 0.74 / 2.20, 0.13 0.85 / 2.19.
-const RELAXED_ELBOW: f64 = 0.09;
+/// cm, 0.05 0.64 / 2.22, 0.09 0.74 / 2.20, 0.13 0.85 / 2.19; and with the arms 2° out
+/// (`ARMS_OUT`; ideal / ideal FOB / real world) 0.05 0.67 / 0.77 / 2.11 (ideal worst clip
+/// 1.21), 0.09 0.74 / 0.84 / 2.09 (1.31), 0.13 0.83 / 0.93 / 2.07 (1.39).
+const RELAXED_ELBOW: f64 = 0.05;
+
+/// How far (rad) an actor's arms hang out from the actor file's, whole arm about the shoulder:
+/// palms against the thighs put the wrists out past the shoulders' line by the thighs'
+/// breadth, so a person "hanging the arms straight down" holds them a few degrees out, never
+/// in; an actor file gives the arms straight down. Like `RELAXED_ELBOW`, this trades the
+/// file's posture kept to the letter against the performed one: measured (`bench accuracy
+/// --no-sweeps --draws 4`, ideal / FOB / real world, cm, the elbow at 0.09 rad) 0° 0.62 /
+/// 0.74 / 2.20 (real-world elbows 2.44, wrists 3.34, worst pop 5.5), 1° 0.65 / 0.77 / 2.14,
+/// 2° 0.74 / 0.84 / 2.09 (elbows 2.13, wrists 2.87, pop 4.9), 3° 0.85 / 0.94 / 2.05, 4° 1.00
+/// / 1.09 / 2.03. The take does not tell it: an upper arm's rows pin its elbow along the arm
+/// and across its swing, but a hanging arm swings about an axis that runs out from the body.
+const ARMS_OUT: f64 = 0.035;
 
 impl Basis {
     /// The prior, its shape σ scaled by `scale` (how far this actor's posture strays, as a
@@ -195,11 +209,17 @@ impl Basis {
         let j = &symmetry::with_hips_levelled(&self.given.standing);
         let vector = |a: Joint, b: Joint| {
             let v = j[b.index()] - j[a.index()];
-            if matches!(a, Joint::LeftElbow | Joint::RightElbow) {
+            let v = if matches!(a, Joint::LeftElbow | Joint::RightElbow) {
                 let axis = v.cross(DVec3::Z).normalize_or(DVec3::X);
                 DQuat::from_axis_angle(axis, RELAXED_ELBOW) * v
             } else {
                 v
+            };
+            match a {
+                // Left is +X: the left arm swings out about +Z, the right about −Z.
+                Joint::LeftShoulder | Joint::LeftElbow => DQuat::from_rotation_z(ARMS_OUT) * v,
+                Joint::RightShoulder | Joint::RightElbow => DQuat::from_rotation_z(-ARMS_OUT) * v,
+                _ => v,
             }
         };
         let turned = |a: Joint, v: DVec3| -> DVec3 {
