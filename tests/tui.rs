@@ -332,6 +332,51 @@ fn a_damaged_first_clip_is_named_and_the_next_one_opened() {
     );
 }
 
+/// A big first clip that fails only once it is read in the background is named too, and the
+/// next clip that reads is opened (the Edit screen stayed empty).
+#[test]
+fn a_big_first_clip_that_fails_in_the_background_gives_way_to_the_next() {
+    let dir = tempfile::tempdir().unwrap();
+    common::copy_dir(&septet::session::demo_dir(), dir.path());
+    let cut = dir.path().join("clips/a_long.json");
+    big_walk(dir.path(), &cut);
+    let bytes = std::fs::read(&cut).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() * 9 / 10]).unwrap();
+    let mut app = App::new(
+        Session::open(dir.path()).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    );
+    assert!(
+        app.shared.loaded.is_none(),
+        "the big clip reads in the background"
+    );
+    let start = std::time::Instant::now();
+    while app.shared.loaded.is_none() {
+        app.tick(1.0 / 60.0);
+        assert!(
+            start.elapsed().as_secs() < 60,
+            "a clip opens: {}",
+            app.shared.status
+        );
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let status = &app.shared.status;
+    assert!(
+        status.contains("a_long.json") && status.contains("opened clips/walk.json instead"),
+        "{status}"
+    );
+    assert!(
+        app.shared
+            .loaded
+            .as_ref()
+            .unwrap()
+            .path
+            .ends_with("clips/walk.json")
+    );
+}
+
 /// Switching clips saves the one left and keeps its undo steps: back on it, `u` undoes what
 /// was done before the switch ("nothing to undo" before).
 #[test]
@@ -815,13 +860,9 @@ fn a_clip_made_with_t_keeps_its_link_to_the_take() {
     );
 }
 
-#[test]
-fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
-    // The demo's real walk looped to a clip too big to open at once (> 20 MB).
-    let dir = tempfile::tempdir().unwrap();
-    common::copy_dir(&septet::session::demo_dir(), dir.path());
-    let walk = dir.path().join("clips/walk.json");
-    let clip = septet::clip::Clip::read(&walk).unwrap();
+/// The demo's real walk looped to a clip too big to open at once (> 20 MB), written to `to`.
+fn big_walk(session: &std::path::Path, to: &std::path::Path) -> septet::clip::Clip {
+    let clip = septet::clip::Clip::read(&session.join("clips/walk.json")).unwrap();
     let frames: Vec<_> = clip
         .frames
         .iter()
@@ -833,8 +874,17 @@ fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
     // Still solved from the session's walk take (longer than the take now: no ghost, but
     // the take's calibration and sensor health).
     big.extra = clip.extra.clone();
-    big.write(&walk, false).unwrap();
-    assert!(std::fs::metadata(&walk).unwrap().len() > 20_000_000);
+    big.write(to, false).unwrap();
+    assert!(std::fs::metadata(to).unwrap().len() > 20_000_000);
+    big
+}
+
+#[test]
+fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
+    let dir = tempfile::tempdir().unwrap();
+    common::copy_dir(&septet::session::demo_dir(), dir.path());
+    let walk = dir.path().join("clips/walk.json");
+    let big = big_walk(dir.path(), &walk);
     let first = big.frames[0].forward(&big.skeleton).positions;
 
     let mut app = App::new(

@@ -77,6 +77,9 @@ pub struct Shared {
     histories: Vec<(PathBuf, Edits, History)>,
     /// What saving the clip left said, for the status line once the next one is open.
     left_saved: Option<String>,
+    /// Opening the session's first readable clip, with a big one reading in the background:
+    /// the clips that failed so far, so a failure there goes on to the next clip.
+    first_readable: Option<Vec<String>>,
 }
 
 impl Shared {
@@ -104,6 +107,7 @@ impl Shared {
             simulator: None,
             histories: Vec::new(),
             left_saved: None,
+            first_readable: None,
         }
     }
 
@@ -244,14 +248,21 @@ impl Shared {
     /// Opens the session's first clip that reads; a clip that does not is named, with the
     /// one opened instead (a damaged first clip left the Edit screen empty).
     pub fn open_first_readable(&mut self) -> Result<(), String> {
-        let mut failed: Vec<String> = Vec::new();
-        for k in 0..self.session.clips.len() {
+        self.open_readable_from(0, Vec::new())
+    }
+
+    /// Opens the first clip from `start` on that reads, `failed` naming those before it that
+    /// did not. A big clip reads in the background: if it fails there, `load_tick` goes on
+    /// from the next one.
+    fn open_readable_from(&mut self, start: usize, mut failed: Vec<String>) -> Result<(), String> {
+        for k in start..self.session.clips.len() {
             match self.open_clip(k) {
+                Ok(()) if self.loading.is_some() => {
+                    self.first_readable = Some(failed);
+                    return Ok(());
+                }
                 Ok(()) => {
-                    if let Some(first) = failed.first() {
-                        let opened = self.session_relative(&self.session.clips[k]);
-                        self.status = format!("{first}; opened {opened} instead");
-                    }
+                    self.say_opened_instead(&failed, k);
                     return Ok(());
                 }
                 Err(e) => failed.push(e),
@@ -261,6 +272,14 @@ impl Shared {
             .into_iter()
             .next()
             .unwrap_or_else(|| "no such clip".into()))
+    }
+
+    /// Names the first clip that did not read, with clip `k` opened in its place.
+    fn say_opened_instead(&mut self, failed: &[String], k: usize) {
+        if let Some(first) = failed.first() {
+            let opened = self.session_relative(&self.session.clips[k]);
+            self.status = format!("{first}; opened {opened} instead");
+        }
     }
 
     /// Opens clip `k` on its own thread; the screen keeps drawing and says how far it is.
@@ -388,7 +407,10 @@ impl Shared {
                     Ok((loaded, take)) => {
                         self.attaching = take.map(|(t, cal)| TakeJob::start(&loaded, t, cal));
                         self.install(k, loaded, None);
-                        if self.status.starts_with("opening") {
+                        let failed = self.first_readable.take().unwrap_or_default();
+                        if !failed.is_empty() {
+                            self.say_opened_instead(&failed, k);
+                        } else if self.status.starts_with("opening") {
                             self.status = format!(
                                 "opened {}{}",
                                 self.session_relative(&path),
@@ -402,7 +424,14 @@ impl Shared {
                     }
                     Err(e) => {
                         self.left_saved = None;
-                        self.status = e;
+                        self.status = e.clone();
+                        // The session's first clip that reads, still being looked for.
+                        if let Some(mut failed) = self.first_readable.take() {
+                            failed.push(e);
+                            if let Err(first) = self.open_readable_from(k + 1, failed) {
+                                self.status = first;
+                            }
+                        }
                     }
                 }
             }

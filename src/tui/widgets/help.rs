@@ -25,6 +25,23 @@ pub struct Help {
     pub typing: bool,
 }
 
+/// The Export screen's form: fixed keys, not actions (a keymap does not move them).
+const EXPORT_FORM: [(&str, &str); 4] = [
+    (
+        "↑ ↓",
+        "Export screen: choose a field (range, format, frame rate, units, rotation order, bone names, file name)",
+    ),
+    ("← →", "Export screen: change the chosen field"),
+    (
+        "enter",
+        "Export screen: on the name, edit it (enter keeps it, esc drops the change); on any other field, export",
+    ),
+    (
+        "esc",
+        "Export screen: stop editing the name without changing it",
+    ),
+];
+
 /// One row of the list: keys, description.
 fn entries(keymap: &KeyMap, filter: &str) -> Vec<(String, &'static str)> {
     let filter = filter.to_lowercase();
@@ -34,6 +51,7 @@ fn entries(keymap: &KeyMap, filter: &str) -> Vec<(String, &'static str)> {
             let keys = keymap.keys_for(*a);
             (!keys.is_empty()).then(|| (keys.join(" "), a.help()))
         })
+        .chain(EXPORT_FORM.iter().map(|(k, h)| (k.to_string(), *h)))
         .filter(|(k, h)| {
             filter.is_empty() || h.to_lowercase().contains(&filter) || k.contains(&filter)
         })
@@ -179,5 +197,15 @@ mod tests {
         let all = entries(&km, "");
         let some = entries(&km, "keyframe");
         assert!(some.len() >= 3 && some.len() < all.len(), "{some:?}");
+    }
+
+    #[test]
+    fn the_export_form_keys_are_listed() {
+        let km = KeyMap::default();
+        let form = entries(&km, "export screen");
+        assert!(
+            form.iter().any(|(k, _)| k == "← →") && form.iter().any(|(k, _)| k == "↑ ↓"),
+            "{form:?}"
+        );
     }
 }
