@@ -19,6 +19,16 @@ fn demo() -> (tempfile::TempDir, App) {
     common::demo_app(ColorDepth::TrueColor)
 }
 
+/// The TUI on the session in `dir`, as it starts by default.
+fn app_on(dir: &std::path::Path) -> App {
+    App::new(
+        Session::open(dir).unwrap(),
+        KeyMap::default(),
+        Theme::dark(),
+        ColorDepth::TrueColor,
+    )
+}
+
 fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
     let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
     let mut canvas = septet::tui::widgets::scene::Canvas::default();
@@ -318,12 +328,7 @@ fn a_damaged_first_clip_is_named_and_the_next_one_opened() {
     common::copy_dir(&septet::session::demo_dir(), dir.path());
     let walk = std::fs::read(dir.path().join("clips/walk.json")).unwrap();
     std::fs::write(dir.path().join("clips/a_cut.json"), &walk[..walk.len() / 2]).unwrap();
-    let app = App::new(
-        Session::open(dir.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
+    let app = app_on(dir.path());
     assert!(app.shared.loaded.is_some(), "{}", app.shared.status);
     let status = &app.shared.status;
     assert!(
@@ -342,12 +347,7 @@ fn a_big_first_clip_that_fails_in_the_background_gives_way_to_the_next() {
     big_walk(dir.path(), &cut);
     let bytes = std::fs::read(&cut).unwrap();
     std::fs::write(&cut, &bytes[..bytes.len() * 9 / 10]).unwrap();
-    let mut app = App::new(
-        Session::open(dir.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
+    let mut app = app_on(dir.path());
     assert!(
         app.shared.loaded.is_none(),
         "the big clip reads in the background"
@@ -700,12 +700,7 @@ fn switching_clips_keeps_unsaved_edits() {
         d.path().join("clips/walk2.json"),
     )
     .unwrap();
-    let mut app2 = App::new(
-        Session::open(d.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
+    let mut app2 = app_on(d.path());
     std::mem::swap(&mut app, &mut app2);
     app.update(Action::Stop);
     app.shared.seek(40.0);
@@ -751,12 +746,7 @@ fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
     )));
     assert!(said.contains("exported 343 frames"), "{said}");
     // Reopened, the marks come back as the selection.
-    let app2 = App::new(
-        Session::open(d.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
+    let app2 = app_on(d.path());
     assert_eq!(
         (app2.shared.marks.mark_in, app2.shared.marks.mark_out),
         (Some(60), Some(180))
@@ -887,12 +877,7 @@ fn a_big_clip_shows_its_first_frame_while_the_rest_opens() {
     let big = big_walk(dir.path(), &walk);
     let first = big.frames[0].forward(&big.skeleton).positions;
 
-    let mut app = App::new(
-        Session::open(dir.path()).unwrap(),
-        KeyMap::default(),
-        Theme::dark(),
-        ColorDepth::TrueColor,
-    );
+    let mut app = app_on(dir.path());
     assert!(
         app.shared.loaded.is_none(),
         "a big clip opens in the background"
