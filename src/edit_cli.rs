@@ -84,18 +84,25 @@ pub fn parse_filter(s: &str, timeline: &Timeline) -> Result<FilterEdit> {
     let (from, to) = frames_of(range, &format!("--filter {spec}"), timeline)?;
     let fps = timeline.fps;
     let parts: Vec<&str> = spec.split(':').collect();
-    let num = |i: usize, default: f64| -> Result<f64> {
+    // A number above zero (a One Euro β may be zero: no speed coefficient).
+    let number = |i: usize, default: f64, zero_too: bool| -> Result<f64> {
         match parts.get(i) {
             None => Ok(default),
             Some(v) => v
                 .parse::<f64>()
                 .ok()
-                .filter(|x| x.is_finite() && *x > 0.0)
+                .filter(|x| x.is_finite() && (*x > 0.0 || zero_too && *x == 0.0))
                 .ok_or_else(|| {
-                    Error::usage(format!("--filter {s}: '{v}' is not a positive number"))
+                    let what = if zero_too {
+                        "0 or more"
+                    } else {
+                        "a positive number"
+                    };
+                    Error::usage(format!("--filter {s}: '{v}' is not {what}"))
                 }),
         }
     };
+    let num = |i: usize, default: f64| number(i, default, false);
     let below_nyquist = |hz: f64| -> Result<f64> {
         if hz >= 0.5 * fps {
             return Err(Error::usage(format!(
@@ -113,7 +120,7 @@ pub fn parse_filter(s: &str, timeline: &Timeline) -> Result<FilterEdit> {
         },
         "one-euro" | "one_euro" => FilterKind::OneEuro {
             min_cutoff_hz: below_nyquist(num(1, ONE_EURO_MIN_CUTOFF_HZ)?)?,
-            beta: num(2, ONE_EURO_BETA)?,
+            beta: number(2, ONE_EURO_BETA, true)?,
         },
         "spikes" => FilterKind::Spikes {
             threshold_deg: num(1, 20.0)?,
@@ -124,6 +131,9 @@ pub fn parse_filter(s: &str, timeline: &Timeline) -> Result<FilterEdit> {
             )));
         }
     };
+    filter
+        .check(fps)
+        .map_err(|m| Error::usage(format!("--filter {s}: {m}")))?;
     Ok(FilterEdit { filter, from, to })
 }
 

@@ -318,6 +318,63 @@ fn a_clip_cut_short_says_so() {
     ok(&septet(&["export", p(&full), "--out", p(&out)]));
 }
 
+/// A clip edited by hand into nonsense is refused with the field named, never exported: a
+/// negative filter cutoff flung the figure 50 km, a 1e308 offset wrote `inf` (no JSON
+/// reader takes it back), a first frame at 5 s broke the contract's "seconds from the
+/// first frame".
+#[test]
+fn a_clip_edited_into_nonsense_names_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+    let whole: serde_json::Value = serde_json::from_slice(&std::fs::read(demo).unwrap()).unwrap();
+    type Change = fn(&mut serde_json::Value);
+    let cases: [(&str, Change, &str); 5] = [
+        (
+            "cutoff",
+            |v| v["edits"]["filters"] = serde_json::json!([{ "filter": { "kind": "butterworth", "cutoff_hz": -1.0 }, "from": 0.0, "to": 1.0 }]),
+            "filters[0].filter.cutoff_hz -1 Hz",
+        ),
+        (
+            "beta",
+            |v| v["edits"]["filters"] = serde_json::json!([{ "filter": { "kind": "one_euro", "min_cutoff_hz": 1.0, "beta": -2.0 }, "from": 0.0, "to": 1.0 }]),
+            "beta -2",
+        ),
+        (
+            "swivel",
+            |v| v["edits"]["planes"] = serde_json::json!([{ "limb": "left_arm", "mode": "pole", "swivel_deg": 900.0, "from": 0.0, "to": 1.0 }]),
+            "swivel_deg 900",
+        ),
+        (
+            "offset",
+            |v| v["skeleton"]["joints"][3]["offset"] = serde_json::json!([1e308, 1e308, 1e308]),
+            "offset reaches 1.000e308 m",
+        ),
+        (
+            "start",
+            |v| {
+                for f in v["frames"].as_array_mut().unwrap() {
+                    let t = f["t"].as_f64().unwrap();
+                    f["t"] = serde_json::json!(t + 5.0);
+                }
+            },
+            "frames[0].t is 5 s",
+        ),
+    ];
+    for (name, change, words) in cases {
+        let mut v = whole.clone();
+        change(&mut v);
+        let clip = dir.path().join(format!("{name}.json"));
+        std::fs::write(&clip, serde_json::to_vec(&v).unwrap()).unwrap();
+        let out = dir.path().join(format!("{name}-out.json"));
+        let e = fails(&septet(&["export", p(&clip), "--out", p(&out)]), 1);
+        assert!(
+            e.contains(&format!("{name}.json")) && e.contains(words),
+            "{name}: {e}"
+        );
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}
+
 #[test]
 fn bad_usage_exits_2() {
     fails(

@@ -57,6 +57,17 @@ impl Device {
         )
     }
 
+    /// Stops the simulator with SIGTERM, as an operator's kill does, and waits for it.
+    fn terminate(mut self) {
+        let pid = self.child.id().to_string();
+        Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while self.child.try_wait().unwrap().is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(self.child.try_wait().unwrap().is_some(), "SIGTERM stops it");
+    }
+
     /// Waits for the simulator to end by itself, then returns its stderr.
     fn finish(mut self) -> String {
         let deadline = Instant::now() + Duration::from_secs(30);
@@ -331,6 +342,14 @@ fn an_unplugged_device_is_a_marked_gap_and_the_take_goes_on() {
         after.len() > 100,
         "recording resumed after the gap ({} frames)",
         after.len()
+    );
+    // Stopped, the simulator takes its link with it: left, it names a pty the system hands
+    // to the next terminal, and a recorder opened there writes into that terminal.
+    assert!(std::fs::symlink_metadata(&link).is_ok());
+    dev.terminate();
+    assert!(
+        std::fs::symlink_metadata(&link).is_err(),
+        "the link is gone with the simulator"
     );
 }
 

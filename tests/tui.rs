@@ -149,7 +149,7 @@ fn at_80_columns_hints_status_and_help_are_whole() {
     for k in [
         "space play",
         "j k l shuttle",
-        "T trim",
+        "T clip",
         "u undo",
         "^S save",
         "? help",
@@ -432,6 +432,15 @@ fn a_key_for_another_screen_names_that_screen() {
         "{}",
         app.shared.status
     );
+    // Enter runs the calibration, starts or stops a take, and exports.
+    app.update(Action::Confirm);
+    assert!(
+        app.shared
+            .status
+            .contains("works on the Calibrate, Record and Export screens"),
+        "{}",
+        app.shared.status
+    );
 }
 
 /// Exports run on their own thread: tick until it reports.
@@ -457,6 +466,17 @@ fn marks_trim_into_a_clip_and_export_writes_files() {
     assert!(trimmed.exists(), "{}", app.shared.status);
     let c = septet::clip::Clip::read(&trimmed).unwrap();
     assert_eq!(c.frames.len(), 121);
+    // The same marks again make a second clip: the first (edited since, say) is kept.
+    let first = std::fs::read(&trimmed).unwrap();
+    app.update(Action::Trim);
+    let again = d.path().join("clips/walk_10-130-2.json");
+    assert!(again.exists(), "{}", app.shared.status);
+    assert!(app.shared.status.contains("walk_10-130-2.json"));
+    assert_eq!(
+        std::fs::read(&trimmed).unwrap(),
+        first,
+        "the first clip is kept"
+    );
     app.update(Action::ScreenExport);
     app.update(Action::Confirm);
     finish_export(&mut app);

@@ -109,6 +109,46 @@ pub enum FilterKind {
     Spikes { threshold_deg: f64 },
 }
 
+impl FilterKind {
+    /// Whether this filter can run on a clip at `fps`: a cutoff above zero and below half the
+    /// rate, a One Euro β of zero or more, a spike threshold within a half turn. What is
+    /// wrong, in words, names the field.
+    pub fn check(&self, fps: f64) -> Result<(), String> {
+        let nyquist = 0.5 * fps;
+        let cutoff = |what: &str, hz: f64| {
+            if !(hz > 0.0 && hz < nyquist) {
+                return Err(format!(
+                    "{what} {hz} Hz: it must be above 0 and below half the clip's rate ({} Hz at {} fps)",
+                    crate::error::fps_words(nyquist),
+                    crate::error::fps_words(fps)
+                ));
+            }
+            Ok(())
+        };
+        match *self {
+            FilterKind::Butterworth { cutoff_hz } => cutoff("cutoff_hz", cutoff_hz),
+            FilterKind::OneEuro {
+                min_cutoff_hz,
+                beta,
+            } => {
+                cutoff("min_cutoff_hz", min_cutoff_hz)?;
+                if !(beta.is_finite() && beta >= 0.0) {
+                    return Err(format!("beta {beta}: it must be 0 or more"));
+                }
+                Ok(())
+            }
+            FilterKind::Spikes { threshold_deg } => {
+                if !(threshold_deg > 0.0 && threshold_deg <= 180.0) {
+                    return Err(format!(
+                        "threshold_deg {threshold_deg}: it must be above 0° and at most 180°"
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FilterEdit {
     pub filter: FilterKind,
@@ -243,8 +283,13 @@ impl Edits {
             .into_iter()
             .flatten()
         {
-            let filter = serde_json::from_value(x.get("filter").cloned().unwrap_or(Value::Null))
-                .map_err(|e| format!("edits: filter: {e}"))?;
+            let filter: FilterKind =
+                serde_json::from_value(x.get("filter").cloned().unwrap_or(Value::Null))
+                    .map_err(|e| format!("edits: filter: {e}"))?;
+            let n = e.filters.len();
+            filter
+                .check(fps)
+                .map_err(|m| format!("edits: filters[{n}].filter.{m}"))?;
             let (from, to) = range(x.get("from"), x.get("to"), "filter range")?;
             e.filters.push(FilterEdit { filter, from, to });
         }
@@ -259,6 +304,12 @@ impl Edits {
             let mode = serde_json::from_value(p.get("mode").cloned().unwrap_or(Value::Null))
                 .map_err(|e| format!("edits: plane mode: {e}"))?;
             let swivel_deg = p.get("swivel_deg").and_then(Value::as_f64).unwrap_or(0.0);
+            if !(-180.0..=180.0).contains(&swivel_deg) {
+                return Err(format!(
+                    "edits: planes[{}].swivel_deg {swivel_deg}: it must be within ±180°",
+                    e.planes.len()
+                ));
+            }
             let (from, to) = range(p.get("from"), p.get("to"), "plane range")?;
             e.planes.push(PlaneEdit {
                 limb,

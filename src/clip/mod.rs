@@ -119,16 +119,27 @@ pub(crate) fn listed_joints(head: &Map<String, Value>) -> u32 {
         .fold(0, |m, j| m | 1 << j.index())
 }
 
+/// The longest bone offset and the farthest root a clip may hold (m): far past any body or
+/// capture volume, and near enough that forward kinematics stays a finite number.
+const MOST_OFFSET_M: f64 = 10.0;
+const MOST_ROOT_M: f64 = 10_000.0;
+
 /// How far a frame's `t` may be from where the clip's rate puts it (a share of a period): a
 /// clip's frames are evenly spaced, and a missing, doubled or shuffled frame is an error.
 pub const TIME_TOLERANCE: f64 = 0.01;
 
-/// Checks that `times` start anywhere and step by one period each.
+/// Checks that `times` start at 0 (DESIGN.md: seconds from the clip's first frame) and step
+/// by one period each.
 pub fn check_times(times: &[f64], fps: f64) -> std::result::Result<(), String> {
     let Some(&t0) = times.first() else {
         return Ok(());
     };
     let period = 1.0 / fps;
+    if t0.abs() > TIME_TOLERANCE * period + 1e-9 {
+        return Err(format!(
+            "frames[0].t is {t0} s: a clip's times count from its first frame, which is at 0.0"
+        ));
+    }
     for (k, &t) in times.iter().enumerate() {
         let want = t0 + k as f64 * period;
         if (t - want).abs() > TIME_TOLERANCE * period + 1e-9 {
@@ -160,6 +171,12 @@ pub(crate) fn frame_from_json(i: usize, f: &Value) -> std::result::Result<(f64, 
         &format!("frames[{i}]: root"),
         "[x,y,z]",
     )?);
+    if root.abs().max_element() > MOST_ROOT_M {
+        return Err(format!(
+            "frames[{i}]: root is {:.3e} m from the origin: a capture is not {MOST_ROOT_M} m across (a file in other units?)",
+            root.abs().max_element()
+        ));
+    }
     let mut rotations = [DQuat::IDENTITY; JOINT_COUNT];
     if let Some(rots) = f.get("rotations").and_then(Value::as_object) {
         for (name, q) in rots {
@@ -362,11 +379,18 @@ impl Clip {
             let Some(joint) = Joint::from_name(name) else {
                 continue;
             };
-            offsets[joint.index()] = vec_from(numbers::<3>(
+            let offset = vec_from(numbers::<3>(
                 j.get("offset"),
                 &format!("joint {name}: offset"),
                 "[x,y,z]",
             )?);
+            let reach = offset.abs().max_element();
+            if reach > MOST_OFFSET_M {
+                return Err(format!(
+                    "joint {name}: offset reaches {reach:.3e} m: no bone is longer than {MOST_OFFSET_M} m (a file in other units?)"
+                ));
+            }
+            offsets[joint.index()] = offset;
         }
         let mut extra = Map::new();
         for (k, x) in v.as_object().into_iter().flatten() {

@@ -107,6 +107,16 @@ pub fn write(
     trailer: impl FnOnce() -> Map<String, Value>,
     progress: &mut dyn FnMut(f64),
 ) -> std::io::Result<()> {
+    if let Some(j) = Joint::ALL
+        .iter()
+        .find(|j| !doc.skeleton.offset(**j).is_finite())
+    {
+        // JSON has no NaN: serde_json would write the offset as null.
+        return Err(std::io::Error::other(format!(
+            "the skeleton's {} offset is not a number (NaN or infinite); nothing was written",
+            j.name()
+        )));
+    }
     let head =
         serde_json::to_string(&Value::Object(doc.head.clone())).map_err(std::io::Error::other)?;
     // The head object without its closing brace, then the frames array.

@@ -80,12 +80,7 @@ impl App {
         Screen::ALL
             .into_iter()
             .filter(|&sc| sc != self.screen)
-            .filter(|&sc| {
-                self.component(sc)
-                    .hints(&self.shared)
-                    .iter()
-                    .any(|h| h.actions.contains(&action))
-            })
+            .filter(|&sc| self.component(sc).offers(action, &self.shared))
             .map(|sc| sc.title())
             .collect()
     }
@@ -232,7 +227,11 @@ impl App {
                 self.shared.status = if elsewhere.is_empty() {
                     format!("{name} does nothing on the {} screen", self.screen.title())
                 } else {
-                    format!("{name} works on the {} screen", elsewhere.join(" and "))
+                    format!(
+                        "{name} works on the {} screen{}",
+                        words_list(&elsewhere),
+                        if elsewhere.len() > 1 { "s" } else { "" }
+                    )
                 };
             }
         }
@@ -318,5 +317,14 @@ impl App {
             M::ScrollDown => self.update(Action::ZoomOut),
             _ => {}
         }
+    }
+}
+
+/// "A", "A and B", "A, B and C".
+fn words_list(items: &[&str]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.to_string(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
     }
 }

@@ -165,6 +165,20 @@ fn open_pair(
     Ok((master, slave, name))
 }
 
+/// The `--link` symlink, removed however the device stops: left behind, it points at a pty
+/// number the system hands to the next terminal, and a host opening it writes there.
+struct LinkRemoved(Option<PathBuf>);
+
+impl Drop for LinkRemoved {
+    fn drop(&mut self) {
+        if let Some(l) = &self.0
+            && std::fs::symlink_metadata(l).is_ok_and(|m| m.file_type().is_symlink())
+        {
+            let _ = std::fs::remove_file(l);
+        }
+    }
+}
+
 fn device_side(opts: &EmulatorOptions, birds: u8, rate: f64) -> Box<dyn DeviceSide> {
     match opts.kind {
         Kind::Flock => Box::new(FlockSide::new(
@@ -181,8 +195,8 @@ fn device_side(opts: &EmulatorOptions, birds: u8, rate: f64) -> Box<dyn DeviceSi
     }
 }
 
-/// Runs the device until the take ends (or forever with `looping`, or until SIGTERM/SIGINT),
-/// then prints what it sent on stderr.
+/// Runs the device until the take ends (or forever with `looping`, or until SIGTERM, SIGINT
+/// or SIGHUP), then prints what it sent on stderr and removes its `--link`.
 pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std::io::Result<()> {
     if frames.is_empty() {
         return Err(std::io::Error::other("the clip gave no samples"));
@@ -191,10 +205,15 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
     let rate = opts.rate_hz;
     let mut warned_wire = false;
     let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+    for sig in [
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGHUP,
+    ] {
         signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
     let (mut master, mut slave, name) = open_pair(&opts.link)?;
+    let _link = LinkRemoved(opts.link.clone());
     writeln!(out, "{name}")?;
     out.flush()?;
     let mut rng = Rng::new(opts.seed);

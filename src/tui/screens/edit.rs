@@ -258,12 +258,22 @@ impl EditScreen {
         }
         let Some(l) = &s.loaded else { return };
         let mut clip = l.edited.excerpt(a, b);
-        clip.name = format!("{}_{a}-{b}", l.edited.base.name);
-        let path = s
-            .session
-            .dir
-            .join("clips")
-            .join(format!("{}.json", clip.name));
+        // A name no clip has yet: the same marks made into a clip again (and edited since)
+        // are never written over.
+        let stem = format!("{}_{a}-{b}", l.edited.base.name);
+        let clips = s.session.dir.join("clips");
+        let (name, path) = (1..)
+            .map(|n| match n {
+                1 => stem.clone(),
+                n => format!("{stem}-{n}"),
+            })
+            .map(|name| {
+                let path = clips.join(format!("{name}.json"));
+                (name, path)
+            })
+            .find(|(_, path)| std::fs::symlink_metadata(path).is_err())
+            .expect("a free name");
+        clip.name = name;
         match clip.write(&path, true) {
             Ok(()) => {
                 s.status = format!(
@@ -678,7 +688,7 @@ impl Component for EditScreen {
             Hint::one(Action::MarkIn, ""),
             Hint::one(Action::MarkOut, ""),
             Hint::one(Action::AddKey, ""),
-            Hint::one(Action::Trim, "trim"),
+            Hint::one(Action::Trim, "clip"),
             Hint::one(Action::Undo, ""),
             Hint::one(Action::Save, ""),
             Hint::one(Action::NextView, ""),

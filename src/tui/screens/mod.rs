@@ -70,4 +70,12 @@ pub trait Component {
 
     /// The keys the hint bar offers, most used first (a word, or "" for the usual one).
     fn hints(&self, shared: &Shared) -> Vec<Hint>;
+
+    /// Whether `action` does something here (what another screen's key names as where it
+    /// works): what the hint bar offers, and actions a screen takes beside those.
+    fn offers(&self, action: Action, shared: &Shared) -> bool {
+        self.hints(shared)
+            .iter()
+            .any(|h| h.actions.contains(&action))
+    }
 }

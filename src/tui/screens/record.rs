@@ -214,6 +214,10 @@ impl Component for RecordScreen {
         );
     }
 
+    fn offers(&self, action: Action, s: &Shared) -> bool {
+        action == Action::Confirm || self.hints(s).iter().any(|h| h.actions.contains(&action))
+    }
+
     fn hints(&self, s: &Shared) -> Vec<Hint> {
         vec![
             Hint::one(
