@@ -308,11 +308,21 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     if let Some(fps) = args.fps {
         let from_fps = clip.fps;
         clip = clip.resample(fps);
+        let keys = edits.keys.len();
         edits = edits.resampled(from_fps, clip.fps, clip.frames.len().saturating_sub(1));
+        // Keys sit on frames: two closer than a frame at the new rate become one.
+        let merged = keys - edits.keys.len();
         notes.push(format!(
-            "resampled to {} fps: {}",
+            "resampled to {} fps: {}{}",
             fps_words(fps),
-            frames_words(clip.frames.len())
+            frames_words(clip.frames.len()),
+            if merged > 0 {
+                format!(
+                    "; {merged} of the {keys} keys fell on a frame another key had and were merged into it"
+                )
+            } else {
+                String::new()
+            }
         ));
     }
     let n = clip.frames.len();

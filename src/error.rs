@@ -25,12 +25,12 @@ impl Error {
 
     /// A failure about a whole file.
     pub fn file(path: &Path, message: impl fmt::Display) -> Error {
-        Error::Failed(format!("{}: {message}", path.display()))
+        Error::Failed(format!("{}: {message}", path_words(path)))
     }
 
     /// A failure at one line of a file.
     pub fn line(path: &Path, line: usize, message: impl fmt::Display) -> Error {
-        Error::Failed(format!("{}:{line}: {message}", path.display()))
+        Error::Failed(format!("{}:{line}: {message}", path_words(path)))
     }
 
     /// Reading or writing `path` failed.
@@ -50,6 +50,20 @@ impl Error {
             Error::Usage(m) | Error::Failed(m) => m,
         }
     }
+
+    /// Whether the job failed only because whoever read its output stopped reading
+    /// (`septet export … --out /dev/stdout | head`): that ends quietly, as for any tool.
+    pub fn is_closed_output(&self) -> bool {
+        self.message().ends_with(CLOSED_OUTPUT)
+    }
+}
+
+const CLOSED_OUTPUT: &str = "the output was closed (broken pipe)";
+
+/// A path as a message names it: control characters, a newline too, escaped (a file named
+/// "a\nb" is one name, not two lines).
+pub fn path_words(path: &Path) -> String {
+    quote(&path.display().to_string(), usize::MAX)
 }
 
 /// Words an operator understands for the I/O errors that happen in practice.
@@ -63,7 +77,7 @@ pub fn describe_io(err: &std::io::Error) -> String {
         FileTooLarge => "the file is too large for this filesystem or limit".into(),
         NotADirectory => "a part of the path is not a folder".into(),
         AlreadyExists => "it already exists".into(),
-        BrokenPipe => "the output was closed (broken pipe)".into(),
+        BrokenPipe => CLOSED_OUTPUT.into(),
         ReadOnlyFilesystem => "the folder is on a read-only file system".into(),
         _ if err.raw_os_error() == Some(28) => "the disk is full".into(),
         // The temporary file's own name is no business of the operator's (tempfile wraps

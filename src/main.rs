@@ -7,6 +7,9 @@ static ALLOC: septet::bench::alloc::Counting = septet::bench::alloc::Counting;
 fn main() {
     let cli = septet::cli::Cli::parse();
     if let Err(e) = septet::cli::run(cli) {
+        if e.is_closed_output() {
+            std::process::exit(e.exit_code());
+        }
         septet::say!("septet: {e}");
         std::process::exit(e.exit_code());
     }

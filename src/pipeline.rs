@@ -261,7 +261,7 @@ pub fn calibrate_file(
         calib.device_heading_deg(),
         calib.device_tilt_deg()
     ));
-    notes.push(crate::calibrate::grade_text(&calib.quality));
+    notes.push(calib.grade_text());
     notes.push(format!("wrote {}", out.display()));
     Ok((calib, notes))
 }
@@ -591,7 +591,7 @@ pub fn raw_for_frames(
 
 /// Words for stderr about what the calibration learnt from the take.
 pub fn refine_summary(calib: &Calibration) -> String {
-    crate::calibrate::grade_text(&calib.quality)
+    calib.grade_text()
 }
 
 /// Words for stderr about what the solve repaired.

@@ -137,6 +137,11 @@ pub fn record(
             take.samples(readings)?;
             take.maybe_sync()
         };
+        // A read cut short by the signal that stops the take is the take's end, not a
+        // device lost ("Interrupted system call; retrying", DEVICE LOST).
+        if result.is_err() && done(&status) {
+            break;
+        }
         let lost = match result {
             Ok(_) => {
                 if !raw.is_empty() {

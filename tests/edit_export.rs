@@ -531,6 +531,115 @@ fn an_export_to_dev_stdout_goes_down_a_pipe() {
     assert!(text.contains("Frames: 343"), "the whole clip");
 }
 
+/// Keys closer than a frame at a new rate become one, and `edit --fps` says so (it dropped
+/// them without a word).
+#[test]
+fn keys_merged_by_a_lower_rate_are_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = manifest("sessions/demo/clips/walk.json");
+    let keyed = dir.path().join("keyed.json");
+    ok(&septet(&[
+        "edit",
+        p(&demo),
+        "--key",
+        "1.4",
+        "--key",
+        "1.433",
+        "--key",
+        "2",
+        "--out",
+        p(&keyed),
+    ]));
+    let out = dir.path().join("24.json");
+    let said = ok(&septet(&[
+        "edit",
+        p(&keyed),
+        "--fps",
+        "24",
+        "--out",
+        p(&out),
+    ]));
+    assert!(
+        said.contains("1 of the 3 keys fell on a frame another key had"),
+        "{said}"
+    );
+    let edits = &Clip::read(&out).unwrap().extra["edits"];
+    assert_eq!(edits["keys"].as_array().unwrap().len(), 2, "{edits}");
+}
+
+/// A take solved at a higher rate than it was recorded has nothing filled in (every frame
+/// between two samples was reported as a repair), and a smoothing cutoff at or above half the
+/// rate is refused (it smoothed nothing, silently).
+#[test]
+fn a_take_solved_at_a_higher_rate_has_nothing_to_repair() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = manifest("sessions/demo");
+    let (take, calib) = (demo.join("takes/walk.csv"), demo.join("calib.json"));
+    let out = dir.path().join("x.json");
+    let said = ok(&septet(&[
+        "solve",
+        "--raw",
+        p(&take),
+        "--calibration",
+        p(&calib),
+        "--fps",
+        "240",
+        "--out",
+        p(&out),
+    ]));
+    assert!(said.contains("685 frames, nothing to repair"), "{said}");
+    let e = fails(
+        &septet(&[
+            "solve",
+            "--raw",
+            p(&take),
+            "--calibration",
+            p(&calib),
+            "--smooth",
+            "100",
+            "--out",
+            p(&out),
+        ]),
+        1,
+    );
+    assert!(
+        e.contains("--smooth 100 Hz is at or above half the rate"),
+        "{e}"
+    );
+}
+
+/// A reader that stops reading (`| head -2`) ends the export quietly, as any tool does: no
+/// "broken pipe" message, and not exit 0 (the file was not all written).
+#[test]
+fn an_export_into_a_pipe_closed_early_ends_quietly() {
+    use std::io::Read;
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_septet"))
+        .args([
+            "export",
+            p(&demo),
+            "--out",
+            "/dev/stdout",
+            "--format",
+            "bvh",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // The pipe's read end is dropped here: the rest of the clip has nowhere to go.
+    let out = child.wait_with_output().unwrap();
+    assert!(first.starts_with(b"HIERARCHY"));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The largest step (cm) of `joint` from one frame to the next, root-relative, beyond the step
 /// the unedited clip takes there.
 fn worst_extra_step(edited: &Clip, unedited: &Clip, joint: Joint) -> (f64, usize) {

@@ -117,6 +117,13 @@ fn out_of_range_is_an_error_that_says_so_never_a_clamp() {
             "--filter butterworth:1000",
             "above half the clip's rate (120 fps)",
         ),
+        // A negative number is a bad value, not an unknown option.
+        ("--fps -3", "give frames per second above 0"),
+        ("--reduce -1cm", "give a tolerance like 0.5cm"),
+        (
+            "--filter spikes:200",
+            "threshold_deg 200: it must be above 0° and at most 180°",
+        ),
     ] {
         let e = fails(&edit(&clip, args, &o), 2);
         assert!(e.contains(words), "{args}: {e}");

@@ -420,6 +420,20 @@ fn a_clip_whose_save_fails_is_not_left() {
         app.shared.status
     );
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
+    // Told to stop now (SIGTERM), the TUI keeps the edits where a write still goes.
+    let kept = app.shared.save_elsewhere().unwrap();
+    let back = septet::clip::Clip::read(&kept).unwrap();
+    let _ = std::fs::remove_file(&kept);
+    assert!(
+        kept.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("septet-unsaved-walk"),
+        "{}",
+        kept.display()
+    );
+    let edits = back.extra.get("edits").expect("the edits are kept");
+    assert_eq!(edits["keys"].as_array().unwrap().len(), 1, "{edits}");
 }
 
 /// A key for another screen says which screen it works on (it named the current one).

@@ -850,6 +850,21 @@ fn build(
 }
 
 impl Calibration {
+    /// The quality in words, its joints measured against the actor file or against where a
+    /// height's proportions put them.
+    pub fn grade_text(&self) -> String {
+        grade_text(&self.quality, self.fitted_against())
+    }
+
+    /// Whose joints the fit's RMS is measured from, in words.
+    pub fn fitted_against(&self) -> &'static str {
+        if self.actor_source.starts_with("height") {
+            "where the height's proportions put them"
+        } else {
+            "the actor file's"
+        }
+    }
+
     /// Device-frame position (metres) to world.
     pub fn to_world(&self, p: DVec3, q: DQuat) -> (DVec3, DQuat) {
         (

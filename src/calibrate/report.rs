@@ -30,7 +30,9 @@ pub struct Quality {
     pub blocking: Vec<String>,
 }
 
-pub fn grade_text(q: &Quality) -> String {
+/// `actor`: whose joints the fit is compared with ("the actor file's", or the proportions a
+/// height gives: `ActorSource::joints_words`).
+pub fn grade_text(q: &Quality, actor: &str) -> String {
     // The device frame's words are known only once calibrated from a standing capture.
     let frame = if q.frame_text.is_empty() {
         String::new()
@@ -38,7 +40,7 @@ pub fn grade_text(q: &Quality) -> String {
         format!("{}; ", q.frame_text)
     };
     let mut s = format!(
-        "quality: {} — joints {:.1} cm RMS from the actor file's; {frame}arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
+        "quality: {} — joints {:.1} cm RMS from {actor}; {frame}arms {:.1}°/{:.1}° and legs {:.1}°/{:.1}° from vertical (left/right); worst stillness {:.1} mm",
         q.grade,
         q.fit_rms_cm,
         q.arm_from_vertical_deg[0],

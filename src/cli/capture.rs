@@ -39,6 +39,11 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
 /// A tracker on a pseudo-terminal, playing a simulated clip or recorded samples.
 fn simulate_pty(a: SimulateArgs) -> Result<()> {
     let (frames, fps) = if !a.raw.is_empty() {
+        if a.out.is_some() {
+            return Err(Error::usage(
+                "--out with --pty writes the simulated actor's actor.json, which --raw replays have none of",
+            ));
+        }
         let frames = replay_frames(&a.raw)?;
         let fps = a.rate.unwrap_or_else(|| median_fps(&frames));
         (frames, fps)
@@ -61,6 +66,14 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
                 ..SimOptions::default()
             },
         );
+        // The actor the device plays, as an operator's actor file, for calibrating what a
+        // recorder takes from the pty.
+        if let Some(dir) = &a.out {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            let path = dir.join("actor.json");
+            sim.actor().write(&path)?;
+            crate::say!("septet simulate: wrote {}", crate::error::path_words(&path));
+        }
         let (take, _) = sim.take(1_000_000);
         let mut frames = Vec::new();
         if a.standing.is_some_and(|s| s > 0.0) {

@@ -67,7 +67,8 @@ pub struct SimulateArgs {
     /// --pty, the tracker protocol spoken.
     #[arg(long, value_enum, default_value_t = Protocol::Csv)]
     pub protocol: Protocol,
-    /// Output folder.
+    /// Output folder: standing.csv, take.csv, actor.json and truth.json; with --pty and --clip,
+    /// the actor.json of the actor the device plays.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Sample rate in Hz (default: the clip's).
@@ -119,8 +120,9 @@ pub struct SimulateArgs {
     /// a live calibration), then moves.
     #[arg(long, value_parser = at_seconds)]
     pub standing: Option<f64>,
-    /// With --pty: stream S seconds of frames, then stop (also with --loop); what was sent
-    /// is printed on stderr at the end.
+    /// With --pty: stream S seconds of the clip's frames, then stop (also with --loop); what
+    /// was sent is printed on stderr at the end. A baud rate too low for the rate sends them
+    /// slower (it says so), so they take longer than S seconds.
     #[arg(long, value_parser = seconds)]
     pub duration: Option<f64>,
     /// With --pty and flock: sensor N's bird fails after S seconds (given as N@S) and
@@ -196,10 +198,10 @@ pub struct SolveArgs {
     #[arg(long = "plane")]
     pub planes: Vec<String>,
     /// Zero-phase smoothing cutoff in Hz, "auto" or "off".
-    #[arg(long, default_value = "auto", value_parser = smoothing)]
+    #[arg(long, default_value = "auto", value_parser = smoothing, allow_hyphen_values = true)]
     pub smooth: crate::filter::Smoothing,
     /// Output frame rate (default: the take's).
-    #[arg(long, value_parser = fps)]
+    #[arg(long, value_parser = fps, allow_hyphen_values = true)]
     pub fps: Option<f64>,
     /// Solve with the calibration as it is, without fitting it again to what the take shows
     /// (joint centres, bone lengths, the floor).
@@ -227,16 +229,16 @@ pub struct EditArgs {
     #[arg(long)]
     pub group: Option<String>,
     /// butterworth[:HZ], one-euro[:MIN_HZ:BETA] or spikes[:DEG], optionally @A..B seconds.
-    #[arg(long = "filter")]
+    #[arg(long = "filter", allow_hyphen_values = true)]
     pub filters: Vec<String>,
     /// LIMB=MODE[:SWIVEL_DEG][@A..B]: re-solves from the take the clip came from.
     #[arg(long = "plane")]
     pub planes: Vec<String>,
     /// Replace the keys by the fewest within a tolerance: 0.5cm, 5mm or 0.5cm,2deg.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub reduce: Option<String>,
     /// Resample to this frame rate first.
-    #[arg(long, value_parser = fps)]
+    #[arg(long, value_parser = fps, allow_hyphen_values = true)]
     pub fps: Option<f64>,
     /// Also write world positions of the unedited frames.
     #[arg(long)]
@@ -254,7 +256,7 @@ pub struct ExportArgs {
     #[arg(long, value_enum)]
     pub format: Option<ExportFormatArg>,
     /// Frame rate of the export (default: the clip's).
-    #[arg(long, value_parser = fps)]
+    #[arg(long, value_parser = fps, allow_hyphen_values = true)]
     pub fps: Option<f64>,
     /// BVH bone-name map (TOML: [bones] pelvis = "Hips" …, optional order and units).
     #[arg(long)]
@@ -298,7 +300,7 @@ pub struct BenchArgs {
     #[arg(long = "clip")]
     pub clips: Vec<PathBuf>,
     /// Zero-phase smoothing cutoff in Hz, "auto" or "off".
-    #[arg(long, default_value = "auto", value_parser = smoothing)]
+    #[arg(long, default_value = "auto", value_parser = smoothing, allow_hyphen_values = true)]
     pub smooth: crate::filter::Smoothing,
     /// accuracy: draws per clip (each its own body, straps and transmitter).
     #[arg(long, default_value_t = 10)]

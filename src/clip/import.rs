@@ -75,7 +75,9 @@ pub fn units_words(clip: &Clip) -> String {
     if units == "given" {
         "in the units given".into()
     } else {
-        format!("read as {units} (guessed from the figure's proportions; --units says otherwise)")
+        format!(
+            "read as {units} (guessed from the figure's proportions; give --units if it is in other units)"
+        )
     }
 }
 

@@ -185,10 +185,14 @@ impl<R: std::io::Read> std::io::Read for Counted<'_, R> {
 /// the parser fails wherever the cut fell, often inside a quaternion, which alone would send
 /// the user looking for a bad one.
 fn cut_short(path: &Path) -> String {
-    let size = std::fs::metadata(path)
+    let len = std::fs::metadata(path)
         .ok()
         .filter(|m| m.is_file())
-        .map_or(String::new(), |m| format!(", at byte {}", m.len()));
+        .map(|m| m.len());
+    if len == Some(0) {
+        return "the file is empty (0 bytes): no clip was written into it".into();
+    }
+    let size = len.map_or(String::new(), |n| format!(", at byte {n}"));
     format!(
         "the file ends in the middle of the clip{size} (cut short: copied or written only in part?)"
     )

@@ -201,6 +201,15 @@ pub fn clean_columns(
             1.0 / period
         ));
     }
+    if let Smoothing::Fixed(hz) = opts.smooth
+        && hz >= 0.5 / period
+    {
+        return Err(format!(
+            "--smooth {hz} Hz is at or above half the rate ({} Hz): give less than {} Hz, or 'off'",
+            crate::error::fps_words(1.0 / period),
+            crate::error::fps_words(0.5 / period)
+        ));
+    }
     // Rounded: sample clocks tick in whole microseconds, so k·period drifts from them a little.
     let len = (t_end / period).round() as usize + 1;
     let rejected_lines = cols.problems.len();
@@ -674,6 +683,17 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
     // The longest run of frames filled in, in seconds (a run at the take's start or end is
     // as long as it is, not twice the distance to the nearest sample).
     let (mut longest, mut run): (f64, usize) = (0.0, 0);
+    // A frame is filled in when its nearest sample is further than the samples' own spacing
+    // allows: between two samples in a row it is at most half a sample period away, so a take
+    // resampled to a higher rate (30 → 60 Hz) has none, and a dropped sample still shows.
+    let mut steps: Vec<f64> = raw
+        .windows(2)
+        .map(|w| w[1].t - w[0].t)
+        .filter(|d| *d > 0.0)
+        .collect();
+    steps.sort_unstable_by(f64::total_cmp);
+    let spacing = steps.get(steps.len() / 2).copied().unwrap_or(period);
+    let far = 0.75 * period.max(spacing);
     for k in 0..len {
         let t = k as f64 * period;
         let (p, np) = interpolate(&pos_keep, &mut ip, t, |r| r.pos, |a, b, u| a.lerp(b, u));
@@ -693,7 +713,7 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
             },
         );
         let near = np.min(nq);
-        let gap = near > 0.5 * period;
+        let gap = near > far;
         filled.push(gap);
         run = if gap { run + 1 } else { 0 };
         longest = longest.max(run as f64 * period);

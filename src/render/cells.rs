@@ -31,6 +31,7 @@ impl ColorDepth {
         }
         match std::env::var("COLORTERM").as_deref() {
             Ok("truecolor") | Ok("24bit") => ColorDepth::TrueColor,
+            _ if std::env::var("TERM").is_ok_and(|t| colourless_term(&t)) => ColorDepth::Mono,
             _ => ColorDepth::Ansi256,
         }
     }
@@ -42,6 +43,12 @@ impl ColorDepth {
             ColorDepth::Mono => Color::Reset,
         }
     }
+}
+
+/// Terminals that show no colour at all: the DEC VTs, `dumb`, and the monochrome variants
+/// terminfo names with `-m` or `-mono` (`xterm-mono`).
+fn colourless_term(term: &str) -> bool {
+    term == "dumb" || term.starts_with("vt") || term.ends_with("-m") || term.ends_with("-mono")
 }
 
 /// Nearest xterm-256 colour: the 6×6×6 cube or the 24-step grey ramp.
@@ -129,6 +136,23 @@ fn blit_mono(pixmap: &Pixmap, area: Rect, buf: &mut Buffer) {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_dec_terminals_and_mono_variants_get_no_colour() {
+        for t in ["vt100", "vt220", "dumb", "xterm-mono", "vt100-m"] {
+            assert!(colourless_term(t), "{t}");
+        }
+        for t in [
+            "xterm",
+            "xterm-256color",
+            "screen-256color",
+            "tmux-256color",
+            "linux",
+        ] {
+            assert!(!colourless_term(t), "{t}");
+        }
+    }
+
     use super::*;
 
     #[test]

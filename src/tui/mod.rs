@@ -281,7 +281,15 @@ pub fn run_loop<B: Backend>(
             let edits = if app.shared.dirty {
                 app.shared.save();
                 if app.shared.dirty {
-                    format!("edits NOT saved: {}", app.shared.status)
+                    let failed = app.shared.status.clone();
+                    let failed = failed.trim_start_matches("save failed, nothing lost in memory: ");
+                    match app.shared.save_elsewhere() {
+                        Ok(kept) => format!(
+                            "edits NOT saved in place: {failed}; kept instead in {}",
+                            crate::error::path_words(&kept)
+                        ),
+                        Err(e) => format!("edits NOT saved: {failed}; nor elsewhere: {e}"),
+                    }
                 } else {
                     app.shared.status.clone()
                 }

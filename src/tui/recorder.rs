@@ -179,9 +179,10 @@ impl Shared {
         }
         sources.extend(self.session.takes.iter().take(1).cloned());
         if sources.is_empty() {
-            self.status =
-                "the simulator replays this session's standing.csv and takes, and it has none"
-                    .into();
+            self.status = "the simulator replays this session's standing.csv and takes, and it has none: \
+                 record from a device (--device, or \"device\" in session.json), or make a simulated \
+                 session with septet simulate --clip CLIP.bvh --protocol csv --out DIR"
+                .into();
             return;
         }
         match spawn_simulator(&sources) {

@@ -453,6 +453,35 @@ impl Shared {
         }
     }
 
+    /// The clip with its edits written where a failed save cannot stop it (the temporary
+    /// folder, else the home folder): the last resort of a TUI told to stop, so edits a full
+    /// disk refused are not lost with the process. The path written, or why none was.
+    pub fn save_elsewhere(&mut self) -> Result<PathBuf, String> {
+        let marks = self.marks.range();
+        let Some(l) = &mut self.loaded else {
+            return Err("no clip open".into());
+        };
+        l.edited.edits.marks = marks;
+        let name = format!(
+            "septet-unsaved-{}-{}.json",
+            l.edited.base.name.replace(['/', '\\'], "_"),
+            std::process::id()
+        );
+        let places = [
+            Some(std::env::temp_dir()),
+            std::env::var_os("HOME").map(PathBuf::from),
+        ];
+        let mut why = String::from("no folder to write to");
+        for dir in places.into_iter().flatten() {
+            let path = dir.join(&name);
+            match l.edited.saved().write(&path, true) {
+                Ok(()) => return Ok(path),
+                Err(e) => why = e.to_string(),
+            }
+        }
+        Err(why)
+    }
+
     /// Advances playback by `dt` seconds of wall time, looping within the selection.
     pub fn play(&mut self, dt: f64) {
         if !self.playing || self.frame_count() == 0 {

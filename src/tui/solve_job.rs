@@ -35,8 +35,10 @@ pub fn clip_path_for(clips_dir: &Path, take: &Path) -> PathBuf {
 fn verdict(prepared: &crate::pipeline::Prepared, held: &[String]) -> String {
     let q = &prepared.calib.quality;
     let mut s = format!(
-        "{}, joints {:.1} cm RMS from the actor file's",
-        q.grade, q.fit_rms_cm
+        "{}, joints {:.1} cm RMS from {}",
+        q.grade,
+        q.fit_rms_cm,
+        prepared.calib.fitted_against()
     );
     let filled = prepared.tracks.flagged_frames();
     if filled > 0 {

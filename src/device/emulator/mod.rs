@@ -179,6 +179,37 @@ impl Drop for LinkRemoved {
     }
 }
 
+/// A Flock reads positions within its full scale only (±36 in, ±144 in with an ERT): says so
+/// before streaming a take that goes further, which the host will see clipped.
+fn warn_out_of_range(frames: &[Frame], opts: &EmulatorOptions) {
+    if opts.kind != Kind::Flock {
+        return;
+    }
+    let inches = FlockOptions {
+        ert: opts.ert,
+        ..FlockOptions::default()
+    }
+    .full_scale();
+    let range_m = inches * 0.0254;
+    let all = frames.iter().map(|f| f.samples.len()).sum::<usize>().max(1);
+    let beyond = frames
+        .iter()
+        .flat_map(|f| &f.samples)
+        .filter(|s| s.pos.abs().max_element() >= range_m)
+        .count();
+    if beyond > 0 {
+        crate::say!(
+            "septet simulate: {:.0} % of the samples lie beyond the Flock's ±{range_m:.2} m ({inches} in) and will read clipped{}",
+            100.0 * beyond as f64 / all as f64,
+            if opts.ert {
+                ""
+            } else {
+                "; --ert (an extended range transmitter) reads ±3.66 m"
+            }
+        );
+    }
+}
+
 fn device_side(opts: &EmulatorOptions, birds: u8, rate: f64) -> Box<dyn DeviceSide> {
     match opts.kind {
         Kind::Flock => Box::new(FlockSide::new(
@@ -212,6 +243,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
     ] {
         signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
+    warn_out_of_range(frames, opts);
     let (mut master, mut slave, name) = open_pair(&opts.link)?;
     let _link = LinkRemoved(opts.link.clone());
     writeln!(out, "{name}")?;

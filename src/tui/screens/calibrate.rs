@@ -136,9 +136,16 @@ impl CalibrateScreen {
         let dir = s.session.dir.clone();
         let (standing, out) = (dir.join("standing.csv"), dir.join("calib.json"));
         if !standing.exists() {
-            s.status = "no device and no standing.csv: S starts the built-in simulator".into();
+            s.status = if s.session.takes.is_empty() {
+                "no device and no standing.csv: start septet with --device (e.g. flock:/dev/ttyUSB0@115200) or set \"device\" in session.json to record the standing posture"
+            } else {
+                "no device and no standing.csv: S starts the built-in simulator on this session's takes"
+            }
+            .into();
             return;
         }
+        // The calibration this one replaces, kept beside it (one keypress redoes it).
+        let previous = std::fs::read(&out).ok();
         let result = actor_source(s, self.height_m).and_then(|src| {
             crate::pipeline::calibrate_file(
                 &standing,
@@ -150,10 +157,17 @@ impl CalibrateScreen {
         });
         match result {
             Ok((cal, _)) => {
+                let kept = previous.and_then(|bytes| {
+                    let prev = dir.join("calib.prev.json");
+                    crate::atomic::write_atomic(&prev, |w| w.write_all(&bytes))
+                        .ok()
+                        .map(|()| format!("; the one before kept as {}", s.session_relative(&prev)))
+                });
                 s.status = format!(
-                    "calibrated from standing.csv: {} (saved {})",
+                    "calibrated from standing.csv: {} (saved {}{})",
                     cal.quality.grade,
-                    s.session_relative(&out)
+                    s.session_relative(&out),
+                    kept.unwrap_or_default()
                 );
                 s.session.calibration = Some(cal);
             }
@@ -274,7 +288,7 @@ impl CalibrateScreen {
                 Ok(c) => {
                     let good = c.quality.grade == "good";
                     lines.push(Line::styled(
-                        crate::calibrate::grade_text(&c.quality),
+                        c.grade_text(),
                         if good { st.ok } else { st.warn },
                     ));
                     lines.extend(CalibrateScreen::sensor_rows(c, st));
@@ -299,8 +313,10 @@ impl CalibrateScreen {
             Some(c) => {
                 lines.push(Line::styled(
                     format!(
-                        "calib.json: {} — joints {:.1} cm RMS from the actor file's",
-                        c.quality.grade, c.quality.fit_rms_cm
+                        "calib.json: {} — joints {:.1} cm RMS from {}",
+                        c.quality.grade,
+                        c.quality.fit_rms_cm,
+                        c.fitted_against()
                     ),
                     if c.quality.grade == "good" {
                         st.ok

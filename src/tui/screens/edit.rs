@@ -410,7 +410,11 @@ impl EditScreen {
             crate::error::fps_words(fps)
         )));
         lines.push(Line::from(if s.playing {
-            format!("▶ playing {:+}×", s.speed)
+            if s.speed < 0.0 {
+                format!("◀ playing backward {}×", -s.speed)
+            } else {
+                format!("▶ playing {}×", s.speed)
+            }
         } else {
             "paused".to_string()
         }));
