@@ -509,18 +509,16 @@ fn a_clip_finds_its_take_whatever_folder_it_was_solved_or_edited_from() {
     assert!(again.contains("re-solved 343 frames"), "{again}");
 }
 
+/// `septet export CLIP --out /dev/stdout --format bvh`.
+fn bvh_to_stdout(clip: &Path) -> [&str; 6] {
+    ["export", p(clip), "--out", "/dev/stdout", "--format", "bvh"]
+}
+
 /// `--out /dev/stdout` writes into whatever the shell made of it: here a pipe.
 #[test]
 fn an_export_to_dev_stdout_goes_down_a_pipe() {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
-    let out = septet(&[
-        "export",
-        p(&demo),
-        "--out",
-        "/dev/stdout",
-        "--format",
-        "bvh",
-    ]);
+    let out = septet(&bvh_to_stdout(&demo));
     ok(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -615,14 +613,7 @@ fn an_export_into_a_pipe_closed_early_ends_quietly() {
     use std::io::Read;
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_septet"))
-        .args([
-            "export",
-            p(&demo),
-            "--out",
-            "/dev/stdout",
-            "--format",
-            "bvh",
-        ])
+        .args(bvh_to_stdout(&demo))
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
