@@ -310,6 +310,16 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         clip = clip.resample(fps);
         let keys = edits.keys.len();
         edits = edits.resampled(from_fps, clip.fps, clip.frames.len().saturating_sub(1));
+        // A filter the clip carries must still run at the new rate (a 6 Hz low-pass cannot
+        // at 10 fps): refused here, not written into a clip that then does not read.
+        for (k, f) in edits.filters.iter().enumerate() {
+            f.filter.check(clip.fps).map_err(|m| {
+                Error::usage(format!(
+                    "--fps {}: the clip's edits.filters[{k}] cannot run at that rate: {m}",
+                    fps_words(fps)
+                ))
+            })?;
+        }
         // Keys sit on frames: two closer than a frame at the new rate become one.
         let merged = keys - edits.keys.len();
         notes.push(format!(

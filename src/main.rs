@@ -7,10 +7,10 @@ static ALLOC: septet::bench::alloc::Counting = septet::bench::alloc::Counting;
 fn main() {
     let cli = septet::cli::Cli::parse();
     if let Err(e) = septet::cli::run(cli) {
-        if e.is_closed_output() {
-            std::process::exit(e.exit_code());
+        // A reader that stopped reading ends the job quietly, as for any tool.
+        if !e.is_closed_output() {
+            septet::say!("septet: {e}");
         }
-        septet::say!("septet: {e}");
         std::process::exit(e.exit_code());
     }
 }

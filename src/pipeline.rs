@@ -308,8 +308,14 @@ pub fn prepare(
     filter: &FilterOptions,
     refine: bool,
 ) -> Result<Prepared> {
-    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)
-        .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
+    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter).map_err(|m| {
+        // An option the take's rate rules out is bad usage (exit 2), found once it is read.
+        if m.starts_with("--") {
+            Error::usage(m)
+        } else {
+            Error::failed(format!("{raw_name}: {m}"))
+        }
+    })?;
     if let Some(m) = scale_problem(&tracks) {
         return Err(Error::failed(format!("{raw_name}: {m}")));
     }

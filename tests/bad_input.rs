@@ -328,7 +328,7 @@ fn a_clip_edited_into_nonsense_names_the_field() {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
     let whole: serde_json::Value = serde_json::from_slice(&std::fs::read(demo).unwrap()).unwrap();
     type Change = fn(&mut serde_json::Value);
-    let cases: [(&str, Change, &str); 5] = [
+    let cases: [(&str, Change, &str); 6] = [
         (
             "cutoff",
             |v| v["edits"]["filters"] = serde_json::json!([{ "filter": { "kind": "butterworth", "cutoff_hz": -1.0 }, "from": 0.0, "to": 1.0 }]),
@@ -348,6 +348,11 @@ fn a_clip_edited_into_nonsense_names_the_field() {
             "offset",
             |v| v["skeleton"]["joints"][3]["offset"] = serde_json::json!([1e308, 1e308, 1e308]),
             "offset reaches 1.000e308 m",
+        ),
+        (
+            "root",
+            |v| v["frames"][7]["root"] = serde_json::json!([1e300, 0.0, 0.0]),
+            "frames[7]: root is 1.000e300 m from the origin",
         ),
         (
             "start",

@@ -563,6 +563,27 @@ fn keys_merged_by_a_lower_rate_are_counted() {
     );
     let edits = &Clip::read(&out).unwrap().extra["edits"];
     assert_eq!(edits["keys"].as_array().unwrap().len(), 2, "{edits}");
+    // A filter the clip carries that cannot run at the new rate is refused, never written
+    // into a clip that then does not read.
+    let filtered = dir.path().join("filtered.json");
+    ok(&septet(&[
+        "edit",
+        p(&demo),
+        "--filter",
+        "butterworth:6",
+        "--out",
+        p(&filtered),
+    ]));
+    let slow = dir.path().join("10.json");
+    let e = fails(
+        &septet(&["edit", p(&filtered), "--fps", "10", "--out", p(&slow)]),
+        2,
+    );
+    assert!(
+        e.contains("edits.filters[0] cannot run at that rate"),
+        "{e}"
+    );
+    assert!(!slow.exists());
 }
 
 /// A take solved at a higher rate than it was recorded has nothing filled in (every frame
@@ -598,7 +619,7 @@ fn a_take_solved_at_a_higher_rate_has_nothing_to_repair() {
             "--out",
             p(&out),
         ]),
-        1,
+        2,
     );
     assert!(
         e.contains("--smooth 100 Hz is at or above half the rate"),

@@ -30,8 +30,7 @@ pub struct Quality {
     pub blocking: Vec<String>,
 }
 
-/// `actor`: whose joints the fit is compared with ("the actor file's", or the proportions a
-/// height gives: `ActorSource::joints_words`).
+/// `actor`: whose joints the fit is compared with, in words (`Calibration::fitted_against`).
 pub fn grade_text(q: &Quality, actor: &str) -> String {
     // The device frame's words are known only once calibrated from a standing capture.
     let frame = if q.frame_text.is_empty() {

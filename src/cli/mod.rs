@@ -198,10 +198,10 @@ pub struct SolveArgs {
     #[arg(long = "plane")]
     pub planes: Vec<String>,
     /// Zero-phase smoothing cutoff in Hz, "auto" or "off".
-    #[arg(long, default_value = "auto", value_parser = smoothing, allow_hyphen_values = true)]
+    #[arg(long, default_value = "auto", value_parser = smoothing, allow_negative_numbers = true)]
     pub smooth: crate::filter::Smoothing,
     /// Output frame rate (default: the take's).
-    #[arg(long, value_parser = fps, allow_hyphen_values = true)]
+    #[arg(long, value_parser = fps, allow_negative_numbers = true)]
     pub fps: Option<f64>,
     /// Solve with the calibration as it is, without fitting it again to what the take shows
     /// (joint centres, bone lengths, the floor).
@@ -229,7 +229,7 @@ pub struct EditArgs {
     #[arg(long)]
     pub group: Option<String>,
     /// butterworth[:HZ], one-euro[:MIN_HZ:BETA] or spikes[:DEG], optionally @A..B seconds.
-    #[arg(long = "filter", allow_hyphen_values = true)]
+    #[arg(long = "filter")]
     pub filters: Vec<String>,
     /// LIMB=MODE[:SWIVEL_DEG][@A..B]: re-solves from the take the clip came from.
     #[arg(long = "plane")]
@@ -238,7 +238,7 @@ pub struct EditArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub reduce: Option<String>,
     /// Resample to this frame rate first.
-    #[arg(long, value_parser = fps, allow_hyphen_values = true)]
+    #[arg(long, value_parser = fps, allow_negative_numbers = true)]
     pub fps: Option<f64>,
     /// Also write world positions of the unedited frames.
     #[arg(long)]
@@ -256,7 +256,7 @@ pub struct ExportArgs {
     #[arg(long, value_enum)]
     pub format: Option<ExportFormatArg>,
     /// Frame rate of the export (default: the clip's).
-    #[arg(long, value_parser = fps, allow_hyphen_values = true)]
+    #[arg(long, value_parser = fps, allow_negative_numbers = true)]
     pub fps: Option<f64>,
     /// BVH bone-name map (TOML: [bones] pelvis = "Hips" …, optional order and units).
     #[arg(long)]
@@ -300,7 +300,7 @@ pub struct BenchArgs {
     #[arg(long = "clip")]
     pub clips: Vec<PathBuf>,
     /// Zero-phase smoothing cutoff in Hz, "auto" or "off".
-    #[arg(long, default_value = "auto", value_parser = smoothing, allow_hyphen_values = true)]
+    #[arg(long, default_value = "auto", value_parser = smoothing, allow_negative_numbers = true)]
     pub smooth: crate::filter::Smoothing,
     /// accuracy: draws per clip (each its own body, straps and transmitter).
     #[arg(long, default_value_t = 10)]

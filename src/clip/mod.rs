@@ -19,7 +19,7 @@ use crate::math::{quat_from_wxyz, vec_from};
 use crate::skeleton::{JOINT_COUNT, Joint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use serde_json::{Map, Value, json};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {
@@ -121,8 +121,19 @@ pub(crate) fn listed_joints(head: &Map<String, Value>) -> u32 {
 
 /// The longest bone offset and the farthest root a clip may hold (m): far past any body or
 /// capture volume, and near enough that forward kinematics stays a finite number.
-const MOST_OFFSET_M: f64 = 10.0;
+pub(crate) const MOST_OFFSET_M: f64 = 10.0;
 const MOST_ROOT_M: f64 = 10_000.0;
+
+/// Frame `i`'s root within `MOST_ROOT_M` of the origin.
+pub(crate) fn check_root(i: usize, root: DVec3) -> std::result::Result<(), String> {
+    let reach = root.abs().max_element();
+    if reach > MOST_ROOT_M {
+        return Err(format!(
+            "frames[{i}]: root is {reach:.3e} m from the origin: a capture is not {MOST_ROOT_M} m across (a file in other units?)"
+        ));
+    }
+    Ok(())
+}
 
 /// How far a frame's `t` may be from where the clip's rate puts it (a share of a period): a
 /// clip's frames are evenly spaced, and a missing, doubled or shuffled frame is an error.
@@ -171,12 +182,7 @@ pub(crate) fn frame_from_json(i: usize, f: &Value) -> std::result::Result<(f64, 
         &format!("frames[{i}]: root"),
         "[x,y,z]",
     )?);
-    if root.abs().max_element() > MOST_ROOT_M {
-        return Err(format!(
-            "frames[{i}]: root is {:.3e} m from the origin: a capture is not {MOST_ROOT_M} m across (a file in other units?)",
-            root.abs().max_element()
-        ));
-    }
+    check_root(i, root)?;
     let mut rotations = [DQuat::IDENTITY; JOINT_COUNT];
     if let Some(rots) = f.get("rotations").and_then(Value::as_object) {
         for (name, q) in rots {
@@ -296,6 +302,29 @@ impl Clip {
         progress: &mut dyn FnMut(f64),
     ) -> Result<()> {
         crate::atomic::write_atomic(path, |w| self.write_document(w, positions, progress))
+    }
+
+    /// Writes the clip (without positions) into a new file of `dir`, named `PREFIX….json` and
+    /// created for this write alone (never an existing file, link or pipe: a shared folder
+    /// such as /tmp may hold anything under a name others can guess). Returns its path.
+    pub fn write_new_in(&self, dir: &Path, prefix: &str) -> Result<PathBuf> {
+        let file = tempfile::Builder::new()
+            .prefix(prefix)
+            .suffix(".json")
+            .tempfile_in(dir)
+            .map_err(|e| crate::error::Error::io(dir, e))?;
+        let mut w = std::io::BufWriter::new(file.as_file());
+        self.write_document(&mut w, false, &mut |_| {})
+            .and_then(|()| std::io::Write::flush(&mut w))
+            .map_err(|e| crate::error::Error::io(file.path(), e))?;
+        drop(w);
+        file.as_file()
+            .sync_all()
+            .map_err(|e| crate::error::Error::io(file.path(), e))?;
+        let (_, path) = file
+            .keep()
+            .map_err(|e| crate::error::Error::io(dir, e.error))?;
+        Ok(path)
     }
 
     /// The whole document: the head fields, then the frames array.

@@ -334,6 +334,7 @@ impl<'de> Visitor<'de> for FrameSeed {
         let root = root
             .filter(|r| r.iter().all(|x| x.is_finite()))
             .ok_or_else(|| de::Error::custom(format!("frames[{i}]: no root")))?;
+        super::check_root(i, glam::DVec3::from_array(root)).map_err(de::Error::custom)?;
         let rotations: [Option<glam::DQuat>; JOINT_COUNT] =
             rotations.ok_or_else(|| de::Error::custom(format!("frames[{i}]: no rotations")))?;
         // Which joints the frame gives: checked against the skeleton once it is known.

@@ -117,6 +117,18 @@ pub fn write(
             j.name()
         )));
     }
+    if let Some(j) = Joint::ALL
+        .iter()
+        .find(|j| doc.skeleton.offset(**j).abs().max_element() > super::MOST_OFFSET_M)
+    {
+        // What a reader refuses is never written (a file in centimetres read as metres).
+        return Err(std::io::Error::other(format!(
+            "the skeleton's {} offset reaches {:.1} m: no bone is longer than {} m (in other units? import's --units says which); nothing was written",
+            j.name(),
+            doc.skeleton.offset(*j).abs().max_element(),
+            super::MOST_OFFSET_M
+        )));
+    }
     let head =
         serde_json::to_string(&Value::Object(doc.head.clone())).map_err(std::io::Error::other)?;
     // The head object without its closing brace, then the frames array.

@@ -685,7 +685,8 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
     let (mut longest, mut run): (f64, usize) = (0.0, 0);
     // A frame is filled in when its nearest sample is further than the samples' own spacing
     // allows: between two samples in a row it is at most half a sample period away, so a take
-    // resampled to a higher rate (30 → 60 Hz) has none, and a dropped sample still shows.
+    // resampled to a higher rate (30 → 60 Hz) has none, and a dropped sample shows at any
+    // rate (a frame on its time is a whole sample period from the nearest).
     let mut steps: Vec<f64> = raw
         .windows(2)
         .map(|w| w[1].t - w[0].t)
@@ -693,7 +694,7 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
         .collect();
     steps.sort_unstable_by(f64::total_cmp);
     let spacing = steps.get(steps.len() / 2).copied().unwrap_or(period);
-    let far = 0.75 * period.max(spacing);
+    let far = 0.75 * spacing;
     for k in 0..len {
         let t = k as f64 * period;
         let (p, np) = interpolate(&pos_keep, &mut ip, t, |r| r.pos, |a, b, u| a.lerp(b, u));
@@ -885,6 +886,39 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A frame is filled in where a sample is missing, at any output rate: none when the
+    /// take is resampled higher (every frame between two samples was called filled), and a
+    /// dropped sample on an output frame's time still is when it is resampled lower.
+    #[test]
+    fn filled_frames_are_missing_samples_at_any_rate() {
+        let rec = recording(300, |k, id| match (id, k) {
+            (3, 150) => None,
+            _ => Some(smooth_path(k)),
+        });
+        let at = |fps: f64| {
+            let opts = FilterOptions {
+                smooth: Smoothing::Off,
+                fps: Some(fps),
+            };
+            clean(&rec, &SensorMap::default(), &opts).unwrap()
+        };
+        let same = at(100.0);
+        assert_eq!(same.repairs[2].filled, 1);
+        assert!(same.filled[150]);
+        let higher = at(200.0);
+        assert_eq!(
+            (higher.repairs[0].filled, higher.repairs[2].filled),
+            (0, 1),
+            "200 Hz: only the frame on the missing sample's time"
+        );
+        let lower = at(50.0);
+        assert_eq!(lower.repairs[0].filled, 0);
+        assert!(
+            lower.filled[75],
+            "frame 75 at 50 Hz is the missing sample's time"
+        );
     }
 
     /// A gap is as long as the stretch without samples: one at the take's start was said to

@@ -48,7 +48,11 @@ impl ColorDepth {
 /// Terminals that show no colour at all: the DEC VTs, `dumb`, and the monochrome variants
 /// terminfo names with `-m` or `-mono` (`xterm-mono`).
 fn colourless_term(term: &str) -> bool {
-    term == "dumb" || term.starts_with("vt") || term.ends_with("-m") || term.ends_with("-mono")
+    // vt100, vt220-8bit, but not vte-256color (GNOME's, which has colour).
+    let dec = term
+        .strip_prefix("vt")
+        .is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_digit()));
+    term == "dumb" || dec || term.ends_with("-m") || term.ends_with("-mono")
 }
 
 /// Nearest xterm-256 colour: the 6×6×6 cube or the 24-step grey ramp.
@@ -148,6 +152,7 @@ mod tests {
             "screen-256color",
             "tmux-256color",
             "linux",
+            "vte-256color",
         ] {
             assert!(!colourless_term(t), "{t}");
         }

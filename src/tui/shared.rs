@@ -230,6 +230,8 @@ impl Shared {
         let Some(path) = self.session.clips.get(k).cloned() else {
             return Err("no such clip".into());
         };
+        // A clip asked for ends any search for the first readable one (which sets it again).
+        self.first_readable = None;
         // Saved before anything is read: the clip opened may be this one (`n` in a session
         // of one clip), which read first came back without the edits just made.
         self.save_before_leaving()?;
@@ -454,32 +456,41 @@ impl Shared {
     }
 
     /// The clip with its edits written where a failed save cannot stop it (the temporary
-    /// folder, else the home folder): the last resort of a TUI told to stop, so edits a full
-    /// disk refused are not lost with the process. The path written, or why none was.
+    /// folder, else the home folder), in a file made for it: the last resort of a TUI told to
+    /// stop, so edits a full disk refused are not lost with the process. The path written, or
+    /// why nothing was.
     pub fn save_elsewhere(&mut self) -> Result<PathBuf, String> {
         let marks = self.marks.range();
         let Some(l) = &mut self.loaded else {
             return Err("no clip open".into());
         };
         l.edited.edits.marks = marks;
-        let name = format!(
-            "septet-unsaved-{}-{}.json",
-            l.edited.base.name.replace(['/', '\\'], "_"),
-            std::process::id()
-        );
+        // The clip's name as a file name can hold it anywhere.
+        let stem: String = l
+            .edited
+            .base
+            .name
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric() || "._-".contains(*c))
+            .take(64)
+            .collect();
+        let prefix = format!("septet-unsaved-{stem}-");
         let places = [
             Some(std::env::temp_dir()),
             std::env::var_os("HOME").map(PathBuf::from),
         ];
-        let mut why = String::from("no folder to write to");
+        let mut why: Vec<String> = Vec::new();
         for dir in places.into_iter().flatten() {
-            let path = dir.join(&name);
-            match l.edited.saved().write(&path, true) {
-                Ok(()) => return Ok(path),
-                Err(e) => why = e.to_string(),
+            match l.edited.saved().write_new_in(&dir, &prefix) {
+                Ok(path) => return Ok(path),
+                Err(e) => why.push(e.to_string()),
             }
         }
-        Err(why)
+        Err(if why.is_empty() {
+            "no folder to write to".into()
+        } else {
+            why.join("; ")
+        })
     }
 
     /// Advances playback by `dt` seconds of wall time, looping within the selection.

@@ -17,7 +17,7 @@ use flock_side::{BirdFault, FlockSide};
 use polhemus_side::PolhemusSide;
 use serialport::SerialPort;
 use std::io::{Read, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -165,14 +165,16 @@ fn open_pair(
     Ok((master, slave, name))
 }
 
-/// The `--link` symlink, removed however the device stops: left behind, it points at a pty
-/// number the system hands to the next terminal, and a host opening it writes there.
-struct LinkRemoved(Option<PathBuf>);
+/// The `--link` symlink and the pty it names now, removed however the device stops: left
+/// behind, it points at a pty number the system hands to the next terminal, and a host
+/// opening it writes there. Only while it still names this device's pty (another simulator
+/// may have taken the path since).
+struct LinkRemoved(Option<PathBuf>, String);
 
 impl Drop for LinkRemoved {
     fn drop(&mut self) {
         if let Some(l) = &self.0
-            && std::fs::symlink_metadata(l).is_ok_and(|m| m.file_type().is_symlink())
+            && std::fs::read_link(l).is_ok_and(|to| to == Path::new(&self.1))
         {
             let _ = std::fs::remove_file(l);
         }
@@ -245,7 +247,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
     }
     warn_out_of_range(frames, opts);
     let (mut master, mut slave, name) = open_pair(&opts.link)?;
-    let _link = LinkRemoved(opts.link.clone());
+    let mut link = LinkRemoved(opts.link.clone(), name.clone());
     writeln!(out, "{name}")?;
     out.flush()?;
     let mut rng = Rng::new(opts.seed);
@@ -376,6 +378,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
                 }
                 std::thread::sleep(Duration::from_secs(2));
                 let (m, s, n) = open_pair(&opts.link)?;
+                link.1 = n.clone();
                 master = m;
                 slave = s;
                 device.power_cycle();
