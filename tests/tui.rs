@@ -436,6 +436,47 @@ fn a_clip_whose_save_fails_is_not_left() {
     assert_eq!(edits["keys"].as_array().unwrap().len(), 1, "{edits}");
 }
 
+/// Each screen's list of the actions it takes is whole: every action its `update` takes is on
+/// it, so a key pressed on another screen names where it works (a plane key on the Export
+/// screen said it "does nothing").
+#[test]
+fn every_action_a_screen_takes_is_on_its_list() {
+    use septet::tui::screens::Component;
+    // Left out: actions that start a device, a simulator process or a job.
+    let skipped = [
+        Action::Simulator,
+        Action::Record,
+        Action::Confirm,
+        Action::Quit,
+    ];
+    for screen in Screen::ALL {
+        let (_d, mut app) = demo();
+        app.update(Action::Stop);
+        for &a in Action::ALL.iter().filter(|a| !skipped.contains(a)) {
+            let s = &mut app.shared;
+            let (taken, listed) = match screen {
+                Screen::Calibrate => (app.calibrate.update(a, s), app.calibrate.handles()),
+                Screen::Record => (app.record.update(a, s), app.record.handles()),
+                Screen::Edit => (app.edit.update(a, s), app.edit.handles()),
+                Screen::Export => (app.export.update(a, s), app.export.handles()),
+            };
+            assert!(
+                !taken || listed.contains(&a),
+                "{} takes {a:?} but does not list it",
+                screen.title()
+            );
+        }
+    }
+    let (_d, mut app) = demo();
+    app.screen = Screen::Export;
+    app.update(Action::CyclePlane);
+    assert!(
+        app.shared.status.contains("works on the Edit screen"),
+        "{}",
+        app.shared.status
+    );
+}
+
 /// A key for another screen says which screen it works on (it named the current one).
 #[test]
 fn a_key_for_another_screen_names_that_screen() {

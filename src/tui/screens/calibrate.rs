@@ -380,6 +380,15 @@ impl CalibrateScreen {
 }
 
 impl Component for CalibrateScreen {
+    fn handles(&self) -> &'static [Action] {
+        &[
+            Action::Confirm,
+            Action::Simulator,
+            Action::ZoomIn,
+            Action::ZoomOut,
+        ]
+    }
+
     fn update(&mut self, action: Action, s: &mut Shared) -> bool {
         match action {
             Action::Confirm => self.step(s),

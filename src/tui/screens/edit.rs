@@ -553,6 +553,35 @@ pub fn text_width(lines: &[Line]) -> u16 {
 }
 
 impl Component for EditScreen {
+    fn handles(&self) -> &'static [Action] {
+        &[
+            Action::AddKey,
+            Action::ClearMarks,
+            Action::CycleInterp,
+            Action::CyclePlane,
+            Action::DeleteKey,
+            Action::Follow,
+            Action::HiRes,
+            Action::MarkIn,
+            Action::MarkOut,
+            Action::NextJoint,
+            Action::NextKey,
+            Action::NextView,
+            Action::OrbitLeft,
+            Action::OrbitRight,
+            Action::PrevJoint,
+            Action::PrevKey,
+            Action::SelectLimb,
+            Action::SwivelMinus,
+            Action::SwivelPlus,
+            Action::ToggleGhost,
+            Action::TogglePath,
+            Action::Trim,
+            Action::ZoomIn,
+            Action::ZoomOut,
+        ]
+    }
+
     fn update(&mut self, action: Action, s: &mut Shared) -> bool {
         match action {
             Action::MarkIn => self.mark(s, false),

@@ -330,6 +330,10 @@ impl ExportScreen {
 }
 
 impl Component for ExportScreen {
+    fn handles(&self) -> &'static [Action] {
+        &[Action::Confirm, Action::CycleFormat]
+    }
+
     fn update(&mut self, action: Action, s: &mut Shared) -> bool {
         match action {
             Action::Confirm => self.export(s),

@@ -214,8 +214,8 @@ impl Component for RecordScreen {
         );
     }
 
-    fn offers(&self, action: Action, s: &Shared) -> bool {
-        action == Action::Confirm || self.hints(s).iter().any(|h| h.actions.contains(&action))
+    fn handles(&self) -> &'static [Action] {
+        &[Action::Confirm, Action::Record, Action::Simulator]
     }
 
     fn hints(&self, s: &Shared) -> Vec<Hint> {
