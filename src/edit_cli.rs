@@ -84,43 +84,25 @@ pub fn parse_filter(s: &str, timeline: &Timeline) -> Result<FilterEdit> {
     let (from, to) = frames_of(range, &format!("--filter {spec}"), timeline)?;
     let fps = timeline.fps;
     let parts: Vec<&str> = spec.split(':').collect();
-    // A number above zero (a One Euro β may be zero: no speed coefficient).
-    let number = |i: usize, default: f64, zero_too: bool| -> Result<f64> {
+    // Numbers only here: what range each may take, `FilterKind::check` says (for a clip's
+    // file too).
+    let num = |i: usize, default: f64| -> Result<f64> {
         match parts.get(i) {
             None => Ok(default),
             Some(v) => v
                 .parse::<f64>()
                 .ok()
-                .filter(|x| x.is_finite() && (*x > 0.0 || zero_too && *x == 0.0))
-                .ok_or_else(|| {
-                    let what = if zero_too {
-                        "0 or more"
-                    } else {
-                        "a positive number"
-                    };
-                    Error::usage(format!("--filter {s}: '{v}' is not {what}"))
-                }),
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| Error::usage(format!("--filter {s}: '{v}' is not a number"))),
         }
-    };
-    let num = |i: usize, default: f64| number(i, default, false);
-    let below_nyquist = |hz: f64| -> Result<f64> {
-        if hz >= 0.5 * fps {
-            return Err(Error::usage(format!(
-                "--filter {s}: {} Hz is at or above half the clip's rate ({} fps); give less than {} Hz",
-                crate::error::fps_words(hz),
-                crate::error::fps_words(fps),
-                crate::error::fps_words(0.5 * fps)
-            )));
-        }
-        Ok(hz)
     };
     let filter = match parts[0] {
         "butterworth" => FilterKind::Butterworth {
-            cutoff_hz: below_nyquist(num(1, 6.0)?)?,
+            cutoff_hz: num(1, 6.0)?,
         },
         "one-euro" | "one_euro" => FilterKind::OneEuro {
-            min_cutoff_hz: below_nyquist(num(1, ONE_EURO_MIN_CUTOFF_HZ)?)?,
-            beta: number(2, ONE_EURO_BETA, true)?,
+            min_cutoff_hz: num(1, ONE_EURO_MIN_CUTOFF_HZ)?,
+            beta: num(2, ONE_EURO_BETA)?,
         },
         "spikes" => FilterKind::Spikes {
             threshold_deg: num(1, 20.0)?,

@@ -112,15 +112,18 @@ pub enum FilterKind {
 impl FilterKind {
     /// Whether this filter can run on a clip at `fps`: a cutoff above zero and below half the
     /// rate, a One Euro β of zero or more, a spike threshold within a half turn. What is
-    /// wrong, in words, names the field.
+    /// wrong, in words, names the field. The one check for the command line and clip files.
     pub fn check(&self, fps: f64) -> Result<(), String> {
         let nyquist = 0.5 * fps;
         let cutoff = |what: &str, hz: f64| {
-            if !(hz > 0.0 && hz < nyquist) {
+            if hz.is_nan() || hz <= 0.0 {
+                return Err(format!("{what} {hz} Hz: it must be above 0"));
+            }
+            if hz >= nyquist {
                 return Err(format!(
-                    "{what} {hz} Hz: it must be above 0 and below half the clip's rate ({} Hz at {} fps)",
-                    crate::error::fps_words(nyquist),
-                    crate::error::fps_words(fps)
+                    "{what} {hz} Hz is at or above half the clip's rate ({} fps): give less than {} Hz",
+                    crate::error::fps_words(fps),
+                    crate::error::fps_words(nyquist)
                 ));
             }
             Ok(())

@@ -107,26 +107,24 @@ pub fn write(
     trailer: impl FnOnce() -> Map<String, Value>,
     progress: &mut dyn FnMut(f64),
 ) -> std::io::Result<()> {
-    if let Some(j) = Joint::ALL
-        .iter()
-        .find(|j| !doc.skeleton.offset(**j).is_finite())
-    {
-        // JSON has no NaN: serde_json would write the offset as null.
+    // JSON has no NaN (serde_json would write the offset as null), and what a reader refuses
+    // is never written (a file in centimetres read as metres).
+    for j in Joint::ALL {
+        let offset = doc.skeleton.offset(j);
+        let reach = offset.abs().max_element();
+        let wrong = if !offset.is_finite() {
+            "is not a number (NaN or infinite)".to_string()
+        } else if reach > super::MOST_OFFSET_M {
+            format!(
+                "reaches {reach:.1} m: no bone is longer than {} m (in other units? import's --units says which)",
+                super::MOST_OFFSET_M
+            )
+        } else {
+            continue;
+        };
         return Err(std::io::Error::other(format!(
-            "the skeleton's {} offset is not a number (NaN or infinite); nothing was written",
+            "the skeleton's {} offset {wrong}; nothing was written",
             j.name()
-        )));
-    }
-    if let Some(j) = Joint::ALL
-        .iter()
-        .find(|j| doc.skeleton.offset(**j).abs().max_element() > super::MOST_OFFSET_M)
-    {
-        // What a reader refuses is never written (a file in centimetres read as metres).
-        return Err(std::io::Error::other(format!(
-            "the skeleton's {} offset reaches {:.1} m: no bone is longer than {} m (in other units? import's --units says which); nothing was written",
-            j.name(),
-            doc.skeleton.offset(*j).abs().max_element(),
-            super::MOST_OFFSET_M
         )));
     }
     let head =

@@ -139,16 +139,14 @@ pub fn median_period(frames: &[crate::formats::mocap_csv::Frame]) -> Option<f64>
 
 /// Median spacing of increasing times (µs), in seconds.
 pub fn median_spacing(times: &[i64]) -> Option<f64> {
-    let mut d: Vec<i64> = times
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0)
-        .collect();
-    if d.is_empty() {
-        return None;
-    }
-    d.sort_unstable();
-    Some(d[d.len() / 2] as f64 * 1e-6)
+    median_step(times.windows(2).map(|w| (w[1] - w[0]) as f64 * 1e-6))
+}
+
+/// The median of the steps above zero (the upper of the middle two for an even count).
+fn median_step(steps: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut d: Vec<f64> = steps.filter(|d| *d > 0.0).collect();
+    d.sort_unstable_by(f64::total_cmp);
+    d.get(d.len() / 2).copied()
 }
 
 /// Cleans and resamples a recording. Err names the sensor that cannot be used.
@@ -687,13 +685,7 @@ fn resample(raw: &[Raw], len: usize, period: f64) -> Resampled {
     // allows: between two samples in a row it is at most half a sample period away, so a take
     // resampled to a higher rate (30 → 60 Hz) has none, and a dropped sample shows at any
     // rate (a frame on its time is a whole sample period from the nearest).
-    let mut steps: Vec<f64> = raw
-        .windows(2)
-        .map(|w| w[1].t - w[0].t)
-        .filter(|d| *d > 0.0)
-        .collect();
-    steps.sort_unstable_by(f64::total_cmp);
-    let spacing = steps.get(steps.len() / 2).copied().unwrap_or(period);
+    let spacing = median_step(raw.windows(2).map(|w| w[1].t - w[0].t)).unwrap_or(period);
     let far = 0.75 * spacing;
     for k in 0..len {
         let t = k as f64 * period;

@@ -140,6 +140,7 @@ fn blit_mono(pixmap: &Pixmap, area: Rect, buf: &mut Buffer) {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     #[test]
     fn the_dec_terminals_and_mono_variants_get_no_colour() {
@@ -157,8 +158,6 @@ mod tests {
             assert!(!colourless_term(t), "{t}");
         }
     }
-
-    use super::*;
 
     #[test]
     fn cube_and_grey_quantisation() {

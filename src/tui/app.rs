@@ -75,12 +75,12 @@ impl App {
         }
     }
 
-    /// The screens whose hint bars offer `action` (where it does something).
+    /// The other screens that take `action` (where it does something).
     fn screens_offering(&self, action: Action) -> Vec<&'static str> {
         Screen::ALL
             .into_iter()
             .filter(|&sc| sc != self.screen)
-            .filter(|&sc| self.component(sc).offers(action, &self.shared))
+            .filter(|&sc| self.component(sc).handles().contains(&action))
             .map(|sc| sc.title())
             .collect()
     }

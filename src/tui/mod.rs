@@ -274,33 +274,7 @@ pub fn run_loop<B: Backend>(
     let frame_time = Duration::from_micros(16_667);
     while !app.quit {
         if stop.load(Ordering::Relaxed) != 0 {
-            // SIGTERM / SIGHUP (a closed SSH session): nothing unsaved is lost silently.
-            let recording = app.shared.recording.is_some();
-            app.shared.stop_recording();
-            let take = recording.then(|| app.shared.status.clone());
-            let edits = if app.shared.dirty {
-                app.shared.save();
-                if app.shared.dirty {
-                    let failed = app.shared.status.clone();
-                    let failed = failed.trim_start_matches("save failed, nothing lost in memory: ");
-                    match app.shared.save_elsewhere() {
-                        Ok(kept) => format!(
-                            "edits NOT saved in place: {failed}; kept instead in {}",
-                            crate::error::path_words(&kept)
-                        ),
-                        Err(e) => format!("edits NOT saved: {failed}; nor elsewhere: {e}"),
-                    }
-                } else {
-                    app.shared.status.clone()
-                }
-            } else {
-                "nothing was unsaved".into()
-            };
-            // What became of the take, then of the edits: the last words before exit.
-            app.shared.status = match take {
-                Some(t) => format!("{t}; {edits}"),
-                None => edits,
-            };
+            app.shared.stop_for_signal();
             break;
         }
         let drawn = Instant::now();

@@ -443,16 +443,55 @@ impl Shared {
     /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
     /// shown again when the clip is reopened) carried along.
     pub fn save(&mut self) {
-        let marks = self.marks.range();
-        let Some(l) = &mut self.loaded else { return };
-        l.edited.edits.marks = marks;
-        match l.edited.saved().write(&l.path, true) {
+        let Some(l) = self.with_marks() else { return };
+        let written = l.edited.saved().write(&l.path, true);
+        let path = l.path.display().to_string();
+        match written {
             Ok(()) => {
                 self.dirty = false;
-                self.status = format!("saved {}", l.path.display());
+                self.status = format!("saved {path}");
             }
             Err(e) => self.status = format!("save failed, nothing lost in memory: {e}"),
         }
+    }
+
+    /// The open clip, its edits carrying the marks (a selection saved with the clip).
+    fn with_marks(&mut self) -> Option<&mut Loaded> {
+        let marks = self.marks.range();
+        let l = self.loaded.as_mut()?;
+        l.edited.edits.marks = marks;
+        Some(l)
+    }
+
+    /// Told to stop (SIGTERM, SIGHUP: a closed SSH session): the take closed and unsaved
+    /// edits saved, in place or else where [`Shared::save_elsewhere`] can, and the status
+    /// saying what became of both, the last words before exit. Nothing is lost silently.
+    pub fn stop_for_signal(&mut self) {
+        let recording = self.recording.is_some();
+        self.stop_recording();
+        let take = recording.then(|| self.status.clone());
+        let edits = if !self.dirty {
+            "nothing was unsaved".to_string()
+        } else {
+            self.save();
+            if !self.dirty {
+                self.status.clone()
+            } else {
+                let failed = self.status.clone();
+                let failed = failed.trim_start_matches("save failed, nothing lost in memory: ");
+                match self.save_elsewhere() {
+                    Ok(kept) => format!(
+                        "edits NOT saved in place: {failed}; kept instead in {}",
+                        crate::error::path_words(&kept)
+                    ),
+                    Err(e) => format!("edits NOT saved: {failed}; nor elsewhere: {e}"),
+                }
+            }
+        };
+        self.status = match take {
+            Some(t) => format!("{t}; {edits}"),
+            None => edits,
+        };
     }
 
     /// The clip with its edits written where a failed save cannot stop it (the temporary
@@ -460,11 +499,9 @@ impl Shared {
     /// stop, so edits a full disk refused are not lost with the process. The path written, or
     /// why nothing was.
     pub fn save_elsewhere(&mut self) -> Result<PathBuf, String> {
-        let marks = self.marks.range();
-        let Some(l) = &mut self.loaded else {
+        let Some(l) = self.with_marks() else {
             return Err("no clip open".into());
         };
-        l.edited.edits.marks = marks;
         // The clip's name as a file name can hold it anywhere.
         let stem: String = l
             .edited

@@ -71,18 +71,7 @@ pub trait Component {
     /// The keys the hint bar offers, most used first (a word, or "" for the usual one).
     fn hints(&self, shared: &Shared) -> Vec<Hint>;
 
-    /// Every action `update` takes here, hinted or not.
-    fn handles(&self) -> &'static [Action] {
-        &[]
-    }
-
-    /// Whether `action` does something here (what another screen's key names as where it
-    /// works): what `update` takes and what the hint bar offers.
-    fn offers(&self, action: Action, shared: &Shared) -> bool {
-        self.handles().contains(&action)
-            || self
-                .hints(shared)
-                .iter()
-                .any(|h| h.actions.contains(&action))
-    }
+    /// Every action `update` takes here, hinted or not: what another screen's key names as
+    /// where it works (a test keeps the list whole).
+    fn handles(&self) -> &'static [Action];
 }
