@@ -504,6 +504,11 @@ fn print_scenario(
         .map(|(n, e)| format!("{n} {e:.2}"))
         .collect();
     let _ = writeln!(out, "\nWhere the error is (cm): {}", groups.join(", "));
+    let _ = writeln!(
+        out,
+        "\nWith the hip centres' midpoint for the root instead of the pelvis: {:.2} cm (where a skeleton puts its pelvis is a convention of its own; a wrong pelvis adds its error to every joint)",
+        a.hip_centred_cm
+    );
     let (tilt, heading, n) = s.within_2_sigma;
     if n > 0 {
         let pct = |k: usize| 100.0 * k as f64 / n as f64;

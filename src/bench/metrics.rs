@@ -9,6 +9,11 @@ pub struct Accuracy {
     pub frames: usize,
     /// Root-relative mean per-joint position error over `Joint::SCORED`, cm.
     pub mpjpe_cm: f64,
+    /// The same mean with the hip centres' midpoint for the root: what is left once where a
+    /// skeleton puts its `pelvis` (a convention: 2 cm above the hip centres in one lab's
+    /// skeletons, 10 cm in another's) is taken out. Every joint error a wrong pelvis makes
+    /// is common to all joints, so the two means part where the pelvis is misplaced.
+    pub hip_centred_cm: f64,
     /// Worst per-frame root-relative joint error, cm.
     pub max_cm: f64,
     /// Mean direction error of upper arms, forearms, thighs and shins, degrees.
@@ -80,12 +85,17 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
     }
     let root = Joint::Pelvis.index();
     let (mut err_sum, mut err_count) = (0.0, 0usize);
+    let mut hip_centred_sum = 0.0;
+    let mid_hips =
+        |p: &PerJoint<DVec3>| (p[Joint::LeftHip.index()] + p[Joint::RightHip.index()]) / 2.0;
     let mut joint_sum = [0.0; JOINT_COUNT];
     let (mut bone_sum, mut bone_count) = (0.0, 0usize);
     for k in 0..n {
         let (s, t) = (&solved[k], &truth[k]);
+        let (sm, tm) = (mid_hips(s), mid_hips(t));
         for j in Joint::SCORED {
             let e = ((s[j.index()] - s[root]) - (t[j.index()] - t[root])).length() * 100.0;
+            hip_centred_sum += ((s[j.index()] - sm) - (t[j.index()] - tm)).length() * 100.0;
             err_sum += e;
             err_count += 1;
             joint_sum[j.index()] += e;
@@ -118,6 +128,7 @@ pub fn measure(solved: &[PerJoint<DVec3>], truth: &[PerJoint<DVec3>]) -> Accurac
         }
     }
     acc.mpjpe_cm = err_sum / err_count as f64;
+    acc.hip_centred_cm = hip_centred_sum / err_count as f64;
     for (g, joints) in GROUPS.iter().enumerate() {
         let sum: f64 = joints.iter().map(|j| joint_sum[j.index()]).sum();
         acc.group_cm[g] = sum / (n * joints.len()) as f64;
@@ -179,6 +190,7 @@ pub fn combine(parts: &[Accuracy]) -> Accuracy {
     Accuracy {
         frames,
         mpjpe_cm: w(|a| a.mpjpe_cm),
+        hip_centred_cm: w(|a| a.hip_centred_cm),
         max_cm: parts.iter().map(|a| a.max_cm).fold(0.0, f64::max),
         bone_deg: w(|a| a.bone_deg),
         jitter_ratio: w(|a| a.jitter_ratio),
@@ -217,6 +229,22 @@ mod tests {
         let b: Vec<_> = (0..10).map(|k| pose(-0.1, k as f64 * 0.01 + 0.5)).collect();
         let m = measure(&a, &b);
         assert!(m.mpjpe_cm < 1e-9 && m.bone_deg < 1e-6 && m.flips == 0);
+    }
+
+    #[test]
+    fn a_pelvis_placed_elsewhere_counts_at_every_joint_but_not_from_the_hips() {
+        let truth: Vec<_> = (0..5).map(|_| pose(-0.1, 0.0)).collect();
+        let solved: Vec<_> = truth
+            .iter()
+            .map(|p| {
+                let mut p = *p;
+                p[Joint::Pelvis.index()] += DVec3::new(0.0, 0.05, 0.0);
+                p
+            })
+            .collect();
+        let m = measure(&solved, &truth);
+        assert!((m.mpjpe_cm - 5.0).abs() < 1e-6, "{}", m.mpjpe_cm);
+        assert!(m.hip_centred_cm < 1e-9, "{}", m.hip_centred_cm);
     }
 
     #[test]
