@@ -104,6 +104,20 @@ fn resolve(path: &Path) -> Result<Target> {
     ))
 }
 
+/// A builder of files created exclusively under a random name, with the mode any new file
+/// gets (0666 less the umask): tempfile's own default is 0600, which a file septet leaves
+/// for the operator to keep must not have.
+pub fn new_file_builder() -> tempfile::Builder<'static, 'static> {
+    let mut builder = tempfile::Builder::new();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        // open(2) takes the umask off this, as it does for any new file.
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    builder
+}
+
 /// Writes `path` atomically with whatever `fill` writes into the buffered temporary file.
 pub fn write_atomic(
     path: &Path,
@@ -133,16 +147,8 @@ pub fn write_atomic(
     }
     let name = path.file_name().unwrap_or_default().to_string_lossy();
     let prefix = format!(".{name}.");
-    let mut builder = tempfile::Builder::new();
+    let mut builder = new_file_builder();
     builder.prefix(&prefix).suffix(".tmp");
-    #[cfg(unix)]
-    let new_mode = {
-        use std::os::unix::fs::PermissionsExt;
-        // open(2) takes the umask off this, as it does for any new file.
-        std::fs::Permissions::from_mode(0o666)
-    };
-    #[cfg(unix)]
-    builder.permissions(new_mode);
     let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, e))?;
     if let Some(p) = keep {
         tmp.as_file()

@@ -183,7 +183,7 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
                 input,
                 format!(
                     "plane edits need the raw take: {} (solve.{key}) is not there",
-                    p.display()
+                    crate::error::path_words(&p)
                 ),
             )
         })
@@ -206,7 +206,7 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
             input,
             format!(
                 "plane edits need the raw take frame for frame: {} holds {} at {} fps, the clip {} at {} fps (resampled since it was solved?)",
-                raw_path.display(),
+                crate::error::path_words(&raw_path),
                 frames_words(tracks.len()),
                 fps_words(tracks.fps),
                 frames_words(clip.frames.len()),
@@ -396,7 +396,7 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     saved.write(out, args.positions)?;
     notes.push(format!(
         "wrote {} (edits carried: {} keys, {} filters, {} plane edits{})",
-        out.display(),
+        crate::error::path_words(out),
         edited.edits.keys.len(),
         edited.edits.filters.len(),
         edited.edits.planes.len(),
@@ -494,7 +494,7 @@ pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFo
             _ => None,
         }
     });
-    let named = out.display();
+    let named = crate::error::path_words(out);
     match (given, by_name) {
         (Some(f), Some(b)) if b != f => Err(Error::usage(format!(
             "--format {} but --out {named} is named as {}: make them agree",
@@ -504,7 +504,7 @@ pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFo
         (Some(f), _) | (None, Some(f)) => Ok(f),
         (None, None) if out.is_dir() => Err(Error::usage(format!(
             "--out {named} is a folder: name a file in it, e.g. {}",
-            out.join("walk.bvh").display()
+            crate::error::path_words(&out.join("walk.bvh"))
         ))),
         (None, None) => Err(Error::usage(format!(
             "--out {named}: name the file .json or .bvh, or give --format json|bvh"
@@ -557,7 +557,8 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
         .map(|r| parse_range(r, "--range").map(|x| (r, x)))
         .transpose()?;
     // Reading is 40 % of the work, applying the edits 20 %, writing 40 %.
-    let mut progress = crate::progress::Progress::new(&format!("exporting {}", out.display()));
+    let mut progress =
+        crate::progress::Progress::new(&format!("exporting {}", crate::error::path_words(out)));
     let clip = if is_bvh(input) {
         read_any(input)?
     } else {
@@ -596,6 +597,6 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
         "exported {} at {} fps to {}",
         frames_words(count),
         fps_words(fps),
-        out.display()
+        crate::error::path_words(out)
     ))
 }

@@ -82,11 +82,16 @@ pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String>
     }
     let mut s = format!(
         "{}: {} problem(s) in its lines, each line or frame skipped",
-        path.display(),
+        crate::error::path_words(path),
         problems.len()
     );
     for p in problems.iter().take(5) {
-        s.push_str(&format!("\n  {}:{}: {}", path.display(), p.line, p.message));
+        s.push_str(&format!(
+            "\n  {}:{}: {}",
+            crate::error::path_words(path),
+            p.line,
+            p.message
+        ));
     }
     if problems.len() > 5 {
         s.push_str(&format!("\n  … and {} more", problems.len() - 5));
@@ -200,7 +205,7 @@ pub fn calibration_map(
         (Some(given), Some(rec)) if given != rec => {
             let note = format!(
                 "{} was recorded with the sensor map {}; calibrating with --sensors {} as given",
-                raw.display(),
+                crate::error::path_words(raw),
                 rec.spec(),
                 given.spec()
             );
@@ -211,7 +216,7 @@ pub fn calibration_map(
             let note = format!(
                 "sensor map {} (as {} was recorded)",
                 rec.spec(),
-                raw.display()
+                crate::error::path_words(raw)
             );
             (rec, Some(note))
         }
@@ -232,7 +237,7 @@ pub fn map_mismatch(raw: &Path, calib: &Calibration) -> Option<String> {
             format!(
                 "warning: {} was recorded with the sensor map {}, the calibration has {}; \
                  solving with the calibration's (recalibrate with --sensors if the straps moved)",
-                raw.display(),
+                crate::error::path_words(raw),
                 rec.spec(),
                 calib.sensor_map.spec()
             )
@@ -251,18 +256,18 @@ pub fn calibrate_file(
     let mut notes: Vec<String> = problems_summary(raw, &rec.problems).into_iter().collect();
     notes.extend(held_axes(&Columns::from_recording(&rec), map));
     let calib =
-        crate::calibrate::calibrate_with(&rec, source, map, &raw.display().to_string(), mode)?;
+        crate::calibrate::calibrate_with(&rec, source, map, &crate::error::path_words(raw), mode)?;
     calib.write(out)?;
     notes.push(format!(
         "calibrated from {} frames of {} with {}: device frame heading {:.1}°, tilt {:.1}°",
         rec.frames.len(),
-        raw.display(),
+        crate::error::path_words(raw),
         calib.actor_source,
         calib.device_heading_deg(),
         calib.device_tilt_deg()
     ));
     notes.push(calib.grade_text());
-    notes.push(format!("wrote {}", out.display()));
+    notes.push(format!("wrote {}", crate::error::path_words(out)));
     Ok((calib, notes))
 }
 

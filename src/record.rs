@@ -151,7 +151,7 @@ pub fn record(
                     let _ = take.sync();
                     return Err(Error::failed(format!(
                         "the take stopped: {e}; everything up to now is kept in {}",
-                        to.dir.display()
+                        crate::error::path_words(to.dir)
                     )));
                 }
                 let clipped_before: [usize; 17] =

@@ -529,6 +529,29 @@ fn an_export_to_dev_stdout_goes_down_a_pipe() {
     assert!(text.contains("Frames: 343"), "the whole clip");
 }
 
+/// A file name with a newline in it is named on one line when the export says where it
+/// wrote (a message read by a script, or a log, is a line per message).
+#[test]
+fn a_file_name_with_a_newline_is_reported_on_one_line() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("walk\nfinal.bvh");
+    let said = ok(&septet(&[
+        "export",
+        p(&demo),
+        "--out",
+        p(&target),
+        "--format",
+        "bvh",
+    ]));
+    assert!(target.is_file());
+    let line = said
+        .lines()
+        .find(|l| l.contains("exported"))
+        .unwrap_or_else(|| panic!("{said}"));
+    assert!(line.ends_with("walk\\nfinal.bvh"), "{said}");
+}
+
 /// Keys closer than a frame at a new rate become one, and `edit --fps` says so (it dropped
 /// them without a word).
 #[test]

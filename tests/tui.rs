@@ -132,8 +132,9 @@ fn every_screen_fits_every_size_without_cutting_text() {
     }
 }
 
-/// At 80×24 the Edit hint bar offers what an editor does every minute (trim, undo, save), a
-/// status message longer than a row wraps whole onto the rows above, and help's last line wraps.
+/// At 80×24 the Edit hint bar offers what an editor does every minute (trim, undo, save) and how
+/// to leave, a status message longer than a row wraps whole onto the rows above, and help's
+/// last line wraps.
 #[test]
 fn at_80_columns_hints_status_and_help_are_whole() {
     use ratatui::crossterm::event::KeyCode;
@@ -152,6 +153,8 @@ fn at_80_columns_hints_status_and_help_are_whole() {
         "T clip",
         "u undo",
         "^S save",
+        "i o mark",
+        "q quit",
         "? help",
     ] {
         assert!(hints.contains(k), "{k:?} not on the hint bar: {hints}");
@@ -423,7 +426,23 @@ fn a_clip_whose_save_fails_is_not_left() {
     // Told to stop now (SIGTERM), the TUI keeps the edits where a write still goes.
     let kept = app.shared.save_elsewhere().unwrap();
     let back = septet::clip::Clip::read(&kept).unwrap();
+    #[cfg(unix)]
+    let mode = {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::metadata(&kept).unwrap().permissions().mode() & 0o777
+    };
     let _ = std::fs::remove_file(&kept);
+    // A file the operator is told to keep has the mode any new file gets, not 0600.
+    #[cfg(unix)]
+    {
+        // The umask of this process, read without changing it for long.
+        let umask = unsafe {
+            let m = libc::umask(0o022);
+            libc::umask(m);
+            m
+        };
+        assert_eq!(mode, 0o666 & !(umask as u32), "{:o}", mode);
+    }
     assert!(
         kept.file_name()
             .unwrap()

@@ -171,7 +171,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
     crate::say!("{}", status.line());
     crate::say!(
         "wrote take {} ({})",
-        a.out.display(),
+        crate::error::path_words(&a.out),
         crate::clip::timeline::frames_words(status.frames)
     );
     Ok(())
@@ -182,7 +182,7 @@ pub fn export_raw(a: ExportRawArgs) -> Result<()> {
     rec.write(&a.out, crate::formats::mocap_csv::Units::Metres)?;
     crate::say!(
         "wrote {} ({})",
-        a.out.display(),
+        crate::error::path_words(&a.out),
         crate::clip::timeline::frames_words(rec.frames.len())
     );
     Ok(())

@@ -37,7 +37,8 @@ pub fn solve(a: SolveArgs) -> Result<()> {
         crate::say!("{w}");
     }
     // Reading, filtering and solving, then writing: a line on a terminal for long takes.
-    let mut progress = crate::progress::Progress::new(&format!("solving {}", a.raw.display()));
+    let mut progress =
+        crate::progress::Progress::new(&format!("solving {}", crate::error::path_words(&a.raw)));
     let rec = pipeline::read_columns(&a.raw)?;
     progress.update(0.3);
     if let Some(s) = pipeline::problems_summary(&a.raw, &rec.problems) {
@@ -48,9 +49,9 @@ pub fn solve(a: SolveArgs) -> Result<()> {
     }
     let prepared = pipeline::prepare(
         rec,
-        &a.raw.display().to_string(),
+        &crate::error::path_words(&a.raw),
         &calib,
-        &a.calibration.display().to_string(),
+        &crate::error::path_words(&a.calibration),
         planes,
         &filter,
         !a.no_refine,
@@ -70,7 +71,7 @@ pub fn solve(a: SolveArgs) -> Result<()> {
     );
     crate::say!(
         "wrote {} ({} at {} fps)",
-        a.out.display(),
+        crate::error::path_words(&a.out),
         crate::clip::timeline::frames_words(prepared.tracks.len()),
         crate::error::fps_words(prepared.tracks.fps)
     );
@@ -131,15 +132,15 @@ pub fn import(a: ImportArgs) -> Result<()> {
     let opt = crate::clip::import::ImportOptions { metres_per_unit };
     let clip = crate::clip::import::import_bvh(&a.bvh, &opt)?;
     for w in crate::clip::import::warnings(&clip) {
-        crate::say!("warning: {}: {w}", a.bvh.display());
+        crate::say!("warning: {}: {w}", crate::error::path_words(&a.bvh));
     }
     clip.write(&a.out, true)?;
     crate::say!(
         "imported {} at {} fps from {} into {}, {}",
         crate::clip::timeline::frames_words(clip.frames.len()),
         crate::error::fps_words(clip.fps),
-        a.bvh.display(),
-        a.out.display(),
+        crate::error::path_words(&a.bvh),
+        crate::error::path_words(&a.out),
         crate::clip::import::units_words(&clip)
     );
     Ok(())

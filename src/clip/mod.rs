@@ -308,7 +308,7 @@ impl Clip {
     /// created for this write alone (never an existing file, link or pipe: a shared folder
     /// such as /tmp may hold anything under a name others can guess). Returns its path.
     pub fn write_new_in(&self, dir: &Path, prefix: &str) -> Result<PathBuf> {
-        let file = tempfile::Builder::new()
+        let file = crate::atomic::new_file_builder()
             .prefix(prefix)
             .suffix(".json")
             .tempfile_in(dir)

@@ -710,22 +710,24 @@ impl Component for EditScreen {
     }
 
     fn hints(&self, _s: &Shared) -> Vec<Hint> {
-        // At 80 columns the first eight fit: what an editor does every minute. The rest
-        // follow as the terminal widens; the help lists everything.
+        // At 80 columns all but the view fit: what an editor does every minute, and how to
+        // leave. The view follows as the terminal widens; the help lists everything.
         vec![
             Hint::one(Action::PlayPause, ""),
             Hint {
                 actions: &[Action::ShuttleReverse, Action::Stop, Action::ShuttleForward],
                 word: "shuttle",
             },
-            Hint::one(Action::MarkIn, ""),
-            Hint::one(Action::MarkOut, ""),
+            Hint {
+                actions: &[Action::MarkIn, Action::MarkOut],
+                word: "mark",
+            },
             Hint::one(Action::AddKey, ""),
             Hint::one(Action::Trim, "clip"),
             Hint::one(Action::Undo, ""),
             Hint::one(Action::Save, ""),
-            Hint::one(Action::NextView, ""),
             Hint::one(Action::Quit, ""),
+            Hint::one(Action::NextView, ""),
         ]
     }
 }

@@ -62,7 +62,8 @@ fn bar_label(key: &str) -> String {
 }
 
 /// "space play  j k l shuttle …  ? help" in at most `width` columns: the first entries that
-/// fit, with help always shown.
+/// fit, with help always shown. Entries are two spaces apart, or one where that lets more of
+/// them fit (the Edit screen's ten at 80 columns).
 pub fn line(
     keymap: &KeyMap,
     hints: &[Hint],
@@ -71,32 +72,48 @@ pub fn line(
     word: ratatui::style::Style,
 ) -> Line<'static> {
     let label = |a: Action| keymap.keys_for(a).first().map(|k| bar_label(k));
+    let entries: Vec<(String, &str)> = hints
+        .iter()
+        .filter_map(|h| {
+            let keys = h
+                .actions
+                .iter()
+                .map(|a| label(*a))
+                .collect::<Option<Vec<_>>>()?;
+            let w = match (h.word, h.actions) {
+                ("", [a]) => short(*a),
+                (w, _) => w,
+            };
+            Some((keys.join(" "), w))
+        })
+        .collect();
     let help = label(Action::Help).map(|k| (k, "help"));
-    let mut used = help
-        .as_ref()
-        .map_or(0, |(k, w)| k.chars().count() + 1 + w.len());
-    let mut spans: Vec<Span> = Vec::new();
-    for h in hints {
-        let Some(keys) = h
-            .actions
-            .iter()
-            .map(|a| label(*a))
-            .collect::<Option<Vec<_>>>()
-        else {
-            continue;
-        };
-        let k = keys.join(" ");
-        let w = match (h.word, h.actions) {
-            ("", [a]) => short(*a),
-            (w, _) => w,
-        };
-        let cost = k.chars().count() + 1 + w.chars().count() + 2;
-        if used + cost > width {
-            continue;
+    let fitting = |gap: usize| -> Vec<usize> {
+        let mut used = help
+            .as_ref()
+            .map_or(0, |(k, w)| k.chars().count() + 1 + w.len());
+        let mut shown = Vec::new();
+        for (i, (k, w)) in entries.iter().enumerate() {
+            let cost = k.chars().count() + 1 + w.chars().count() + gap;
+            if used + cost <= width {
+                used += cost;
+                shown.push(i);
+            }
         }
-        used += cost;
-        spans.push(Span::styled(k, key));
-        spans.push(Span::styled(format!(" {w}  "), word));
+        shown
+    };
+    let (mut shown, mut gap) = (fitting(2), 2);
+    if shown.len() < entries.len() {
+        let tight = fitting(1);
+        if tight.len() > shown.len() {
+            (shown, gap) = (tight, 1);
+        }
+    }
+    let mut spans: Vec<Span> = Vec::new();
+    for i in shown {
+        let (k, w) = &entries[i];
+        spans.push(Span::styled(k.clone(), key));
+        spans.push(Span::styled(format!(" {w}{}", " ".repeat(gap)), word));
     }
     if let Some((k, w)) = help {
         spans.push(Span::styled(k, key));
