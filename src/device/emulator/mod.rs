@@ -181,35 +181,55 @@ impl Drop for LinkRemoved {
     }
 }
 
-/// A Flock reads positions within its full scale only (±36 in, ±144 in with an ERT): says so
-/// before streaming a take that goes further, which the host will see clipped.
-fn warn_out_of_range(frames: &[Frame], opts: &EmulatorOptions) {
+/// A Flock reads positions within its full scale only (±36 in by default, ±72 in once the
+/// host sets that scaling, ±144 in with an ERT): says so before streaming a take that goes
+/// further, which the host will see clipped. The host chooses the scale after this is said,
+/// so a take within 72 in is named as what a host at 72 in reads whole.
+fn out_of_range_words(frames: &[Frame], opts: &EmulatorOptions) -> Option<String> {
     if opts.kind != Kind::Flock {
-        return;
+        return None;
     }
-    let inches = FlockOptions {
-        ert: opts.ert,
-        ..FlockOptions::default()
-    }
-    .full_scale();
-    let range_m = inches * 0.0254;
     let all = frames.iter().map(|f| f.samples.len()).sum::<usize>().max(1);
-    let beyond = frames
-        .iter()
-        .flat_map(|f| &f.samples)
-        .filter(|s| s.pos.abs().max_element() >= range_m)
-        .count();
-    if beyond > 0 {
-        crate::say!(
-            "septet simulate: {:.0} % of the samples lie beyond the Flock's ±{range_m:.2} m ({inches} in) and will read clipped{}",
-            100.0 * beyond as f64 / all as f64,
-            if opts.ert {
-                ""
+    let beyond = |inches: f64| {
+        let range_m = inches * 0.0254;
+        frames
+            .iter()
+            .flat_map(|f| &f.samples)
+            .filter(|s| s.pos.abs().max_element() >= range_m)
+            .count()
+    };
+    let share = |n: usize| 100.0 * n as f64 / all as f64;
+    let range = |inches: f64| format!("±{:.2} m ({inches} in)", inches * 0.0254);
+    let said = if opts.ert {
+        let n = beyond(144.0);
+        (n > 0).then(|| {
+            format!(
+                "{:.0} % of the samples lie beyond the Flock's {} and will read clipped",
+                share(n),
+                range(144.0)
+            )
+        })
+    } else {
+        let (at36, at72) = (beyond(36.0), beyond(72.0));
+        (at36 > 0).then(|| {
+            let host = if at72 == 0 {
+                "a host at 72-inch scaling (septet record --device flock:…,scale=72) reads them whole".to_string()
             } else {
-                "; --ert (an extended range transmitter) reads ±3.66 m"
-            }
-        );
-    }
+                format!(
+                    "{:.0} % lie beyond {} too; --ert (an extended range transmitter) reads {}",
+                    share(at72),
+                    range(72.0),
+                    range(144.0)
+                )
+            };
+            format!(
+                "{:.0} % of the samples lie beyond the Flock's {} at its default scale and will read clipped there; {host}",
+                share(at36),
+                range(36.0)
+            )
+        })
+    };
+    said.map(|said| format!("septet simulate: {said}"))
 }
 
 fn device_side(opts: &EmulatorOptions, birds: u8, rate: f64) -> Box<dyn DeviceSide> {
@@ -245,7 +265,9 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
     ] {
         signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
-    warn_out_of_range(frames, opts);
+    if let Some(said) = out_of_range_words(frames, opts) {
+        crate::say!("{said}");
+    }
     let (mut master, mut slave, name) = open_pair(&opts.link)?;
     let mut link = LinkRemoved(opts.link.clone(), name.clone());
     writeln!(out, "{name}")?;
@@ -414,5 +436,64 @@ fn write_paced(port: &mut serialport::TTYPort, mut bytes: &[u8]) {
             Ok(n) => bytes = &bytes[n..],
             Err(_) => std::thread::sleep(Duration::from_millis(1)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn take_reaching(x_m: f64) -> Vec<Frame> {
+        [0.0, x_m]
+            .into_iter()
+            .enumerate()
+            .map(|(k, x)| Frame {
+                t_us: k as i64 * 10_000,
+                samples: vec![Sample {
+                    sensor: 1,
+                    pos: glam::DVec3::new(x, 0.0, 0.0),
+                    rot: glam::DQuat::IDENTITY,
+                }],
+            })
+            .collect()
+    }
+
+    fn flock(ert: bool) -> EmulatorOptions {
+        EmulatorOptions {
+            kind: Kind::Flock,
+            rate_hz: 100.0,
+            baud: 115_200,
+            looping: false,
+            garbage_rate: 0.0,
+            drop_rate: 0.0,
+            unplug_after: None,
+            link: None,
+            ert,
+            seed: 1,
+            duration: None,
+            bird_error: None,
+        }
+    }
+
+    /// The scale is the host's choice, made after the warning: a take within 72 in is said
+    /// to read whole at that scale, one beyond it to need an ERT, one within 36 in is not
+    /// warned of at all.
+    #[test]
+    fn a_take_beyond_the_flock_scale_is_named_by_the_scale_that_reads_it() {
+        assert_eq!(out_of_range_words(&take_reaching(0.5), &flock(false)), None);
+        let at_72 = out_of_range_words(&take_reaching(1.5), &flock(false)).unwrap();
+        assert!(
+            at_72.contains("50 % of the samples lie beyond the Flock's ±0.91 m (36 in)"),
+            "{at_72}"
+        );
+        assert!(
+            at_72.contains("72-inch scaling reads them whole"),
+            "{at_72}"
+        );
+        let far = out_of_range_words(&take_reaching(2.5), &flock(false)).unwrap();
+        assert!(far.contains("beyond ±1.83 m (72 in) too; --ert"), "{far}");
+        assert_eq!(out_of_range_words(&take_reaching(2.5), &flock(true)), None);
+        let beyond_ert = out_of_range_words(&take_reaching(4.0), &flock(true)).unwrap();
+        assert!(beyond_ert.contains("±3.66 m (144 in)"), "{beyond_ert}");
     }
 }
