@@ -487,7 +487,7 @@ mod tests {
             "{at_72}"
         );
         assert!(
-            at_72.contains("72-inch scaling reads them whole"),
+            at_72.contains("scale=72) reads them whole"),
             "{at_72}"
         );
         let far = out_of_range_words(&take_reaching(2.5), &flock(false)).unwrap();
