@@ -313,14 +313,13 @@ pub fn prepare(
     filter: &FilterOptions,
     refine: bool,
 ) -> Result<Prepared> {
-    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter).map_err(|m| {
-        // An option the take's rate rules out is bad usage (exit 2), found once it is read.
-        if m.starts_with("--") {
-            Error::usage(m)
-        } else {
-            Error::failed(format!("{raw_name}: {m}"))
-        }
-    })?;
+    // An option the take's rate rules out is bad usage (exit 2), found once it is read.
+    let period = crate::filter::frame_period(&rec, filter);
+    if let Some(m) = crate::filter::smoothing_problem(filter, period) {
+        return Err(Error::usage(m));
+    }
+    let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)
+        .map_err(|m| Error::failed(format!("{raw_name}: {m}")))?;
     if let Some(m) = scale_problem(&tracks) {
         return Err(Error::failed(format!("{raw_name}: {m}")));
     }

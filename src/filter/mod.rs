@@ -178,6 +178,28 @@ fn raw_of(cols: &mut Columns, id: u8, t0_us: i64) -> Vec<Raw> {
 
 /// [`clean`] of columns, which it consumes: each sensor's samples are let go once its track
 /// is made, so an hour's take never sits in memory twice.
+/// The period (s) a take is resampled to: the rate asked for, else the rate its header
+/// states, else the one its samples keep (120 Hz if nothing says).
+pub fn frame_period(cols: &Columns, opts: &FilterOptions) -> f64 {
+    opts.fps
+        .or_else(|| cols.fps().map(crate::rate::nominal_rate))
+        .or_else(|| median_spacing(&cols.frame_times).map(|p| crate::rate::nominal_rate(1.0 / p)))
+        .map_or(1.0 / 120.0, |f| 1.0 / f)
+}
+
+/// A fixed smoothing cutoff the take's rate cannot carry (at or above half of it): what to
+/// say of it. The command line's own check, once the take says its rate.
+pub fn smoothing_problem(opts: &FilterOptions, period: f64) -> Option<String> {
+    match opts.smooth {
+        Smoothing::Fixed(hz) if hz >= 0.5 / period => Some(format!(
+            "--smooth {hz} Hz is at or above half the rate ({} Hz): give less than {} Hz, or 'off'",
+            crate::error::fps_words(1.0 / period),
+            crate::error::fps_words(0.5 / period)
+        )),
+        _ => None,
+    }
+}
+
 pub fn clean_columns(
     mut cols: Columns,
     map: &SensorMap,
@@ -186,11 +208,7 @@ pub fn clean_columns(
     let (Some(&t0_us), Some(&t_last)) = (cols.frame_times.first(), cols.frame_times.last()) else {
         return Err("no samples".into());
     };
-    let period = opts
-        .fps
-        .or_else(|| cols.fps().map(crate::rate::nominal_rate))
-        .or_else(|| median_spacing(&cols.frame_times).map(|p| crate::rate::nominal_rate(1.0 / p)))
-        .map_or(1.0 / 120.0, |f| 1.0 / f);
+    let period = frame_period(&cols, opts);
     let t_end = (t_last - t0_us) as f64 * 1e-6;
     let frames = t_end / period;
     if frames.is_nan() || frames >= MAX_FRAMES as f64 {
@@ -199,14 +217,8 @@ pub fn clean_columns(
             1.0 / period
         ));
     }
-    if let Smoothing::Fixed(hz) = opts.smooth
-        && hz >= 0.5 / period
-    {
-        return Err(format!(
-            "--smooth {hz} Hz is at or above half the rate ({} Hz): give less than {} Hz, or 'off'",
-            crate::error::fps_words(1.0 / period),
-            crate::error::fps_words(0.5 / period)
-        ));
+    if let Some(m) = smoothing_problem(opts, period) {
+        return Err(m);
     }
     // Rounded: sample clocks tick in whole microseconds, so k·period drifts from them a little.
     let len = (t_end / period).round() as usize + 1;

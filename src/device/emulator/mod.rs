@@ -486,10 +486,7 @@ mod tests {
             at_72.contains("50 % of the samples lie beyond the Flock's ±0.91 m (36 in)"),
             "{at_72}"
         );
-        assert!(
-            at_72.contains("scale=72) reads them whole"),
-            "{at_72}"
-        );
+        assert!(at_72.contains("scale=72) reads them whole"), "{at_72}");
         let far = out_of_range_words(&take_reaching(2.5), &flock(false)).unwrap();
         assert!(far.contains("beyond ±1.83 m (72 in) too; --ert"), "{far}");
         assert_eq!(out_of_range_words(&take_reaching(2.5), &flock(true)), None);
