@@ -635,30 +635,65 @@ pub struct SolveCounts {
     pub clamped: [usize; 4],
 }
 
-/// Solves every frame of a set of cleaned tracks.
+/// Frames per piece when a take is solved on several cores: enough that starting a solver
+/// costs nothing beside it.
+const SOLVE_PIECE: usize = 16_384;
+
+/// Solves every frame of a set of cleaned tracks. Each frame is solved from its own sensors
+/// alone unless a limb follows the previous frame's plane (`PlaneMode::Continuity`), so an
+/// hour is solved in pieces on every core, each with its own solver; with continuity, in
+/// one piece, in order.
 pub fn solve_tracks(
     calib: &Calibration,
     tracks: &crate::filter::Tracks,
     planes: [LimbPlane; 4],
 ) -> (Skeleton, Vec<Pose>, SolveCounts) {
-    let mut solver = Solver::new(calib, planes);
-    let mut poses = Vec::with_capacity(tracks.len());
+    solve_in_pieces(calib, tracks, planes, SOLVE_PIECE)
+}
+
+fn solve_in_pieces(
+    calib: &Calibration,
+    tracks: &crate::filter::Tracks,
+    planes: [LimbPlane; 4],
+    piece: usize,
+) -> (Skeleton, Vec<Pose>, SolveCounts) {
+    let n = tracks.len();
+    let skeleton = Solver::new(calib, planes).skeleton;
+    let in_order = planes.iter().any(|p| p.mode == PlaneMode::Continuity);
+    let piece = if in_order { n.max(1) } else { piece.max(1) };
+    // Solved in place, piece by piece: an hour's poses are held once.
+    let mut poses = vec![Pose::rest(&skeleton); n];
+    let pieces: Vec<(usize, &mut [Pose])> = poses
+        .chunks_mut(piece)
+        .enumerate()
+        .map(|(i, out)| (i * piece, out))
+        .collect();
+    let clamped = crate::par::map(pieces, 8, |(first, out)| {
+        let mut solver = Solver::new(calib, planes);
+        let mut clamped = [0usize; 4];
+        for (k, slot) in (first..).zip(out.iter_mut()) {
+            let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
+                let (p, q) = tracks.pose(s, k);
+                solver.to_world(p, q)
+            });
+            let (pose, flags) = solver.solve(&sensors);
+            for (c, f) in clamped.iter_mut().zip(flags.clamped) {
+                *c += f as usize;
+            }
+            *slot = pose;
+        }
+        clamped
+    });
     let mut counts = SolveCounts {
-        frames: tracks.len(),
+        frames: n,
         ..Default::default()
     };
-    for k in 0..tracks.len() {
-        let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
-            let (p, q) = tracks.pose(s, k);
-            solver.to_world(p, q)
-        });
-        let (pose, flags) = solver.solve(&sensors);
-        for (c, f) in counts.clamped.iter_mut().zip(flags.clamped) {
-            *c += f as usize;
+    for part in clamped {
+        for (c, k) in counts.clamped.iter_mut().zip(part) {
+            *c += k;
         }
-        poses.push(pose);
     }
-    (solver.skeleton.clone(), poses, counts)
+    (skeleton, poses, counts)
 }
 
 /// World positions of every joint for each pose.
@@ -886,6 +921,30 @@ mod tests {
             pop < 4.5,
             "a joint stepped {pop:.1} cm beyond the truth in one frame"
         );
+    }
+
+    /// Solved in pieces on several cores, a take is the same to the bit as solved in one
+    /// piece in order (no frame's solve depends on the one before unless a limb follows its
+    /// plane, and then the take is solved in one piece).
+    #[test]
+    fn a_take_solved_in_pieces_is_the_take_solved_in_order() {
+        let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+        let text = std::fs::read_to_string(demo.join("calib.json")).unwrap();
+        let calib = Calibration::from_json(&serde_json::from_str(&text).unwrap()).unwrap();
+        let rec = crate::formats::mocap_csv::Recording::read(&demo.join("takes/walk.csv")).unwrap();
+        let tracks = crate::filter::clean(&rec, &calib.sensor_map, &Default::default()).unwrap();
+        let n = tracks.len();
+        let mut planes = [LimbPlane::default(); 4];
+        planes[1].mode = PlaneMode::Pole;
+        let whole = solve_in_pieces(&calib, &tracks, planes, n);
+        let pieces = solve_in_pieces(&calib, &tracks, planes, 37);
+        assert_eq!(whole.1.len(), n);
+        assert!(whole.1 == pieces.1, "the poses differ");
+        assert_eq!(whole.2.clamped, pieces.2.clamped);
+        // Continuity follows the frame before: solved in order whatever the piece.
+        planes[2].mode = PlaneMode::Continuity;
+        let whole = solve_in_pieces(&calib, &tracks, planes, n);
+        assert!(whole.1 == solve_in_pieces(&calib, &tracks, planes, 37).1);
     }
 
     #[test]
