@@ -150,6 +150,8 @@ pub fn write_atomic(
     let mut builder = new_file_builder();
     builder.prefix(&prefix).suffix(".tmp");
     let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    // A signal while this is written removes the file (`interrupt`).
+    let pending = crate::interrupt::Pending::new(tmp.path(), path);
     if let Some(p) = keep {
         tmp.as_file()
             .set_permissions(p)
@@ -162,6 +164,7 @@ pub fn write_atomic(
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    drop(pending);
     if let Ok(d) = std::fs::File::open(dir) {
         let _ = d.sync_all();
     }

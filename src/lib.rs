@@ -24,6 +24,7 @@ pub mod filter;
 pub mod formats;
 pub mod health;
 pub mod input;
+pub mod interrupt;
 pub mod journal;
 pub mod math;
 pub mod par;

@@ -408,3 +408,68 @@ fn bad_usage_exits_2() {
     );
     fails(&septet(&["frobnicate"]), 2);
 }
+
+/// Ctrl-C (SIGINT) in the middle of writing a clip removes the half-written temporary file,
+/// leaves the clip that was there as it was, names what was not written and exits 130, as a
+/// shell reports a command stopped by SIGINT. It left `.clip.json.XXXX.tmp` files of hundreds
+/// of megabytes. The take: the demo's walk looped for twelve minutes (long enough that the
+/// write is caught under way).
+#[test]
+fn a_job_stopped_while_writing_leaves_no_temporary_file() {
+    use std::io::Write;
+    use std::time::{Duration, Instant};
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+    let d = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(demo.join("takes/walk.csv")).unwrap();
+    let (head, rows): (Vec<&str>, Vec<&str>) = text
+        .lines()
+        .partition(|l| l.starts_with('#') || l.starts_with("t_us"));
+    let take = d.path().join("long.csv");
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&take).unwrap());
+    for l in &head {
+        writeln!(w, "{l}").unwrap();
+    }
+    let span_us = 2_858_220i64; // a little over the walk's 343 frames at 120 Hz
+    for lap in 0..250i64 {
+        for r in &rows {
+            let (t, rest) = r.split_once(',').unwrap();
+            let t: i64 = t.parse().unwrap();
+            writeln!(w, "{},{rest}", t + lap * span_us).unwrap();
+        }
+    }
+    drop(w);
+    let out = d.path().join("clip.json");
+    std::fs::write(&out, b"the clip that was there\n").unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_septet"))
+        .args(["solve", "--raw", p(&take), "--calibration"])
+        .arg(demo.join("calib.json"))
+        .args(["--out", p(&out), "--positions"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let temporary = || {
+        std::fs::read_dir(d.path())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .any(|e| e.file_name().to_string_lossy().starts_with(".clip.json."))
+    };
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !temporary() && Instant::now() < deadline && child.try_wait().unwrap().is_none() {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(temporary(), "the write was not caught under way");
+    let pid = child.id().to_string();
+    std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap();
+    let done = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{said}");
+    assert!(!temporary(), "a temporary file is left: {said}");
+    assert_eq!(std::fs::read(&out).unwrap(), b"the clip that was there\n");
+    assert!(
+        said.contains("stopped by SIGINT") && said.contains("clip.json not written"),
+        "{said}"
+    );
+}

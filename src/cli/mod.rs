@@ -345,6 +345,11 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         return crate::tui::run(cli.session, cli.theme, cli.device);
     };
+    // Jobs that write files leave nothing half-written when stopped; the TUI, `record` and
+    // `simulate` handle their own signals.
+    if !matches!(cmd, Command::Simulate(_) | Command::Record(_)) {
+        crate::interrupt::clean_up_on_signal();
+    }
     match cmd {
         Command::Simulate(a) => capture::simulate(a),
         Command::Record(a) => capture::record(a),
