@@ -43,7 +43,7 @@ pub(super) fn read_one_thread(
     let parts = Document
         .deserialize(&mut de)
         .and_then(|d| de.end().map(|_| d))
-        .map_err(|e| match e.is_eof() {
+        .map_err(|e| match e.is_eof() || ends_open(path) {
             true => Error::file(path, cut_short(path)),
             false => Error::line(path, e.line(), clean(&e)),
         })?;
@@ -196,6 +196,28 @@ fn cut_short(path: &Path) -> String {
     format!(
         "the file ends in the middle of the clip{size} (cut short: copied or written only in part?)"
     )
+}
+
+/// Whether the file's last byte other than white space is not the `}` that closes a clip:
+/// a file cut short there fails wherever the cut fell, and where it fell inside a
+/// quaternion the parser's complaint is of the quaternion, not of the end.
+fn ends_open(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let Ok(mut f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let Ok(len) = f.seek(SeekFrom::End(0)) else {
+        return false;
+    };
+    let mut tail = Vec::new();
+    let back = len.min(256);
+    if f.seek(SeekFrom::Start(len - back)).is_err() || f.read_to_end(&mut tail).is_err() {
+        return false;
+    }
+    tail.iter()
+        .rev()
+        .find(|b| !b.is_ascii_whitespace())
+        .is_some_and(|&b| b != b'}')
 }
 
 /// A serde_json error in words: a check that failed says what it found; a syntax error says
@@ -502,6 +524,10 @@ mod tests {
         );
         // Cut short: said so, not blamed on the JSON where the cut fell.
         std::fs::write(&p, format!("{{{head},\"frames\":[{frame},")).unwrap();
+        let e = Clip::read(&p).unwrap_err().to_string();
+        assert!(e.contains("cut short"), "{e}");
+        // Cut inside a quaternion: the cut is named, not the quaternion.
+        std::fs::write(&p, format!("{{{head},\"frames\":[{frame},{}", &bad[..45])).unwrap();
         let e = Clip::read(&p).unwrap_err().to_string();
         assert!(e.contains("cut short"), "{e}");
         // Cut just after a frame's closing brace.
