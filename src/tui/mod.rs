@@ -222,13 +222,22 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
     // (tmux) it returned without putting the terminal back, and no echo was left after quit.
     enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let _guard = TerminalGuard;
-    // Asked before the event loop reads stdin: which pictures the terminal shows.
-    app.edit.graphics = widgets::graphics::Graphics::detect();
     watch_for_hangup();
     execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture)
         .map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))
         .map_err(|e| Error::failed(e.to_string()))?;
+    // The screen first (half blocks), then the question of which pictures the terminal
+    // shows, asked before the event loop reads stdin: a terminal slow to answer (over SSH)
+    // shows the session meanwhile, not a blank screen.
+    terminal
+        .draw(|f| ui::draw(f, &mut app, &mut widgets::scene::Canvas::default()))
+        .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
+    app.edit.graphics = widgets::graphics::Graphics::detect();
+    // Whatever a terminal made of the probe is drawn over in full.
+    terminal
+        .clear()
+        .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
     let result = run_loop(&mut terminal, &mut app, &stop);
     if result.is_err() {
         // The terminal failed under us: keep the take and the edits all the same.

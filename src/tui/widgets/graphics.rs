@@ -19,6 +19,23 @@ use std::time::{Duration, Instant};
 /// than the cells it covers, and the bytes on the wire grow.
 const MAX_SIDE: u32 = 1280;
 
+/// How long the picture probe waits for the terminal's answer (ms).
+const PROBE_TIMEOUT_MS: i32 = 1000;
+
+/// Whether the tmux this runs in passes pictures through to the terminal outside it
+/// (`allow-passthrough`, off by default): only then can a probe be answered.
+fn tmux_passes_pictures() -> bool {
+    std::process::Command::new("tmux")
+        .args(["show-options", "-gqv", "allow-passthrough"])
+        .stdin(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .output()
+        .is_ok_and(|o| {
+            let v = String::from_utf8_lossy(&o.stdout);
+            matches!(v.trim(), "on" | "all")
+        })
+}
+
 /// What a picture shows: frame, view, area (a new one is made when it changes).
 pub type Shows = (usize, [i64; 3], Rect);
 
@@ -55,7 +72,17 @@ impl Graphics {
         if forced == "off" || forced == "halfblocks" {
             return Graphics::default();
         }
-        let mut picker = Picker::from_query_stdio().unwrap_or_else(|_| Picker::halfblocks());
+        // tmux drops the probe unless it lets pictures through, and the probe then waited
+        // its whole timeout (two seconds of blank screen, the keys typed meanwhile lost).
+        if forced.is_empty() && std::env::var_os("TMUX").is_some() && !tmux_passes_pictures() {
+            return Graphics::default();
+        }
+        let mut options = ratatui_image::picker::cap_parser::QueryStdioOptions::default();
+        // A terminal answers at once, over SSH within a round trip; one that never answers
+        // costs this long before the screen opens.
+        options.timeout_ms = PROBE_TIMEOUT_MS;
+        let mut picker = Picker::from_query_stdio_with_options(options)
+            .unwrap_or_else(|_| Picker::halfblocks());
         match forced.as_str() {
             "sixel" => picker.set_protocol_type(ProtocolType::Sixel),
             "kitty" => picker.set_protocol_type(ProtocolType::Kitty),
