@@ -77,10 +77,12 @@ impl Graphics {
         if forced.is_empty() && std::env::var_os("TMUX").is_some() && !tmux_passes_pictures() {
             return Graphics::default();
         }
-        let mut options = ratatui_image::picker::cap_parser::QueryStdioOptions::default();
         // A terminal answers at once, over SSH within a round trip; one that never answers
         // costs this long before the screen opens.
-        options.timeout_ms = PROBE_TIMEOUT_MS;
+        let options = ratatui_image::picker::cap_parser::QueryStdioOptions {
+            timeout_ms: PROBE_TIMEOUT_MS,
+            ..Default::default()
+        };
         let mut picker = Picker::from_query_stdio_with_options(options)
             .unwrap_or_else(|_| Picker::halfblocks());
         match forced.as_str() {
