@@ -19,6 +19,8 @@ pub struct Session {
     pub dir: PathBuf,
     pub name: String,
     pub calibration: Option<Calibration>,
+    /// Why calib.json, which is there, could not be read (the calibration is then None).
+    pub unreadable_calibration: Option<String>,
     pub takes: Vec<PathBuf>,
     pub clips: Vec<PathBuf>,
     /// The tracker this session records from (`"device"` in session.json).
@@ -72,11 +74,13 @@ impl Session {
             Err(_) => dir_name(dir),
         };
         let calib_path = dir.join("calib.json");
+        let mut unreadable_calibration = None;
         let calibration = if calib_path.exists() {
             match Calibration::read(&calib_path) {
                 Ok(c) => Some(c),
                 Err(e) => {
                     warnings.push(e.to_string());
+                    unreadable_calibration = Some(e.to_string());
                     None
                 }
             }
@@ -119,6 +123,7 @@ impl Session {
             dir: dir.to_path_buf(),
             name,
             calibration,
+            unreadable_calibration,
             takes,
             clips: list(&dir.join("clips"), "json"),
             device,

@@ -1049,3 +1049,23 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
     );
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
 }
+
+/// A calib.json that cannot be read is named as bad on the Calibrate screen, with why, and not
+/// as missing ("this session has no calibration yet" sent the operator looking for a file
+/// that was there).
+#[test]
+fn an_unreadable_calibration_is_called_unreadable_not_missing() {
+    let (d, _) = demo();
+    let calib = d.path().join("calib.json");
+    let text = std::fs::read(&calib).unwrap();
+    std::fs::write(&calib, &text[..1500]).unwrap();
+    let mut app = app_on(d.path());
+    app.screen = Screen::Calibrate;
+    let (shown, _) = render(&mut app, 100, 30);
+    assert!(
+        shown.contains("calib.json is there but cannot be read"),
+        "{shown}"
+    );
+    assert!(shown.contains("not valid JSON"), "{shown}");
+    assert!(!shown.contains("no calibration yet"), "{shown}");
+}

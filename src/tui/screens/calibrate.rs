@@ -123,6 +123,7 @@ impl CalibrateScreen {
                                 cal.quality.grade
                             );
                             s.session.calibration = Some(cal);
+                            s.session.unreadable_calibration = None;
                         }
                         Err(e) => s.status = format!("cannot save: {e}"),
                     }
@@ -170,6 +171,7 @@ impl CalibrateScreen {
                     kept.unwrap_or_default()
                 );
                 s.session.calibration = Some(cal);
+                s.session.unreadable_calibration = None;
             }
             Err(e) => s.status = format!("calibration failed: {e}"),
         }
@@ -309,7 +311,17 @@ impl CalibrateScreen {
         lines.push(Line::from(format!("actor: {actor}")));
         lines.push(Line::from(straps_line(&s.session.sensor_map)));
         match &s.session.calibration {
-            None => lines.push(Line::styled("this session has no calibration yet", st.warn)),
+            None => match &s.session.unreadable_calibration {
+                // The file is there: the operator is told it is bad, not that it is missing.
+                Some(why) => {
+                    lines.push(Line::styled(
+                        "calib.json is there but cannot be read: calibrate again (Enter) to replace it; the bad file is kept as calib.prev.json",
+                        st.warn,
+                    ));
+                    lines.push(Line::styled(format!("  {why}"), st.dim));
+                }
+                None => lines.push(Line::styled("this session has no calibration yet", st.warn)),
+            },
             Some(c) => {
                 lines.push(Line::styled(
                     format!(

@@ -83,8 +83,8 @@ impl Graphics {
             timeout_ms: PROBE_TIMEOUT_MS,
             ..Default::default()
         };
-        let mut picker = Picker::from_query_stdio_with_options(options)
-            .unwrap_or_else(|_| Picker::halfblocks());
+        let mut picker =
+            Picker::from_query_stdio_with_options(options).unwrap_or_else(|_| Picker::halfblocks());
         match forced.as_str() {
             "sixel" => picker.set_protocol_type(ProtocolType::Sixel),
             "kitty" => picker.set_protocol_type(ProtocolType::Kitty),
