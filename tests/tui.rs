@@ -652,6 +652,17 @@ fn the_export_name_is_a_file_name_with_its_extension_shown_as_typed() {
     app.key(&key(KeyCode::Enter));
     let (text, _) = render(&mut app, 100, 30);
     assert!(text.contains("will write exports/clips.json"), "{text}");
+    // Typed again and emptied: the preview names the clip's own name, which Enter gives (it
+    // went on naming clips.json, and walk.json was written).
+    app.key(&key(KeyCode::Enter));
+    for _ in 0..20 {
+        app.key(&key(KeyCode::Backspace));
+    }
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("will write exports/walk.json"), "{text}");
+    app.key(&key(KeyCode::Enter));
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("will write exports/walk.json"), "{text}");
 }
 
 #[test]

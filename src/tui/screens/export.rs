@@ -124,13 +124,14 @@ impl ExportScreen {
     }
 
     /// The file name: as it is being typed, or as typed, or the clip's name with the range it
-    /// holds; always with the format's extension (a typed .json or .bvh is taken for it).
+    /// holds; always with the format's extension (a typed .json or .bvh is taken for it). A
+    /// name being typed and emptied is the clip's, as Enter will make it (the preview went on
+    /// naming the name typed before).
     fn file_name(&self, s: &Shared) -> String {
-        let typed = self
-            .editing
-            .as_deref()
-            .filter(|t| !t.trim().is_empty())
-            .or(self.name.as_deref());
+        let typed = match &self.editing {
+            Some(t) => Some(t.as_str()).filter(|t| !t.trim().is_empty()),
+            None => self.name.as_deref(),
+        };
         if let Some(n) = typed {
             let n = n.trim();
             let lower = n.to_ascii_lowercase();
