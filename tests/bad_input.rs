@@ -473,3 +473,58 @@ fn a_job_stopped_while_writing_leaves_no_temporary_file() {
         "{said}"
     );
 }
+
+/// Usage mistakes an operator makes on the first day get the words that fix them: the
+/// calibration needs an actor file or a height (only --actor was named), a negative height
+/// or seed is out of range (clap took "-1" for an option), metres per unit stay in a
+/// figure's range (1e300 made bones of 10^300 m), a device string is named once, and a path
+/// that is no serial port says so (the C library's "Not a typewriter").
+#[test]
+fn first_day_usage_mistakes_say_how_to_fix_them() {
+    let e = fails(
+        &septet(&["calibrate", "--raw", "s.csv", "--out", "c.json"]),
+        2,
+    );
+    assert!(e.contains("--actor") && e.contains("--height"), "{e}");
+    let e = fails(
+        &septet(&[
+            "calibrate",
+            "--raw",
+            "s.csv",
+            "--out",
+            "c.json",
+            "--height",
+            "-1",
+        ]),
+        2,
+    );
+    assert!(e.contains("0.5 to 2.6"), "{e}");
+    let e = fails(&septet(&["simulate", "--seed", "-1", "--clip", "x.bvh"]), 2);
+    assert!(e.contains("invalid value '-1' for '--seed"), "{e}");
+    let bvh = mocap("cmu_mb/02_01.bvh");
+    for units in ["--units=1e300", "--units=-3"] {
+        let e = fails(&septet(&["import", p(&bvh), units, "--out", "o.json"]), 2);
+        assert!(e.contains("0.0001 to 10"), "{e}");
+    }
+    let e = fails(
+        &septet(&["record", "--device", "bogus:/dev/null", "--out", "t"]),
+        2,
+    );
+    assert!(
+        e.contains("--device 'bogus:/dev/null'") && !e.contains("device device"),
+        "{e}"
+    );
+    let e = fails(
+        &septet(&[
+            "record",
+            "--device",
+            "flock:/dev/null",
+            "--out",
+            "t",
+            "--duration",
+            "1",
+        ]),
+        1,
+    );
+    assert!(e.contains("not a serial port"), "{e}");
+}

@@ -129,7 +129,7 @@ fn median_fps(frames: &[Frame]) -> f64 {
 
 pub fn record(a: RecordArgs) -> Result<()> {
     let spec = crate::device::spec::DeviceSpec::parse(&a.device)
-        .map_err(|m| Error::usage(format!("--device {m}")))?;
+        .map_err(|m| Error::usage(format!("--{m}")))?;
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     for sig in [
         signal_hook::consts::SIGTERM,

@@ -79,7 +79,7 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, default_value_t = NoiseArg::None)]
     pub noise: NoiseArg,
     /// Seed of the body's build, the straps, the transmitter and the noise.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
     /// ideal, or real (the posture as performed, sway, soft tissue, metal nearby, a
     /// tape-measured actor file).
@@ -156,15 +156,16 @@ pub struct ExportRawArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(group(clap::ArgGroup::new("who").required(true).args(["actor", "height"])))]
 pub struct CalibrateArgs {
     /// The standing posture: a mocap-csv file or a take folder of the actor standing still.
     #[arg(long)]
     pub raw: PathBuf,
     /// The actor file (septet-actor JSON: joint places, taken as a tape measurement).
-    #[arg(long, conflicts_with = "height", required_unless_present = "height")]
+    #[arg(long)]
     pub actor: Option<PathBuf>,
     /// Actor's height in metres, when there is no actor file.
-    #[arg(long, value_parser = height)]
+    #[arg(long, value_parser = height, allow_negative_numbers = true)]
     pub height: Option<f64>,
     /// The calibration file to write (septet-calibration JSON).
     #[arg(long)]
@@ -281,7 +282,7 @@ pub struct ImportArgs {
     pub bvh: PathBuf,
     /// The file's units: m, cm, mm, in, cmu, or metres per unit (default: guessed from the
     /// figure's proportions, and said).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub units: Option<String>,
     /// The clip to write (septet-clip JSON).
     #[arg(long)]

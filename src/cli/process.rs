@@ -123,7 +123,7 @@ pub fn import(a: ImportArgs) -> Result<()> {
         .map(|u| {
             crate::formats::bvh_clip::parse_units(&u).ok_or_else(|| {
                 Error::usage(format!(
-                    "--units {}: choose m, cm, mm, in, cmu or metres per unit",
+                    "--units {}: choose m, cm, mm, in, cmu or metres per unit (0.0001 to 10)",
                     crate::error::quote(&u, 20)
                 ))
             })

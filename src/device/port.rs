@@ -33,7 +33,7 @@ impl Port {
             .timeout(Duration::from_millis(50))
             .open()
             .map(Port::Serial)
-            .map_err(|e| format!("{}: cannot open: {e}", spec.path))
+            .map_err(|e| format!("{}: cannot open: {}", spec.path, open_words(&e)))
     }
 
     /// Appends what has arrived (waiting up to ~50 ms) to `buf`; Ok(0) when nothing came, Err
@@ -170,5 +170,17 @@ impl Link {
         let start = raw.len();
         self.port.read_some(raw).map_err(|e| self.error(&e))?;
         Ok((start, self.now_us()))
+    }
+}
+
+/// Why a port did not open, in an operator's words: the C library's "Not a typewriter"
+/// (ENOTTY: the path is a file or device that is not a serial line) says nothing to most.
+fn open_words(e: &serialport::Error) -> String {
+    match e.kind() {
+        serialport::ErrorKind::Io(kind) => crate::error::describe_io(&std::io::Error::from(kind)),
+        _ if e.description.contains("Not a typewriter") => {
+            "it is not a serial port (is this the tracker's port? ls /dev/serial/by-id)".into()
+        }
+        _ => e.description.clone(),
     }
 }

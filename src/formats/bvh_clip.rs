@@ -21,14 +21,15 @@ const UNIT_CANDIDATES: [(f64, &str); 5] = [
 ];
 
 /// Metres per unit for `--units`: m, cm, mm, in, cmu (the CMU database's inch/0.45), or a
-/// number of metres.
+/// number of metres from a tenth of a millimetre to ten metres (what any figure's file could
+/// be in; 1e300 gave bones of 10^300 m).
 pub fn parse_units(s: &str) -> Option<f64> {
     let name = if s == "cmu" { "CMU units" } else { s };
     UNIT_CANDIDATES
         .iter()
         .find(|(_, n)| *n == name)
         .map(|(m, _)| *m)
-        .or_else(|| s.parse::<f64>().ok().filter(|m| m.is_finite() && *m > 0.0))
+        .or_else(|| s.parse::<f64>().ok().filter(|m| (1e-4..=10.0).contains(m)))
 }
 
 #[derive(Clone, Debug)]
