@@ -172,6 +172,7 @@ impl Bvh {
         }
         expect_word(&mut t, "Frames:")?;
         let line = t.line();
+        let frames_line = line;
         let frames: usize = t
             .next()
             .and_then(|s| s.parse().ok())
@@ -238,7 +239,7 @@ impl Bvh {
         }
         if read < frames {
             warnings.push(format!(
-                "the motion section is truncated: the header counts {frames} frames, the file has {read}"
+                "the motion section is truncated: the header counts {frames} frames (line {frames_line}), the file has {read}; the {read} are imported"
             ));
         }
         Ok(Bvh {
@@ -495,7 +496,9 @@ mod tests {
         assert!(b.warnings[0].contains("beyond"), "{:?}", b.warnings);
         // A header that claims a billion frames costs nothing.
         let huge = SMALL.replace("Frames: 2", "Frames: 1000000000");
-        assert_eq!(Bvh::parse(&huge).unwrap().frame_count(), 2);
+        let b = Bvh::parse(&huge).unwrap();
+        assert_eq!(b.frame_count(), 2);
+        assert!(b.warnings[0].contains("(line 17)"), "{:?}", b.warnings);
     }
 
     #[test]
