@@ -201,7 +201,7 @@ impl App {
                     (false, false) => "nothing to redo".into(),
                 };
             }
-            Action::Save => s.save(),
+            Action::Save => s.save_announced(),
             Action::ScreenCalibrate => self.screen = Screen::Calibrate,
             Action::ScreenRecord => self.screen = Screen::Record,
             Action::ScreenEdit => self.screen = Screen::Edit,

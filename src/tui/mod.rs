@@ -291,6 +291,11 @@ pub fn run_loop<B: Backend>(
             .draw(|f| ui::draw(f, app, &mut canvas))
             .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
         app.edit.graphics.frame_took(drawn.elapsed());
+        if std::mem::take(&mut app.shared.save_after_drawing) {
+            // "saving…" is on screen: now the write.
+            app.shared.save();
+            continue;
+        }
         note_unsaved(app);
         let wait = if app.animating() {
             frame_time.saturating_sub(last.elapsed())

@@ -44,6 +44,10 @@ pub struct HitAreas {
     pub preview: ratatui::layout::Rect,
 }
 
+/// Frames beyond which a save is announced before it is written (a few minutes at 120 Hz:
+/// a tenth of a second of writing and more).
+const ANNOUNCED_SAVE_FRAMES: usize = 20_000;
+
 pub struct Shared {
     pub session: Session,
     /// The tracker to record from (`--device`, else the session's `device`).
@@ -57,6 +61,8 @@ pub struct Shared {
     pub marks: Marks,
     /// Edits or marks not yet saved.
     pub dirty: bool,
+    /// A big clip's save asked for: written once the screen says so (`save_announced`).
+    pub save_after_drawing: bool,
     pub status: String,
     pub keymap: KeyMap,
     pub theme: Theme,
@@ -95,6 +101,7 @@ impl Shared {
             speed: 1.0,
             marks: Marks::default(),
             dirty: false,
+            save_after_drawing: false,
             status: String::new(),
             keymap,
             theme,
@@ -442,6 +449,27 @@ impl Shared {
 
     /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
     /// shown again when the clip is reopened) carried along.
+    /// Saves, or for a clip whose write takes a while (an hour is half a gigabyte, seconds
+    /// of writing) says "saving…" first and leaves the write to the event loop once that is
+    /// on screen: the screen holds still meanwhile, and the operator knows why.
+    pub fn save_announced(&mut self) {
+        let big = self
+            .loaded
+            .as_ref()
+            .is_some_and(|l| l.edited.base.frames.len() > ANNOUNCED_SAVE_FRAMES);
+        if !big {
+            return self.save();
+        }
+        if let Some(l) = &self.loaded {
+            self.status = format!(
+                "saving {} ({})…",
+                crate::error::path_words(&l.path),
+                crate::clip::timeline::frames_words(l.edited.base.frames.len())
+            );
+        }
+        self.save_after_drawing = true;
+    }
+
     pub fn save(&mut self) {
         let Some(l) = self.with_marks() else { return };
         let written = l.edited.saved().write(&l.path, true);
