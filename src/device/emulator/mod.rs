@@ -256,7 +256,9 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
     }
     let birds = frames.iter().map(|f| f.samples.len()).max().unwrap_or(7) as u8;
     let rate = opts.rate_hz;
-    let mut warned_wire = false;
+    // The frame size the wire's rate was last said for: it changes with what the host asks
+    // for (output list, ASCII or binary), and the rate said must be the rate streamed.
+    let mut warned_wire = 0usize;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [
         signal_hook::consts::SIGTERM,
@@ -345,8 +347,8 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             // Never faster than the wire could carry: 10 bits a byte at 8N1. The frame's size
             // depends on what the host asked for (output list, ASCII or binary).
             let wire = Duration::from_secs_f64(bytes.len() as f64 * 10.0 / opts.baud as f64);
-            if wire > period && !warned_wire {
-                warned_wire = true;
+            if wire > period && bytes.len() * 20 > warned_wire * 21 {
+                warned_wire = bytes.len();
                 crate::say!(
                     "septet simulate: frames of {} bytes need {:.1} ms at {} baud; streaming at {:.1} Hz instead of {:.0}",
                     bytes.len(),
