@@ -678,9 +678,25 @@ fn undo_redo_and_the_quit_prompt() {
         septet::clip::interp::Interp::EaseInOut
     );
     app.update(Action::Undo);
+    // Each step says which edit it took back or brought back.
+    assert!(
+        app.shared.status.starts_with("undone: key at ") && app.shared.status.contains(" → "),
+        "{}",
+        app.shared.status
+    );
     app.update(Action::Undo);
+    assert!(
+        app.shared.status.starts_with("undone: key at ") && app.shared.status.ends_with(" added"),
+        "{}",
+        app.shared.status
+    );
     assert!(app.shared.edits().unwrap().keys.is_empty());
     app.update(Action::Redo);
+    assert!(
+        app.shared.status.starts_with("redone: key at ") && app.shared.status.ends_with(" added"),
+        "{}",
+        app.shared.status
+    );
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
     app.update(Action::Quit);
     assert!(app.prompt.is_some() && !app.quit, "unsaved work asks first");

@@ -177,6 +177,61 @@ pub struct Edits {
 }
 
 impl Edits {
+    /// What turns `from` into `to`, in words for the status line ("key at 1.2 s added",
+    /// "trim 0.5–2 s removed"): what an undo or a redo did, so the operator sees which edit
+    /// went or came back. Empty when they are the same.
+    pub fn change_words(from: &Edits, to: &Edits, fps: f64) -> String {
+        let t = |k: usize| crate::clip::timeline::seconds_words(k as f64 / fps);
+        let span = |a: usize, b: usize| format!("{}–{}", t(a).trim_end_matches(" s"), t(b));
+        let mut said = Vec::new();
+        for k in &to.keys {
+            match from.keys.iter().find(|o| o.frame == k.frame) {
+                None => said.push(format!("key at {} added", t(k.frame))),
+                Some(o) if o.interp != k.interp => said.push(format!(
+                    "key at {}: {} → {}",
+                    t(k.frame),
+                    o.interp.name(),
+                    k.interp.name()
+                )),
+                Some(o) if o != k => said.push(format!("key at {} changed", t(k.frame))),
+                Some(_) => {}
+            }
+        }
+        for k in from
+            .keys
+            .iter()
+            .filter(|o| !to.keys.iter().any(|k| k.frame == o.frame))
+        {
+            said.push(format!("key at {} removed", t(k.frame)));
+        }
+        match (from.trim, to.trim) {
+            (a, b) if a == b => {}
+            (_, Some((a, b))) => said.push(format!("trim to {}", span(a, b))),
+            (Some((a, b)), None) => said.push(format!("trim {} removed", span(a, b))),
+            (None, None) => {}
+        }
+        for p in to.planes.iter().filter(|p| !from.planes.contains(p)) {
+            said.push(format!("{} plane {}", p.limb.name(), span(p.from, p.to)));
+        }
+        for p in from.planes.iter().filter(|p| !to.planes.contains(p)) {
+            said.push(format!(
+                "{} plane {} removed",
+                p.limb.name(),
+                span(p.from, p.to)
+            ));
+        }
+        for f in to.filters.iter().filter(|f| !from.filters.contains(f)) {
+            said.push(format!("filter {}", span(f.from, f.to)));
+        }
+        for f in from.filters.iter().filter(|f| !to.filters.contains(f)) {
+            said.push(format!("filter {} removed", span(f.from, f.to)));
+        }
+        if said.is_empty() && from.marks != to.marks {
+            said.push("marks".into());
+        }
+        said.join(", ")
+    }
+
     /// The edits as clip JSON carries them: times in seconds, so they survive resampling.
     pub fn to_json(&self, fps: f64) -> serde_json::Value {
         let t = |k: usize| (k as f64 / fps * 1e9).round() / 1e9;
@@ -849,6 +904,34 @@ impl crate::clip::bvh_write::Frames for EditedRange<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_change_of_edits_is_said_edit_by_edit() {
+        use crate::solve::plane::{Limb, LimbPlane, PlaneMode};
+        let none = Edits::default();
+        let mut some = Edits {
+            trim: Some((30, 60)),
+            ..Edits::default()
+        };
+        some.planes.push(PlaneEdit {
+            limb: Limb::LeftLeg,
+            plane: LimbPlane {
+                mode: PlaneMode::Pole,
+                ..LimbPlane::default()
+            },
+            from: 0,
+            to: 30,
+        });
+        assert_eq!(
+            Edits::change_words(&none, &some, 30.0),
+            "trim to 1–2 s, left_leg plane 0–1 s"
+        );
+        assert_eq!(
+            Edits::change_words(&some, &none, 30.0),
+            "trim 1–2 s removed, left_leg plane 0–1 s removed"
+        );
+        assert_eq!(Edits::change_words(&some, &some, 30.0), "");
+    }
     use crate::skeleton::Skeleton;
 
     fn clip(n: usize) -> Clip {

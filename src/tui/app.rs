@@ -194,11 +194,11 @@ impl App {
             Action::End => s.seek(f64::MAX),
             Action::Undo | Action::Redo => {
                 let undo = action == Action::Undo;
-                s.status = match (s.undo_redo(undo), undo) {
-                    (true, true) => "undone".into(),
-                    (true, false) => "redone".into(),
-                    (false, true) => "nothing to undo".into(),
-                    (false, false) => "nothing to redo".into(),
+                let verb = if undo { "undone" } else { "redone" };
+                s.status = match s.undo_redo(undo) {
+                    Some(w) if w.is_empty() => verb.into(),
+                    Some(w) => format!("{verb}: {w}"),
+                    None => format!("nothing to {}", if undo { "undo" } else { "redo" }),
                 };
             }
             Action::Save => s.save_announced(),

@@ -189,21 +189,28 @@ impl Shared {
     }
 
     /// Undo or redo one edit; false when there was none.
-    pub fn undo_redo(&mut self, undo: bool) -> bool {
-        let Some(l) = self.loaded.as_mut() else {
-            return false;
-        };
-        let before = l.edited.edits.planes.clone();
+    /// Undoes or redoes one step; what it undid or redid in words (None: nothing to).
+    pub fn undo_redo(&mut self, undo: bool) -> Option<String> {
+        let l = self.loaded.as_mut()?;
+        let before = l.edited.edits.clone();
         let done = if undo {
             l.edited.undo()
         } else {
             l.edited.redo()
         };
-        if done {
-            self.dirty = true;
-            self.replan(&before);
+        if !done {
+            return None;
         }
-        done
+        let fps = l.edited.base.fps;
+        // The edit itself: for an undo, the step from what is now back to what was.
+        let words = if undo {
+            crate::clip::edit::Edits::change_words(&l.edited.edits, &before, fps)
+        } else {
+            crate::clip::edit::Edits::change_words(&before, &l.edited.edits, fps)
+        };
+        self.dirty = true;
+        self.replan(&before.planes);
+        Some(words)
     }
 
     /// Re-solves the frames whose plane choice changed from `before`.
