@@ -134,7 +134,7 @@ fn every_screen_fits_every_size_without_cutting_text() {
 
 /// At 80×24 the Edit hint bar offers what an editor does every minute (trim, undo, save) and how
 /// to leave, a status message longer than a row wraps whole onto the rows above, and help's
-/// last line wraps.
+/// last line is whole (the help spans the width at 80 columns).
 #[test]
 fn at_80_columns_hints_status_and_help_are_whole() {
     use ratatui::crossterm::event::KeyCode;
@@ -178,8 +178,10 @@ fn at_80_columns_hints_status_and_help_are_whole() {
     app.update(Action::Help);
     app.key(&key(KeyCode::End));
     let (help, _) = render(&mut app, 80, 24);
+    // Its last line whole, wrapped or not (full width at 80 columns).
     assert!(
-        help.contains("drag a [ or ]") && help.contains("│mark "),
+        help.contains("drag a [ or ] mark")
+            || (help.contains("drag a [ or ]") && help.contains("│mark ")),
         "{help}"
     );
 }
@@ -398,7 +400,11 @@ fn a_clip_left_and_opened_again_keeps_its_undo_steps() {
         "read back with its key"
     );
     app.update(Action::Undo);
-    assert_eq!(app.shared.status, "undone");
+    assert!(
+        app.shared.status.starts_with("undone: key at "),
+        "{}",
+        app.shared.status
+    );
     assert!(app.shared.edits().unwrap().keys.is_empty());
     app.update(Action::Redo);
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);

@@ -103,7 +103,9 @@ impl Help {
     }
 
     pub fn draw(&mut self, f: &mut Frame, area: Rect, keymap: &KeyMap, st: &Styles) {
-        let w = area.width.saturating_sub(2).clamp(10, 90);
+        // Up to 90 columns, centred; the whole width below that (a one-column margin showed
+        // slivers of the panels beneath, a border's corner here and there).
+        let w = area.width.min(90);
         let h = area.height.saturating_sub(2).max(3);
         let r = Rect::new(
             area.x + (area.width.saturating_sub(w)) / 2,
