@@ -150,7 +150,8 @@ pub fn write_atomic(
     let mut builder = new_file_builder();
     builder.prefix(&prefix).suffix(".tmp");
     let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, e))?;
-    // A signal while this is written removes the file (`interrupt`).
+    // A signal while this is written removes the file (`interrupt`). Dropped on an error
+    // below before `tmp` is (which removes the file): a signal just then can leave it.
     let pending = crate::interrupt::Pending::new(tmp.path(), path);
     if let Some(p) = keep {
         tmp.as_file()
@@ -163,8 +164,9 @@ pub fn write_atomic(
         w.flush().map_err(|e| Error::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
-    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
-    drop(pending);
+    pending
+        .persist(|| tmp.persist(path))
+        .map_err(|e| Error::io(path, e.error))?;
     if let Ok(d) = std::fs::File::open(dir) {
         let _ = d.sync_all();
     }

@@ -1,19 +1,25 @@
 //! A headless job stopped by a signal (Ctrl-C, `kill`, a closed SSH session) leaves nothing
 //! half-written behind: the temporary file an atomic write was filling is removed, what was
-//! at the output before is as it was, and the job says so and exits 128 + the signal, as a
-//! shell reports a stopped command. Without this the kernel's default ended the process
-//! mid-write and left `.clip.json.XXXX.tmp` files of hundreds of megabytes beside the
-//! output. The TUI, `record` and `simulate` handle their signals themselves (they save, or
-//! close the take).
+//! at the output before is as it was, the job says so, and it then ends by the signal itself
+//! (a shell's loop stops on Ctrl-C, a parent sees the signal). Without this the kernel's
+//! default ended the process mid-write and left `.clip.json.XXXX.tmp` files of hundreds of
+//! megabytes beside the output. The TUI, `record` and `simulate` handle their signals
+//! themselves (they save, or close the take).
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// The temporary files being written now, with the file each is to become.
+/// The temporary files being written now, with the file each is to become. The signal's
+/// thread holds the lock from the clean-up to the end of the process, so a write cannot
+/// rename its file into place once the clean-up has begun (`persist`).
 static PENDING: Mutex<Vec<(PathBuf, PathBuf)>> = Mutex::new(Vec::new());
 
-/// From now on, a SIGINT, SIGTERM or SIGHUP removes the pending temporary files and ends the
-/// process with a line saying what was not written.
+fn pending() -> std::sync::MutexGuard<'static, Vec<(PathBuf, PathBuf)>> {
+    PENDING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// From now on, a SIGINT, SIGTERM or SIGHUP removes the pending temporary files, says what
+/// was not written and ends the process by that signal.
 pub fn clean_up_on_signal() {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
@@ -26,22 +32,30 @@ pub fn clean_up_on_signal() {
                 SIGTERM => "SIGTERM",
                 _ => "SIGHUP",
             };
-            let unwritten = remove_pending();
-            // Over a progress line drawn in place, if there is one.
-            if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-                eprint!("\r\x1b[2K");
-            }
-            crate::say!("septet: {}", stopped_words(name, &unwritten));
+            let mut held = pending();
+            let unwritten = remove_all(&mut held);
+            say_stopped(&stopped_words(name, &unwritten));
+            // Ended by the signal, as without this handler (held stays locked till then).
+            let _ = signal_hook::low_level::emulate_default_handler(signal);
             std::process::exit(128 + signal);
         }
     });
 }
 
-/// Removes every pending temporary file; the outputs they were for.
-fn remove_pending() -> Vec<PathBuf> {
-    let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
-    pending
-        .drain(..)
+/// The last words, over a progress line drawn in place if there is one; a terminal gone
+/// (SIGHUP after SSH dropped) cannot stop the clean-up.
+fn say_stopped(words: &str) {
+    use std::io::{IsTerminal, Write};
+    let mut e = std::io::stderr();
+    if e.is_terminal() {
+        let _ = write!(e, "\r\x1b[2K");
+    }
+    let _ = writeln!(e, "septet: {}", crate::error::printable(words));
+}
+
+/// Removes every temporary file in `list`; the outputs they were for.
+fn remove_all(list: &mut Vec<(PathBuf, PathBuf)>) -> Vec<PathBuf> {
+    list.drain(..)
         .map(|(tmp, target)| {
             let _ = std::fs::remove_file(&tmp);
             target
@@ -63,21 +77,32 @@ fn stopped_words(signal: &str, unwritten: &[PathBuf]) -> String {
     )
 }
 
-/// A temporary file being written into, for as long as this lives.
+/// A temporary file being written into, from its creation until it is renamed into place
+/// (`persist`) or dropped. Between the file's creation and this there is a moment a signal
+/// can still leave the file behind: it cannot be registered before it exists.
 pub struct Pending(PathBuf);
 
 impl Pending {
     pub fn new(tmp: &Path, target: &Path) -> Pending {
-        let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
-        pending.push((tmp.to_path_buf(), target.to_path_buf()));
+        pending().push((tmp.to_path_buf(), target.to_path_buf()));
         Pending(tmp.to_path_buf())
+    }
+
+    /// Renames the temporary file into place with `rename`, the clean-up held off meanwhile:
+    /// a file renamed is never named as not written, and one removed is never renamed.
+    pub fn persist<T>(self, rename: impl FnOnce() -> T) -> T {
+        let mut held = pending();
+        let done = rename();
+        held.retain(|(tmp, _)| *tmp != self.0);
+        drop(held);
+        std::mem::forget(self);
+        done
     }
 }
 
 impl Drop for Pending {
     fn drop(&mut self) {
-        let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
-        pending.retain(|(tmp, _)| *tmp != self.0);
+        pending().retain(|(tmp, _)| *tmp != self.0);
     }
 }
 
@@ -86,18 +111,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_pending_file_is_removed_and_named_until_it_is_done() {
+    fn pending_files_are_removed_and_named() {
         let dir = tempfile::tempdir().unwrap();
         let tmp = dir.path().join(".clip.json.x.tmp");
         std::fs::write(&tmp, b"half").unwrap();
         let target = dir.path().join("clip.json");
-        {
-            let _done = Pending::new(&dir.path().join(".other.tmp"), &dir.path().join("b"));
-        }
-        let _p = Pending::new(&tmp, &target);
-        let left = remove_pending();
-        assert!(!tmp.exists());
-        assert!(left.contains(&target) && left.len() == 1, "{left:?}");
+        // A list of this test's own: the process's list is other tests' too.
+        let mut list = vec![(tmp.clone(), target.clone())];
+        let left = remove_all(&mut list);
+        assert!(!tmp.exists() && list.is_empty());
+        assert_eq!(left, vec![target]);
         assert!(stopped_words("SIGINT", &left).contains("clip.json not written"));
+        assert_eq!(stopped_words("SIGTERM", &[]), "stopped by SIGTERM");
+    }
+
+    #[test]
+    fn a_file_is_pending_until_it_is_renamed_or_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join(".a.tmp"), dir.path().join(".b.tmp"));
+        let listed = |p: &Path| pending().iter().any(|(t, _)| t == p);
+        let first = Pending::new(&a, &dir.path().join("a"));
+        let second = Pending::new(&b, &dir.path().join("b"));
+        assert!(listed(&a) && listed(&b));
+        assert_eq!(first.persist(|| 7), 7);
+        drop(second);
+        assert!(!listed(&a) && !listed(&b));
     }
 }

@@ -256,7 +256,7 @@ pub fn calibrate_file(
     let mut notes: Vec<String> = problems_summary(raw, &rec.problems).into_iter().collect();
     notes.extend(held_axes(&Columns::from_recording(&rec), map));
     let calib =
-        crate::calibrate::calibrate_with(&rec, source, map, &crate::error::path_words(raw), mode)?;
+        crate::calibrate::calibrate_with(&rec, source, map, &raw.display().to_string(), mode)?;
     calib.write(out)?;
     notes.push(format!(
         "calibrated from {} frames of {} with {}: device frame heading {:.1}°, tilt {:.1}°",

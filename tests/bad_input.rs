@@ -410,8 +410,8 @@ fn bad_usage_exits_2() {
 }
 
 /// Ctrl-C (SIGINT) in the middle of writing a clip removes the half-written temporary file,
-/// leaves the clip that was there as it was, names what was not written and exits 130, as a
-/// shell reports a command stopped by SIGINT. It left `.clip.json.XXXX.tmp` files of hundreds
+/// leaves the clip that was there as it was, names what was not written and ends by the
+/// signal (as without a handler: a shell's loop stops). It left `.clip.json.XXXX.tmp` files of hundreds
 /// of megabytes. The take: the demo's walk looped for twelve minutes (long enough that the
 /// write is caught under way).
 #[test]
@@ -465,7 +465,9 @@ fn a_job_stopped_while_writing_leaves_no_temporary_file() {
         .unwrap();
     let done = child.wait_with_output().unwrap();
     let said = String::from_utf8_lossy(&done.stderr);
-    assert_eq!(done.status.code(), Some(130), "{said}");
+    // Ended by the signal itself, as a shell's loop needs to stop on Ctrl-C.
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(done.status.signal(), Some(2), "{:?}: {said}", done.status);
     assert!(!temporary(), "a temporary file is left: {said}");
     assert_eq!(std::fs::read(&out).unwrap(), b"the clip that was there\n");
     assert!(

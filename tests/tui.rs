@@ -441,13 +441,15 @@ fn a_clip_whose_save_fails_is_not_left() {
     // A file the operator is told to keep has the mode any new file gets, not 0600.
     #[cfg(unix)]
     {
-        // The umask of this process, read without changing it for long.
-        let umask = unsafe {
-            let m = libc::umask(0o022);
-            libc::umask(m);
-            m
-        };
-        assert_eq!(mode, 0o666 & !(umask as u32), "{:o}", mode);
+        // The umask of this process, as the kernel states it (setting it to read it back would
+        // race the other tests' files).
+        let status = std::fs::read_to_string("/proc/self/status").unwrap();
+        let umask = status
+            .lines()
+            .find_map(|l| l.strip_prefix("Umask:"))
+            .map(|v| u32::from_str_radix(v.trim(), 8).unwrap())
+            .unwrap();
+        assert_eq!(mode, 0o666 & !umask, "{:o}", mode);
     }
     assert!(
         kept.file_name()

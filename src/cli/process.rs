@@ -49,9 +49,9 @@ pub fn solve(a: SolveArgs) -> Result<()> {
     }
     let prepared = pipeline::prepare(
         rec,
-        &crate::error::path_words(&a.raw),
+        &a.raw.display().to_string(),
         &calib,
-        &crate::error::path_words(&a.calibration),
+        &a.calibration.display().to_string(),
         planes,
         &filter,
         !a.no_refine,

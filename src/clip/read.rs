@@ -198,14 +198,23 @@ fn cut_short(path: &Path) -> String {
     )
 }
 
-/// Whether the file's last byte other than white space is not the `}` that closes a clip:
-/// a file cut short there fails wherever the cut fell, and where it fell inside a
-/// quaternion the parser's complaint is of the quaternion, not of the end.
+/// Whether a regular file that begins as a JSON object does not end with the `}` that
+/// closes one: a file cut short there fails wherever the cut fell, and where it fell inside
+/// a quaternion the parser's complaint is of the quaternion, not of the end. (A pipe is
+/// never opened again; a file that is not JSON at all is not called cut short.)
 fn ends_open(path: &Path) -> bool {
     use std::io::{Read, Seek, SeekFrom};
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return false;
+    }
     let Ok(mut f) = std::fs::File::open(path) else {
         return false;
     };
+    let mut head = [0u8; 64];
+    let n = f.read(&mut head).unwrap_or(0);
+    if head[..n].iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
+        return false;
+    }
     let Ok(len) = f.seek(SeekFrom::End(0)) else {
         return false;
     };

@@ -176,8 +176,6 @@ fn raw_of(cols: &mut Columns, id: u8, t0_us: i64) -> Vec<Raw> {
         .collect()
 }
 
-/// [`clean`] of columns, which it consumes: each sensor's samples are let go once its track
-/// is made, so an hour's take never sits in memory twice.
 /// The period (s) a take is resampled to: the rate asked for, else the rate its header
 /// states, else the one its samples keep (120 Hz if nothing says).
 pub fn frame_period(cols: &Columns, opts: &FilterOptions) -> f64 {
@@ -200,6 +198,8 @@ pub fn smoothing_problem(opts: &FilterOptions, period: f64) -> Option<String> {
     }
 }
 
+/// [`clean`] of columns, which it consumes: each sensor's samples are let go once its track
+/// is made, so an hour's take never sits in memory twice.
 pub fn clean_columns(
     mut cols: Columns,
     map: &SensorMap,

@@ -933,18 +933,31 @@ mod tests {
         let calib = Calibration::from_json(&serde_json::from_str(&text).unwrap()).unwrap();
         let rec = crate::formats::mocap_csv::Recording::read(&demo.join("takes/walk.csv")).unwrap();
         let tracks = crate::filter::clean(&rec, &calib.sensor_map, &Default::default()).unwrap();
-        let n = tracks.len();
+        // One solver over every frame in order: what the pieces must equal.
+        let in_order = |planes: [LimbPlane; 4]| -> Vec<Pose> {
+            let mut solver = Solver::new(&calib, planes);
+            (0..tracks.len())
+                .map(|k| {
+                    let sensors: [SensorPose; SITE_COUNT] = std::array::from_fn(|s| {
+                        let (p, q) = tracks.pose(s, k);
+                        solver.to_world(p, q)
+                    });
+                    solver.solve(&sensors).0
+                })
+                .collect()
+        };
         let mut planes = [LimbPlane::default(); 4];
         planes[1].mode = PlaneMode::Pole;
-        let whole = solve_in_pieces(&calib, &tracks, planes, n);
         let pieces = solve_in_pieces(&calib, &tracks, planes, 37);
-        assert_eq!(whole.1.len(), n);
-        assert!(whole.1 == pieces.1, "the poses differ");
-        assert_eq!(whole.2.clamped, pieces.2.clamped);
+        assert_eq!(pieces.1.len(), tracks.len());
+        assert!(pieces.1 == in_order(planes), "the poses differ");
+        assert_eq!(
+            pieces.2.clamped,
+            solve_in_pieces(&calib, &tracks, planes, 1 << 20).2.clamped
+        );
         // Continuity follows the frame before: solved in order whatever the piece.
         planes[2].mode = PlaneMode::Continuity;
-        let whole = solve_in_pieces(&calib, &tracks, planes, n);
-        assert!(whole.1 == solve_in_pieces(&calib, &tracks, planes, 37).1);
+        assert!(solve_in_pieces(&calib, &tracks, planes, 37).1 == in_order(planes));
     }
 
     #[test]

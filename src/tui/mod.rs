@@ -223,7 +223,7 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
     enable_raw_mode().map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let _guard = TerminalGuard;
     watch_for_hangup();
-    execute!(std::io::stdout(), EnterAlternateScreen, EnableMouseCapture)
+    execute!(std::io::stdout(), EnterAlternateScreen)
         .map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))
         .map_err(|e| Error::failed(e.to_string()))?;
@@ -234,6 +234,9 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
         .draw(|f| ui::draw(f, &mut app, &mut widgets::scene::Canvas::default()))
         .map_err(|e| Error::failed(format!("drawing failed: {e}")))?;
     app.edit.graphics = widgets::graphics::Graphics::detect();
+    // The mouse after the probe: its reports would reach the probe's reader.
+    execute!(std::io::stdout(), EnableMouseCapture)
+        .map_err(|e| Error::failed(format!("cannot set up the terminal: {e}")))?;
     // Whatever a terminal made of the probe is drawn over in full.
     terminal
         .clear()

@@ -188,7 +188,6 @@ impl Shared {
         self.replan(&before);
     }
 
-    /// Undo or redo one edit; false when there was none.
     /// Undoes or redoes one step; what it undid or redid in words (None: nothing to).
     pub fn undo_redo(&mut self, undo: bool) -> Option<String> {
         let l = self.loaded.as_mut()?;
@@ -454,8 +453,6 @@ impl Shared {
         }
     }
 
-    /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
-    /// shown again when the clip is reopened) carried along.
     /// Saves, or for a clip whose write takes a while (an hour is half a gigabyte, seconds
     /// of writing) says "saving…" first and leaves the write to the event loop once that is
     /// on screen: the screen holds still meanwhile, and the operator knows why.
@@ -477,6 +474,8 @@ impl Shared {
         self.save_after_drawing = true;
     }
 
+    /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
+    /// shown again when the clip is reopened) carried along.
     pub fn save(&mut self) {
         let Some(l) = self.with_marks() else { return };
         let written = l.edited.saved().write(&l.path, true);

@@ -347,7 +347,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             // Never faster than the wire could carry: 10 bits a byte at 8N1. The frame's size
             // depends on what the host asked for (output list, ASCII or binary).
             let wire = Duration::from_secs_f64(bytes.len() as f64 * 10.0 / opts.baud as f64);
-            if wire > period && bytes.len() * 20 > warned_wire * 21 {
+            if wire > period && bytes.len().abs_diff(warned_wire) * 20 > warned_wire {
                 warned_wire = bytes.len();
                 crate::say!(
                     "septet simulate: frames of {} bytes need {:.1} ms at {} baud; streaming at {:.1} Hz instead of {:.0}",
@@ -355,6 +355,14 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
                     wire.as_secs_f64() * 1e3,
                     opts.baud,
                     1.0 / wire.as_secs_f64(),
+                    rate
+                );
+            }
+            if wire <= period && warned_wire > 0 {
+                warned_wire = 0;
+                crate::say!(
+                    "septet simulate: frames of {} bytes fit the wire again; streaming at {:.0} Hz",
+                    bytes.len(),
                     rate
                 );
             }

@@ -315,7 +315,7 @@ impl CalibrateScreen {
                 // The file is there: the operator is told it is bad, not that it is missing.
                 Some(why) => {
                     lines.push(Line::styled(
-                        "calib.json is there but cannot be read: calibrate again (Enter) to replace it; the bad file is kept as calib.prev.json",
+                        "calib.json is there but cannot be read: a new calibration replaces it",
                         st.warn,
                     ));
                     lines.push(Line::styled(format!("  {why}"), st.dim));

@@ -103,9 +103,9 @@ impl Help {
     }
 
     pub fn draw(&mut self, f: &mut Frame, area: Rect, keymap: &KeyMap, st: &Styles) {
-        // Up to 90 columns, centred; the whole width below that (a one-column margin showed
-        // slivers of the panels beneath, a border's corner here and there).
-        let w = area.width.min(90);
+        // 90 columns, centred with margins of three or more; the whole width below that (a
+        // margin of one showed slivers of the panels beneath, a border's corner here and there).
+        let w = if area.width >= 96 { 90 } else { area.width };
         let h = area.height.saturating_sub(2).max(3);
         let r = Rect::new(
             area.x + (area.width.saturating_sub(w)) / 2,
