@@ -89,23 +89,35 @@ impl Timeline<'_> {
     }
 
     fn ruler(&self, w: usize, st: &Styles) -> Line<'static> {
+        Line::from(Span::styled(self.ruler_text(w), st.dim))
+    }
+
+    /// The ruler's ticks and labels in `w` columns.
+    fn ruler_text(&self, w: usize) -> String {
         let duration = (self.frames - 1) as f64 / self.fps;
         let step = ruler_step(duration, w);
         let mut row: Vec<char> = vec![' '; w];
         let mut t = 0.0;
+        // Where the last label written ends (a label never runs into the one before).
+        let mut free_from = 0;
         while t <= duration + 1e-9 {
             let c = self.column((t * self.fps).round() as usize, w);
-            let label = time_label(t, step);
-            // A label that would run off the end is left out (the tick stays).
+            let label: Vec<char> = time_label(t, step).chars().collect();
             row[c] = '╵';
-            if c + 1 + label.chars().count() <= w {
-                for (i, ch) in label.chars().enumerate() {
-                    row[c + 1 + i] = ch;
-                }
+            // After its tick; at the end, where it would run off, before it; else left out
+            // (the tick stays).
+            let at = if c + 1 + label.len() <= w {
+                Some(c + 1)
+            } else {
+                c.checked_sub(label.len()).filter(|&a| a > free_from)
+            };
+            if let Some(a) = at {
+                row[a..a + label.len()].copy_from_slice(&label);
+                free_from = a + label.len();
             }
             t += step;
         }
-        Line::from(Span::styled(row.into_iter().collect::<String>(), st.dim))
+        row.into_iter().collect()
     }
 
     fn bar(&self, w: usize, st: &Styles) -> Line<'static> {
@@ -171,6 +183,24 @@ mod tests {
         assert_eq!(time_label(90.0, 30.0), "1:30");
         assert_eq!(time_label(0.5, 0.5), "0.5s");
         assert_eq!(time_label(3720.0, 600.0), "1:02:00");
+    }
+
+    /// The last tick's label goes before it where it would run off the end (a trimmed
+    /// clip's ruler ended on a tick with no time).
+    #[test]
+    fn the_last_tick_is_labelled_before_it_when_it_cannot_be_after() {
+        let t = Timeline {
+            frames: 121,
+            fps: 120.0,
+            current: 0,
+            marks: Marks::default(),
+            kept: None,
+            keys: &[],
+        };
+        let text = t.ruler_text(60);
+        assert!(text.ends_with("1.0s╵"), "{text}");
+        assert!(text.starts_with("╵0.0s"), "{text}");
+        assert_eq!(text.chars().count(), 60);
     }
 
     #[test]
