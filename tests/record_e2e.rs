@@ -279,6 +279,24 @@ fn fastrak_and_liberty_ascii_and_binary_decode_the_same_poses() {
         assert!(m.recorded >= 7 * 40, "{device}: {} samples", m.recorded);
         assert_eq!(m.matched, m.recorded, "{device}");
         assert_eq!(m.lost, 0, "{device}");
+        // Even from the first frame: the stream starts with the first read, so nothing waits
+        // in the port to be stamped late (the first interval was 10 ms of a 42 ms pace, and
+        // the solve "filled in" a frame on every sensor).
+        let rec = septet::journal::open_take(&take).unwrap();
+        let gaps: Vec<i64> = rec
+            .frames
+            .windows(2)
+            .map(|w| w[1].t_us - w[0].t_us)
+            .collect();
+        let mut sorted = gaps.clone();
+        sorted.sort();
+        let median = sorted[sorted.len() / 2] as f64;
+        for (k, g) in gaps.iter().take(3).enumerate() {
+            assert!(
+                (*g as f64 - median).abs() < 0.25 * median,
+                "{device}: interval {k} is {g} µs, the pace {median} µs"
+            );
+        }
     }
 }
 

@@ -22,6 +22,8 @@ pub struct FlockTracker {
     /// When each FBB address last reported, and whether its silence has been asked about.
     last_seen: [Instant; 16],
     asked: [bool; 16],
+    /// STREAM, sent on the first read (`Link::start_stream`).
+    start: Option<&'static [u8]>,
 }
 
 impl FlockTracker {
@@ -39,6 +41,7 @@ impl FlockTracker {
             clipped: 0,
             last_seen: [now; 16],
             asked: [false; 16],
+            start: Some(&[flock::STREAM]),
         })
     }
 
@@ -145,6 +148,7 @@ impl FlockTracker {
 impl Tracker for FlockTracker {
     fn read(&mut self, raw: &mut Vec<u8>, out: &mut Vec<Reading>) -> Result<usize, String> {
         let before = out.len();
+        self.link.start_stream(&mut self.start)?;
         let (start, now) = self.link.receive(raw)?;
         self.decode(&raw[start..], now, out);
         self.ask_silent_birds(raw, out)?;
@@ -259,6 +263,6 @@ fn startup(port: &mut Port, f: &FlockOptions, notes: &mut Vec<String>) -> Result
     if notes.iter().any(|n| n.contains("absent")) {
         return Err(format!("flock start-up: {}", notes.join("; ")));
     }
-    port.write_all(&[flock::STREAM]).map_err(io)?;
+    // STREAM goes with the first read.
     Ok(())
 }

@@ -23,6 +23,8 @@ pub struct PolhemusTracker {
     events: Vec<String>,
     /// The error byte each station last flagged, so a change is reported once.
     station_error: [Option<char>; 256],
+    /// Continuous output (C), sent on the first read (`Link::start_stream`).
+    start: Option<&'static [u8]>,
 }
 
 impl PolhemusTracker {
@@ -40,6 +42,10 @@ impl PolhemusTracker {
             notes,
             events: Vec::new(),
             station_error: [None; 256],
+            start: Some(match model {
+                Model::Fastrak => b"C",
+                Model::Liberty => b"C\r",
+            }),
         })
     }
 }
@@ -112,7 +118,7 @@ fn startup(
             }
             send(port, model, b"U")?;
             send(port, model, if binary { b"f" } else { b"F" })?;
-            send(port, model, b"C")?;
+            // C (continuous output) goes with the first read.
         }
         Model::Liberty => {
             send(port, model, b"\rP")?;
@@ -132,7 +138,7 @@ fn startup(
                 send(port, model, format!("O{n},{list}\r").as_bytes())?;
             }
             send(port, model, if binary { b"F1\r" } else { b"F0\r" })?;
-            send(port, model, b"C\r")?;
+            // C (continuous output) goes with the first read.
         }
     }
     Ok(())
@@ -140,6 +146,7 @@ fn startup(
 
 impl Tracker for PolhemusTracker {
     fn read(&mut self, raw: &mut Vec<u8>, out: &mut Vec<Reading>) -> Result<usize, String> {
+        self.link.start_stream(&mut self.start)?;
         let (start, now) = self.link.receive(raw)?;
         let mut recs = Vec::new();
         self.decoder.push(&raw[start..], &mut recs);

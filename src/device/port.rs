@@ -148,6 +148,18 @@ impl Link {
         }
     }
 
+    /// Sends the command that starts the stream, if it has not gone yet: from the first read
+    /// on, so no stream waits in the port while the host does other things. Bytes that
+    /// waited there came at no known time, and stamped by the read that found them, the take's
+    /// first frames came up to a period late (a frame "filled in" on every sensor of a clean
+    /// Liberty take).
+    pub fn start_stream(&mut self, command: &mut Option<&'static [u8]>) -> Result<(), String> {
+        if let Some(c) = command.take() {
+            self.port.write_all(c).map_err(|e| self.error(&e))?;
+        }
+        Ok(())
+    }
+
     /// When a record's last byte arrived, given the time the read handed it over and how many
     /// bytes came after it in the same read: they were on the wire behind it. (A read can
     /// hold several records; stamping them all with the read's time would bunch frames up.)

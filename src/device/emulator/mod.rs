@@ -368,7 +368,9 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             }
             next += period.max(wire);
             if next + period * 4 < now {
-                next = now; // the host was away; do not burst
+                // The host was away (or the stream just began): the pace starts again from
+                // this frame, no burst (with `next = now` the second frame went out at once).
+                next = now + period.max(wire);
             }
             if let Some((sensor, after)) = opts.bird_error
                 && !failed_bird
