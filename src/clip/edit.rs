@@ -613,9 +613,11 @@ impl Edited {
             if keys.len() < 2 {
                 continue;
             }
-            // The segment [a, b] that holds k.
+            // The segment [a, b] that holds k. On a key, the pose is the key's own whatever its
+            // interpolation (the last key, at the end of its segment, showed the key before it
+            // under `step`).
             let i = match keys.binary_search_by_key(&k, |key| key.frame) {
-                Ok(i) => i.min(keys.len() - 2),
+                Ok(_) => continue,
                 Err(0) => continue,
                 Err(i) if i >= keys.len() => continue,
                 Err(i) => i - 1,
@@ -625,10 +627,22 @@ impl Edited {
             let p3 = keys[(i + 2).min(keys.len() - 1)].frame;
             let u = (k - a.frame) as f64 / (b.frame - a.frame).max(1) as f64;
             let f = |fr: usize| self.filtered_pose(fr);
+            // At the first and last keys there is no neighbour beyond: one is taken a segment
+            // away, so the curve is the same at any frame rate (a frame away, a clip's end
+            // segments moved by up to 4 mm between 120 and 30 fps).
+            let span = (b.frame - a.frame).max(1) as f64;
             let d = [
-                (a.frame - p0).max(1) as f64,
-                (b.frame - a.frame).max(1) as f64,
-                (p3 - b.frame).max(1) as f64,
+                if p0 == a.frame {
+                    span
+                } else {
+                    (a.frame - p0) as f64
+                },
+                span,
+                if p3 == b.frame {
+                    span
+                } else {
+                    (p3 - b.frame) as f64
+                },
             ];
             for j in Joint::ALL {
                 if group.has(j) {
@@ -955,6 +969,22 @@ mod tests {
     #[test]
     fn keys_are_hit_exactly_and_no_keys_leave_the_clip_alone() {
         let c = clip(120);
+        for interp in Interp::ALL {
+            let mut e = Edited::new(c.clone(), Edits::default());
+            e.apply(|ed| {
+                for f in [10, 50, 90] {
+                    ed.keys.push(Key {
+                        frame: f,
+                        interp,
+                        group: Group::All,
+                    });
+                }
+            });
+            // Every key, the last too (under `step` it held the key before it).
+            for f in [10, 50, 90] {
+                assert_eq!(e.pose(f), c.frames[f], "{interp:?} at {f}");
+            }
+        }
         let mut e = Edited::new(c.clone(), Edits::default());
         assert_eq!(e.pose(37), c.frames[37]);
         e.apply(|ed| {
