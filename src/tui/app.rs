@@ -255,6 +255,7 @@ impl App {
     /// Advances playback and every job by `dt` seconds of wall time.
     pub fn tick(&mut self, dt: f64) {
         let s = &mut self.shared;
+        s.reap_simulator();
         s.load_tick();
         if s.solve_tick() && s.recording.is_none() {
             self.screen = Screen::Edit;

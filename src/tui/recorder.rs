@@ -162,9 +162,36 @@ impl Shared {
         }))
     }
 
+    /// Collects a simulator that has ended (killed, or done), so `S` can start another; the
+    /// status says it went. A dead one was kept as running, and `S` said "the simulator is
+    /// running" until the TUI was restarted.
+    pub fn reap_simulator(&mut self) {
+        let Some(child) = self.simulator.as_mut() else {
+            return;
+        };
+        let Ok(Some(how)) = child.try_wait() else {
+            return;
+        };
+        self.simulator = None;
+        let device =
+            std::mem::replace(&mut self.device, self.session.device.clone()).unwrap_or_default();
+        let how = match (
+            how.code(),
+            std::os::unix::process::ExitStatusExt::signal(&how),
+        ) {
+            (_, Some(sig)) => format!("killed by signal {sig}"),
+            (Some(code), _) => format!("exit {code}"),
+            _ => "ended".into(),
+        };
+        self.status = format!(
+            "the simulator ({device}) stopped ({how}): S starts it again; a take being recorded keeps what it had"
+        );
+    }
+
     /// Starts `septet simulate --pty` replaying the session's standing.csv and first take as a
     /// Flock of Birds, as the device: a whole calibrate-and-record session with no hardware.
     pub fn start_simulator(&mut self) {
+        self.reap_simulator();
         if self.simulator.is_some() {
             self.status = format!(
                 "the simulator is running: {}",
@@ -188,7 +215,7 @@ impl Shared {
         match spawn_simulator(&sources) {
             Ok((child, pty)) => {
                 self.status = format!(
-                    "simulated Flock on {pty} (replaying {} recording(s)): enter calibrates, R records",
+                    "simulated Flock on {pty} (replaying {} recording(s)): Enter on the Calibrate screen calibrates, R records",
                     sources.len()
                 );
                 let hemisphere = replay_hemisphere(&sources[0]);
