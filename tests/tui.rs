@@ -1104,3 +1104,28 @@ fn an_unreadable_calibration_is_called_unreadable_not_missing() {
     assert!(shown.contains("not valid JSON"), "{shown}");
     assert!(!shown.contains("no calibration yet"), "{shown}");
 }
+
+/// Quitting with "save" where the clip cannot be saved in place (a read-only session, a full
+/// disk) keeps the edits in a file of their own elsewhere and names it once the terminal is
+/// back; the prompt kept asking, and only "quit without saving" let the operator out.
+#[test]
+fn save_and_quit_where_saving_fails_keeps_the_edits_elsewhere() {
+    use ratatui::crossterm::event::KeyCode;
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(60.0);
+    app.update(Action::AddKey);
+    let file = d.path().join("clips/walk.json");
+    std::fs::remove_file(&file).unwrap();
+    std::fs::create_dir(&file).unwrap();
+    app.update(Action::Quit);
+    assert!(app.prompt.is_some(), "unsaved edits ask first");
+    app.key(&key(KeyCode::Char('y')));
+    assert!(app.quit, "{}", app.shared.status);
+    let words = app.shared.farewell.clone().expect("where the edits went");
+    assert!(words.contains("edits NOT saved in place"), "{words}");
+    let kept = words.rsplit("kept instead in ").next().unwrap();
+    let back = septet::clip::Clip::read(std::path::Path::new(kept)).unwrap();
+    let _ = std::fs::remove_file(kept);
+    assert_eq!(back.extra["edits"]["keys"].as_array().unwrap().len(), 1);
+}

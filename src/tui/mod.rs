@@ -255,7 +255,14 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
     }
     result?;
     match stop.load(Ordering::Relaxed) {
-        0 => Ok(()),
+        0 => {
+            if let Some(words) = app.shared.farewell.take() {
+                // After the terminal is put back, where the operator will read it.
+                drop(_guard);
+                crate::say!("septet: {words}");
+            }
+            Ok(())
+        }
         // Said after the guard has put the terminal back, with what became of the edits; the
         // exit status (1, DESIGN.md's "any other failure") tells a script that septet did not
         // quit on its own.

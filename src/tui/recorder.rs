@@ -102,6 +102,13 @@ impl Shared {
         };
         rec.stop.store(true, Ordering::Relaxed);
         let result = rec.handle.take().map(|h| h.join());
+        let kept = |dir: &std::path::Path| {
+            if crate::journal::is_take(dir) {
+                format!("what was written is kept in {}", self.session_relative(dir))
+            } else {
+                "nothing was written".to_string()
+            }
+        };
         self.status = match result {
             Some(Ok(Ok(st))) => format!(
                 "take saved: {} ({}, {} gap(s))",
@@ -109,14 +116,8 @@ impl Shared {
                 crate::clip::timeline::frames_words(st.frames),
                 st.gaps
             ),
-            Some(Ok(Err(e))) => format!(
-                "recording failed: {e} (what was written is kept in {})",
-                self.session_relative(&rec.dir)
-            ),
-            _ => format!(
-                "recording thread failed; what was written is kept in {}",
-                self.session_relative(&rec.dir)
-            ),
+            Some(Ok(Err(e))) => format!("recording failed: {e} ({})", kept(&rec.dir)),
+            _ => format!("recording thread failed; {}", kept(&rec.dir)),
         };
         if crate::journal::is_take(&rec.dir) && rec.dir.starts_with(self.session.dir.join("takes"))
         {

@@ -63,6 +63,8 @@ pub struct Shared {
     pub dirty: bool,
     /// A big clip's save asked for: written once the screen says so (`save_announced`).
     pub save_after_drawing: bool,
+    /// Said on stderr once the terminal is restored after a quit (where edits went).
+    pub farewell: Option<String>,
     pub status: String,
     pub keymap: KeyMap,
     pub theme: Theme,
@@ -102,6 +104,7 @@ impl Shared {
             marks: Marks::default(),
             dirty: false,
             save_after_drawing: false,
+            farewell: None,
             status: String::new(),
             keymap,
             theme,
@@ -477,16 +480,24 @@ impl Shared {
     /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,
     /// shown again when the clip is reopened) carried along.
     pub fn save(&mut self) {
-        let Some(l) = self.with_marks() else { return };
+        if let Err(e) = self.save_in_place() {
+            self.status = format!(
+                "save failed, nothing lost in memory: {e} (q then y keeps the edits in a file of their own elsewhere)"
+            );
+        }
+    }
+
+    /// Writes the clip where it is; on success clean and said, else why it failed.
+    pub fn save_in_place(&mut self) -> Result<(), String> {
+        let Some(l) = self.with_marks() else {
+            return Ok(());
+        };
         let written = l.edited.saved().write(&l.path, true);
         let path = l.path.display().to_string();
-        match written {
-            Ok(()) => {
-                self.dirty = false;
-                self.status = format!("saved {path}");
-            }
-            Err(e) => self.status = format!("save failed, nothing lost in memory: {e}"),
-        }
+        written.map_err(|e| e.to_string())?;
+        self.dirty = false;
+        self.status = format!("saved {path}");
+        Ok(())
     }
 
     /// The open clip, its edits carrying the marks (a selection saved with the clip).
@@ -507,19 +518,15 @@ impl Shared {
         let edits = if !self.dirty {
             "nothing was unsaved".to_string()
         } else {
-            self.save();
-            if !self.dirty {
-                self.status.clone()
-            } else {
-                let failed = self.status.clone();
-                let failed = failed.trim_start_matches("save failed, nothing lost in memory: ");
-                match self.save_elsewhere() {
+            match self.save_in_place() {
+                Ok(()) => self.status.clone(),
+                Err(failed) => match self.save_elsewhere() {
                     Ok(kept) => format!(
                         "edits NOT saved in place: {failed}; kept instead in {}",
                         crate::error::path_words(&kept)
                     ),
                     Err(e) => format!("edits NOT saved: {failed}; nor elsewhere: {e}"),
-                }
+                },
             }
         };
         self.status = match take {
