@@ -231,6 +231,15 @@ impl KeyMap {
                 None => warnings.push(format!("[keys] \"{k}\": the action must be a string")),
             }
         }
+        // A key map with no way out leaves only a signal to end the TUI.
+        if self.keys_for(Action::Quit).is_empty() {
+            for k in ["q", "ctrl-c"] {
+                if let Some(key) = Key::parse(k) {
+                    self.map.insert(key, Action::Quit);
+                }
+            }
+            warnings.push("[keys] left no key to quit with: q and ctrl-c quit as before".into());
+        }
         warnings
     }
 
@@ -250,6 +259,26 @@ impl KeyMap {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A config that unbinds every quit key gets them back, with a word (the TUI then had no
+    /// way out but a signal).
+    #[test]
+    fn a_key_map_always_has_a_way_to_quit() {
+        let mut km = KeyMap::default();
+        let table: toml::Table = toml::from_str("q = \"none\"\n\"ctrl-c\" = \"none\"").unwrap();
+        let warnings = km.apply(&table);
+        assert!(
+            warnings.iter().any(|w| w.contains("no key to quit")),
+            "{warnings:?}"
+        );
+        assert!(km.keys_for(Action::Quit).contains(&"q".to_string()));
+        // Quit moved to another key is honoured as it is.
+        let mut km = KeyMap::default();
+        let table: toml::Table =
+            toml::from_str("q = \"none\"\n\"ctrl-c\" = \"none\"\nQ = \"quit\"").unwrap();
+        assert!(km.apply(&table).is_empty());
+        assert_eq!(km.keys_for(Action::Quit), vec!["Q".to_string()]);
+    }
 
     #[test]
     fn parses_key_names() {

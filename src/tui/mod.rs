@@ -200,9 +200,20 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
             dir.display()
         );
     }
-    // The config's first warning, before what opening the session said.
-    if let Some(w) = warnings.first() {
-        app.shared.status = format!("{w}; {}", app.shared.status);
+    // The config's warnings, before what opening the session said: each on a line of its
+    // own while they fit, the rest counted (only the first was shown).
+    if !warnings.is_empty() {
+        let shown = warnings.len().min(2);
+        let more = match warnings.len() - shown {
+            0 => String::new(),
+            n => format!(" (and {n} more in the config)"),
+        };
+        let said = format!("{}{more}", warnings[..shown].join("\n"));
+        app.shared.status = if app.shared.status.is_empty() {
+            said
+        } else {
+            format!("{said}\n{}", app.shared.status)
+        };
     }
 
     // The signal that asks us to stop (0: none yet).
