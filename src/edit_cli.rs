@@ -291,7 +291,25 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         let from_fps = clip.fps;
         clip = clip.resample(fps);
         let keys = edits.keys.len();
+        let times_before: Vec<f64> = edits
+            .keys
+            .iter()
+            .map(|k| k.frame as f64 / from_fps)
+            .collect();
         edits = edits.resampled(from_fps, clip.fps, clip.frames.len().saturating_sub(1));
+        // Keys sit on frames: at a rate whose frames do not fall on a key's time, the key moves
+        // to the nearest one; said, with how far the farthest went.
+        let moved = times_before
+            .iter()
+            .map(|t| {
+                edits
+                    .keys
+                    .iter()
+                    .map(|k| (k.frame as f64 / clip.fps - t).abs())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .filter(|d| *d > 1e-6)
+            .fold((0usize, 0.0f64), |(n, most), d| (n + 1, most.max(d)));
         // A filter the clip carries must still run at the new rate (a 6 Hz low-pass cannot
         // at 10 fps): refused here, not written into a clip that then does not read.
         for (k, f) in edits.filters.iter().enumerate() {
@@ -304,8 +322,15 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
         }
         // Keys sit on frames: two closer than a frame at the new rate become one.
         let merged = keys - edits.keys.len();
+        let moved_words = match moved {
+            (0, _) => String::new(),
+            (n, most) => format!(
+                "; {n} of the {keys} keys moved to the new rate's nearest frame (at most {:.1} ms)",
+                most * 1000.0
+            ),
+        };
         notes.push(format!(
-            "resampled to {} fps: {}{}",
+            "resampled to {} fps: {}{}{moved_words}",
             fps_words(fps),
             frames_words(clip.frames.len()),
             if merged > 0 {

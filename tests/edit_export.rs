@@ -586,6 +586,12 @@ fn keys_merged_by_a_lower_rate_are_counted() {
     );
     let edits = &Clip::read(&out).unwrap().extra["edits"];
     assert_eq!(edits["keys"].as_array().unwrap().len(), 2, "{edits}");
+    // Keys off the new rate's frames move to the nearest one, and that is said too (1.433 s
+    // is no frame of 24 fps: it moved without a word).
+    assert!(
+        said.contains("keys moved to the new rate's nearest frame (at most"),
+        "{said}"
+    );
     // A filter the clip carries that cannot run at the new rate is refused, never written
     // into a clip that then does not read.
     let filtered = dir.path().join("filtered.json");
