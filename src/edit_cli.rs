@@ -149,6 +149,25 @@ pub fn parse_tolerance(s: &str) -> Result<(f64, Option<f64>)> {
     Ok((cm.ok_or_else(bad)?, deg))
 }
 
+/// `path` with each `..` taking off the component before it, as a shell's `cd` does, without
+/// asking the file system (a `..` after a symlink is the link's folder's parent here).
+fn lexical(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                out.pop();
+            }
+            Component::CurDir => {}
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 /// Raw world sensor poses for re-solving plane edits: from the take and calibration the clip
 /// says it was solved from.
 fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7]>)> {
@@ -170,10 +189,14 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
         })?;
         let p = PathBuf::from(p);
         let name = p.file_name().unwrap_or_default().to_owned();
+        // `..` is taken from the path as typed before the system's (which follows a symlinked
+        // clips folder to where it points): sym/clips/../calib.json is sym/calib.json.
         [
+            lexical(&here.join(&p)),
             here.join(&p),
             p.clone(),
             here.join(&name),
+            lexical(&here.join("..").join(session_dir).join(&name)),
             here.join("..").join(session_dir).join(&name),
         ]
         .into_iter()
@@ -624,4 +647,20 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
         fps_words(fps),
         crate::error::path_words(out)
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `..` after a symlinked clips folder is the session's, as the operator typed it.
+    #[test]
+    fn dot_dot_is_taken_from_the_path_as_typed() {
+        assert_eq!(
+            lexical(Path::new("sym/clips/../calib.json")),
+            PathBuf::from("sym/calib.json")
+        );
+        assert_eq!(lexical(Path::new("/a/./b/../../c")), PathBuf::from("/c"));
+        assert_eq!(lexical(Path::new("../x")), PathBuf::from("../x"));
+    }
 }
