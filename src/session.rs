@@ -93,9 +93,31 @@ impl Session {
         let meta = std::fs::read_to_string(&meta_path)
             .ok()
             .and_then(|t| serde_json::from_str::<Value>(&t).ok());
-        let device = meta
-            .as_ref()
-            .and_then(|v| v.get("device").and_then(Value::as_str).map(String::from));
+        // A device the session names is checked now, not when R is first pressed.
+        let device = match meta.as_ref().and_then(|v| v.get("device")) {
+            None | Some(Value::Null) => None,
+            Some(Value::String(d)) => {
+                if let Err(e) = crate::device::spec::DeviceSpec::parse(d) {
+                    warnings.push(format!("{}: \"device\": {e}", meta_path.display()));
+                }
+                Some(d.clone())
+            }
+            Some(v) => {
+                warnings.push(format!(
+                    "{}: \"device\" must be a device string such as \"flock:/dev/ttyUSB0@115200,birds=7\", not {v}; no device",
+                    meta_path.display()
+                ));
+                None
+            }
+        };
+        if let Some(v) = meta.as_ref().and_then(|m| m.get("version"))
+            && v.as_u64() != Some(1)
+        {
+            warnings.push(format!(
+                "{}: \"version\" {v}: this septet reads session version 1; read as that",
+                meta_path.display()
+            ));
+        }
         let sensor_map = match meta.as_ref().and_then(|v| v.get("sensors")) {
             None => crate::sensors::SensorMap::default(),
             Some(v) => crate::sensors::SensorMap::from_json(v).unwrap_or_else(|e| {
@@ -286,6 +308,39 @@ mod tests {
         std::fs::write(d.path().join("session.json"), meta).unwrap();
         // Everything is read at open: the folder may go with `d`.
         Session::open(d.path()).unwrap()
+    }
+
+    /// session.json's device and version are checked when the session opens (a bad device
+    /// string showed only when R was pressed; a number was taken as no device in silence).
+    #[test]
+    fn a_bad_device_or_version_is_named_at_open() {
+        let s = session_with(r#"{"name":"x","device":"flock:/dev/ttyUSB0@115200,birds=x"}"#);
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains("\"device\"") && w.contains("birds=x")),
+            "{:?}",
+            s.warnings
+        );
+        let s = session_with(r#"{"name":"x","device":42}"#);
+        assert!(s.device.is_none());
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains("must be a device string")),
+            "{:?}",
+            s.warnings
+        );
+        let s = session_with(r#"{"name":"x","version":7}"#);
+        assert!(
+            s.warnings.iter().any(|w| w.contains("\"version\" 7")),
+            "{:?}",
+            s.warnings
+        );
+        let s = session_with(
+            r#"{"format":"septet-session","version":1,"name":"x","device":"flock:/dev/ttyUSB0@115200,birds=7"}"#,
+        );
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     }
 
     #[test]
