@@ -410,10 +410,9 @@ fn a_clip_left_and_opened_again_keeps_its_undo_steps() {
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
 }
 
-/// Where the clip left cannot be saved (its file replaced by a folder here), switching
-/// clips keeps it open with its edits, and says why (it used to open the next and drop them).
-#[test]
-fn a_clip_whose_save_fails_is_not_left() {
+/// The demo with a key added to a clip whose file has been replaced by a folder: a save in
+/// place fails, as on a read-only session or a full disk.
+fn demo_with_a_key_it_cannot_save() -> (tempfile::TempDir, App) {
     let (d, mut app) = demo();
     app.update(Action::Stop);
     app.shared.seek(60.0);
@@ -421,6 +420,14 @@ fn a_clip_whose_save_fails_is_not_left() {
     let file = d.path().join("clips/walk.json");
     std::fs::remove_file(&file).unwrap();
     std::fs::create_dir(&file).unwrap();
+    (d, app)
+}
+
+/// Where the clip left cannot be saved (its file replaced by a folder here), switching
+/// clips keeps it open with its edits, and says why (it used to open the next and drop them).
+#[test]
+fn a_clip_whose_save_fails_is_not_left() {
+    let (_d, mut app) = demo_with_a_key_it_cannot_save();
     app.update(Action::NextClip);
     assert!(app.shared.dirty, "{}", app.shared.status);
     assert!(
@@ -1111,13 +1118,7 @@ fn an_unreadable_calibration_is_called_unreadable_not_missing() {
 #[test]
 fn save_and_quit_where_saving_fails_keeps_the_edits_elsewhere() {
     use ratatui::crossterm::event::KeyCode;
-    let (d, mut app) = demo();
-    app.update(Action::Stop);
-    app.shared.seek(60.0);
-    app.update(Action::AddKey);
-    let file = d.path().join("clips/walk.json");
-    std::fs::remove_file(&file).unwrap();
-    std::fs::create_dir(&file).unwrap();
+    let (_d, mut app) = demo_with_a_key_it_cannot_save();
     app.update(Action::Quit);
     assert!(app.prompt.is_some(), "unsaved edits ask first");
     app.key(&key(KeyCode::Char('y')));
