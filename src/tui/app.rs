@@ -91,23 +91,13 @@ impl App {
         if let Some(p) = self.prompt {
             match p.answer(k) {
                 Answer::SaveAndQuit => {
-                    if let Err(failed) = self.shared.save_in_place() {
-                        // Not saved in place (a read-only session, a full disk): the edits go
-                        // to a file of their own elsewhere, named when the terminal is back;
-                        // the app stays open only if that fails too.
-                        match self.shared.save_elsewhere() {
-                            Ok(kept) => {
-                                self.shared.farewell = Some(format!(
-                                    "edits NOT saved in place: {failed}; kept instead in {}",
-                                    crate::error::path_words(&kept)
-                                ));
-                                self.shared.dirty = false;
-                            }
-                            Err(e) => {
-                                self.shared.status =
-                                    format!("save failed: {failed}; nor elsewhere: {e}")
-                            }
-                        }
+                    // Not saved in place (a read-only session, a full disk), the edits go to a
+                    // file of their own elsewhere, named when the terminal is back; the app
+                    // stays open only if that fails too.
+                    match self.shared.save_or_keep() {
+                        Ok(None) => {}
+                        Ok(Some(kept)) => self.shared.farewell = Some(kept),
+                        Err(neither) => self.shared.status = neither,
                     }
                     self.quit = !self.shared.dirty;
                     self.prompt = None;

@@ -518,21 +518,35 @@ impl Shared {
         let edits = if !self.dirty {
             "nothing was unsaved".to_string()
         } else {
-            match self.save_in_place() {
-                Ok(()) => self.status.clone(),
-                Err(failed) => match self.save_elsewhere() {
-                    Ok(kept) => format!(
-                        "edits NOT saved in place: {failed}; kept instead in {}",
-                        crate::error::path_words(&kept)
-                    ),
-                    Err(e) => format!("edits NOT saved: {failed}; nor elsewhere: {e}"),
-                },
+            match self.save_or_keep() {
+                Ok(None) => self.status.clone(),
+                Ok(Some(kept)) | Err(kept) => kept,
             }
         };
         self.status = match take {
             Some(t) => format!("{t}; {edits}"),
             None => edits,
         };
+    }
+
+    /// Saves in place, else keeps the edits in a file of their own elsewhere
+    /// ([`Shared::save_elsewhere`]), as a TUI about to end must: Ok(None) saved in place,
+    /// Ok(words) kept elsewhere (the words say why and where, and nothing is left unsaved),
+    /// Err(words) neither.
+    pub fn save_or_keep(&mut self) -> Result<Option<String>, String> {
+        let Err(failed) = self.save_in_place() else {
+            return Ok(None);
+        };
+        match self.save_elsewhere() {
+            Ok(kept) => {
+                self.dirty = false;
+                Ok(Some(format!(
+                    "edits NOT saved in place: {failed}; kept instead in {}",
+                    crate::error::path_words(&kept)
+                )))
+            }
+            Err(e) => Err(format!("edits NOT saved: {failed}; nor elsewhere: {e}")),
+        }
     }
 
     /// The clip with its edits written where a failed save cannot stop it (the temporary
