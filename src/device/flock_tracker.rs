@@ -22,8 +22,6 @@ pub struct FlockTracker {
     /// When each FBB address last reported, and whether its silence has been asked about.
     last_seen: [Instant; 16],
     asked: [bool; 16],
-    /// STREAM, sent on the first read (`Link::start_stream`).
-    start: Option<&'static [u8]>,
 }
 
 impl FlockTracker {
@@ -33,7 +31,7 @@ impl FlockTracker {
         startup(&mut port, &opts, &mut notes)?;
         let now = Instant::now();
         Ok(FlockTracker {
-            link: Link::new(spec, port),
+            link: Link::new(spec, port).starting_with(&[flock::STREAM]),
             opts,
             decoder: flock::Decoder::new(opts.full_scale(), true),
             notes,
@@ -41,7 +39,6 @@ impl FlockTracker {
             clipped: 0,
             last_seen: [now; 16],
             asked: [false; 16],
-            start: Some(&[flock::STREAM]),
         })
     }
 
@@ -148,7 +145,6 @@ impl FlockTracker {
 impl Tracker for FlockTracker {
     fn read(&mut self, raw: &mut Vec<u8>, out: &mut Vec<Reading>) -> Result<usize, String> {
         let before = out.len();
-        self.link.start_stream(&mut self.start)?;
         let (start, now) = self.link.receive(raw)?;
         self.decode(&raw[start..], now, out);
         self.ask_silent_birds(raw, out)?;
@@ -263,6 +259,6 @@ fn startup(port: &mut Port, f: &FlockOptions, notes: &mut Vec<String>) -> Result
     if notes.iter().any(|n| n.contains("absent")) {
         return Err(format!("flock start-up: {}", notes.join("; ")));
     }
-    // STREAM goes with the first read.
+    // STREAM goes with the first read (`Link::starting_with`).
     Ok(())
 }

@@ -23,8 +23,6 @@ pub struct PolhemusTracker {
     events: Vec<String>,
     /// The error byte each station last flagged, so a change is reported once.
     station_error: [Option<char>; 256],
-    /// Continuous output (C), sent on the first read (`Link::start_stream`).
-    start: Option<&'static [u8]>,
 }
 
 impl PolhemusTracker {
@@ -37,15 +35,15 @@ impl PolhemusTracker {
         let mut notes = Vec::new();
         startup(&mut port, model, &opts, &mut notes)?;
         Ok(PolhemusTracker {
-            link: Link::new(spec, port),
+            // C, continuous output, goes with the first read.
+            link: Link::new(spec, port).starting_with(match model {
+                Model::Fastrak => b"C",
+                Model::Liberty => b"C\r",
+            }),
             decoder: polhemus::Decoder::new(model, opts.binary),
             notes,
             events: Vec::new(),
             station_error: [None; 256],
-            start: Some(match model {
-                Model::Fastrak => b"C",
-                Model::Liberty => b"C\r",
-            }),
         })
     }
 }
@@ -118,7 +116,7 @@ fn startup(
             }
             send(port, model, b"U")?;
             send(port, model, if binary { b"f" } else { b"F" })?;
-            // C (continuous output) goes with the first read.
+            // C (continuous output) goes with the first read (`Link::starting_with`).
         }
         Model::Liberty => {
             send(port, model, b"\rP")?;
@@ -138,7 +136,7 @@ fn startup(
                 send(port, model, format!("O{n},{list}\r").as_bytes())?;
             }
             send(port, model, if binary { b"F1\r" } else { b"F0\r" })?;
-            // C (continuous output) goes with the first read.
+            // C (continuous output) goes with the first read (`Link::starting_with`).
         }
     }
     Ok(())
@@ -146,7 +144,6 @@ fn startup(
 
 impl Tracker for PolhemusTracker {
     fn read(&mut self, raw: &mut Vec<u8>, out: &mut Vec<Reading>) -> Result<usize, String> {
-        self.link.start_stream(&mut self.start)?;
         let (start, now) = self.link.receive(raw)?;
         let mut recs = Vec::new();
         self.decoder.push(&raw[start..], &mut recs);

@@ -136,6 +136,8 @@ pub struct Link {
     t0: Instant,
     /// How long a byte takes on the wire at 8N1 (ten bits), microseconds.
     byte_us: f64,
+    /// The command that starts the stream, sent with the first `receive` (`starting_with`).
+    start: Option<&'static [u8]>,
 }
 
 impl Link {
@@ -145,19 +147,20 @@ impl Link {
             port,
             t0: Instant::now(),
             byte_us: 10.0 * 1e6 / spec.baud.max(1) as f64,
+            start: None,
         }
     }
 
-    /// Sends the command that starts the stream, if it has not gone yet: from the first read
-    /// on, so no stream waits in the port while the host does other things. Bytes that
-    /// waited there came at no known time, and stamped by the read that found them, the take's
-    /// first frames came up to a period late (a frame "filled in" on every sensor of a clean
-    /// Liberty take).
-    pub fn start_stream(&mut self, command: &mut Option<&'static [u8]>) -> Result<(), String> {
-        if let Some(c) = command.take() {
-            self.port.write_all(c).map_err(|e| self.error(&e))?;
+    /// The link whose stream `command` starts, sent with the first `receive`, not at the end
+    /// of start-up: so no stream waits in the port while the host does other things. Bytes
+    /// that waited there came at no known time, and stamped by the read that found them, the
+    /// take's first frames came up to a period late (a frame "filled in" on every sensor of a
+    /// clean Liberty take).
+    pub fn starting_with(self, command: &'static [u8]) -> Link {
+        Link {
+            start: Some(command),
+            ..self
         }
-        Ok(())
     }
 
     /// When a record's last byte arrived, given the time the read handed it over and how many
@@ -179,6 +182,9 @@ impl Link {
     /// Appends what has arrived (waiting up to ~50 ms) to `raw`; returns where the new bytes
     /// start and the time they were handed over. Err when the device is gone.
     pub fn receive(&mut self, raw: &mut Vec<u8>) -> Result<(usize, i64), String> {
+        if let Some(c) = self.start.take() {
+            self.port.write_all(c).map_err(|e| self.error(&e))?;
+        }
         let start = raw.len();
         self.port.read_some(raw).map_err(|e| self.error(&e))?;
         Ok((start, self.now_us()))
