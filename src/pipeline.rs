@@ -314,8 +314,9 @@ pub fn prepare(
     refine: bool,
 ) -> Result<Prepared> {
     // An option the take's rate rules out is bad usage (exit 2), found once it is read.
-    let period = crate::filter::frame_period(&rec, filter);
-    if let Some(m) = crate::filter::smoothing_problem(filter, period) {
+    if let Some(m) =
+        crate::filter::smoothing_problem(filter, || crate::filter::frame_period(&rec, filter))
+    {
         return Err(Error::usage(m));
     }
     let tracks = crate::filter::clean_columns(rec, &calib.sensor_map, filter)

@@ -186,16 +186,20 @@ pub fn frame_period(cols: &Columns, opts: &FilterOptions) -> f64 {
 }
 
 /// A fixed smoothing cutoff the take's rate cannot carry (at or above half of it): what to
-/// say of it. The command line's own check, once the take says its rate.
-pub fn smoothing_problem(opts: &FilterOptions, period: f64) -> Option<String> {
-    match opts.smooth {
-        Smoothing::Fixed(hz) if hz >= 0.5 / period => Some(format!(
+/// say of it. The command line's own check, once the take says its rate; `period` is asked
+/// for only when there is a fixed cutoff (it can take a median of an hour's sample steps).
+pub fn smoothing_problem(opts: &FilterOptions, period: impl FnOnce() -> f64) -> Option<String> {
+    let Smoothing::Fixed(hz) = opts.smooth else {
+        return None;
+    };
+    let period = period();
+    (hz >= 0.5 / period).then(|| {
+        format!(
             "--smooth {hz} Hz is at or above half the rate ({} Hz): give less than {} Hz, or 'off'",
             crate::error::fps_words(1.0 / period),
             crate::error::fps_words(0.5 / period)
-        )),
-        _ => None,
-    }
+        )
+    })
 }
 
 /// [`clean`] of columns, which it consumes: each sensor's samples are let go once its track
@@ -217,7 +221,7 @@ pub fn clean_columns(
             1.0 / period
         ));
     }
-    if let Some(m) = smoothing_problem(opts, period) {
+    if let Some(m) = smoothing_problem(opts, || period) {
         return Err(m);
     }
     // Rounded: sample clocks tick in whole microseconds, so k·period drifts from them a little.

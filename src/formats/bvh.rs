@@ -171,12 +171,11 @@ impl Bvh {
             }
         }
         expect_word(&mut t, "Frames:")?;
-        let line = t.line();
-        let frames_line = line;
+        let frames_line = t.line();
         let frames: usize = t
             .next()
             .and_then(|s| s.parse().ok())
-            .ok_or((line, "Frames: needs a whole number".to_string()))?;
+            .ok_or((frames_line, "Frames: needs a whole number".to_string()))?;
         expect_word(&mut t, "Frame")?;
         expect_word(&mut t, "Time:")?;
         let line = t.line();
