@@ -95,7 +95,8 @@ pub struct SimulateArgs {
     /// Play the device on a pseudo-terminal (its path is the first line printed).
     #[arg(long)]
     pub pty: bool,
-    /// With --pty: start again at the end of the clip.
+    /// With --pty: play on without end, back from the end of the clip to its start and on again
+    /// (no jump from where it ends to where it began).
     #[arg(long = "loop")]
     pub looping: bool,
     /// With --pty: the baud rate the stream must fit.

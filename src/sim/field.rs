@@ -13,10 +13,13 @@ pub struct Transmitter {
 }
 
 impl Transmitter {
-    /// On a stand or a table beside the capture area: 0.4–1.0 m from where the actor stands
-    /// to calibrate and at least 0.6 m from wherever the take goes (`path`: the pelvis's
-    /// places), any heading, Z down (as Ascension mounts it) or up; half the time level
-    /// (within a spirit level's 0.2°), otherwise tilted 2–10°.
+    /// On a stand or a table beside the capture area, where an operator puts it to keep the
+    /// take in range: 0.4–1.0 m from the middle of where the take goes (`path`: the pelvis's
+    /// places; the middle of their extent, which for a take that stays put is where the actor
+    /// stands to calibrate) and at least 0.6 m from all of it, any heading, Z down (as
+    /// Ascension mounts it) or up; half the time level (within a spirit level's 0.2°),
+    /// otherwise tilted 2–10°. Placed beside the calibration spot instead, a 3.5 m walk
+    /// ended 4.5 m away, beyond an Extended Range Transmitter's 3.66 m full scale.
     pub fn draw(rng: &mut Rng, path: &[DVec3]) -> Transmitter {
         let heading = rng.range(0.0, std::f64::consts::TAU);
         let x = DVec3::new(heading.sin(), 0.0, heading.cos());
@@ -40,12 +43,13 @@ impl Transmitter {
                 .map(|p| DVec3::new(p.x - o.x, 0.0, p.z - o.z).length())
                 .fold(f64::MAX, f64::min)
         };
+        let middle = middle_of(path);
         let mut origin = DVec3::ZERO;
         let mut best = -1.0;
         for _ in 0..100 {
             let b = rng.range(0.0, std::f64::consts::TAU);
             let r = rng.range(0.4, 1.0);
-            let o = DVec3::new(r * b.sin(), height, r * b.cos());
+            let o = DVec3::new(middle.x + r * b.sin(), height, middle.z + r * b.cos());
             let c = clearance(o);
             if c > best {
                 (origin, best) = (o, c);
@@ -77,6 +81,18 @@ impl Transmitter {
             (0.25f64 * grow).min(1.0).to_radians(),
         )
     }
+}
+
+/// The middle of the floor `path` covers (its horizontal extent's centre); the origin for
+/// none.
+fn middle_of(path: &[DVec3]) -> DVec3 {
+    let Some(first) = path.first() else {
+        return DVec3::ZERO;
+    };
+    let (lo, hi) = path
+        .iter()
+        .fold((*first, *first), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    DVec3::new((lo.x + hi.x) / 2.0, 0.0, (lo.z + hi.z) / 2.0)
 }
 
 /// Steel near the capture area: a dipole-shaped, static distortion of the measured field.

@@ -248,6 +248,19 @@ fn device_side(opts: &EmulatorOptions, birds: u8, rate: f64) -> Box<dyn DeviceSi
     }
 }
 
+/// The frame after `k` of `len`: to the end, then back to the start, and on again, so a
+/// looped replay never jumps from where the take ends to where it began (the demo's walk
+/// put the actor back 3.5 m in one frame). Time still runs forward: only the poses turn back.
+fn replay_next(k: usize, backward: bool, len: usize) -> (usize, bool) {
+    match (backward, k) {
+        _ if len < 2 => (0, false),
+        (false, k) if k + 1 >= len => (len - 2, true),
+        (false, k) => (k + 1, false),
+        (true, 0) => (1, false),
+        (true, k) => (k - 1, true),
+    }
+}
+
 /// Runs the device until the take ends (or forever with `looping`, or until SIGTERM, SIGINT
 /// or SIGHUP), then prints what it sent on stderr and removes its `--link`.
 pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std::io::Result<()> {
@@ -277,7 +290,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
     let mut rng = Rng::new(opts.seed);
     let mut device = device_side(opts, birds, rate);
     let mut sent = Sent::default();
-    let mut k = 0usize;
+    let (mut k, mut backward) = (0usize, false);
     let mut next = Instant::now();
     let mut streamed = Duration::ZERO;
     let mut unplugged = false;
@@ -342,7 +355,6 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             } else {
                 sent.single += 1;
             }
-            k += 1;
             streamed += period;
             // Never faster than the wire could carry: 10 bits a byte at 8N1. The frame's size
             // depends on what the host asked for (output list, ASCII or binary).
@@ -390,15 +402,13 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
                     code: BIRD_ERROR_CODE,
                 });
             }
-            let ended =
-                k >= frames.len() && !opts.looping || max_streamed.is_some_and(|m| streamed >= m);
+            let ended = k + 1 >= frames.len() && !opts.looping
+                || max_streamed.is_some_and(|m| streamed >= m);
             if ended {
                 std::thread::sleep(Duration::from_millis(200));
                 break;
             }
-            if k >= frames.len() {
-                k = 0;
-            }
+            (k, backward) = replay_next(k, backward, frames.len());
             if let Some(after) = opts.unplug_after
                 && !unplugged
                 && streamed.as_secs_f64() >= after
@@ -504,5 +514,19 @@ mod tests {
         assert_eq!(out_of_range_words(&take_reaching(2.5), &flock(true)), None);
         let beyond_ert = out_of_range_words(&take_reaching(4.0), &flock(true)).unwrap();
         assert!(beyond_ert.contains("±3.66 m (144 in)"), "{beyond_ert}");
+    }
+
+    /// A looped replay of five frames turns back at each end: no frame is skipped or sent
+    /// twice at a turn, and a one-frame take stays on its frame.
+    #[test]
+    fn a_looped_replay_turns_back_at_each_end() {
+        let mut at = (0, false);
+        let mut seen = vec![0];
+        for _ in 0..12 {
+            at = replay_next(at.0, at.1, 5);
+            seen.push(at.0);
+        }
+        assert_eq!(seen, [0, 1, 2, 3, 4, 3, 2, 1, 0, 1, 2, 3, 4]);
+        assert_eq!(replay_next(0, false, 1), (0, false));
     }
 }
