@@ -638,7 +638,12 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
         ] {
             let (i, a, b) = (raw[e], raw[n1], raw[n2]);
             if is_edge_spike((a.t, a.pos), (i.t, i.pos), (b.t, b.pos)) {
+                // Its orientation goes with it: a sample 15 cm off its neighbours' line at
+                // the take's edge is no measurement of that moment (a BVH's reference pose
+                // as its first frame, a sensor settling), and its turn kept alone was
+                // smoothed into the frames after it (a knee plane swung 130°).
                 raw[e].bad_pos = true;
+                raw[e].bad_rot = true;
                 rep.spikes += 1;
             }
         }

@@ -39,8 +39,13 @@ pub fn simulate_to_dir(
     } else {
         format!(" (calibrate them with --sensors {})", map.spec())
     };
+    let reference = if sim.left_out_reference_pose {
+        " (its first frame, a reference pose, left out)"
+    } else {
+        ""
+    };
     Ok(format!(
-        "{}: {} frames at {:.1} Hz ({}), {} s standing; wrote standing.csv, take.csv, actor.json, truth.json to {}{told}",
+        "{}: {} frames at {:.1} Hz ({}){reference}, {} s standing; wrote standing.csv, take.csv, actor.json, truth.json to {}{told}",
         clip.display(),
         take.frames.len(),
         truth.fps,

@@ -180,6 +180,36 @@ impl WorldFrame {
     }
 }
 
+/// Whether `src`'s first frame is a reference pose, not a performed one: its pose is more
+/// than 10 cm from the next frame's (some joint, relative to the pelvis) and five times
+/// farther than any step of the four frames after. The CMU conversions begin so (their
+/// frame 0 is the skeleton's reference pose in whole degrees, a leg 18 cm from frame 1): no
+/// body moves so in one frame, and no tracker on a body reports it.
+fn starts_with_reference_pose(src: &BvhClip) -> bool {
+    if src.frame_count() < 6 {
+        return false;
+    }
+    let relative = |f: usize| -> Vec<DVec3> {
+        let pose = src.pose(f);
+        let root = pose.joint(&src.map, Joint::Pelvis).unwrap_or_default();
+        Joint::ALL
+            .iter()
+            .filter_map(|j| pose.joint(&src.map, *j))
+            .map(|p| p - root)
+            .collect()
+    };
+    let poses: Vec<Vec<DVec3>> = (0..6).map(relative).collect();
+    let step = |f: usize| {
+        poses[f]
+            .iter()
+            .zip(&poses[f + 1])
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max)
+    };
+    let after = (1..5).map(step).fold(0.0, f64::max);
+    step(0) > 0.10 && step(0) > 5.0 * after
+}
+
 /// Where the pelvis goes over the clip (septet world), a few places a second.
 fn pelvis_path(src: &BvhClip, world: &WorldFrame) -> Vec<DVec3> {
     let step = ((src.fps() / 4.0) as usize).max(1);
@@ -192,6 +222,9 @@ fn pelvis_path(src: &BvhClip, world: &WorldFrame) -> Vec<DVec3> {
 
 pub struct Simulation {
     pub src: BvhClip,
+    /// The source's first frame was a reference pose and is not simulated
+    /// ([`starts_with_reference_pose`]).
+    pub left_out_reference_pose: bool,
     pub options: SimOptions,
     pub transmitter: Transmitter,
     straps: [Strap; SITE_COUNT],
@@ -213,6 +246,13 @@ impl Simulation {
             body::Build::draw(&mut stream(1)).apply(&mut src);
         }
         let ideal = src.standing_pose(0);
+        // The standing posture is built from the first frame whatever it is; the take starts
+        // at the first one performed.
+        let left_out_reference_pose = starts_with_reference_pose(&src);
+        if left_out_reference_pose {
+            let channels = src.bvh.channel_count;
+            src.bvh.values.drain(..channels);
+        }
         let mut rng = stream(2);
         let straps = Site::ALL.map(|site| {
             straps::draw(
@@ -235,6 +275,7 @@ impl Simulation {
         let path = pelvis_path(&src, &world);
         let transmitter = Transmitter::draw(&mut stream(3), &path);
         Simulation {
+            left_out_reference_pose,
             world,
             sway: (real && !off.sway).then(|| posture::Sway::draw(&mut stream(5))),
             tissue: (real && !off.tissue).then(|| Tissue::draw(&src, &ideal, &mut stream(6))),
