@@ -155,6 +155,35 @@ impl Session {
         })
     }
 
+    /// Takes `map` as the session's sensor map, written into session.json's `"sensors"`
+    /// (the file's other keys as they were), so calibrations, solves and the next start
+    /// all use it.
+    pub fn set_sensor_map(&mut self, map: crate::sensors::SensorMap) -> Result<()> {
+        let path = self.dir.join("session.json");
+        let mut meta = match std::fs::read_to_string(&path) {
+            Ok(text) => serde_json::from_str::<Value>(&text).map_err(|e| {
+                Error::file(
+                    &path,
+                    format!("not valid JSON ({e}): the sensor map was not saved"),
+                )
+            })?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                json!({ "format": "septet-session", "version": 1, "name": self.name })
+            }
+            Err(e) => return Err(Error::io(&path, e)),
+        };
+        let Some(obj) = meta.as_object_mut() else {
+            return Err(Error::file(
+                &path,
+                "is not a JSON object: the sensor map was not saved",
+            ));
+        };
+        obj.insert("sensors".into(), Value::String(map.spec()));
+        crate::atomic::write_json_atomic(&path, &meta)?;
+        self.sensor_map = map;
+        Ok(())
+    }
+
     /// Creates an empty session folder.
     pub fn create(dir: &Path, name: &str) -> Result<Session> {
         for sub in ["takes", "clips", "exports"] {
@@ -362,5 +391,22 @@ mod tests {
             "{:?}",
             bad.warnings
         );
+    }
+
+    /// A sensor map taken in the TUI is written into session.json beside what was there, and
+    /// the session opened again has it.
+    #[test]
+    fn a_sensor_map_set_is_saved_in_session_json() {
+        let d = tempfile::tempdir().unwrap();
+        let meta = r#"{"format":"septet-session","version":1,"name":"x","device":"csv:-","transmitter":"level"}"#;
+        std::fs::write(d.path().join("session.json"), meta).unwrap();
+        let mut s = Session::open(d.path()).unwrap();
+        let map = crate::sensors::SensorMap::parse("left_wrist=5,right_wrist=4@hand").unwrap();
+        s.set_sensor_map(map.clone()).unwrap();
+        let again = Session::open(d.path()).unwrap();
+        assert_eq!(again.sensor_map, map);
+        assert_eq!(again.device.as_deref(), Some("csv:-"));
+        assert_eq!(again.transmitter, TransmitterMode::Level);
+        assert!(again.warnings.is_empty(), "{:?}", again.warnings);
     }
 }

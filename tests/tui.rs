@@ -248,6 +248,24 @@ fn the_quit_prompt_takes_y_n_and_esc_and_nothing_else() {
     assert_eq!(saved.extra["edits"]["keys"].as_array().unwrap().len(), 1);
 }
 
+/// Ctrl-C pressed twice (once to quit, once at the prompt) gets the operator out as a
+/// SIGINT would: the edits saved, none lost.
+#[test]
+fn ctrl_c_at_the_quit_prompt_saves_and_quits() {
+    use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(30.0);
+    app.update(Action::AddKey);
+    let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+    app.key(&ctrl_c);
+    assert!(app.prompt.is_some() && !app.quit, "the first ctrl-c asks");
+    app.key(&ctrl_c);
+    assert!(app.quit, "the second quits: {}", app.shared.status);
+    let saved = septet::clip::Clip::read(&d.path().join("clips/walk.json")).unwrap();
+    assert_eq!(saved.extra["edits"]["keys"].as_array().unwrap().len(), 1);
+}
+
 #[test]
 fn without_colour_the_figure_reads_by_shape_and_the_selection_by_reverse_video() {
     let (_dir, mut app) = common::demo_app(ColorDepth::Mono);
@@ -1095,6 +1113,76 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
 /// A calib.json that cannot be read is named as bad on the Calibrate screen, with why, and not
 /// as missing ("this session has no calibration yet" sent the operator looking for a file
 /// that was there).
+/// A standing whose wrist sensors are swapped is refused with the two maps that fit, named
+/// by their keys; `W` takes the second (the wrists swapped as the actor faced), saves it in
+/// session.json and calibrates again with it.
+#[test]
+fn a_swap_found_at_calibration_is_offered_and_taken_with_a_key() {
+    let (d, _) = demo();
+    let standing = d.path().join("standing.csv");
+    let text = std::fs::read_to_string(&standing).unwrap();
+    let swapped: String = text
+        .lines()
+        .map(|l| {
+            let mut f: Vec<&str> = l.split(',').collect();
+            if f.len() > 2 && !l.starts_with('#') {
+                f[1] = match f[1] {
+                    "4" => "5",
+                    "5" => "4",
+                    other => other,
+                };
+            }
+            f.join(",") + "\n"
+        })
+        .collect();
+    std::fs::write(&standing, swapped).unwrap();
+    std::fs::remove_file(d.path().join("calib.json")).unwrap();
+    let mut app = app_on(d.path());
+    app.screen = Screen::Calibrate;
+    app.update(Action::Confirm);
+    assert!(app.shared.session.calibration.is_none());
+    assert!(
+        app.shared.status.contains("w or W takes"),
+        "{}",
+        app.shared.status
+    );
+    let (shown, _) = render(&mut app, 120, 40);
+    assert!(shown.contains("the sensors look swapped"), "{shown}");
+    for words in [
+        "w: sensor 7 on the left ankle",
+        "W: if the actor stood facing the other way, sensor 5 on the left wrist",
+        "sensor 4 on the right wrist",
+    ] {
+        assert!(shown.contains(words), "{words:?} not in {shown}");
+    }
+    assert!(
+        !shown.contains("--sensors"),
+        "the TUI names keys, not flags: {shown}"
+    );
+    app.update(Action::TakeSwapFacing);
+    assert!(
+        app.shared.session.calibration.is_some(),
+        "{}",
+        app.shared.status
+    );
+    assert!(
+        app.shared.status.contains("saved in session.json"),
+        "{}",
+        app.shared.status
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("session.json")).unwrap())
+            .unwrap();
+    assert!(
+        meta["sensors"]
+            .as_str()
+            .unwrap()
+            .contains("left_wrist=5,right_wrist=4"),
+        "{meta}"
+    );
+    assert!(d.path().join("calib.json").exists());
+}
+
 #[test]
 fn an_unreadable_calibration_is_called_unreadable_not_missing() {
     let (d, _) = demo();

@@ -21,6 +21,7 @@ mod file;
 pub mod fit;
 mod lsq;
 mod report;
+pub use report::map_change_words;
 mod standing;
 mod symmetry;
 
@@ -339,6 +340,32 @@ pub fn calibrate_with(
     raw_name: &str,
     mode: TransmitterMode,
 ) -> Result<Calibration> {
+    calibrate_or_offer(rec, source, sensor_map, raw_name, mode).map_err(|r| r.error)
+}
+
+/// Why a calibration was not made, and when the sensors look swapped, the two maps that fit
+/// (as the actor stood, and as if facing the other way, which standing cannot tell apart),
+/// so the TUI can offer to take one.
+#[derive(Debug)]
+pub struct Refused {
+    pub error: Error,
+    pub swap: Option<[SensorMap; 2]>,
+}
+
+impl From<Error> for Refused {
+    fn from(error: Error) -> Refused {
+        Refused { error, swap: None }
+    }
+}
+
+/// [`calibrate_with`], saying which maps fit when the sensors look swapped.
+pub fn calibrate_or_offer(
+    rec: &Recording,
+    source: &ActorSource,
+    sensor_map: &SensorMap,
+    raw_name: &str,
+    mode: TransmitterMode,
+) -> std::result::Result<Calibration, Refused> {
     let fail = |m: String| Error::failed(format!("{raw_name}: {m}"));
     let (given, actor_source, measured) = match source {
         ActorSource::File(a) => ((**a).clone(), format!("actor file ({})", a.name), true),
@@ -351,7 +378,10 @@ pub fn calibrate_with(
     let (basis, fit, still) =
         standing_fit(rec, &given, measured, sensor_map, mode).map_err(fail)?;
     if let Some(likely) = likely_swap(rec, &given, measured, sensor_map, mode, &fit, &still) {
-        return Err(fail(report::swap_advice(sensor_map, &likely)));
+        return Err(Refused {
+            error: fail(report::swap_advice(sensor_map, &likely)),
+            swap: Some([likely.clone(), report::facing_flipped(&likely)]),
+        });
     }
     let calib = build(
         &basis,
@@ -362,7 +392,7 @@ pub fn calibrate_with(
         0,
     );
     if let Some(problem) = calib.quality.blocking.first() {
-        return Err(fail(problem.clone()));
+        return Err(fail(problem.clone()).into());
     }
     Ok(calib)
 }

@@ -120,17 +120,21 @@ pub(super) fn facing_flipped(map: &SensorMap) -> SensorMap {
     m
 }
 
+/// Where `to` puts the sensors `map` has elsewhere: "sensor 5 on the left wrist, sensor 4 on
+/// the right wrist".
+pub fn map_change_words(map: &SensorMap, to: &SensorMap) -> String {
+    Site::ALL
+        .iter()
+        .filter(|s| map.id(**s) != to.id(**s))
+        .map(|s| format!("sensor {} on the {}", to.id(*s), s.name()))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// What to tell the operator about a likely swap: the map that fits, and the one that fits
 /// as well with the actor facing the other way.
 pub(super) fn swap_advice(map: &SensorMap, likely: &SensorMap) -> String {
-    let words = |m: &SensorMap| -> String {
-        Site::ALL
-            .iter()
-            .filter(|s| map.id(**s) != m.id(**s))
-            .map(|s| format!("sensor {} on the {}", m.id(*s), s.name()))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let words = |m: &SensorMap| map_change_words(map, m);
     let flipped = facing_flipped(likely);
     format!(
         "the sensors look swapped, either {} (--sensors {}) or, if the actor stood facing the other way, {} (--sensors {}); a standing posture cannot tell which: check the straps, then calibrate with the right map (or set \"sensors\" in session.json)",

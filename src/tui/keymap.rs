@@ -192,6 +192,8 @@ const DEFAULTS: &[(&str, Action)] = &[
     ("R", Action::Record),
     ("S", Action::Simulator),
     ("e", Action::CycleFormat),
+    ("w", Action::TakeSwap),
+    ("W", Action::TakeSwapFacing),
     ("esc", Action::Cancel),
 ];
 
@@ -226,7 +228,10 @@ impl KeyMap {
                     Some(a) => {
                         self.map.insert(key, a);
                     }
-                    None => warnings.push(format!("[keys] \"{k}\" = \"{name}\": no such action")),
+                    None => warnings.push(format!(
+                        "[keys] \"{k}\" = \"{name}\": no such action{}",
+                        super::theme::did_you_mean(name, Action::ALL.iter().map(|a| a.name()))
+                    )),
                 },
                 None => warnings.push(format!("[keys] \"{k}\": the action must be a string")),
             }

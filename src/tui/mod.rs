@@ -73,6 +73,16 @@ pub fn load_config_from(
         let text = crate::input::read_document_text(path, "a config file")?;
         match toml::from_str::<toml::Table>(&text) {
             Ok(t) => {
+                for key in t
+                    .keys()
+                    .filter(|k| !["theme", "keys"].contains(&k.as_str()))
+                {
+                    warnings.push(format!(
+                        "{}: {key} is not a setting (there are theme and [keys]){}",
+                        path.display(),
+                        theme::did_you_mean(key, ["theme", "keys"])
+                    ));
+                }
                 if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {
                     warnings.extend(
                         keymap
@@ -94,10 +104,15 @@ pub fn load_config_from(
         }
     }
     let theme = match theme_name {
-        Some(n) => Theme::load(&n).map_err(|e| match path {
-            Some(p) if theme_from_file => Error::file(p, format!("theme = {:?}: {e}", n)),
-            _ => e,
-        })?,
+        // A theme file the config names is found beside the config, as a user writing
+        // `theme = "mine.toml"` there means.
+        Some(n) if theme_from_file => {
+            Theme::load_from(&n, path.and_then(Path::parent)).map_err(|e| match path {
+                Some(p) => Error::file(p, format!("theme = {:?}: {e}", n)),
+                None => e,
+            })?
+        }
+        Some(n) => Theme::load(&n)?,
         None => Theme::dark(),
     };
     Ok((theme, keymap, warnings))
@@ -342,4 +357,32 @@ pub fn run_loop<B: Backend>(
 /// A mouse event (the tests call it as the terminal would).
 pub fn handle_mouse(app: &mut App, kind: MouseEventKind, column: u16, row: u16) {
     app.mouse(kind, column, row);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A theme file the config names is read from the config's folder, wherever septet is
+    /// started; a setting the config does not have is warned of with the one it is near.
+    #[test]
+    fn a_config_finds_its_theme_beside_it_and_names_a_misspelt_setting() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("mine.toml"),
+            "name = \"mine\"\ninherits = \"dark\"\n[ui]\naccent = \"#123456\"\n",
+        )
+        .unwrap();
+        let config = dir.path().join("config.toml");
+        std::fs::write(&config, "theme = \"mine.toml\"\nkyes = {}\n").unwrap();
+        let (theme, _, warnings) = load_config_from(Some(&config), None).unwrap();
+        assert_eq!(theme.name, "mine");
+        assert_eq!(theme.ui.accent, [0x12, 0x34, 0x56]);
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(
+            warnings[0].contains("kyes is not a setting")
+                && warnings[0].contains("did you mean keys?"),
+            "{warnings:?}"
+        );
+    }
 }

@@ -4,9 +4,10 @@
 //! enter does now.
 
 use super::Component;
-use crate::calibrate::{ActorSource, Calibration};
+use crate::calibrate::{ActorSource, Calibration, Refused};
 use crate::render::camera::Camera;
 use crate::render::figure::Scene;
+use crate::sensors::SensorMap;
 use crate::sensors::{SITE_COUNT, Site};
 use crate::skeleton::Joint;
 use crate::tui::action::Action;
@@ -41,6 +42,9 @@ pub struct CalibrateScreen {
     pub so_far: Option<Result<Calibration, String>>,
     last_check: Instant,
     dir: Option<PathBuf>,
+    /// The maps a calibration refused as swapped found to fit (as stood, facing the other
+    /// way), for `w` / `W` to take.
+    offer: Option<[SensorMap; 2]>,
 }
 
 impl Default for CalibrateScreen {
@@ -51,6 +55,7 @@ impl Default for CalibrateScreen {
             so_far: None,
             last_check: Instant::now(),
             dir: None,
+            offer: None,
         }
     }
 }
@@ -69,24 +74,58 @@ fn actor_source(s: &Shared, height_m: f64) -> crate::error::Result<ActorSource> 
     }
 }
 
-/// The standing capture so far, calibrated (the check runs on it twice a second).
-fn check_standing(s: &Shared, dir: &std::path::Path, height_m: f64) -> Result<Calibration, String> {
+/// The standing capture so far, calibrated (the check runs on it twice a second); the maps
+/// that fit when it looks swapped.
+fn check_standing(
+    s: &Shared,
+    dir: &std::path::Path,
+    height_m: f64,
+) -> (Result<Calibration, String>, Option<[SensorMap; 2]>) {
+    let waiting = || (Err("waiting for the first samples…".to_string()), None);
     if !dir.join("samples.csv").exists() {
-        return Err("waiting for the first samples…".into());
+        return waiting();
     }
-    let rec = crate::journal::open_take(dir).map_err(|e| e.to_string())?;
-    if rec.frames.is_empty() {
-        return Err("waiting for the first samples…".into());
+    let rec = match crate::journal::open_take(dir) {
+        Ok(rec) if rec.frames.is_empty() => return waiting(),
+        Ok(rec) => rec,
+        Err(e) => return (Err(e.to_string()), None),
+    };
+    let result = actor_source(s, height_m)
+        .map_err(Refused::from)
+        .and_then(|source| {
+            crate::calibrate::calibrate_or_offer(
+                &rec,
+                &source,
+                &s.session.sensor_map,
+                "the standing capture",
+                s.session.transmitter,
+            )
+        });
+    split_refusal(result)
+}
+
+fn split_refusal(
+    r: Result<Calibration, Refused>,
+) -> (Result<Calibration, String>, Option<[SensorMap; 2]>) {
+    match r {
+        Ok(c) => (Ok(c), None),
+        Err(Refused { error, swap }) => (Err(error.to_string()), swap),
     }
-    let source = actor_source(s, height_m).map_err(|e| e.to_string())?;
-    crate::calibrate::calibrate_with(
-        &rec,
-        &source,
-        &s.session.sensor_map,
-        "the standing capture",
-        s.session.transmitter,
-    )
-    .map_err(|e| e.to_string())
+}
+
+/// The swap on offer in an operator's words, a line per key.
+fn offer_lines(map: &SensorMap, offer: &[SensorMap; 2]) -> [String; 3] {
+    [
+        format!(
+            "w: {} (then calibrates again)",
+            crate::calibrate::map_change_words(map, &offer[0])
+        ),
+        format!(
+            "W: if the actor stood facing the other way, {}",
+            crate::calibrate::map_change_words(map, &offer[1])
+        ),
+        "standing cannot tell the two apart: check the straps first; the map taken is saved in session.json (\"sensors\")".into(),
+    ]
 }
 
 /// Each site's sensor in the world as a calibration found it standing.
@@ -100,6 +139,7 @@ fn found_sensors(c: &Calibration) -> Option<[DVec3; SITE_COUNT]> {
 impl CalibrateScreen {
     /// Enter: start, cancel, save, or (no device) calibrate again from standing.csv.
     fn step(&mut self, s: &mut Shared) {
+        self.offer = None;
         match std::mem::replace(&mut self.phase, Phase::Idle) {
             Phase::Idle if s.device.is_some() => {
                 self.so_far = None;
@@ -147,17 +187,24 @@ impl CalibrateScreen {
         }
         // The calibration this one replaces, kept beside it (one keypress redoes it).
         let previous = std::fs::read(&out).ok();
-        let result = actor_source(s, self.height_m).and_then(|src| {
-            crate::pipeline::calibrate_file(
-                &standing,
-                &src,
-                &out,
-                &s.session.sensor_map,
-                s.session.transmitter,
-            )
-        });
+        let result = actor_source(s, self.height_m)
+            .map_err(Refused::from)
+            .and_then(|src| {
+                let rec = crate::pipeline::read_raw(&standing)?;
+                let cal = crate::calibrate::calibrate_or_offer(
+                    &rec,
+                    &src,
+                    &s.session.sensor_map,
+                    "standing.csv",
+                    s.session.transmitter,
+                )?;
+                cal.write(&out)?;
+                Ok(cal)
+            });
+        let (result, offer) = split_refusal(result);
+        self.offer = offer;
         match result {
-            Ok((cal, _)) => {
+            Ok(cal) => {
                 let kept = previous.and_then(|bytes| {
                     let prev = dir.join("calib.prev.json");
                     crate::atomic::write_atomic(&prev, |w| w.write_all(&bytes))
@@ -173,12 +220,57 @@ impl CalibrateScreen {
                 s.session.calibration = Some(cal);
                 s.session.unreadable_calibration = None;
             }
-            Err(e) => s.status = format!("calibration failed: {e}"),
+            Err(e) => s.status = self.failure_words(&e),
+        }
+    }
+
+    /// A failed calibration for the status line: with a swap on offer, the keys that take it
+    /// (the error's own advice names command-line flags).
+    fn failure_words(&self, e: &str) -> String {
+        match &self.offer {
+            Some(_) => "calibration refused: the sensors look swapped; w or W takes the map that fits (see the Calibrate screen)".into(),
+            None => format!("calibration failed: {e}"),
+        }
+    }
+
+    /// `w` / `W`: the offered map becomes the session's, and the same standing is
+    /// calibrated again with it.
+    fn take_swap(&mut self, s: &mut Shared, which: usize) {
+        let Some(maps) = self.offer.take() else {
+            s.status = "no sensor map on offer: w and W take one when a calibration finds the sensors swapped".into();
+            return;
+        };
+        let words = crate::calibrate::map_change_words(&s.session.sensor_map, &maps[which]);
+        if let Err(e) = s.session.set_sensor_map(maps[which].clone()) {
+            s.status = format!("the sensor map was not taken: {e}");
+            self.offer = Some(maps);
+            return;
+        }
+        match (&self.phase, self.dir.clone()) {
+            (Phase::Result(_), Some(dir)) => {
+                let (result, offer) = check_standing(s, &dir, self.height_m);
+                self.offer = offer;
+                s.status = match &result {
+                    Ok(c) => format!(
+                        "{words} (saved in session.json): calibration {}, enter saves calib.json",
+                        c.quality.grade
+                    ),
+                    Err(e) => format!("{words} (saved in session.json): {}", self.failure_words(e)),
+                };
+                self.phase = Phase::Result(Box::new(result));
+            }
+            _ => {
+                self.recalibrate(s);
+                s.status = format!("{words} (saved in session.json); {}", s.status);
+            }
         }
     }
 
     /// What enter does now, in words.
     fn enter_does(&self, s: &Shared) -> &'static str {
+        if self.offer.is_some() {
+            return "w: take the map that fits and calibrate again · W: the actor faced the other way · enter: start again";
+        }
         match &self.phase {
             Phase::Idle if s.device.is_some() => {
                 "enter: calibrate (3 s to get ready, 3 s standing still)"
@@ -295,8 +387,21 @@ impl CalibrateScreen {
                     ));
                     lines.extend(CalibrateScreen::sensor_rows(c, st));
                 }
+                Err(_) if self.offer.is_some() => {}
                 Err(e) => lines.push(Line::styled(format!("✗ {e}"), st.error)),
             },
+        }
+        if let Some(offer) = &self.offer {
+            lines.push(Line::styled(
+                "✗ the sensors look swapped: no calibration made",
+                st.error,
+            ));
+            for (k, l) in offer_lines(&s.session.sensor_map, offer)
+                .into_iter()
+                .enumerate()
+            {
+                lines.push(Line::styled(l, if k < 2 { st.warn } else { st.dim }));
+            }
         }
         lines
     }
@@ -398,6 +503,8 @@ impl Component for CalibrateScreen {
             Action::Simulator,
             Action::ZoomIn,
             Action::ZoomOut,
+            Action::TakeSwap,
+            Action::TakeSwapFacing,
         ]
     }
 
@@ -419,6 +526,8 @@ impl Component for CalibrateScreen {
                 s.status = format!("height {:.2} m", self.height_m);
             }
             Action::Simulator => s.start_simulator(),
+            Action::TakeSwap => self.take_swap(s, 0),
+            Action::TakeSwapFacing => self.take_swap(s, 1),
             _ => return false,
         }
         true
@@ -448,16 +557,17 @@ impl Component for CalibrateScreen {
                 };
                 if now.duration_since(t0).as_secs_f64() >= CAPTURE_S {
                     s.stop_recording();
-                    let result = check_standing(s, &dir, self.height_m);
+                    let (result, offer) = check_standing(s, &dir, self.height_m);
+                    self.offer = offer;
                     s.status = match &result {
                         Ok(c) => format!("calibration {}: enter saves calib.json", c.quality.grade),
-                        Err(e) => format!("calibration failed: {e}"),
+                        Err(e) => self.failure_words(e),
                     };
                     self.so_far = None;
                     self.phase = Phase::Result(Box::new(result));
                 } else if now.duration_since(self.last_check).as_secs_f64() > 0.5 {
                     self.last_check = now;
-                    self.so_far = Some(check_standing(s, &dir, self.height_m));
+                    self.so_far = Some(check_standing(s, &dir, self.height_m).0);
                 }
             }
             _ => {}
@@ -524,6 +634,10 @@ impl Component for CalibrateScreen {
             Hint::one(Action::Confirm, "calibrate"),
             Hint::one(Action::Simulator, ""),
         ];
+        if self.offer.is_some() {
+            hints.insert(0, Hint::one(Action::TakeSwap, "take swap"));
+            hints.insert(1, Hint::one(Action::TakeSwapFacing, "other way"));
+        }
         // The height is the operator's to set only without an actor file.
         if !has_actor_file(s) {
             hints.push(Hint::one(Action::ZoomIn, "taller"));

@@ -402,7 +402,10 @@ impl EditScreen {
             return lines;
         };
         let (k, fps, n) = (s.current(), s.fps(), s.frame_count());
-        lines.push(Line::styled(l.edited.base.name.clone(), st.accent));
+        lines.push(Line::styled(
+            clip_title(&l.path, &l.edited.base.name),
+            st.accent,
+        ));
         lines.push(Line::from(format!("frame {k}/{}", n.saturating_sub(1))));
         lines.push(Line::from(format!(
             "{} · {} fps",
@@ -729,5 +732,20 @@ impl Component for EditScreen {
             Hint::one(Action::Quit, ""),
             Hint::one(Action::NextView, ""),
         ]
+    }
+}
+
+/// The clip as the operator finds it on disk: its file's name, with the name the clip gives
+/// itself beside it when that differs (a copy, a renamed file), so two clips of one name are
+/// told apart.
+fn clip_title(path: &std::path::Path, name: &str) -> String {
+    let file = path
+        .file_stem()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    if file == name || name.is_empty() {
+        file
+    } else {
+        format!("{file} (named {name})")
     }
 }

@@ -1,10 +1,12 @@
 //! The quit prompt: asked when quitting would lose something (unsaved edits, an export half
 //! done). `y` quits as the prompt says, `n` or esc stays; with unsaved edits `d` quits and
-//! drops them. Any other key is ignored, so a stray key never decides.
+//! drops them. Ctrl-C again does what a SIGINT does (quit, saving the edits; an export is
+//! abandoned), so the operator who presses it twice to get out gets out with nothing lost.
+//! Any other key is ignored, so a stray key never decides.
 
 use crate::tui::style::Styles;
 use ratatui::Frame;
-use ratatui::crossterm::event::{KeyCode, KeyEvent};
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use ratatui::layout::Rect;
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Borders, Paragraph, Wrap};
@@ -40,7 +42,10 @@ impl QuitPrompt {
     }
 
     pub fn answer(self, k: &KeyEvent) -> Answer {
+        let ctrl_c = k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
         match (self, k.code) {
+            (QuitPrompt::Unsaved, _) if ctrl_c => Answer::SaveAndQuit,
+            (QuitPrompt::Exporting, _) if ctrl_c => Answer::Quit,
             (QuitPrompt::Unsaved, KeyCode::Char('y' | 'Y')) => Answer::SaveAndQuit,
             (QuitPrompt::Unsaved, KeyCode::Char('d' | 'D')) => Answer::Quit,
             (QuitPrompt::Exporting, KeyCode::Char('y' | 'Y')) => Answer::Quit,
