@@ -79,7 +79,7 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
         if a.standing.is_some_and(|s| s > 0.0) {
             frames = sim.standing_recording(0).frames;
         }
-        append_continuing(&mut frames, take.frames, (1e6 / fps) as i64);
+        append_bridged(&mut frames, take.frames, (1e6 / fps) as i64);
         (frames, fps)
     };
     let opts = crate::device::emulator::EmulatorOptions {
@@ -112,15 +112,62 @@ fn append_continuing(out: &mut Vec<Frame>, next: Vec<Frame>, period_us: i64) {
     }));
 }
 
-/// Recorded frames one file after another, on one continuous clock.
+/// How long the replay takes to carry the sensors from one recording's last frame to the
+/// next one's first (s).
+const BRIDGE_S: f64 = 0.5;
+
+/// Recorded frames one file after another, on one continuous clock, each joined to the one
+/// before by [`bridge`] frames.
 fn replay_frames(paths: &[PathBuf]) -> Result<Vec<Frame>> {
     let mut out = Vec::new();
     for p in paths {
         let rec = pipeline::read_raw(p)?;
         let period_us = (1e6 / median_fps(&rec.frames)) as i64;
-        append_continuing(&mut out, rec.frames, period_us);
+        append_bridged(&mut out, rec.frames, period_us);
     }
     Ok(out)
+}
+
+/// `next` after `out` on one clock, the two joined by [`bridge`] frames.
+fn append_bridged(out: &mut Vec<Frame>, next: Vec<Frame>, period_us: i64) {
+    // Half a second of frames, however odd the spacing a recording gives (at most 600).
+    let n = (BRIDGE_S * 1e6 / period_us.max(1) as f64).clamp(0.0, 600.0) as usize;
+    let mut joined = match (out.last(), next.first()) {
+        (Some(last), Some(first)) => bridge(last, first, n, period_us),
+        _ => Vec::new(),
+    };
+    joined.extend(next);
+    append_continuing(out, joined, period_us);
+}
+
+/// `n` frames that carry each sensor `a` and `b` share from where `a` has it to where `b`
+/// does (eased in and out, positions along the line, orientations by slerp), a period apart
+/// and ending a period before `b`: the actor moving
+/// from the end of one recording to the start of the next. Without them the replay put a
+/// wrist 21 cm away in one sample where the standing met the take.
+fn bridge(a: &Frame, b: &Frame, n: usize, period_us: i64) -> Vec<Frame> {
+    (1..=n)
+        .map(|k| {
+            let u = k as f64 / (n + 1) as f64;
+            let eased = u * u * (3.0 - 2.0 * u);
+            let samples = a
+                .samples
+                .iter()
+                .filter_map(|sa| {
+                    let sb = b.get(sa.sensor)?;
+                    Some(crate::formats::mocap_csv::Sample {
+                        sensor: sa.sensor,
+                        pos: sa.pos.lerp(sb.pos, eased),
+                        rot: sa.rot.slerp(sb.rot, eased).normalize(),
+                    })
+                })
+                .collect();
+            Frame {
+                t_us: b.t_us - (n + 1 - k) as i64 * period_us,
+                samples,
+            }
+        })
+        .collect()
 }
 
 fn median_fps(frames: &[Frame]) -> f64 {
@@ -186,4 +233,42 @@ pub fn export_raw(a: ExportRawArgs) -> Result<()> {
         crate::clip::timeline::frames_words(rec.frames.len())
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The demo's standing and take replayed one after the other: where the two meet (the
+    /// ankles 30 cm apart) no sensor moves more than a centimetre a frame, from the standing's
+    /// last frame to the take's first (a wrist moved 21 cm in one).
+    #[test]
+    fn replayed_recordings_meet_without_a_jump() {
+        let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+        let standing = demo.join("standing.csv");
+        let take = demo.join("takes/walk.csv");
+        let frames = replay_frames(&[standing.clone(), take]).unwrap();
+        let standing_frames = pipeline::read_raw(&standing).unwrap().frames.len();
+        let bridged = (BRIDGE_S * 120.0) as usize;
+        assert_eq!(frames.len(), standing_frames + bridged + 343);
+        let join = standing_frames..=standing_frames + bridged;
+        let mut worst: f64 = 0.0;
+        for k in join {
+            for s in &frames[k].samples {
+                if let Some(p) = frames[k - 1].get(s.sensor) {
+                    worst = worst.max((s.pos - p.pos).length());
+                }
+            }
+        }
+        assert!(
+            worst < 0.01,
+            "a sensor moved {:.1} cm in one frame",
+            worst * 100.0
+        );
+        let steps: Vec<i64> = frames.windows(2).map(|w| w[1].t_us - w[0].t_us).collect();
+        assert!(
+            steps.iter().all(|&d| (8_000..8_700).contains(&d)),
+            "one clock"
+        );
+    }
 }

@@ -217,6 +217,34 @@ fn parse_hemisphere(device: &str, h: &str) -> Result<(usize, bool), String> {
     Ok((axis, h.starts_with('+')))
 }
 
+/// The hemisphere (`"+x"` … `"-z"`, as the device strings name it) that keeps the given
+/// positions (device frame) farthest on its side, and how far the nearest one is inside it
+/// (m; negative when some lie on the other side, where a Flock or a Polhemus reports them
+/// mirrored through the transmitter). None for no positions.
+pub fn hemisphere_holding(positions: &[glam::DVec3]) -> Option<(String, f64)> {
+    if positions.is_empty() {
+        return None;
+    }
+    let margin = |axis: usize, sign: f64| {
+        positions
+            .iter()
+            .map(|p| p[axis] * sign)
+            .fold(f64::INFINITY, f64::min)
+    };
+    (0..3)
+        .flat_map(|axis| [(axis, 1.0), (axis, -1.0)])
+        .map(|(axis, sign)| (axis, sign, margin(axis, sign)))
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .map(|(axis, sign, m)| {
+            let name = format!(
+                "{}{}",
+                if sign < 0.0 { "-" } else { "+" },
+                ["x", "y", "z"][axis]
+            );
+            (name, m)
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,20 +16,20 @@ impl Transmitter {
     /// On a stand or a table beside the capture area, where an operator puts it to keep the
     /// take in range: 0.4–1.0 m from the middle of where the take goes (`path`: the pelvis's
     /// places; the middle of their extent, which for a take that stays put is where the actor
-    /// stands to calibrate) and at least 0.6 m from all of it, any heading, Z down (as
-    /// Ascension mounts it) or up; half the time level (within a spirit level's 0.2°),
-    /// otherwise tilted 2–10°. Placed beside the calibration spot instead, a 3.5 m walk
+    /// stands to calibrate), aiming for 0.6 m clear of all of it (the best of 100 places
+    /// otherwise), Z down (as Ascension mounts it) or up, turned so one of its level axes
+    /// faces the take ([`facing_heading`]); half the time level (within a spirit level's
+    /// 0.2°), otherwise tilted 2–10°. Placed beside the calibration spot instead, a 3.5 m walk
     /// ended 4.5 m away, beyond an Extended Range Transmitter's 3.66 m full scale.
     pub fn draw(rng: &mut Rng, path: &[DVec3]) -> Transmitter {
-        let heading = rng.range(0.0, std::f64::consts::TAU);
-        let x = DVec3::new(heading.sin(), 0.0, heading.cos());
+        // The draw a free heading took, kept so each seed keeps the tilt and the place it had
+        // (tests and the bench's worst draws name seeds); the heading now faces the take.
+        let _free_heading = rng.range(0.0, std::f64::consts::TAU);
         let z = if rng.uniform() < 0.7 {
             -DVec3::Y
         } else {
             DVec3::Y
         };
-        let y = z.cross(x);
-        let level = glam::DMat3::from_cols(x, y, z);
         let tilt_deg = if rng.uniform() < 0.5 {
             rng.range(0.0, 0.2)
         } else {
@@ -58,6 +58,9 @@ impl Transmitter {
                 break;
             }
         }
+        let heading = facing_heading(rng, path, origin);
+        let x = DVec3::new(heading.sin(), 0.0, heading.cos());
+        let level = glam::DMat3::from_cols(x, z.cross(x), z);
         Transmitter {
             rotation: (tilt * DQuat::from_mat3(&level)).normalize(),
             origin,
@@ -81,6 +84,38 @@ impl Transmitter {
             (0.25f64 * grow).min(1.0).to_radians(),
         )
     }
+}
+
+/// A heading for a transmitter at `origin` that keeps the whole `path` at least 0.55 m on
+/// the side of one of its level axes (±x or ±y): an operator points the hemisphere the
+/// tracker is told of at the capture area, since a sensor that crosses the hemisphere's
+/// plane is reported mirrored (a demo walk across it came out mirrored from halfway). The
+/// first of 100 drawn headings that does, else the best of them.
+fn facing_heading(rng: &mut Rng, path: &[DVec3], origin: DVec3) -> f64 {
+    // How far the path keeps on the side of whichever level axis it keeps best to.
+    let margin = |heading: f64| {
+        let x = DVec3::new(heading.sin(), 0.0, heading.cos());
+        let axes = [x, -x, DVec3::Y.cross(x), -DVec3::Y.cross(x)];
+        axes.iter()
+            .map(|axis| {
+                path.iter()
+                    .map(|p| DVec3::new(p.x - origin.x, 0.0, p.z - origin.z).dot(*axis))
+                    .fold(f64::MAX, f64::min)
+            })
+            .fold(f64::MIN, f64::max)
+    };
+    let mut best = (f64::MIN, 0.0);
+    for _ in 0..100 {
+        let heading = rng.range(0.0, std::f64::consts::TAU);
+        let m = margin(heading);
+        if m > best.0 {
+            best = (m, heading);
+        }
+        if m >= 0.55 {
+            break;
+        }
+    }
+    best.1
 }
 
 /// The middle of the floor `path` covers (its horizontal extent's centre); the origin for

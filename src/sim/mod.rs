@@ -478,4 +478,24 @@ mod tests {
         let e = Factors::parse("tape,bogus").unwrap_err();
         assert!(e.contains("\"bogus\"") && e.contains("posture"), "{e}");
     }
+
+    /// CMU's conversions that begin with the skeleton's reference pose are found, a clip
+    /// that begins performing is not, and the take of one found starts a frame later.
+    #[test]
+    fn a_reference_pose_first_frame_is_found_and_left_out() {
+        use crate::formats::bvh_clip::BvhClip;
+        let clip = |name: &str| {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../shared/mocap/cmu_mb")
+                .join(name);
+            BvhClip::open(&path, None).unwrap()
+        };
+        assert!(super::starts_with_reference_pose(&clip("12_01.bvh")));
+        assert!(!super::starts_with_reference_pose(&clip("02_01.bvh")));
+        let source = clip("12_01.bvh");
+        let frames = source.frame_count();
+        let sim = super::Simulation::new(source, super::SimOptions::default());
+        assert!(sim.left_out_reference_pose);
+        assert_eq!(sim.src.frame_count(), frames - 1);
+    }
 }

@@ -21,6 +21,8 @@ pub struct LiveTake {
     pub status: Arc<Mutex<Status>>,
     handle: Option<std::thread::JoinHandle<crate::error::Result<Status>>>,
     pub started: std::time::Instant,
+    /// When the device came up (the recorder's clock starts then), once its status says.
+    device_up: std::cell::Cell<Option<std::time::Instant>>,
     solver: Option<Solver>,
 }
 
@@ -28,6 +30,20 @@ impl LiveTake {
     /// What the recorder says now (frames, bytes, gaps, each sensor's health).
     pub fn status(&self) -> Status {
         self.status.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
+    /// Seconds recorded: from when the device came up (a Flock's start-up took 1.4 s the
+    /// key press's clock counted), running smoothly between the recorder's reports, which
+    /// come twice a second; 0 until the first.
+    pub fn recorded_s(&self, status: &Status) -> f64 {
+        if self.device_up.get().is_none() && status.elapsed_s > 0.0 {
+            let since = std::time::Duration::from_secs_f64(status.elapsed_s);
+            self.device_up
+                .set(std::time::Instant::now().checked_sub(since));
+        }
+        self.device_up
+            .get()
+            .map_or(0.0, |up| up.elapsed().as_secs_f64())
     }
 }
 
@@ -90,6 +106,7 @@ impl Shared {
             status,
             handle: Some(handle),
             started: std::time::Instant::now(),
+            device_up: Default::default(),
             solver,
         });
     }
@@ -111,10 +128,10 @@ impl Shared {
         };
         self.status = match result {
             Some(Ok(Ok(st))) => format!(
-                "take saved: {} ({}, {} gap(s))",
+                "take saved: {} ({}, {})",
                 self.session_relative(&rec.dir),
                 crate::clip::timeline::frames_words(st.frames),
-                st.gaps
+                crate::clip::timeline::count_words(st.gaps, "gap")
             ),
             Some(Ok(Err(e))) => format!("recording failed: {e} ({})", kept(&rec.dir)),
             _ => format!("recording thread failed; {}", kept(&rec.dir)),
@@ -216,10 +233,18 @@ impl Shared {
         match spawn_simulator(&sources) {
             Ok((child, pty)) => {
                 self.status = format!(
-                    "simulated Flock on {pty} (replaying {} recording(s)): Enter on the Calibrate screen calibrates, R records",
-                    sources.len()
+                    "simulated Flock on {pty} (replaying {}, back and forth): Enter on the Calibrate screen calibrates, R records",
+                    sources
+                        .iter()
+                        .map(|p| p
+                            .file_name()
+                            .unwrap_or_default()
+                            .to_string_lossy()
+                            .into_owned())
+                        .collect::<Vec<_>>()
+                        .join(" then ")
                 );
-                let hemisphere = replay_hemisphere(&sources[0]);
+                let hemisphere = replay_hemisphere(&sources);
                 self.device = Some(format!(
                     "flock:{pty}@230400,birds=7,ert,hemisphere={hemisphere}"
                 ));
@@ -231,39 +256,19 @@ impl Shared {
 }
 
 /// The hemisphere of the transmitter the replayed sensors are in (`+x` … `-z`): of the six,
-/// the one whose axis keeps every sensor's mean position farthest on its side. A Flock
-/// reports a sample outside the hemisphere it was told mirrored through the transmitter, so a
-/// fixed one turned the figure upside down on recordings whose sensors sat on the other
-/// side. Read from the first recording (the standing, when there is one: a few seconds);
-/// `-x` when unreadable.
-fn replay_hemisphere(source: &std::path::Path) -> String {
-    let Ok(rec) = crate::pipeline::read_raw(source) else {
-        return "-x".into();
-    };
-    let mut sums: std::collections::BTreeMap<u8, (glam::DVec3, usize)> = Default::default();
-    for s in rec.frames.iter().flat_map(|f| f.samples.iter()) {
-        let e = sums.entry(s.sensor).or_default();
-        *e = (e.0 + s.pos, e.1 + 1);
-    }
-    let means: Vec<glam::DVec3> = sums.values().map(|(p, n)| *p / *n as f64).collect();
-    let hemispheres = (0..3).flat_map(|axis| [(axis, 1.0), (axis, -1.0)]);
-    let margin = |(axis, sign): (usize, f64)| {
-        means
-            .iter()
-            .map(|m| m[axis] * sign)
-            .fold(f64::INFINITY, f64::min)
-    };
-    let Some((axis, sign)) = hemispheres.max_by(|a, b| margin(*a).total_cmp(&margin(*b))) else {
-        return "-x".into();
-    };
-    if means.is_empty() {
-        return "-x".into();
-    }
-    format!(
-        "{}{}",
-        if sign < 0.0 { "-" } else { "+" },
-        ["x", "y", "z"][axis]
-    )
+/// the one whose axis keeps every sample farthest on its side, over all the recordings
+/// replayed (the standing alone chose one a walk left halfway). A Flock reports a sample
+/// outside the hemisphere it was told mirrored through the transmitter, so a fixed one
+/// turned the figure upside down on recordings whose sensors sat on the other side. `-x`
+/// when none is readable.
+fn replay_hemisphere(sources: &[PathBuf]) -> String {
+    let samples: Vec<glam::DVec3> = sources
+        .iter()
+        .filter_map(|p| crate::pipeline::read_raw(p).ok())
+        .flat_map(|rec| rec.frames.into_iter().flat_map(|f| f.samples))
+        .map(|s| s.pos)
+        .collect();
+    crate::device::spec::hemisphere_holding(&samples).map_or("-x".into(), |(name, _)| name)
 }
 
 /// This binary's simulator on a pty, replaying `sources`; its pty's path.
@@ -325,7 +330,7 @@ mod tests {
                 })
                 .collect();
             Recording::new(frames).write(&path, Units::Metres).unwrap();
-            replay_hemisphere(&path)
+            replay_hemisphere(std::slice::from_ref(&path))
         };
         assert_eq!(at(DVec3::new(-1.2, 0.3, 0.4)), "-x", "the demo's side");
         assert_eq!(at(DVec3::new(1.5, -0.2, 0.6)), "+x", "the other side");
@@ -335,9 +340,26 @@ mod tests {
             "below a ceiling transmitter"
         );
         assert_eq!(
-            replay_hemisphere(&d.path().join("none.csv")),
+            replay_hemisphere(&[d.path().join("none.csv")]),
             "-x",
             "unreadable: the default"
         );
+    }
+
+    /// The bundled demo's standing and take, which `S` replays back and forth, lie wholly in
+    /// the hemisphere the replay tells the host: none of it reads mirrored (a walk across the
+    /// transmitter's plane did from halfway).
+    #[test]
+    fn the_demo_replay_keeps_to_one_hemisphere() {
+        let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+        let sources = [demo.join("standing.csv"), demo.join("takes/walk.csv")];
+        let samples: Vec<DVec3> = sources
+            .iter()
+            .flat_map(|p| crate::pipeline::read_raw(p).unwrap().frames)
+            .flat_map(|f| f.samples.into_iter().map(|s| s.pos))
+            .collect();
+        let (name, margin) = crate::device::spec::hemisphere_holding(&samples).unwrap();
+        assert_eq!(replay_hemisphere(&sources), name);
+        assert!(margin > 0.05, "{name}: a sample {:.2} m inside it", margin);
     }
 }

@@ -232,6 +232,36 @@ fn out_of_range_words(frames: &[Frame], opts: &EmulatorOptions) -> Option<String
     said.map(|said| format!("septet simulate: {said}"))
 }
 
+/// Which hemisphere the host must tell the device for the take to read unmirrored, or how
+/// much of it no hemisphere keeps (a sensor on the other side of the transmitter's plane is
+/// reported mirrored through it, and a host's repair starts from the first sample).
+fn hemisphere_words(frames: &[Frame], opts: &EmulatorOptions) -> Option<String> {
+    if opts.kind == Kind::Csv {
+        return None;
+    }
+    let positions: Vec<glam::DVec3> = frames
+        .iter()
+        .flat_map(|f| f.samples.iter().map(|s| s.pos))
+        .collect();
+    let (name, margin) = crate::device::spec::hemisphere_holding(&positions)?;
+    let axis = ["+x", "-x", "+y", "-y", "+z", "-z"]
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or(0);
+    let (k, sign) = (axis / 2, if axis % 2 == 0 { 1.0 } else { -1.0 });
+    let across = positions.iter().filter(|p| p[k] * sign < 0.0).count();
+    Some(if margin >= 0.0 {
+        format!(
+            "septet simulate: every sample lies in the {name} hemisphere: give the host hemisphere={name}"
+        )
+    } else {
+        format!(
+            "septet simulate: no hemisphere holds every sample: in the best, {name} (hemisphere={name}), {:.1} % lie across its plane and read mirrored",
+            100.0 * across as f64 / positions.len().max(1) as f64
+        )
+    })
+}
+
 fn device_side(opts: &EmulatorOptions, birds: u8, rate: f64) -> Box<dyn DeviceSide> {
     match opts.kind {
         Kind::Flock => Box::new(FlockSide::new(
@@ -281,6 +311,9 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
         signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
     if let Some(said) = out_of_range_words(frames, opts) {
+        crate::say!("{said}");
+    }
+    if let Some(said) = hemisphere_words(frames, opts) {
         crate::say!("{said}");
     }
     let (mut master, mut slave, name) = open_pair(&opts.link)?;
