@@ -118,38 +118,62 @@ pub fn new_file_builder() -> tempfile::Builder<'static, 'static> {
     builder
 }
 
+/// Where a write of `path` goes: this process's standard output, a stream written straight
+/// into, or a regular file (symlinks followed) with the mode to keep and its folder, which
+/// must exist.
+enum Destination {
+    Stdout,
+    Stream(PathBuf),
+    File {
+        path: PathBuf,
+        keep: Option<std::fs::Permissions>,
+        dir: PathBuf,
+    },
+}
+
+fn destination(path: &Path) -> Result<Destination> {
+    if names_stdout(path) {
+        return Ok(Destination::Stdout);
+    }
+    let (path, keep) = match resolve(path)? {
+        Target::Stream(p) => return Ok(Destination::Stream(p)),
+        Target::File { path, keep } => (path, keep),
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::file(
+            &path,
+            format!("cannot write: folder {} does not exist", dir.display()),
+        ));
+    }
+    Ok(Destination::File { path, keep, dir })
+}
+
 /// Writes `path` atomically with whatever `fill` writes into the buffered temporary file.
 pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
-    if names_stdout(path) {
+    let (path, keep, dir) = match destination(path)? {
         // What the shell made of it (`>` truncated, `>>` appends, `|` a pipe): written into
         // as it is, never reopened or replaced.
-        let mut w = std::io::BufWriter::new(std::io::stdout().lock());
-        fill(&mut w).map_err(|e| Error::io(path, e))?;
-        return w.flush().map_err(|e| Error::io(path, e));
-    }
-    let (path, keep) = match resolve(path)? {
-        Target::Stream(p) => return write_stream(&p, fill),
-        Target::File { path, keep } => (path, keep),
+        Destination::Stdout => {
+            let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+            fill(&mut w).map_err(|e| Error::io(path, e))?;
+            return w.flush().map_err(|e| Error::io(path, e));
+        }
+        Destination::Stream(p) => return write_stream(&p, fill),
+        Destination::File { path, keep, dir } => (path, keep, dir),
     };
     let path = path.as_path();
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(Error::file(
-            path,
-            format!("cannot write: folder {} does not exist", dir.display()),
-        ));
-    }
     let name = path.file_name().unwrap_or_default().to_string_lossy();
     let prefix = format!(".{name}.");
     let mut builder = new_file_builder();
     builder.prefix(&prefix).suffix(".tmp");
-    let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    let tmp = builder.tempfile_in(&dir).map_err(|e| Error::io(path, e))?;
     // A signal while this is written removes the file (`interrupt`). Dropped on an error
     // below before `tmp` is (which removes the file): a signal just then can leave it.
     let pending = crate::interrupt::Pending::new(tmp.path(), path);
@@ -167,10 +191,33 @@ pub fn write_atomic(
     pending
         .persist(|| tmp.persist(path))
         .map_err(|e| Error::io(path, e.error))?;
-    if let Ok(d) = std::fs::File::open(dir) {
+    if let Ok(d) = std::fs::File::open(&dir) {
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+/// Whether [`write_atomic`] could write `path`, checked before long work so a folder that
+/// refuses new files is said at once, not after minutes of solving: a file is made in its
+/// folder and removed again.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let Destination::File { path, dir, .. } = destination(path)? else {
+        return Ok(());
+    };
+    new_file_builder()
+        .prefix(".septet-check.")
+        .tempfile_in(&dir)
+        .map(drop)
+        .map_err(|e| {
+            Error::file(
+                &path,
+                format!(
+                    "cannot write: its folder {} takes no new file ({}); nothing was done",
+                    crate::error::path_words(&dir),
+                    crate::error::describe_io(&e)
+                ),
+            )
+        })
 }
 
 /// Whether `path` names this process's standard output.
@@ -289,5 +336,24 @@ mod tests {
         write_atomic(&p, |w| w.write_all(b"2")).unwrap();
         let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o640);
+    }
+
+    /// The check before long work leaves nothing behind where it can write, and names the
+    /// folder where it cannot.
+    #[test]
+    fn a_writable_place_is_checked_without_a_trace() {
+        let d = tempfile::tempdir().unwrap();
+        check_writable(&d.path().join("clip.json")).unwrap();
+        assert_eq!(
+            std::fs::read_dir(d.path()).unwrap().count(),
+            0,
+            "nothing left"
+        );
+        let e = check_writable(&d.path().join("no/clip.json")).unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        std::fs::create_dir(d.path().join("a folder")).unwrap();
+        let e = check_writable(&d.path().join("a folder")).unwrap_err();
+        assert!(e.to_string().contains("it is a folder"), "{e}");
+        check_writable(Path::new("/dev/stdout")).unwrap();
     }
 }

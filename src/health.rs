@@ -17,7 +17,8 @@ pub struct SensorHealth {
     pub rate_hz: f64,
     /// Frames that closed without this sensor while it had been seen before.
     pub dropouts: usize,
-    /// Samples mirrored back from the wrong hemisphere.
+    /// Times the sensor crossed into the wrong hemisphere (each stay there, however many
+    /// samples long, is one: the samples are mirrored back all the same).
     pub flips: usize,
     /// Samples that jumped away and back (one-sample spikes).
     pub spikes: usize,
@@ -49,6 +50,8 @@ struct Track {
     /// The last two positions after repair, oldest first (for the spike test, which can only
     /// judge a sample once the next one is in).
     last: Vec<DVec3>,
+    /// Whether the last sample came mirrored (a stay in the wrong hemisphere goes on).
+    mirrored: bool,
 }
 
 impl Track {
@@ -99,12 +102,14 @@ impl HealthMonitor {
             0.0
         };
         let mut pos = r.pos;
-        if let Some(&prev) = t.last.last()
-            && is_flip(prev, pos)
-        {
+        let mirrored = t.last.last().is_some_and(|&prev| is_flip(prev, pos));
+        if mirrored {
             pos = -pos;
-            h.flips += 1;
+            // Counted where the stay begins: each later sample of it is mirrored too, and
+            // counting those showed 213 "flips" for two crossings.
+            h.flips += usize::from(!t.mirrored);
         }
+        t.mirrored = mirrored;
         t.last.push(pos);
         if t.last.len() > 3 {
             t.last.remove(0);
@@ -174,12 +179,13 @@ mod tests {
             m.observe(&reading(t, 2, p(k)));
             if k % 10 != 9 {
                 let q = match k {
-                    100 => -p(k),
+                    // A stay of five samples in the other hemisphere: one flip.
+                    100..=104 => -p(k),
                     150 => p(k) + DVec3::new(0.3, 0.0, 0.0),
                     _ => p(k),
                 };
                 let got = m.observe(&reading(t, 3, q));
-                if k == 100 {
+                if (100..=104).contains(&k) {
                     assert!(
                         (got.pos - p(k)).length() < 1e-9,
                         "the live view gets it repaired"

@@ -16,9 +16,20 @@ use std::path::Path;
 /// A folder given where a take is wanted is a take only with its samples.csv.
 fn check_take_folder(path: &Path) -> Result<()> {
     if path.is_dir() && !crate::journal::is_take(path) {
+        // A take that lost its samples.csv still has the device's bytes: say so, so they
+        // are not thrown away with the folder.
+        let raw = path.join("raw.bin");
+        let kept = match std::fs::metadata(&raw) {
+            Ok(m) if m.len() > 0 => format!(
+                "; its raw.bin keeps the {} bytes the device sent, which septet cannot decode \
+                 into samples again yet: keep the folder",
+                m.len()
+            ),
+            _ => String::new(),
+        };
         return Err(Error::file(
             path,
-            "a folder, but not a recorded take: it has no samples.csv",
+            format!("a folder, but not a recorded take: it has no samples.csv{kept}"),
         ));
     }
     Ok(())

@@ -67,6 +67,20 @@ fn empty_file_says_so() {
     assert_eq!(e.lines().count(), 1, "one line: {e}");
 }
 
+/// A take folder that lost its samples.csv is refused, and the words say its raw.bin still
+/// holds what the device sent (so the folder is kept, not thrown away as empty).
+#[test]
+fn a_take_without_its_samples_names_the_raw_bytes_it_keeps() {
+    let (_t, d) = session();
+    let take = d.join("takes/t1");
+    std::fs::create_dir_all(&take).unwrap();
+    std::fs::write(take.join("header.json"), "{}").unwrap();
+    std::fs::write(take.join("raw.bin"), [0x55u8; 300]).unwrap();
+    let e = fails(&solve(&d, &take), 1);
+    assert!(e.contains("it has no samples.csv"), "{e}");
+    assert!(e.contains("raw.bin keeps the 300 bytes"), "{e}");
+}
+
 #[test]
 fn truncated_nan_and_non_unit_lines_are_reported_and_skipped() {
     let (_t, d) = session();

@@ -309,6 +309,34 @@ fn sigterm_restores_the_terminal_and_says_so() {
     assert_eq!(modes.trim(), "0 0");
 }
 
+/// A SIGINT from outside (`kill -INT`, `timeout -s INT`) is a stop like SIGTERM's: the
+/// unsaved keyframe saved, the terminal put back, the words on stderr. Its default had ended
+/// septet at once, the edits lost and the alternate screen left on.
+#[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
+fn sigint_saves_unsaved_edits_and_restores_the_terminal() {
+    let t = Tmux::start("int", 90, 26);
+    t.wait_for("frame ");
+    t.keys(&["l", "l", "K"]);
+    t.wait_for("keyframe at frame");
+    t.signal("-INT");
+    let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let s = t.wait_until("septet ended", |s| flat(s).contains("EXIT=1"));
+    assert!(flat(&s).contains("stopped by SIGINT: saved"), "{s}");
+    let modes = t.tmux(&[
+        "display-message",
+        "-p",
+        "-t",
+        &t.name,
+        "#{alternate_on} #{mouse_any_flag}",
+    ]);
+    assert_eq!(modes.trim(), "0 0");
+    let clip: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(t.session.join("clips/walk.json")).unwrap())
+            .unwrap();
+    assert_eq!(clip["edits"]["keys"].as_array().map_or(0, Vec::len), 1);
+}
+
 /// A closed SSH session sends SIGHUP: an unsaved keyframe is saved into its clip before
 /// septet ends, and septet says so.
 #[test]

@@ -171,9 +171,19 @@ fn at_80_columns_hints_status_and_help_are_whole() {
     let (text, _) = render(&mut app, 80, 24);
     let lines: Vec<&str> = text.lines().collect();
     assert!(
-        lines[20].contains("? help") && lines[23].trim_end().ends_with('…'),
+        lines[20].contains("? help") && lines[23].trim_end().ends_with("… (? shows it all)"),
         "{text}"
     );
+    // The help shows it whole: every one of its hundred words, on the first page.
+    let long = app.shared.status.clone();
+    app.tick(0.0);
+    app.update(Action::Help);
+    let (help, _) = render(&mut app, 80, 24);
+    assert!(help.contains("last messages, newest first"), "{help}");
+    let words_shown = help.matches("word").count();
+    assert!(words_shown >= 100, "{words_shown} of 100 words: {help}");
+    app.update(Action::Help);
+    assert_eq!(app.shared.said.back(), Some(&long));
     app.shared.status.clear();
     app.update(Action::Help);
     app.key(&key(KeyCode::End));
@@ -1110,17 +1120,9 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
 }
 
-/// A calib.json that cannot be read is named as bad on the Calibrate screen, with why, and not
-/// as missing ("this session has no calibration yet" sent the operator looking for a file
-/// that was there).
-/// A standing whose wrist sensors are swapped is refused with the two maps that fit, named
-/// by their keys; `W` takes the second (the wrists swapped as the actor faced), saves it in
-/// session.json and calibrates again with it.
-#[test]
-fn a_swap_found_at_calibration_is_offered_and_taken_with_a_key() {
-    let (d, _) = demo();
-    let standing = d.path().join("standing.csv");
-    let text = std::fs::read_to_string(&standing).unwrap();
+/// Sensor ids 4 and 5 swapped in a recording (the wrists' sensors strapped the other way).
+fn swap_wrist_ids(path: &std::path::Path) {
+    let text = std::fs::read_to_string(path).unwrap();
     let swapped: String = text
         .lines()
         .map(|l| {
@@ -1135,7 +1137,18 @@ fn a_swap_found_at_calibration_is_offered_and_taken_with_a_key() {
             f.join(",") + "\n"
         })
         .collect();
-    std::fs::write(&standing, swapped).unwrap();
+    std::fs::write(path, swapped).unwrap();
+}
+
+/// A standing whose wrist sensors are swapped is refused with the two maps that fit, named
+/// by their keys; the session's take (the same straps) puts the wrists' swap first, where
+/// a standing alone finds the ankles' (the actor turned round) as likely. `w` takes it,
+/// saves it in session.json and calibrates again with it.
+#[test]
+fn a_swap_found_at_calibration_is_offered_ranked_by_the_take_and_taken_with_a_key() {
+    let (d, _) = demo();
+    swap_wrist_ids(&d.path().join("standing.csv"));
+    swap_wrist_ids(&d.path().join("takes/walk.csv"));
     std::fs::remove_file(d.path().join("calib.json")).unwrap();
     let mut app = app_on(d.path());
     app.screen = Screen::Calibrate;
@@ -1148,21 +1161,24 @@ fn a_swap_found_at_calibration_is_offered_and_taken_with_a_key() {
     );
     let (shown, _) = render(&mut app, 120, 40);
     assert!(shown.contains("the sensors look swapped"), "{shown}");
+    let flat = shown.split_whitespace().collect::<Vec<_>>().join(" ");
     for words in [
-        "w: sensor 7 on the left ankle",
-        "W: if the actor stood facing the other way, sensor 5 on the left wrist",
-        "sensor 4 on the right wrist",
+        "w: sensor 5 on the left wrist, sensor 4 on the right wrist",
+        "W: sensor 7 on the left ankle, sensor 6 on the right ankle",
+        "the take fits w's map",
     ] {
-        assert!(shown.contains(words), "{words:?} not in {shown}");
+        assert!(flat.contains(words), "{words:?} not in {shown}");
     }
     assert!(
         !shown.contains("--sensors"),
         "the TUI names keys, not flags: {shown}"
     );
-    app.update(Action::TakeSwapFacing);
+    app.update(Action::TakeSwap);
+    let calibration = app.shared.session.calibration.as_ref();
+    assert!(calibration.is_some(), "{}", app.shared.status);
     assert!(
-        app.shared.session.calibration.is_some(),
-        "{}",
+        calibration.unwrap().device_tilt_deg() < 1.0,
+        "the right map finds the level transmitter: {}",
         app.shared.status
     );
     assert!(
@@ -1183,6 +1199,9 @@ fn a_swap_found_at_calibration_is_offered_and_taken_with_a_key() {
     assert!(d.path().join("calib.json").exists());
 }
 
+/// A calib.json that cannot be read is named as bad on the Calibrate screen, with why, and not
+/// as missing ("this session has no calibration yet" sent the operator looking for a file
+/// that was there).
 #[test]
 fn an_unreadable_calibration_is_called_unreadable_not_missing() {
     let (d, _) = demo();
@@ -1217,4 +1236,28 @@ fn save_and_quit_where_saving_fails_keeps_the_edits_elsewhere() {
     let back = septet::clip::Clip::read(std::path::Path::new(kept)).unwrap();
     let _ = std::fs::remove_file(kept);
     assert_eq!(back.extra["edits"]["keys"].as_array().unwrap().len(), 1);
+}
+
+/// At 80×24 with a device (its string wraps) the Calibrate panel shows whole lines only:
+/// what does not fit is left out, not cut mid-sentence (the posture's last sentence was).
+#[test]
+fn the_calibrate_panel_at_80_by_24_leaves_out_what_does_not_fit() {
+    let (_d, mut app) = demo();
+    app.shared.device = Some("flock:/dev/pts/5@230400,birds=7,ert,hemisphere=-x".into());
+    app.screen = Screen::Calibrate;
+    let (shown, _) = render(&mut app, 80, 24);
+    let flat = shown
+        .lines()
+        .map(|l| l.split('│').nth(1).unwrap_or("").trim())
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(flat.contains("ankles 6 7 (left, right)"), "{shown}");
+    assert!(flat.contains("device frame: heading"), "{shown}");
+    assert_eq!(
+        flat.contains("The actor stands upright"),
+        flat.contains("puts it next to."),
+        "the posture's words whole or not at all: {shown}"
+    );
+    let (wide, _) = render(&mut app, 120, 40);
+    assert!(wide.contains("puts it next to."), "{wide}");
 }

@@ -394,7 +394,29 @@ pub fn calibrate_or_offer(
     if let Some(problem) = calib.quality.blocking.first() {
         return Err(fail(problem.clone()).into());
     }
+    let mut calib = calib;
+    if let Some(short) = short_standing_words(rec) {
+        calib.quality.warnings.push(short);
+    }
     Ok(calib)
+}
+
+/// Less standing than a calibration should rest on (the TUI captures 3 s), in words.
+fn short_standing_words(rec: &Recording) -> Option<String> {
+    /// The least standing (s) said nothing of.
+    const ENOUGH_S: f64 = 2.0;
+    let (first, last) = (rec.frames.first()?, rec.frames.last()?);
+    let seconds = (last.t_us - first.t_us) as f64 * 1e-6;
+    (seconds < ENOUGH_S).then(|| {
+        format!(
+            "only {seconds:.1} s of standing ({}): the stillness and the fit rest on few samples; stand still for 3 s",
+            // (Counted here: the clip module sits above the calibration.)
+            match rec.frames.len() {
+                1 => "1 frame".to_string(),
+                n => format!("{n} frames"),
+            }
+        )
+    })
 }
 
 type StandingFit = (Basis, Fit, [standing::Still; SITE_COUNT]);
@@ -1417,5 +1439,18 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A standing under 2 s is said to be short, in its own words; 3 s is not.
+    #[test]
+    fn a_short_standing_is_said_to_be_short() {
+        let standing = sim(3).standing_recording(0);
+        assert_eq!(short_standing_words(&standing), None);
+        let mut short = standing.clone();
+        let t0 = short.frames[0].t_us;
+        short.frames.retain(|f| f.t_us - t0 <= 700_000);
+        let words = short_standing_words(&short).unwrap();
+        let said = format!("only 0.7 s of standing ({} frames)", short.frames.len());
+        assert!(words.starts_with(&said), "{words}");
     }
 }

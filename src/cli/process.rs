@@ -11,6 +11,7 @@ use std::path::PathBuf;
 
 pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let source = pipeline::read_actor_source(a.actor.as_deref(), a.height)?;
+    crate::atomic::check_writable(&a.out)?;
     let (map, map_note) = pipeline::calibration_map(&a.raw, a.sensors)?;
     if let Some(n) = map_note {
         crate::say!("{n}");
@@ -28,6 +29,8 @@ pub fn solve(a: SolveArgs) -> Result<()> {
         let (limb, plane) = parse_plane_arg(p).map_err(|m| Error::usage(format!("--plane {m}")))?;
         planes[limb.index()] = plane;
     }
+    // Before minutes of work, not after: the usage is checked first (exit 2 stays 2).
+    crate::atomic::check_writable(&a.out)?;
     let filter = FilterOptions {
         smooth: a.smooth,
         fps: a.fps,

@@ -210,10 +210,25 @@ impl Edits {
             (Some((a, b)), None) => said.push(format!("trim {} removed", span(a, b))),
             (None, None) => {}
         }
+        // A plane edit over the same limb and range that changed is one change, said with
+        // its mode and swivel before and after (a swivel step undone read as the edit
+        // removed and added again).
+        let same_place =
+            |a: &PlaneEdit, b: &PlaneEdit| (a.limb, a.from, a.to) == (b.limb, b.from, b.to);
+        let plane_words =
+            |p: &PlaneEdit| format!("{} {:+.0}°", p.plane.mode.name(), p.plane.swivel_deg);
         for p in to.planes.iter().filter(|p| !from.planes.contains(p)) {
-            said.push(format!("{} plane {}", p.limb.name(), span(p.from, p.to)));
+            let place = format!("{} plane {}", p.limb.name(), span(p.from, p.to));
+            match from.planes.iter().find(|o| same_place(o, p)) {
+                Some(o) => said.push(format!("{place}: {} → {}", plane_words(o), plane_words(p))),
+                None => said.push(format!("{place} {} added", plane_words(p))),
+            }
         }
-        for p in from.planes.iter().filter(|p| !to.planes.contains(p)) {
+        for p in from
+            .planes
+            .iter()
+            .filter(|p| !to.planes.contains(p) && !to.planes.iter().any(|n| same_place(n, p)))
+        {
             said.push(format!(
                 "{} plane {} removed",
                 p.limb.name(),
@@ -938,13 +953,20 @@ mod tests {
         });
         assert_eq!(
             Edits::change_words(&none, &some, 30.0),
-            "trim to 1–2 s, left_leg plane 0–1 s"
+            "trim to 1–2 s, left_leg plane 0–1 s pole +0° added"
         );
         assert_eq!(
             Edits::change_words(&some, &none, 30.0),
             "trim 1–2 s removed, left_leg plane 0–1 s removed"
         );
         assert_eq!(Edits::change_words(&some, &some, 30.0), "");
+        // A swivel step on the same range is one change, before and after.
+        let mut swivelled = some.clone();
+        swivelled.planes[0].plane.swivel_deg = 10.0;
+        assert_eq!(
+            Edits::change_words(&swivelled, &some, 30.0),
+            "left_leg plane 0–1 s: pole +10° → pole +0°"
+        );
     }
     use crate::skeleton::Skeleton;
 

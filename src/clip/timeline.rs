@@ -26,10 +26,15 @@ pub fn seconds_words(t: f64) -> String {
 
 /// "1 frame", "2 frames".
 pub fn frames_words(n: usize) -> String {
+    count_words(n, "frame")
+}
+
+/// "1 gap", "0 gaps": a count and its noun, plural but for one.
+pub fn count_words(n: usize, noun: &str) -> String {
     if n == 1 {
-        "1 frame".into()
+        format!("1 {noun}")
     } else {
-        format!("{n} frames")
+        format!("{n} {noun}s")
     }
 }
 

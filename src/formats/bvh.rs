@@ -204,6 +204,7 @@ impl Bvh {
         let mut values = Vec::with_capacity(frames.min(rows.len()) * channel_count);
         let mut warnings = Vec::new();
         let mut read = 0usize;
+        let mut cut = None;
         for (k, row) in rows.iter().enumerate() {
             let n = header_end + k + 1;
             if row.trim().is_empty() {
@@ -217,15 +218,31 @@ impl Bvh {
                 break;
             }
             let before = values.len();
-            for tok in row.split_whitespace() {
+            // A file cut short (a copy stopped, a full disk) ends in its broken row with no
+            // newline after it, perhaps inside a number ("1.2e"): the whole frames before it
+            // are the motion, as a truncated motion section's are. A short row with its
+            // newline was written so: an error.
+            let cut_short =
+                !text.ends_with('\n') && rows[k + 1..].iter().all(|r| r.trim().is_empty());
+            let tokens: Vec<&str> = row.split_whitespace().collect();
+            let mut cut_in_number = false;
+            for (i, tok) in tokens.iter().enumerate() {
                 match tok.parse::<f64>() {
                     Ok(v) if v.is_finite() => values.push(v),
+                    _ if cut_short && i + 1 == tokens.len() => cut_in_number = true,
                     _ => {
                         return Err((n, format!("bad number '{}' in the motion data", quote(tok))));
                     }
                 }
             }
             let got = values.len() - before;
+            if (got < channel_count || cut_in_number) && cut_short {
+                values.truncate(before);
+                cut = Some(format!(
+                    "line {n}: the file ends in the middle of a motion row ({got} of {channel_count} numbers): it was cut short; the {read} whole frames before it are imported"
+                ));
+                break;
+            }
             if got != channel_count {
                 return Err((
                     n,
@@ -236,7 +253,10 @@ impl Bvh {
             }
             read += 1;
         }
-        if read < frames {
+        if let Some(said) = cut {
+            // One event, said once: the cut, which the frame count's shortfall follows from.
+            warnings.push(said);
+        } else if read < frames {
             warnings.push(format!(
                 "the motion section is truncated: the header counts {frames} frames (line {frames_line}), the file has {read}; the {read} are imported"
             ));
@@ -470,11 +490,24 @@ mod tests {
 
     #[test]
     fn a_row_short_of_numbers_is_an_error_naming_its_line() {
-        // The last row lost a number: not a shifted frame, an error at line 20.
-        let text = SMALL.trim_end().rsplit_once(' ').unwrap().0;
-        let (line, msg) = Bvh::parse(text).unwrap_err();
+        // The last row lost a number and ends its line: not a shifted frame, an error at
+        // line 20.
+        let text = SMALL.trim_end().rsplit_once(' ').unwrap().0.to_string() + "\n";
+        let (line, msg) = Bvh::parse(&text).unwrap_err();
         assert_eq!(line, 20, "{msg}");
         assert!(msg.contains("8 numbers") && msg.contains("make 9"), "{msg}");
+        // Cut off inside that row (no newline after it): the frame before it is kept.
+        let cut = Bvh::parse(text.trim_end()).unwrap();
+        assert_eq!(cut.frame_count(), 1);
+        assert_eq!(cut.warnings.len(), 1, "{:?}", cut.warnings);
+        assert!(
+            cut.warnings[0].contains("line 20: the file ends in the middle of a motion row"),
+            "{:?}",
+            cut.warnings
+        );
+        // Cut inside a number: the same.
+        let mid_number = Bvh::parse(&(text.trim_end().to_string() + " 1.2e")).unwrap();
+        assert_eq!(mid_number.frame_count(), 1, "{:?}", mid_number.warnings);
         let long = SMALL.replace("1 2 3 0 0 0 0 0 0", "1 2 3 0 0 0 0 0 0 7");
         assert_eq!(Bvh::parse(&long).unwrap_err().0, 19);
     }

@@ -74,7 +74,7 @@ actions! {
     Record = "record", "start or stop recording a take from the device";
     Simulator = "simulator", "start the built-in tracker simulator (replays this session) as the device";
     CycleFormat = "cycle_format", "export format: JSON or BVH";
-    TakeSwap = "take_swap", "take the sensor map a calibration offers when the sensors look swapped, and calibrate again";
-    TakeSwapFacing = "take_swap_facing", "take the other map offered (the actor faced the other way), and calibrate again";
+    TakeSwap = "take_swap", "take the first sensor map a calibration offers when the sensors look swapped, and calibrate again";
+    TakeSwapFacing = "take_swap_facing", "take the second sensor map offered, and calibrate again";
     Cancel = "cancel", "close a prompt or the help";
 }

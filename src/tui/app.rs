@@ -90,12 +90,14 @@ impl App {
     pub fn key(&mut self, k: &KeyEvent) {
         if let Some(p) = self.prompt {
             match p.answer(k) {
+                Answer::SaveAndQuit if !self.shared.dirty => self.quit = true,
                 Answer::SaveAndQuit => {
                     // Not saved in place (a read-only session, a full disk), the edits go to a
                     // file of their own elsewhere, named when the terminal is back; the app
                     // stays open only if that fails too.
                     match self.shared.save_or_keep() {
-                        Ok(None) => {}
+                        // Said once the terminal is back, as a signal's save is.
+                        Ok(None) => self.shared.farewell = Some(self.shared.status.clone()),
                         Ok(Some(kept)) => self.shared.farewell = Some(kept),
                         Err(neither) => self.shared.status = neither,
                     }
@@ -197,7 +199,12 @@ impl App {
             Action::JumpBack => s.seek(s.frame - fps),
             // The first and last frame the clip keeps (a trimmed clip's ends).
             Action::Start => s.seek(0.0),
-            Action::End => s.seek(f64::MAX),
+            // The end stops there: played on, the loop took the playhead straight back to the
+            // first frame (G then K keyed frame 0).
+            Action::End => {
+                s.playing = false;
+                s.seek(f64::MAX);
+            }
             Action::Undo | Action::Redo => {
                 let undo = action == Action::Undo;
                 let verb = if undo { "undone" } else { "redone" };
@@ -261,6 +268,7 @@ impl App {
     /// Advances playback and every job by `dt` seconds of wall time.
     pub fn tick(&mut self, dt: f64) {
         let s = &mut self.shared;
+        s.note_status();
         s.reap_simulator();
         s.load_tick();
         if s.solve_tick() && s.recording.is_none() {

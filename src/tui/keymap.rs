@@ -65,8 +65,9 @@ impl Key {
             "pagedown" => KeyCode::PageDown,
             "delete" | "del" => KeyCode::Delete,
             "backspace" => KeyCode::Backspace,
+            // F1–F24: what terminals send (xterm's shifted F keys reach F24); "F55" is a typo.
             f if f.len() >= 2 && f.starts_with('f') && f[1..].parse::<u8>().is_ok() => {
-                KeyCode::F(f[1..].parse().ok()?)
+                KeyCode::F(f[1..].parse().ok().filter(|n| (1..=24).contains(n))?)
             }
             _ => {
                 let mut chars = rest.chars();
@@ -230,7 +231,7 @@ impl KeyMap {
                     }
                     None => warnings.push(format!(
                         "[keys] \"{k}\" = \"{name}\": no such action{}",
-                        super::theme::did_you_mean(name, Action::ALL.iter().map(|a| a.name()))
+                        super::suggest::did_you_mean(name, Action::ALL.iter().map(|a| a.name()))
                     )),
                 },
                 None => warnings.push(format!("[keys] \"{k}\": the action must be a string")),
@@ -303,6 +304,7 @@ mod tests {
         );
         assert_eq!(Key::parse("shift-k"), Key::parse("K"));
         assert_eq!(Key::parse("F5").unwrap().code, KeyCode::F(5));
+        assert!(Key::parse("F55").is_none() && Key::parse("F0").is_none());
         assert_eq!(Key::parse("shift-left").unwrap().mods, KeyModifiers::SHIFT);
         assert_eq!(Key::parse("nonsense"), None);
     }

@@ -16,6 +16,7 @@ pub mod screens;
 pub mod shared;
 pub mod solve_job;
 pub mod style;
+pub mod suggest;
 pub mod theme;
 pub mod ui;
 pub mod widgets;
@@ -80,7 +81,7 @@ pub fn load_config_from(
                     warnings.push(format!(
                         "{}: {key} is not a setting (there are theme and [keys]){}",
                         path.display(),
-                        theme::did_you_mean(key, ["theme", "keys"])
+                        suggest::did_you_mean(key, ["theme", "keys"])
                     ));
                 }
                 if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {
@@ -105,13 +106,18 @@ pub fn load_config_from(
     }
     let theme = match theme_name {
         // A theme file the config names is found beside the config, as a user writing
-        // `theme = "mine.toml"` there means.
-        Some(n) if theme_from_file => {
-            Theme::load_from(&n, path.and_then(Path::parent)).map_err(|e| match path {
-                Some(p) => Error::file(p, format!("theme = {:?}: {e}", n)),
-                None => e,
-            })?
-        }
+        // `theme = "mine.toml"` there means. One that cannot be read is a warning, as any
+        // other setting of the config is: septet opens in the dark theme and says why.
+        Some(n) if theme_from_file => match Theme::load_from(&n, path.and_then(Path::parent)) {
+            Ok(theme) => theme,
+            Err(e) => {
+                let config = path.map(|p| p.display().to_string()).unwrap_or_default();
+                warnings.push(format!(
+                    "{config}: theme = {n:?}: {e}; using the dark theme"
+                ));
+                Theme::dark()
+            }
+        },
         Some(n) => Theme::load(&n)?,
         None => Theme::dark(),
     };
@@ -233,7 +239,14 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
 
     // The signal that asks us to stop (0: none yet).
     let stop = Arc::new(AtomicUsize::new(0));
-    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP] {
+    // SIGINT too: in raw mode ctrl-c is a key, so a SIGINT comes from outside (`kill -INT`,
+    // `timeout -s INT`, a parent's process group), and its default ended septet on the spot,
+    // edits lost and the terminal left in the alternate screen.
+    for sig in [
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGHUP,
+        signal_hook::consts::SIGINT,
+    ] {
         signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)
             .map_err(|e| Error::failed(format!("cannot watch signals: {e}")))?;
     }
@@ -304,6 +317,7 @@ fn signal_name(sig: i32) -> &'static str {
     match sig {
         signal_hook::consts::SIGTERM => "SIGTERM",
         signal_hook::consts::SIGHUP => "SIGHUP",
+        signal_hook::consts::SIGINT => "SIGINT",
         _ => "a signal",
     }
 }

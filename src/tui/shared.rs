@@ -66,6 +66,9 @@ pub struct Shared {
     /// Said on stderr once the terminal is restored after a quit (where edits went).
     pub farewell: Option<String>,
     pub status: String,
+    /// The last status messages, oldest first, for the help to show whole (a status row
+    /// holds three lines of one at most).
+    pub said: std::collections::VecDeque<String>,
     pub keymap: KeyMap,
     pub theme: Theme,
     pub depth: ColorDepth,
@@ -106,6 +109,7 @@ impl Shared {
             save_after_drawing: false,
             farewell: None,
             status: String::new(),
+            said: Default::default(),
             keymap,
             theme,
             depth,
@@ -508,6 +512,28 @@ impl Shared {
         Some(l)
     }
 
+    /// Keeps the status message in [`Shared::said`] when it is new (called every tick).
+    pub fn note_status(&mut self) {
+        /// Messages kept for the help.
+        const KEPT: usize = 12;
+        if self.status.is_empty() || self.said.back() == Some(&self.status) {
+            return;
+        }
+        // A job's progress ("solving… 40 %") replaces its own last line, not the list.
+        if let Some(last) = self.said.back_mut()
+            && last.ends_with('%')
+            && self.status.ends_with('%')
+            && progress_stem(last) == progress_stem(&self.status)
+        {
+            *last = self.status.clone();
+            return;
+        }
+        self.said.push_back(self.status.clone());
+        while self.said.len() > KEPT {
+            self.said.pop_front();
+        }
+    }
+
     /// Told to stop (SIGTERM, SIGHUP: a closed SSH session): the take closed and unsaved
     /// edits saved, in place or else where [`Shared::save_elsewhere`] can, and the status
     /// saying what became of both, the last words before exit. Nothing is lost silently.
@@ -677,4 +703,10 @@ impl Shared {
             }
         }
     }
+}
+
+/// A progress message without its figures ("solving it into x… 40 %" → "solving it into
+/// x… %"), so its updates are one message.
+fn progress_stem(message: &str) -> String {
+    message.chars().filter(|c| !c.is_ascii_digit()).collect()
 }

@@ -1,10 +1,11 @@
 //! Colour themes from `themes/*.toml`. The three bundled themes are compiled in, so the
 //! binary works from any folder; `--theme NAME` picks one, `--theme PATH.toml` loads a file.
 
+use super::suggest::did_you_mean;
 use crate::error::{Error, Result};
 use crate::render::figure::FigureColours;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 const BUILT_IN: [(&str, &str); 3] = [
     ("dark", include_str!("../../themes/dark.toml")),
@@ -68,7 +69,7 @@ const FIGURE_KEYS: [&str; 9] = [
 ];
 const SECTIONS: [(&str, &[&str]); 2] = [("ui", &UI_KEYS), ("figure", &FIGURE_KEYS)];
 
-/// How many themes deep `inherits` may go (a theme inheriting itself is caught by this).
+/// How many theme files deep `inherits` may go.
 const MAX_INHERITS: usize = 8;
 
 /// A theme file's colours by (section, key), with what it inherits filled in.
@@ -82,23 +83,12 @@ fn hex(s: &str) -> Option<[u8; 3]> {
     Some([byte(0)?, byte(2)?, byte(4)?])
 }
 
-/// " (did you mean `x`?)" for the known name nearest a misspelt one, when one is near.
-pub fn did_you_mean<'a>(typed: &str, known: impl IntoIterator<Item = &'a str>) -> String {
-    known
-        .into_iter()
-        .map(|k| (strsim::jaro_winkler(typed, k), k))
-        .filter(|(score, _)| *score > 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, k)| format!(" (did you mean {k}?)"))
-        .unwrap_or_default()
-}
-
 /// One theme file's text read into colours: its own over those of the theme it `inherits`
 /// (a bundled name, or a file beside `dir`). Every problem is named, not just the first.
 fn read_layer(
     text: &str,
     dir: Option<&Path>,
-    depth: usize,
+    chain: &[PathBuf],
 ) -> std::result::Result<(Option<String>, Colours), String> {
     let table: toml::Table =
         toml::from_str(text).map_err(|e| crate::formats::toml_words::toml_error(text, &e))?;
@@ -111,7 +101,7 @@ fn read_layer(
             ("name", toml::Value::String(n)) => name = Some(n.clone()),
             ("inherits", toml::Value::String(base)) => {
                 inherited = true;
-                match inherit(base, dir, depth) {
+                match inherit(base, dir, chain) {
                     Ok(c) => colours = c,
                     Err(e) => problems.push(format!("inherits = \"{base}\": {e}")),
                 }
@@ -166,15 +156,15 @@ fn read_layer(
 }
 
 /// The colours of the theme `base` names: a bundled theme, else a file (relative to `dir`,
-/// the inheriting file's folder).
-fn inherit(base: &str, dir: Option<&Path>, depth: usize) -> std::result::Result<Colours, String> {
-    if depth >= MAX_INHERITS {
-        return Err(format!(
-            "themes inherit more than {MAX_INHERITS} deep (does one inherit itself?)"
-        ));
-    }
+/// the inheriting file's folder). `chain`: the theme files read on the way here, the
+/// outermost first, so a theme that comes round to itself is named as doing so.
+fn inherit(
+    base: &str,
+    dir: Option<&Path>,
+    chain: &[PathBuf],
+) -> std::result::Result<Colours, String> {
     if let Some((_, text)) = BUILT_IN.iter().find(|(n, _)| *n == base) {
-        return read_layer(text, None, depth + 1).map(|(_, c)| c);
+        return read_layer(text, None, chain).map(|(_, c)| c);
     }
     let path = match dir {
         Some(d) if Path::new(base).is_relative() => d.join(base),
@@ -182,12 +172,27 @@ fn inherit(base: &str, dir: Option<&Path>, depth: usize) -> std::result::Result<
     };
     if !path.exists() {
         return Err(format!(
-            "no such theme (bundled: {}; or a .toml file beside this one)",
-            bundled_names()
+            "no such theme (bundled: {}; or a .toml file beside this one){}",
+            bundled_names(),
+            did_you_mean(base, BUILT_IN.iter().map(|t| t.0))
+        ));
+    }
+    let path = path.canonicalize().unwrap_or(path);
+    if chain.contains(&path) || chain.len() >= MAX_INHERITS {
+        let names: Vec<String> = chain
+            .iter()
+            .chain(std::iter::once(&path))
+            .map(|p| crate::error::path_words(p))
+            .collect();
+        return Err(format!(
+            "the themes inherit in a circle: {}",
+            names.join(" → ")
         ));
     }
     let text = crate::input::read_document_text(&path, "a theme").map_err(|e| e.to_string())?;
-    read_layer(&text, path.parent(), depth + 1)
+    let mut chain = chain.to_vec();
+    chain.push(path.clone());
+    read_layer(&text, path.parent(), &chain)
         .map(|(_, c)| c)
         .map_err(|e| format!("{}: {e}", crate::error::path_words(&path)))
 }
@@ -199,7 +204,16 @@ fn bundled_names() -> String {
 impl Theme {
     /// A theme from a file's text; `dir` is where a theme it inherits by path is looked for.
     pub fn parse_in(text: &str, dir: Option<&Path>) -> std::result::Result<Theme, String> {
-        let (name, c) = read_layer(text, dir, 0)?;
+        Theme::parse_chain(text, dir, &[])
+    }
+
+    /// [`Theme::parse_in`] for a theme read from the last file of `chain`.
+    fn parse_chain(
+        text: &str,
+        dir: Option<&Path>,
+        chain: &[PathBuf],
+    ) -> std::result::Result<Theme, String> {
+        let (name, c) = read_layer(text, dir, chain)?;
         let u = |k: &'static str| c[&("ui", k)];
         let g = |k: &'static str| c[&("figure", k)];
         Ok(Theme {
@@ -249,7 +263,9 @@ impl Theme {
         };
         if path.extension().is_some_and(|e| e == "toml") || path.exists() {
             let text = crate::input::read_document_text(&path, "a theme")?;
-            return Theme::parse_in(&text, path.parent()).map_err(|m| Error::file(&path, m));
+            let whole = path.canonicalize().unwrap_or(path.clone());
+            return Theme::parse_chain(&text, path.parent(), &[whole])
+                .map_err(|m| Error::file(&path, m));
         }
         Err(Error::usage(format!(
             "--theme {name_or_path}: no such theme (bundled: {}; or give a .toml file){}",
@@ -346,8 +362,25 @@ mod tests {
         assert_eq!(t.ui.background, Theme::load("light").unwrap().ui.background);
         std::fs::write(dir.path().join("loop.toml"), "inherits = \"loop.toml\"\n").unwrap();
         let e = Theme::load(dir.path().join("loop.toml").to_str().unwrap()).unwrap_err();
-        assert!(e.to_string().contains("inherit more than 8 deep"), "{e}");
+        assert!(
+            e.to_string().contains("the themes inherit in a circle"),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string().matches("inherits = ").count(),
+            1,
+            "said once: {e}"
+        );
         let e = Theme::load("drak").unwrap_err().to_string();
         assert!(e.contains("(did you mean dark?)"), "{e}");
+        let e = Theme::parse("inherits = \"drak\"\n[iu]\n").unwrap_err();
+        assert!(
+            e.contains("no such theme") && e.contains("(did you mean dark?)"),
+            "{e}"
+        );
+        assert!(
+            e.contains("iu is not part of a theme") && e.contains("(did you mean ui?)"),
+            "{e}"
+        );
     }
 }

@@ -17,7 +17,14 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     f.render_widget(Block::new().style(st.base), area);
     // A long message (an error naming a file, where the demo's copy lives) wraps onto up to
     // three rows instead of being cut at the edge of an 80-column terminal.
-    let said = status_rows(&app.shared.status, area.width.max(1) as usize, 3);
+    let help_key = app
+        .shared
+        .keymap
+        .keys_for(crate::tui::action::Action::Help)
+        .into_iter()
+        .next()
+        .unwrap_or_else(|| "help".into());
+    let said = status_rows(&app.shared.status, area.width.max(1) as usize, 3, &help_key);
     let said_rows = said.len().max(1) as u16;
     let [tabs, body, hints, status] = Layout::vertical([
         Constraint::Length(1),
@@ -51,7 +58,8 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     let said: Vec<Line> = said.into_iter().map(|l| Line::styled(l, style)).collect();
     f.render_widget(Paragraph::new(said).style(st.base), status);
     if app.help.open {
-        app.help.draw(f, area, &app.shared.keymap, &st);
+        app.help
+            .draw(f, area, &app.shared.keymap, &app.shared.said, &st);
     }
     if let Some(p) = app.prompt {
         p.draw(f, area, &st);
@@ -59,17 +67,27 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
 }
 
 /// The status message in at most `max` rows of `width`: its own lines, each wrapped at
-/// spaces, and a row that cannot show the rest ending in `…`.
-fn status_rows(text: &str, width: usize, max: usize) -> Vec<String> {
+/// spaces, and a row that cannot show the rest ending in `…` and where it is shown whole
+/// (the help, opened with `help_key`).
+fn status_rows(text: &str, width: usize, max: usize, help_key: &str) -> Vec<String> {
     let mut rows: Vec<String> = text
         .lines()
         .flat_map(|l| super::widgets::wrap(l, width))
         .collect();
     if rows.len() > max {
         rows.truncate(max);
+        // Where the rest is: the help shows the last messages whole (on a row with room).
+        let pointer = format!("… ({help_key} shows it all)");
+        let tail = if width >= pointer.chars().count() + 8 {
+            pointer.as_str()
+        } else {
+            "…"
+        };
         let last = &mut rows[max - 1];
-        let keep = width.saturating_sub(1).min(last.chars().count());
-        *last = last.chars().take(keep).collect::<String>() + "…";
+        let keep = width
+            .saturating_sub(tail.chars().count())
+            .min(last.chars().count());
+        *last = last.chars().take(keep).collect::<String>() + tail;
     }
     rows
 }

@@ -5,6 +5,7 @@
 
 use super::Component;
 use crate::calibrate::{ActorSource, Calibration, Refused};
+use crate::formats::mocap_csv::Recording;
 use crate::render::camera::Camera;
 use crate::render::figure::Scene;
 use crate::sensors::SensorMap;
@@ -42,9 +43,8 @@ pub struct CalibrateScreen {
     pub so_far: Option<Result<Calibration, String>>,
     last_check: Instant,
     dir: Option<PathBuf>,
-    /// The maps a calibration refused as swapped found to fit (as stood, facing the other
-    /// way), for `w` / `W` to take.
-    offer: Option<[SensorMap; 2]>,
+    /// The maps a calibration refused as swapped found to fit, for `w` / `W` to take.
+    offer: Option<Offer>,
 }
 
 impl Default for CalibrateScreen {
@@ -74,13 +74,28 @@ fn actor_source(s: &Shared, height_m: f64) -> crate::error::Result<ActorSource> 
     }
 }
 
+/// The two sensor maps a standing refused as swapped fits (the second is the first with the
+/// actor turned round, which a standing cannot tell from it), and, when the session's take
+/// tells them apart, what each refit on it gave (joints' cm RMS from the actor's), the
+/// better first.
+#[derive(Clone, Debug)]
+struct Offer {
+    maps: [SensorMap; 2],
+    fits_cm: Option<[f64; 2]>,
+}
+
+/// How much of the session's take ranks an offer (a minute at 120 Hz): enough to tell a
+/// body from a tangle, quick enough to wait for.
+const RANK_FRAMES: usize = 7200;
+
 /// The standing capture so far, calibrated (the check runs on it twice a second); the maps
-/// that fit when it looks swapped.
+/// that fit when it looks swapped, ranked by the session's take when `rank`.
 fn check_standing(
     s: &Shared,
     dir: &std::path::Path,
     height_m: f64,
-) -> (Result<Calibration, String>, Option<[SensorMap; 2]>) {
+    rank: bool,
+) -> (Result<Calibration, String>, Option<Offer>) {
     let waiting = || (Err("waiting for the first samples…".to_string()), None);
     if !dir.join("samples.csv").exists() {
         return waiting();
@@ -90,42 +105,112 @@ fn check_standing(
         Ok(rec) => rec,
         Err(e) => return (Err(e.to_string()), None),
     };
-    let result = actor_source(s, height_m)
-        .map_err(Refused::from)
-        .and_then(|source| {
-            crate::calibrate::calibrate_or_offer(
-                &rec,
-                &source,
-                &s.session.sensor_map,
-                "the standing capture",
-                s.session.transmitter,
-            )
-        });
-    split_refusal(result)
+    match actor_source(s, height_m) {
+        Ok(source) => calibrate_offering(s, &rec, &source, "the standing capture", rank),
+        Err(e) => (Err(e.to_string()), None),
+    }
 }
 
-fn split_refusal(
-    r: Result<Calibration, Refused>,
-) -> (Result<Calibration, String>, Option<[SensorMap; 2]>) {
-    match r {
+/// A calibration of `standing` with the session's map, or why not and the swap that fits.
+fn calibrate_offering(
+    s: &Shared,
+    standing: &Recording,
+    source: &ActorSource,
+    name: &str,
+    rank: bool,
+) -> (Result<Calibration, String>, Option<Offer>) {
+    let map = &s.session.sensor_map;
+    match crate::calibrate::calibrate_or_offer(standing, source, map, name, s.session.transmitter) {
         Ok(c) => (Ok(c), None),
-        Err(Refused { error, swap }) => (Err(error.to_string()), swap),
+        Err(Refused { error, swap }) => {
+            let offer = swap.map(|maps| match rank {
+                true => rank_by_take(s, standing, source, maps),
+                false => Offer {
+                    maps,
+                    fits_cm: None,
+                },
+            });
+            (Err(error.to_string()), offer)
+        }
+    }
+}
+
+/// The two maps ordered by the session's first take, when it tells them apart (one refit
+/// half as far from the actor's joints as the other): a take of the same straps shows which
+/// way the actor faced.
+fn rank_by_take(
+    s: &Shared,
+    standing: &Recording,
+    source: &ActorSource,
+    maps: [SensorMap; 2],
+) -> Offer {
+    let unranked = |maps| Offer {
+        maps,
+        fits_cm: None,
+    };
+    let Some(mut take) = s
+        .session
+        .takes
+        .first()
+        .and_then(|t| crate::pipeline::read_raw(t).ok())
+    else {
+        return unranked(maps);
+    };
+    take.frames.truncate(RANK_FRAMES);
+    let fit = |map: &SensorMap| -> Option<f64> {
+        let cal = crate::calibrate::calibrate_with(
+            standing,
+            source,
+            map,
+            "standing",
+            s.session.transmitter,
+        )
+        .ok()?;
+        let tracks = crate::filter::clean(&take, map, &Default::default()).ok()?;
+        Some(cal.refine(&tracks).quality.fit_rms_cm)
+    };
+    match (fit(&maps[0]), fit(&maps[1])) {
+        (Some(a), Some(b)) if b * 2.0 < a => {
+            let [first, second] = maps;
+            Offer {
+                maps: [second, first],
+                fits_cm: Some([b, a]),
+            }
+        }
+        (Some(a), Some(b)) if a * 2.0 < b => Offer {
+            maps,
+            fits_cm: Some([a, b]),
+        },
+        _ => unranked(maps),
     }
 }
 
 /// The swap on offer in an operator's words, a line per key.
-fn offer_lines(map: &SensorMap, offer: &[SensorMap; 2]) -> [String; 3] {
+fn offer_lines(map: &SensorMap, offer: &Offer) -> [String; 3] {
+    let words = |k: usize| crate::calibrate::map_change_words(map, &offer.maps[k]);
+    let why = match offer.fits_cm {
+        Some([a, b]) => format!(
+            "the take fits w's map (its joints {a:.1} cm RMS from the actor's, against {b:.1}); a standing alone cannot tell the two apart"
+        ),
+        None => "a standing cannot tell the two apart (the actor may have faced either way): check the straps".into(),
+    };
     [
+        format!("w: {}", words(0)),
+        format!("W: {}", words(1)),
         format!(
-            "w: {} (then calibrates again)",
-            crate::calibrate::map_change_words(map, &offer[0])
+            "{why}; the map taken is saved in session.json (\"sensors\") and the standing calibrated again"
         ),
-        format!(
-            "W: if the actor stood facing the other way, {}",
-            crate::calibrate::map_change_words(map, &offer[1])
-        ),
-        "standing cannot tell the two apart: check the straps first; the map taken is saved in session.json (\"sensors\")".into(),
     ]
+}
+
+/// The calibration a new one replaced (its file's bytes), kept as calib.prev.json beside it,
+/// so a calibration made by mistake is one rename from undone; the words for the status.
+fn keep_previous(s: &Shared, previous: Option<Vec<u8>>) -> Option<String> {
+    let bytes = previous?;
+    let prev = s.session.dir.join("calib.prev.json");
+    crate::atomic::write_atomic(&prev, |w| std::io::Write::write_all(w, &bytes))
+        .ok()
+        .map(|()| format!("; the one before kept as {}", s.session_relative(&prev)))
 }
 
 /// Each site's sensor in the world as a calibration found it standing.
@@ -155,12 +240,14 @@ impl CalibrateScreen {
             Phase::Result(r) => match *r {
                 Ok(cal) => {
                     let out = s.session.dir.join("calib.json");
+                    let previous = std::fs::read(&out).ok();
                     match cal.write(&out) {
                         Ok(()) => {
                             s.status = format!(
-                                "saved {} ({})",
+                                "saved {} ({}){}",
                                 s.session_relative(&out),
-                                cal.quality.grade
+                                cal.quality.grade,
+                                keep_previous(s, previous).unwrap_or_default()
                             );
                             s.session.calibration = Some(cal);
                             s.session.unreadable_calibration = None;
@@ -187,30 +274,18 @@ impl CalibrateScreen {
         }
         // The calibration this one replaces, kept beside it (one keypress redoes it).
         let previous = std::fs::read(&out).ok();
-        let result = actor_source(s, self.height_m)
-            .map_err(Refused::from)
-            .and_then(|src| {
-                let rec = crate::pipeline::read_raw(&standing)?;
-                let cal = crate::calibrate::calibrate_or_offer(
-                    &rec,
-                    &src,
-                    &s.session.sensor_map,
-                    "standing.csv",
-                    s.session.transmitter,
-                )?;
-                cal.write(&out)?;
-                Ok(cal)
-            });
-        let (result, offer) = split_refusal(result);
+        let (result, offer) = match actor_source(s, self.height_m)
+            .and_then(|src| crate::pipeline::read_raw(&standing).map(|rec| (src, rec)))
+        {
+            Ok((src, rec)) => calibrate_offering(s, &rec, &src, "standing.csv", true),
+            Err(e) => (Err(e.to_string()), None),
+        };
+        let result =
+            result.and_then(|cal| cal.write(&out).map(|()| cal).map_err(|e| e.to_string()));
         self.offer = offer;
         match result {
             Ok(cal) => {
-                let kept = previous.and_then(|bytes| {
-                    let prev = dir.join("calib.prev.json");
-                    crate::atomic::write_atomic(&prev, |w| w.write_all(&bytes))
-                        .ok()
-                        .map(|()| format!("; the one before kept as {}", s.session_relative(&prev)))
-                });
+                let kept = keep_previous(s, previous);
                 s.status = format!(
                     "calibrated from standing.csv: {} (saved {}{})",
                     cal.quality.grade,
@@ -228,7 +303,7 @@ impl CalibrateScreen {
     /// (the error's own advice names command-line flags).
     fn failure_words(&self, e: &str) -> String {
         match &self.offer {
-            Some(_) => "calibration refused: the sensors look swapped; w or W takes the map that fits (see the Calibrate screen)".into(),
+            Some(_) => "calibration refused: the sensors look swapped; w or W takes one of the two maps that fit (see the Calibrate screen)".into(),
             None => format!("calibration failed: {e}"),
         }
     }
@@ -236,19 +311,20 @@ impl CalibrateScreen {
     /// `w` / `W`: the offered map becomes the session's, and the same standing is
     /// calibrated again with it.
     fn take_swap(&mut self, s: &mut Shared, which: usize) {
-        let Some(maps) = self.offer.take() else {
+        let Some(offer) = self.offer.take() else {
             s.status = "no sensor map on offer: w and W take one when a calibration finds the sensors swapped".into();
             return;
         };
-        let words = crate::calibrate::map_change_words(&s.session.sensor_map, &maps[which]);
-        if let Err(e) = s.session.set_sensor_map(maps[which].clone()) {
+        let map = offer.maps[which].clone();
+        let words = crate::calibrate::map_change_words(&s.session.sensor_map, &map);
+        if let Err(e) = s.session.set_sensor_map(map) {
             s.status = format!("the sensor map was not taken: {e}");
-            self.offer = Some(maps);
+            self.offer = Some(offer);
             return;
         }
         match (&self.phase, self.dir.clone()) {
             (Phase::Result(_), Some(dir)) => {
-                let (result, offer) = check_standing(s, &dir, self.height_m);
+                let (result, offer) = check_standing(s, &dir, self.height_m, true);
                 self.offer = offer;
                 s.status = match &result {
                     Ok(c) => format!(
@@ -269,14 +345,18 @@ impl CalibrateScreen {
     /// What enter does now, in words.
     fn enter_does(&self, s: &Shared) -> &'static str {
         if self.offer.is_some() {
-            return "w: take the map that fits and calibrate again · W: the actor faced the other way · enter: start again";
+            return "w or W: take one of the two maps that fit and calibrate again · enter: start again";
         }
         match &self.phase {
             Phase::Idle if s.device.is_some() => {
                 "enter: calibrate (3 s to get ready, 3 s standing still)"
             }
             Phase::Idle if s.session.dir.join("standing.csv").exists() => {
-                "enter: calibrate again from standing.csv · S: simulator as device"
+                if s.session.calibration.is_some() {
+                    "enter: calibrate again from standing.csv · S: simulator as device"
+                } else {
+                    "enter: calibrate from standing.csv · S: simulator as device"
+                }
             }
             Phase::Idle => "S: start the built-in simulator as the device",
             Phase::Countdown(_) | Phase::Capturing(_) => "enter: cancel",
@@ -414,6 +494,7 @@ impl CalibrateScreen {
             format!("height {:.2} m (+/- to change)", self.height_m)
         };
         lines.push(Line::from(format!("actor: {actor}")));
+        lines.push(Line::from(ids_line(&s.session.sensor_map)));
         lines.push(Line::from(straps_line(&s.session.sensor_map)));
         match &s.session.calibration {
             None => match &s.session.unreadable_calibration {
@@ -555,9 +636,16 @@ impl Component for CalibrateScreen {
                 let Some(dir) = self.dir.clone() else {
                     return;
                 };
+                // The 3 s count from the first samples, not from the key: a Flock takes a
+                // second and a half to start, and the standing came out 1.6 s long.
+                let arrived = s.recording.as_ref().is_some_and(|r| r.status().frames > 0);
+                if !arrived {
+                    self.phase = Phase::Capturing(now);
+                    return;
+                }
                 if now.duration_since(t0).as_secs_f64() >= CAPTURE_S {
                     s.stop_recording();
-                    let (result, offer) = check_standing(s, &dir, self.height_m);
+                    let (result, offer) = check_standing(s, &dir, self.height_m, true);
                     self.offer = offer;
                     s.status = match &result {
                         Ok(c) => format!("calibration {}: enter saves calib.json", c.quality.grade),
@@ -567,7 +655,7 @@ impl Component for CalibrateScreen {
                     self.phase = Phase::Result(Box::new(result));
                 } else if now.duration_since(self.last_check).as_secs_f64() > 0.5 {
                     self.last_check = now;
-                    self.so_far = Some(check_standing(s, &dir, self.height_m).0);
+                    self.so_far = Some(check_standing(s, &dir, self.height_m, false).0);
                 }
             }
             _ => {}
@@ -607,15 +695,29 @@ impl Component for CalibrateScreen {
             title,
         );
         self.draw_gauge(f, gauge, st);
+        // What the phase says first, then the session's, then how to stand: as much of it as
+        // the panel holds, whole lines only (at 80×24 the last sentence was cut mid-way).
         let mut lines = self.phase_lines(s, st);
         lines.push(Line::from(""));
         if !busy {
-            lines.extend(self.session_lines(s, st));
-            lines.push(Line::from(""));
-            lines.push(Line::styled(
+            let fits = |lines: &[Line]| rows_of(lines, rest.width) <= rest.height as usize;
+            for line in self.session_lines(s, st) {
+                let mut more = lines.clone();
+                more.push(line);
+                if !fits(&more) {
+                    break;
+                }
+                lines = more;
+            }
+            let mut more = lines.clone();
+            more.push(Line::from(""));
+            more.push(Line::styled(
                 "The actor stands upright, feet under the hips, arms hanging straight down, palms against the thighs, looking ahead, for 3 s. On the figure: green, each sensor where it was found; grey, the joint the actor file puts it next to.",
                 st.dim,
             ));
+            if fits(&more) {
+                lines = more;
+            }
         }
         f.render_widget(
             Paragraph::new(lines)
@@ -635,8 +737,8 @@ impl Component for CalibrateScreen {
             Hint::one(Action::Simulator, ""),
         ];
         if self.offer.is_some() {
-            hints.insert(0, Hint::one(Action::TakeSwap, "take swap"));
-            hints.insert(1, Hint::one(Action::TakeSwapFacing, "other way"));
+            hints.insert(0, Hint::one(Action::TakeSwap, "first map"));
+            hints.insert(1, Hint::one(Action::TakeSwapFacing, "second map"));
         }
         // The height is the operator's to set only without an actor file.
         if !has_actor_file(s) {
@@ -646,6 +748,37 @@ impl Component for CalibrateScreen {
         hints.push(Hint::one(Action::Quit, ""));
         hints
     }
+}
+
+/// The rows `lines` take wrapped at `width` (at spaces, as the panel's paragraph wraps).
+fn rows_of(lines: &[Line], width: u16) -> usize {
+    lines
+        .iter()
+        .map(|l| {
+            let text: String = l.spans.iter().map(|s| s.content.as_ref()).collect();
+            crate::tui::widgets::wrap(&text, width.max(1) as usize)
+                .iter()
+                // A word longer than the width is broken over rows of its own.
+                .map(|row| row.chars().count().div_ceil(width.max(1) as usize).max(1))
+                .sum::<usize>()
+        })
+        .sum()
+}
+
+/// Which sensor id the session's map puts where: the map every calibration and solve of the
+/// session uses, shown so a map just taken can be checked against the straps.
+fn ids_line(map: &SensorMap) -> String {
+    let id = |site: Site| map.id(site);
+    format!(
+        "sensor ids: hip {}, chest {}, head {}, wrists {} {}, ankles {} {} (left, right)",
+        id(Site::Hip),
+        id(Site::Chest),
+        id(Site::Head),
+        id(Site::LeftWrist),
+        id(Site::RightWrist),
+        id(Site::LeftAnkle),
+        id(Site::RightAnkle)
+    )
 }
 
 /// Where the session's sensor map says the limb sensors are strapped, in an operator's words

@@ -262,11 +262,28 @@ impl ExportScreen {
     fn value(&self, row: Row, s: &Shared) -> (String, bool) {
         let bvh = self.format == Format::Bvh;
         let v = match row {
-            Row::Range => match (self.range(s), s.marks.range().is_some() && self.selection) {
-                (Some((a, b)), true) => format!("the selection, frames {a}–{b}"),
-                (Some((a, b)), false) => format!("all the trim keeps, frames {a}–{b}"),
-                (None, _) => "no frames".into(),
-            },
+            Row::Range => {
+                let trimmed = s
+                    .loaded
+                    .as_ref()
+                    .is_some_and(|l| l.edited.edits.trim.is_some());
+                let all = if trimmed {
+                    "all the trim keeps"
+                } else {
+                    "the whole clip"
+                };
+                match (self.range(s), s.marks.range()) {
+                    (Some((a, b)), Some(_)) if self.selection => {
+                        format!("the selection, frames {a}–{b}")
+                    }
+                    (Some((a, b)), Some(_)) => format!("{all}, frames {a}–{b}"),
+                    // ←/→ has nothing to choose between: say how to make a choice.
+                    (Some((a, b)), None) => {
+                        format!("{all}, frames {a}–{b} (i and o on Edit mark a part to export)")
+                    }
+                    (None, _) => "no frames".into(),
+                }
+            }
             Row::Format => match self.format {
                 Format::Json => "septet-clip JSON (with world positions)".into(),
                 Format::Bvh => "BVH".into(),

@@ -34,7 +34,7 @@ impl RecordScreen {
             return vec![];
         };
         let status = rec.status();
-        let t = rec.started.elapsed().as_secs_f64();
+        let t = rec.recorded_s(&status);
         let mut lines = vec![Line::styled(
             format!(
                 "● REC {:02}:{:04.1} → {}",
@@ -54,11 +54,11 @@ impl RecordScreen {
             lines.push(Line::styled(status.message.clone(), st.warn));
         }
         lines.push(Line::from(format!(
-            "{} · {} bytes · {} unusable · {} gap(s)",
+            "{} · {} bytes · {} unusable · {}",
             crate::clip::timeline::frames_words(status.frames),
             status.bytes,
             status.discarded,
-            status.gaps
+            crate::clip::timeline::count_words(status.gaps, "gap")
         )));
         lines.push(Line::styled(
             "id site         rate  last seen  trouble",
@@ -101,7 +101,9 @@ impl RecordScreen {
         match &s.loaded {
             Some(l) if !l.health.is_empty() => {
                 lines.push(Line::styled(
-                    "id site        samples spikes flips filled",
+                    // Samples, all: "mirror" counts the samples mirrored back, where the
+                    // live view's "flip" counts each stay in the other hemisphere once.
+                    "id site        samples spikes mirror filled",
                     st.dim,
                 ));
                 for h in &l.health {
@@ -109,7 +111,7 @@ impl RecordScreen {
                     let trouble = r.spikes + r.turn_spikes + r.turn_steps + r.flips + r.filled > 0;
                     lines.push(Line::styled(
                         format!(
-                            "{:>2} {:<11} {:>7} {:>6} {:>5} {:>6}",
+                            "{:>2} {:<11} {:>7} {:>6} {:>6} {:>6}",
                             h.id,
                             h.site.name(),
                             r.samples,

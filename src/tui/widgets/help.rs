@@ -102,7 +102,14 @@ impl Help {
         true
     }
 
-    pub fn draw(&mut self, f: &mut Frame, area: Rect, keymap: &KeyMap, st: &Styles) {
+    pub fn draw(
+        &mut self,
+        f: &mut Frame,
+        area: Rect,
+        keymap: &KeyMap,
+        said: &std::collections::VecDeque<String>,
+        st: &Styles,
+    ) {
         // 90 columns, centred with margins of three or more; the whole width below that (a
         // margin of one showed slivers of the panels beneath, a border's corner here and there).
         let w = if area.width >= 96 { 90 } else { area.width };
@@ -136,6 +143,22 @@ impl Help {
             + 2;
         let text_w = (inner.width as usize).saturating_sub(key_w).max(8);
         let mut lines: Vec<Line> = Vec::new();
+        // The last messages first, whole (the status row cuts a long one at three rows),
+        // newest at the top; not while searching the keys.
+        if self.filter.is_empty() && !said.is_empty() {
+            lines.push(Line::styled("last messages, newest first:", st.accent));
+            for message in said.iter().rev().take(4) {
+                for (i, part) in message
+                    .lines()
+                    .flat_map(|l| wrap(l, (inner.width as usize).saturating_sub(2).max(8)))
+                    .enumerate()
+                {
+                    let lead = if i == 0 { "• " } else { "  " };
+                    lines.push(Line::styled(format!("{lead}{part}"), st.dim));
+                }
+            }
+            lines.push(Line::from(""));
+        }
         for (k, h) in &rows {
             for (i, part) in wrap(h, text_w).into_iter().enumerate() {
                 let key = if i == 0 { k.as_str() } else { "" };

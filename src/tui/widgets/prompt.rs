@@ -15,7 +15,8 @@ use ratatui::widgets::{Block, Borders, Paragraph, Wrap};
 pub enum QuitPrompt {
     /// Unsaved edits: y saves them and quits, d quits without saving.
     Unsaved,
-    /// An export is running: y abandons it (the file it would replace stays) and quits.
+    /// An export is running: y abandons it (the file it would replace stays) and quits,
+    /// saving unsaved edits.
     Exporting,
 }
 
@@ -36,7 +37,7 @@ impl QuitPrompt {
                 "Unsaved edits. y: save and quit · d: quit without saving · n or esc: stay"
             }
             QuitPrompt::Exporting => {
-                "An export is running. y: abandon it and quit (the file it would replace stays as it was) · n or esc: stay"
+                "An export is running. y: abandon it and quit (the file it would replace stays as it was; unsaved edits are saved) · n or esc: stay"
             }
         }
     }
@@ -44,11 +45,11 @@ impl QuitPrompt {
     pub fn answer(self, k: &KeyEvent) -> Answer {
         let ctrl_c = k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
         match (self, k.code) {
-            (QuitPrompt::Unsaved, _) if ctrl_c => Answer::SaveAndQuit,
-            (QuitPrompt::Exporting, _) if ctrl_c => Answer::Quit,
+            // Edits are saved on the way out of either prompt (nothing to save, none is).
+            (_, _) if ctrl_c => Answer::SaveAndQuit,
             (QuitPrompt::Unsaved, KeyCode::Char('y' | 'Y')) => Answer::SaveAndQuit,
             (QuitPrompt::Unsaved, KeyCode::Char('d' | 'D')) => Answer::Quit,
-            (QuitPrompt::Exporting, KeyCode::Char('y' | 'Y')) => Answer::Quit,
+            (QuitPrompt::Exporting, KeyCode::Char('y' | 'Y')) => Answer::SaveAndQuit,
             (_, KeyCode::Char('n' | 'N') | KeyCode::Esc) => Answer::Stay,
             _ => Answer::Ignored,
         }
