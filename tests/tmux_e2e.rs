@@ -309,20 +309,20 @@ fn sigterm_restores_the_terminal_and_says_so() {
     assert_eq!(modes.trim(), "0 0");
 }
 
-/// A SIGINT from outside (`kill -INT`, `timeout -s INT`) is a stop like SIGTERM's: the
-/// unsaved keyframe saved, the terminal put back, the words on stderr. Its default had ended
-/// septet at once, the edits lost and the alternate screen left on.
-#[test]
-#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
-fn sigint_saves_unsaved_edits_and_restores_the_terminal() {
-    let t = Tmux::start("int", 90, 26);
+/// An unsaved keyframe, then `signal` from outside: septet saves the keyframe into its clip,
+/// says so on stderr, ends with status 1 and leaves the terminal as it found it.
+fn a_signal_saves_unsaved_edits(signal: &str, name: &str) {
+    let t = Tmux::start(&name.to_lowercase(), 90, 26);
     t.wait_for("frame ");
     t.keys(&["l", "l", "K"]);
     t.wait_for("keyframe at frame");
-    t.signal("-INT");
+    t.signal(signal);
     let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
     let s = t.wait_until("septet ended", |s| flat(s).contains("EXIT=1"));
-    assert!(flat(&s).contains("stopped by SIGINT: saved"), "{s}");
+    assert!(
+        flat(&s).contains(&format!("stopped by {name}: saved")),
+        "{s}"
+    );
     let modes = t.tmux(&[
         "display-message",
         "-p",
@@ -330,31 +330,31 @@ fn sigint_saves_unsaved_edits_and_restores_the_terminal() {
         &t.name,
         "#{alternate_on} #{mouse_any_flag}",
     ]);
-    assert_eq!(modes.trim(), "0 0");
-    let clip: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(t.session.join("clips/walk.json")).unwrap())
-            .unwrap();
-    assert_eq!(clip["edits"]["keys"].as_array().map_or(0, Vec::len), 1);
-}
-
-/// A closed SSH session sends SIGHUP: an unsaved keyframe is saved into its clip before
-/// septet ends, and septet says so.
-#[test]
-#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
-fn sighup_saves_unsaved_edits_and_says_so() {
-    let t = Tmux::start("hup", 90, 26);
-    t.wait_for("frame ");
-    t.keys(&["l", "l", "K"]);
-    t.wait_for("keyframe at frame");
-    t.signal("-HUP");
-    let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
-    let s = t.wait_until("septet ended", |s| flat(s).contains("EXIT=1"));
-    assert!(flat(&s).contains("stopped by SIGHUP: saved"), "{s}");
+    assert_eq!(
+        modes.trim(),
+        "0 0",
+        "the alternate screen and the mouse are off"
+    );
     let clip: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(t.session.join("clips/walk.json")).unwrap())
             .unwrap();
     let keys = clip["edits"]["keys"].as_array().map_or(0, Vec::len);
     assert_eq!(keys, 1, "the keyframe saved: {}", clip["edits"]);
+}
+
+/// A SIGINT from outside (`kill -INT`, `timeout -s INT`) is a stop like SIGTERM's. Its
+/// default had ended septet at once, the edits lost and the alternate screen left on.
+#[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
+fn sigint_saves_unsaved_edits_and_restores_the_terminal() {
+    a_signal_saves_unsaved_edits("-INT", "SIGINT");
+}
+
+/// A closed SSH session sends SIGHUP.
+#[test]
+#[ignore = "needs tmux: .ci/run installs it and runs these with --ignored"]
+fn sighup_saves_unsaved_edits_and_says_so() {
+    a_signal_saves_unsaved_edits("-HUP", "SIGHUP");
 }
 
 #[test]
