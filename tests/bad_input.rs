@@ -67,6 +67,28 @@ fn empty_file_says_so() {
     assert_eq!(e.lines().count(), 1, "one line: {e}");
 }
 
+/// A BVH imported in the wrong units is refused naming the BVH and the units it was read
+/// in, before anything is written (it named the clip it would have written).
+#[test]
+fn a_bvh_imported_in_the_wrong_units_is_named() {
+    let d = tempfile::tempdir().unwrap();
+    let bvh = mocap("cmu_mb/02_01.bvh");
+    let out = d.path().join("imported.json");
+    let e = fails(
+        &septet(&["import", p(&bvh), "--units", "m", "--out", p(&out)]),
+        1,
+    );
+    assert!(
+        e.contains("02_01.bvh") && !e.contains("imported.json"),
+        "{e}"
+    );
+    assert!(
+        e.contains("read at 1 m a unit") && e.contains("give import --units"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}
+
 /// A take folder that lost its samples.csv is refused, and the words say its raw.bin still
 /// holds what the device sent (so the folder is kept, not thrown away as empty).
 #[test]

@@ -118,6 +118,29 @@ pub fn import_bvh(path: &Path, opt: &ImportOptions) -> Result<Clip> {
     // Canonical standing joints; the clip keeps the file's own world frame.
     let st = canonical(&src, &standing, height_m);
     let skeleton = Skeleton::from_standing(&st);
+    // Bones no body has: the file's units are not the ones it was read in. Said of the BVH,
+    // before every frame is converted (the clip writer refused it, naming the clip).
+    let longest = Joint::ALL
+        .into_iter()
+        .map(|j| (j, skeleton.offset(j).abs().max_element()))
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    if let Some((joint, reach)) =
+        longest.filter(|(_, r)| !r.is_finite() || *r > super::MOST_OFFSET_M)
+    {
+        return Err(crate::error::Error::file(
+            path,
+            format!(
+                "read at {} m a unit ({}), its {} joint lies {reach:.1} m from where it hangs: no body is that size, so the file is in other units; give import --units (m, cm, mm, in, cmu or metres per unit)",
+                src.scale,
+                if src.unit_name == "given" {
+                    "--units"
+                } else {
+                    src.unit_name
+                },
+                joint.name()
+            ),
+        ));
+    }
     let map = &src.map;
     let frames = (0..src.frame_count())
         .map(|f| {

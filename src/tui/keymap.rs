@@ -158,8 +158,9 @@ const DEFAULTS: &[(&str, Action)] = &[
     ("delete", Action::DeleteKey),
     ("]", Action::NextKey),
     ("[", Action::PrevKey),
-    ("up", Action::NextKey),
-    ("down", Action::PrevKey),
+    // As in editors' timelines (Premiere, Final Cut): ↑ goes back to the edit before, ↓ on.
+    ("up", Action::PrevKey),
+    ("down", Action::NextKey),
     ("t", Action::CycleInterp),
     ("b", Action::SelectLimb),
     ("m", Action::CyclePlane),
