@@ -96,6 +96,18 @@ impl Tmux {
         assert!(sent.success(), "septet was running");
     }
 
+    /// Whether the pane is in the alternate screen and reports the mouse: "0 0" once septet
+    /// has put the terminal back.
+    fn screen_modes(&self) -> String {
+        self.tmux(&[
+            "display-message",
+            "-p",
+            "-t",
+            &self.name,
+            "#{alternate_on} #{mouse_any_flag}",
+        ])
+    }
+
     fn tmux(&self, args: &[&str]) -> String {
         let mut all = vec!["-L", &self.socket];
         all.extend_from_slice(args);
@@ -299,13 +311,7 @@ fn sigterm_restores_the_terminal_and_says_so() {
     // of what became of the edits.
     let s = t.wait_for("EXIT=1");
     assert!(s.contains("stopped by SIGTERM: nothing was unsaved"), "{s}");
-    let modes = t.tmux(&[
-        "display-message",
-        "-p",
-        "-t",
-        &t.name,
-        "#{alternate_on} #{mouse_any_flag}",
-    ]);
+    let modes = t.screen_modes();
     assert_eq!(modes.trim(), "0 0");
 }
 
@@ -323,13 +329,7 @@ fn a_signal_saves_unsaved_edits(signal: &str, name: &str) {
         flat(&s).contains(&format!("stopped by {name}: saved")),
         "{s}"
     );
-    let modes = t.tmux(&[
-        "display-message",
-        "-p",
-        "-t",
-        &t.name,
-        "#{alternate_on} #{mouse_any_flag}",
-    ]);
+    let modes = t.screen_modes();
     assert_eq!(
         modes.trim(),
         "0 0",
