@@ -203,14 +203,22 @@ fn offer_lines(map: &SensorMap, offer: &Offer) -> [String; 3] {
     ]
 }
 
-/// The calibration a new one replaced (its file's bytes), kept as calib.prev.json beside it,
-/// so a calibration made by mistake is one rename from undone; the words for the status.
-fn keep_previous(s: &Shared, previous: Option<Vec<u8>>) -> Option<String> {
-    let bytes = previous?;
+/// Writes `cal` to `out`, keeping the calibration it replaces as calib.prev.json beside it,
+/// so a calibration made by mistake is one rename from undone; the words for the status
+/// when one was kept.
+fn write_keeping_previous(
+    s: &Shared,
+    cal: &Calibration,
+    out: &std::path::Path,
+) -> crate::error::Result<Option<String>> {
+    let previous = std::fs::read(out).ok();
+    cal.write(out)?;
     let prev = s.session.dir.join("calib.prev.json");
-    crate::atomic::write_atomic(&prev, |w| std::io::Write::write_all(w, &bytes))
-        .ok()
-        .map(|()| format!("; the one before kept as {}", s.session_relative(&prev)))
+    Ok(previous.and_then(|bytes| {
+        crate::atomic::write_atomic(&prev, |w| std::io::Write::write_all(w, &bytes))
+            .ok()
+            .map(|()| format!("; the one before kept as {}", s.session_relative(&prev)))
+    }))
 }
 
 /// Each site's sensor in the world as a calibration found it standing.
@@ -240,14 +248,13 @@ impl CalibrateScreen {
             Phase::Result(r) => match *r {
                 Ok(cal) => {
                     let out = s.session.dir.join("calib.json");
-                    let previous = std::fs::read(&out).ok();
-                    match cal.write(&out) {
-                        Ok(()) => {
+                    match write_keeping_previous(s, &cal, &out) {
+                        Ok(kept) => {
                             s.status = format!(
                                 "saved {} ({}){}",
                                 s.session_relative(&out),
                                 cal.quality.grade,
-                                keep_previous(s, previous).unwrap_or_default()
+                                kept.unwrap_or_default()
                             );
                             s.session.calibration = Some(cal);
                             s.session.unreadable_calibration = None;
@@ -272,20 +279,21 @@ impl CalibrateScreen {
             .into();
             return;
         }
-        // The calibration this one replaces, kept beside it (one keypress redoes it).
-        let previous = std::fs::read(&out).ok();
         let (result, offer) = match actor_source(s, self.height_m)
             .and_then(|src| crate::pipeline::read_raw(&standing).map(|rec| (src, rec)))
         {
             Ok((src, rec)) => calibrate_offering(s, &rec, &src, "standing.csv", true),
             Err(e) => (Err(e.to_string()), None),
         };
-        let result =
-            result.and_then(|cal| cal.write(&out).map(|()| cal).map_err(|e| e.to_string()));
+        // The calibration this one replaces is kept beside it (one keypress redoes it).
+        let result = result.and_then(|cal| {
+            write_keeping_previous(s, &cal, &out)
+                .map(|kept| (cal, kept))
+                .map_err(|e| e.to_string())
+        });
         self.offer = offer;
         match result {
-            Ok(cal) => {
-                let kept = keep_previous(s, previous);
+            Ok((cal, kept)) => {
                 s.status = format!(
                     "calibrated from standing.csv: {} (saved {}{})",
                     cal.quality.grade,
@@ -700,23 +708,24 @@ impl Component for CalibrateScreen {
         let mut lines = self.phase_lines(s, st);
         lines.push(Line::from(""));
         if !busy {
-            let fits = |lines: &[Line]| rows_of(lines, rest.width) <= rest.height as usize;
+            let mut left = (rest.height as usize).saturating_sub(rows_of(&lines, rest.width));
             for line in self.session_lines(s, st) {
-                let mut more = lines.clone();
-                more.push(line);
-                if !fits(&more) {
+                let rows = rows_of(std::slice::from_ref(&line), rest.width);
+                if rows > left {
                     break;
                 }
-                lines = more;
+                left -= rows;
+                lines.push(line);
             }
-            let mut more = lines.clone();
-            more.push(Line::from(""));
-            more.push(Line::styled(
-                "The actor stands upright, feet under the hips, arms hanging straight down, palms against the thighs, looking ahead, for 3 s. On the figure: green, each sensor where it was found; grey, the joint the actor file puts it next to.",
-                st.dim,
-            ));
-            if fits(&more) {
-                lines = more;
+            let how_to_stand = [
+                Line::from(""),
+                Line::styled(
+                    "The actor stands upright, feet under the hips, arms hanging straight down, palms against the thighs, looking ahead, for 3 s. On the figure: green, each sensor where it was found; grey, the joint the actor file puts it next to.",
+                    st.dim,
+                ),
+            ];
+            if rows_of(&how_to_stand, rest.width) <= left {
+                lines.extend(how_to_stand);
             }
         }
         f.render_widget(
