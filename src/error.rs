@@ -138,6 +138,15 @@ pub fn say(s: &str) {
     let _ = writeln!(e, "{}", printable(s));
 }
 
+/// "1 gap", "0 gaps": a count and its noun, plural but for one.
+pub fn count_words(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// A frame rate in words without float noise: "120", "29.97".
 pub fn fps_words(fps: f64) -> String {
     let r = (fps * 1000.0).round() / 1000.0;

@@ -410,11 +410,7 @@ fn short_standing_words(rec: &Recording) -> Option<String> {
     (seconds < ENOUGH_S).then(|| {
         format!(
             "only {seconds:.1} s of standing ({}): the stillness and the fit rest on few samples; stand still for 3 s",
-            // (Counted here: the clip module sits above the calibration.)
-            match rec.frames.len() {
-                1 => "1 frame".to_string(),
-                n => format!("{n} frames"),
-            }
+            crate::error::count_words(rec.frames.len(), "frame")
         )
     })
 }

@@ -26,16 +26,7 @@ pub fn seconds_words(t: f64) -> String {
 
 /// "1 frame", "2 frames".
 pub fn frames_words(n: usize) -> String {
-    count_words(n, "frame")
-}
-
-/// "1 gap", "0 gaps": a count and its noun, plural but for one.
-pub fn count_words(n: usize, noun: &str) -> String {
-    if n == 1 {
-        format!("1 {noun}")
-    } else {
-        format!("{n} {noun}s")
-    }
+    crate::error::count_words(n, "frame")
 }
 
 impl Timeline {

@@ -217,32 +217,34 @@ fn parse_hemisphere(device: &str, h: &str) -> Result<(usize, bool), String> {
     Ok((axis, h.starts_with('+')))
 }
 
-/// The hemisphere (`"+x"` … `"-z"`, as the device strings name it) that keeps the given
+/// The hemisphere (axis, positive side, as device options hold it) that keeps the given
 /// positions (device frame) farthest on its side, and how far the nearest one is inside it
 /// (m; negative when some lie on the other side, where a Flock or a Polhemus reports them
 /// mirrored through the transmitter). None for no positions.
-pub fn hemisphere_holding(positions: &[glam::DVec3]) -> Option<(String, f64)> {
+pub fn hemisphere_holding(positions: &[glam::DVec3]) -> Option<((usize, bool), f64)> {
     if positions.is_empty() {
         return None;
     }
-    let margin = |axis: usize, sign: f64| {
+    let margin = |(axis, positive): (usize, bool)| {
+        let sign = if positive { 1.0 } else { -1.0 };
         positions
             .iter()
             .map(|p| p[axis] * sign)
             .fold(f64::INFINITY, f64::min)
     };
     (0..3)
-        .flat_map(|axis| [(axis, 1.0), (axis, -1.0)])
-        .map(|(axis, sign)| (axis, sign, margin(axis, sign)))
-        .max_by(|a, b| a.2.total_cmp(&b.2))
-        .map(|(axis, sign, m)| {
-            let name = format!(
-                "{}{}",
-                if sign < 0.0 { "-" } else { "+" },
-                ["x", "y", "z"][axis]
-            );
-            (name, m)
-        })
+        .flat_map(|axis| [(axis, true), (axis, false)])
+        .map(|h| (h, margin(h)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// A hemisphere as device strings name it (`+x` … `-z`): what `hemisphere=` reads back.
+pub fn hemisphere_name((axis, positive): (usize, bool)) -> String {
+    format!(
+        "{}{}",
+        if positive { "+" } else { "-" },
+        ["x", "y", "z"][axis.min(2)]
+    )
 }
 
 #[cfg(test)]

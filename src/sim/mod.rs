@@ -190,13 +190,9 @@ fn starts_with_reference_pose(src: &BvhClip) -> bool {
         return false;
     }
     let relative = |f: usize| -> Vec<DVec3> {
-        let pose = src.pose(f);
-        let root = pose.joint(&src.map, Joint::Pelvis).unwrap_or_default();
-        Joint::ALL
-            .iter()
-            .filter_map(|j| pose.joint(&src.map, *j))
-            .map(|p| p - root)
-            .collect()
+        let joints = src.mapped_joints(&src.pose(f));
+        let root = joints[Joint::Pelvis.index()].unwrap_or_default();
+        joints.iter().flatten().map(|p| *p - root).collect()
     };
     let poses: Vec<Vec<DVec3>> = (0..6).map(relative).collect();
     let step = |f: usize| {

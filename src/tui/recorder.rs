@@ -131,7 +131,7 @@ impl Shared {
                 "take saved: {} ({}, {})",
                 self.session_relative(&rec.dir),
                 crate::clip::timeline::frames_words(st.frames),
-                crate::clip::timeline::count_words(st.gaps, "gap")
+                crate::error::count_words(st.gaps, "gap")
             ),
             Some(Ok(Err(e))) => format!("recording failed: {e} ({})", kept(&rec.dir)),
             _ => format!("recording thread failed; {}", kept(&rec.dir)),
@@ -268,7 +268,9 @@ fn replay_hemisphere(sources: &[PathBuf]) -> String {
         .flat_map(|rec| rec.frames.into_iter().flat_map(|f| f.samples))
         .map(|s| s.pos)
         .collect();
-    crate::device::spec::hemisphere_holding(&samples).map_or("-x".into(), |(name, _)| name)
+    crate::device::spec::hemisphere_holding(&samples).map_or("-x".into(), |(h, _)| {
+        crate::device::spec::hemisphere_name(h)
+    })
 }
 
 /// This binary's simulator on a pty, replaying `sources`; its pty's path.
@@ -358,7 +360,8 @@ mod tests {
             .flat_map(|p| crate::pipeline::read_raw(p).unwrap().frames)
             .flat_map(|f| f.samples.into_iter().map(|s| s.pos))
             .collect();
-        let (name, margin) = crate::device::spec::hemisphere_holding(&samples).unwrap();
+        let (h, margin) = crate::device::spec::hemisphere_holding(&samples).unwrap();
+        let name = crate::device::spec::hemisphere_name(h);
         assert_eq!(replay_hemisphere(&sources), name);
         assert!(margin > 0.05, "{name}: a sample {:.2} m inside it", margin);
     }

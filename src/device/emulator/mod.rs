@@ -243,13 +243,10 @@ fn hemisphere_words(frames: &[Frame], opts: &EmulatorOptions) -> Option<String> 
         .iter()
         .flat_map(|f| f.samples.iter().map(|s| s.pos))
         .collect();
-    let (name, margin) = crate::device::spec::hemisphere_holding(&positions)?;
-    let axis = ["+x", "-x", "+y", "-y", "+z", "-z"]
-        .iter()
-        .position(|h| *h == name)
-        .unwrap_or(0);
-    let (k, sign) = (axis / 2, if axis % 2 == 0 { 1.0 } else { -1.0 });
-    let across = positions.iter().filter(|p| p[k] * sign < 0.0).count();
+    let ((axis, positive), margin) = crate::device::spec::hemisphere_holding(&positions)?;
+    let name = crate::device::spec::hemisphere_name((axis, positive));
+    let sign = if positive { 1.0 } else { -1.0 };
+    let across = positions.iter().filter(|p| p[axis] * sign < 0.0).count();
     Some(if margin >= 0.0 {
         format!(
             "septet simulate: every sample lies in the {name} hemisphere: give the host hemisphere={name}"

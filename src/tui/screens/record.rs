@@ -58,7 +58,7 @@ impl RecordScreen {
             crate::clip::timeline::frames_words(status.frames),
             status.bytes,
             status.discarded,
-            crate::clip::timeline::count_words(status.gaps, "gap")
+            crate::error::count_words(status.gaps, "gap")
         )));
         lines.push(Line::styled(
             "id site         rate  last seen  trouble",
