@@ -60,8 +60,12 @@ pub fn load_config(theme_arg: Option<&str>) -> Result<(Theme, KeyMap, Vec<String
     load_config_from(path.as_deref(), theme_arg)
 }
 
-/// [`load_config`] from the config file at `path`. A theme the file names that cannot be
-/// loaded is an error naming the file.
+/// The settings a config file has.
+const SETTINGS: [&str; 2] = ["theme", "keys"];
+
+/// [`load_config`] from the config file at `path`. Anything wrong in the file is a warning,
+/// a theme it names that cannot be read too (septet opens in the dark theme); a theme given
+/// on the command line that cannot be read is an error.
 pub fn load_config_from(
     path: Option<&Path>,
     theme_arg: Option<&str>,
@@ -74,14 +78,11 @@ pub fn load_config_from(
         let text = crate::input::read_document_text(path, "a config file")?;
         match toml::from_str::<toml::Table>(&text) {
             Ok(t) => {
-                for key in t
-                    .keys()
-                    .filter(|k| !["theme", "keys"].contains(&k.as_str()))
-                {
+                for key in t.keys().filter(|k| !SETTINGS.contains(&k.as_str())) {
                     warnings.push(format!(
                         "{}: {key} is not a setting (there are theme and [keys]){}",
                         path.display(),
-                        suggest::did_you_mean(key, ["theme", "keys"])
+                        suggest::did_you_mean(key, SETTINGS)
                     ));
                 }
                 if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {

@@ -514,8 +514,6 @@ impl Shared {
 
     /// Keeps the status message in [`Shared::said`] when it is new (called every tick).
     pub fn note_status(&mut self) {
-        /// Messages kept for the help.
-        const KEPT: usize = 12;
         if self.status.is_empty() || self.said.back() == Some(&self.status) {
             return;
         }
@@ -529,7 +527,7 @@ impl Shared {
             return;
         }
         self.said.push_back(self.status.clone());
-        while self.said.len() > KEPT {
+        while self.said.len() > SAID_KEPT {
             self.said.pop_front();
         }
     }
@@ -704,6 +702,9 @@ impl Shared {
         }
     }
 }
+
+/// How many status messages the help shows whole.
+pub const SAID_KEPT: usize = 4;
 
 /// A progress message without its figures ("solving it into x… 40 %" → "solving it into
 /// x… %"), so its updates are one message.

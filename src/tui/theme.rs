@@ -163,13 +163,10 @@ fn inherit(
     dir: Option<&Path>,
     chain: &[PathBuf],
 ) -> std::result::Result<Colours, String> {
-    if let Some((_, text)) = BUILT_IN.iter().find(|(n, _)| *n == base) {
+    if let Some(text) = bundled(base) {
         return read_layer(text, None, chain).map(|(_, c)| c);
     }
-    let path = match dir {
-        Some(d) if Path::new(base).is_relative() => d.join(base),
-        _ => Path::new(base).to_path_buf(),
-    };
+    let path = beside(dir, base);
     if !path.exists() {
         return Err(format!(
             "no such theme (bundled: {}; or a .toml file beside this one){}",
@@ -184,10 +181,12 @@ fn inherit(
             .chain(std::iter::once(&path))
             .map(|p| crate::error::path_words(p))
             .collect();
-        return Err(format!(
-            "the themes inherit in a circle: {}",
-            names.join(" → ")
-        ));
+        let what = if chain.contains(&path) {
+            "in a circle".to_string()
+        } else {
+            format!("more than {MAX_INHERITS} deep")
+        };
+        return Err(format!("the themes inherit {what}: {}", names.join(" → ")));
     }
     let text = crate::input::read_document_text(&path, "a theme").map_err(|e| e.to_string())?;
     let mut chain = chain.to_vec();
@@ -195,6 +194,22 @@ fn inherit(
     read_layer(&text, path.parent(), &chain)
         .map(|(_, c)| c)
         .map_err(|e| format!("{}: {e}", crate::error::path_words(&path)))
+}
+
+/// A bundled theme's text by name.
+fn bundled(name: &str) -> Option<&'static str> {
+    BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
+}
+
+/// `name` as a path: a relative one from `dir` when there is one.
+fn beside(dir: Option<&Path>, name: &str) -> PathBuf {
+    match dir {
+        Some(d) if Path::new(name).is_relative() => d.join(name),
+        _ => PathBuf::from(name),
+    }
 }
 
 fn bundled_names() -> String {
@@ -254,13 +269,10 @@ impl Theme {
     /// A bundled theme by name, or a theme file by path (a relative one from `dir`, the
     /// folder of the config file that names it, else the working folder).
     pub fn load_from(name_or_path: &str, dir: Option<&Path>) -> Result<Theme> {
-        if let Some((_, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
+        if let Some(text) = bundled(name_or_path) {
             return Theme::parse(text).map_err(Error::failed);
         }
-        let path = match dir {
-            Some(d) if Path::new(name_or_path).is_relative() => d.join(name_or_path),
-            _ => Path::new(name_or_path).to_path_buf(),
-        };
+        let path = beside(dir, name_or_path);
         if path.extension().is_some_and(|e| e == "toml") || path.exists() {
             let text = crate::input::read_document_text(&path, "a theme")?;
             let whole = path.canonicalize().unwrap_or(path.clone());

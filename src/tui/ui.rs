@@ -6,6 +6,7 @@ use super::app::App;
 use super::screens::{Component, Screen};
 use super::style::Styles;
 use super::widgets::scene::Canvas;
+use crate::tui::keymap::KeyMap;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
@@ -17,14 +18,12 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
     f.render_widget(Block::new().style(st.base), area);
     // A long message (an error naming a file, where the demo's copy lives) wraps onto up to
     // three rows instead of being cut at the edge of an 80-column terminal.
-    let help_key = app
-        .shared
-        .keymap
-        .keys_for(crate::tui::action::Action::Help)
-        .into_iter()
-        .next()
-        .unwrap_or_else(|| "help".into());
-    let said = status_rows(&app.shared.status, area.width.max(1) as usize, 3, &help_key);
+    let said = status_rows(
+        &app.shared.status,
+        area.width.max(1) as usize,
+        3,
+        &app.shared.keymap,
+    );
     let said_rows = said.len().max(1) as u16;
     let [tabs, body, hints, status] = Layout::vertical([
         Constraint::Length(1),
@@ -68,8 +67,8 @@ pub fn draw(f: &mut Frame, app: &mut App, canvas: &mut Canvas) {
 
 /// The status message in at most `max` rows of `width`: its own lines, each wrapped at
 /// spaces, and a row that cannot show the rest ending in `…` and where it is shown whole
-/// (the help, opened with `help_key`).
-fn status_rows(text: &str, width: usize, max: usize, help_key: &str) -> Vec<String> {
+/// (the help, opened with its key in `keymap`).
+fn status_rows(text: &str, width: usize, max: usize, keymap: &KeyMap) -> Vec<String> {
     let mut rows: Vec<String> = text
         .lines()
         .flat_map(|l| super::widgets::wrap(l, width))
@@ -77,6 +76,11 @@ fn status_rows(text: &str, width: usize, max: usize, help_key: &str) -> Vec<Stri
     if rows.len() > max {
         rows.truncate(max);
         // Where the rest is: the help shows the last messages whole (on a row with room).
+        let help_key = keymap
+            .keys_for(crate::tui::action::Action::Help)
+            .into_iter()
+            .next()
+            .unwrap_or_else(|| "help".into());
         let pointer = format!("… ({help_key} shows it all)");
         let tail = if width >= pointer.chars().count() + 8 {
             pointer.as_str()

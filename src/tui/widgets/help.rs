@@ -147,7 +147,7 @@ impl Help {
         // newest at the top; not while searching the keys.
         if self.filter.is_empty() && !said.is_empty() {
             lines.push(Line::styled("last messages, newest first:", st.accent));
-            for message in said.iter().rev().take(4) {
+            for message in said.iter().rev() {
                 for (i, part) in message
                     .lines()
                     .flat_map(|l| wrap(l, (inner.width as usize).saturating_sub(2).max(8)))
