@@ -573,14 +573,34 @@ pub fn is_flip(prev: DVec3, p: DVec3) -> bool {
 /// far from the line between them while they agree with each other. The threshold grows with
 /// the sample spacing, because a real limb can turn sharply between two samples at 30 Hz.
 pub fn is_spike(a: (f64, DVec3), i: (f64, DVec3), b: (f64, DVec3), period: f64) -> bool {
+    is_spike_turning(a, i, b, period, 0.0)
+}
+
+/// [`is_spike`] of a sensor that turned from or to `i`'s neighbours by an angle whose half
+/// has the sine `sin_half_turn` (the larger turn): a sensor a few centimetres off the axis its
+/// segment turns about swings off the line between its neighbours as it turns, by up to its
+/// reach times the chord of the turn. CMU 05_06 turns a shin 100–180° between two samples ten times; a strap
+/// 5 cm off the shin's axis went 3.1 cm off that line, was taken for a spike and put back on
+/// the line while its orientation turned, and the ankle popped 3.8 cm.
+fn is_spike_turning(
+    a: (f64, DVec3),
+    i: (f64, DVec3),
+    b: (f64, DVec3),
+    period: f64,
+    sin_half_turn: f64,
+) -> bool {
     let span = (b.0 - a.0).max(1e-9);
     let u = (i.0 - a.0) / span;
     let mid = a.1.lerp(b.1, u);
     let gap = span.max(2.0 * period) / 2.0;
-    let thr = 0.03f64.max(40.0 * gap * gap);
+    let thr = 0.03f64.max(40.0 * gap * gap) + SENSOR_REACH_M * 2.0 * sin_half_turn;
     (i.1 - mid).length() > thr
         && (b.1 - a.1).length() < (i.1 - a.1).length().min((i.1 - b.1).length())
 }
+
+/// How far a sensor sits from the axis its segment turns about fast (m): skin depth over a
+/// limb's long axis, which is what turns a segment by tens of degrees between two samples.
+const SENSOR_REACH_M: f64 = 0.10;
 
 /// Whether the first or last sample `i` is a spike: far from the line through its two
 /// neighbours `a`, `b` (time order) extrapolated to it, while they agree with each other. One
@@ -621,7 +641,10 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
     let good_pos: Vec<usize> = (0..n).filter(|&i| !raw[i].bad_pos).collect();
     for w in good_pos.windows(3) {
         let (a, i, b) = (raw[w[0]], raw[w[1]], raw[w[2]]);
-        if is_spike((a.t, a.pos), (i.t, i.pos), (b.t, b.pos), period) {
+        // |q·r| = cos(half the turn); the larger turn is the smaller cosine.
+        let cos_half = a.rot.dot(i.rot).abs().min(i.rot.dot(b.rot).abs()).min(1.0);
+        let sin_half = (1.0 - cos_half * cos_half).sqrt();
+        if is_spike_turning((a.t, a.pos), (i.t, i.pos), (b.t, b.pos), period, sin_half) {
             raw[w[1]].bad_pos = true;
             rep.spikes += 1;
         }
@@ -1057,6 +1080,47 @@ mod tests {
                 "frame {k}: the fast turn is smoothed as one"
             );
         }
+    }
+
+    #[test]
+    fn a_strap_swung_round_by_a_sudden_twist_is_no_spike() {
+        // Three samples of a right shin's strap (cm, device frame, 120 Hz) from CMU 05_06,
+        // which turns the shin 100–180° about its long axis between two samples ten times:
+        // the shin moves 2.3 cm, then twists ~160° and the strap swings back past where it
+        // was. The middle sample is 3.1 cm off the line between its neighbours and further
+        // from each than they are from each other. Taken for a spike, it was put on that line
+        // while its orientation stayed, and the ankle placed from it popped 3.8 cm.
+        let cm = |x: f64, y: f64, z: f64| DVec3::new(x, y, z) / 100.0;
+        let dt = 1.0 / 120.0;
+        let (a, i, b) = (
+            (0.0, cm(-41.9, 82.7, 4.4)),
+            (dt, cm(-42.9, 83.2, 6.4)),
+            (2.0 * dt, cm(-40.2, 83.4, 3.5)),
+        );
+        assert!(is_spike(a, i, b, dt), "judged by its position alone");
+        let sin_half = |deg: f64| (deg.to_radians() / 2.0).sin();
+        assert!(
+            !is_spike_turning(a, i, b, dt, sin_half(160.0)),
+            "a sample that turned 160° on to the next swung there"
+        );
+        // A spike of 8 cm on a sensor turning 3° a sample is still one; so is one of 40 cm
+        // on a sensor that turned 160°.
+        let off = |p: (f64, DVec3), d: DVec3| (p.0, p.1 + d);
+        let line = (dt, cm(-41.05, 83.05, 3.95));
+        assert!(is_spike_turning(
+            a,
+            off(line, cm(0.0, 8.0, 0.0)),
+            b,
+            dt,
+            sin_half(3.0)
+        ));
+        assert!(is_spike_turning(
+            a,
+            off(line, cm(0.0, 40.0, 0.0)),
+            b,
+            dt,
+            sin_half(160.0)
+        ));
     }
 
     #[test]
