@@ -6,7 +6,7 @@
 use crate::device::Reading;
 use crate::device::Tracker;
 use crate::device::spec::DeviceSpec;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, count_words};
 use crate::journal::TakeWriter;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,12 +40,12 @@ impl Status {
             })
             .collect();
         format!(
-            "REC {:6.1} s  {} frames  {} bytes  {} unusable  {} gap(s)  {}  {}",
+            "REC {:6.1} s  {}  {}  {} unusable  {}  {}  {}",
             self.elapsed_s,
-            self.frames,
-            self.bytes,
+            count_words(self.frames, "frame"),
+            count_words(self.bytes, "byte"),
             self.discarded,
-            self.gaps,
+            count_words(self.gaps, "gap"),
             if self.connected {
                 "device ok"
             } else {

@@ -353,7 +353,7 @@ fn an_unplugged_device_is_a_marked_gap_and_the_take_goes_on() {
         text.contains("# gap from") && text.contains("device back"),
         "{log}"
     );
-    assert!(log.contains("1 gap(s)"), "{log}");
+    assert!(log.contains("  1 gap  "), "{log}");
     let rec = septet::journal::open_take(&take).unwrap();
     let after: Vec<_> = rec.frames.iter().filter(|f| f.t_us > 3_500_000).collect();
     assert!(

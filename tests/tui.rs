@@ -695,6 +695,14 @@ fn the_export_name_is_a_file_name_with_its_extension_shown_as_typed() {
     app.key(&key(KeyCode::Enter));
     let (text, _) = render(&mut app, 100, 30);
     assert!(text.contains("will write exports/clips.json"), "{text}");
+    // The name as it stands is said whole once typed: the refused `../` is not in it.
+    assert!(
+        app.shared
+            .status
+            .contains("the export is named exports/clips.json"),
+        "{}",
+        app.shared.status
+    );
     // Typed again and emptied: the preview names the clip's own name, which Enter gives (it
     // went on naming clips.json, and walk.json was written).
     app.key(&key(KeyCode::Enter));

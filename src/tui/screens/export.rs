@@ -378,6 +378,11 @@ impl Component for ExportScreen {
                     let t = text.trim().to_string();
                     self.name = (!t.is_empty()).then_some(t);
                     self.editing = None;
+                    // Said whole: a `/` or a leading dot typed was refused key by key.
+                    s.status = format!(
+                        "the export is named {} (enter writes it)",
+                        s.session_relative(&self.target(s))
+                    );
                 }
                 KeyCode::Esc => self.editing = None,
                 _ => {}
