@@ -48,6 +48,21 @@ pub fn read_raw(path: &Path) -> Result<Recording> {
     Ok(rec)
 }
 
+/// [`read_raw`] of the first `max_frames` frames only.
+pub fn read_head(path: &Path, max_frames: usize) -> Result<Recording> {
+    check_take_folder(path)?;
+    let file = if crate::journal::is_take(path) {
+        path.join("samples.csv")
+    } else {
+        path.to_path_buf()
+    };
+    let rec = Recording::read_head(&file, max_frames)?;
+    if rec.frames.is_empty() {
+        return Err(no_samples(path, &rec.problems, &rec.meta));
+    }
+    Ok(rec)
+}
+
 /// [`read_raw`] into columns (an hour-long take is read this way: compact, per sensor).
 pub fn read_columns(path: &Path) -> Result<Columns> {
     check_take_folder(path)?;

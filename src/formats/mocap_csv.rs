@@ -117,6 +117,39 @@ impl Recording {
         read_path(path, Recording::new(Vec::new()))
     }
 
+    /// The first `max_frames` whole frames of a file, read no further: a look at an hour's
+    /// take without reading the hour.
+    pub fn read_head(path: &Path, max_frames: usize) -> Result<Recording> {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        if file.metadata().is_ok_and(|m| m.is_dir()) {
+            return Err(Error::file(path, "is a folder, not a mocap-csv file"));
+        }
+        let mut r = std::io::BufReader::with_capacity(1 << 16, file);
+        let mut p = Parser::new(Recording::new(Vec::new()));
+        let mut buf = Vec::with_capacity(256);
+        let mut line_no = 0usize;
+        // One frame more than asked: a frame is whole once the next has begun.
+        while p.sink.frames.len() <= max_frames {
+            buf.clear();
+            let (more, too_long) =
+                read_bounded_line(&mut r, &mut buf, MAX_LINE).map_err(|e| Error::io(path, e))?;
+            if !more {
+                p.drop_cut_frame();
+                break;
+            }
+            line_no += 1;
+            if too_long {
+                p.problem(line_no, format!("the line is longer than {MAX_LINE} bytes"));
+                continue;
+            }
+            p.raw_line(line_no, &buf)
+                .map_err(|e| Error::line(path, e.line, e.message))?;
+        }
+        let mut rec = p.finish();
+        rec.frames.truncate(max_frames);
+        Ok(rec)
+    }
+
     /// Writes the recording as mocap-csv v1 in `units`, atomically.
     pub fn write(&self, path: &Path, units: Units) -> Result<()> {
         crate::atomic::write_atomic(path, |w| self.write_to(w, units))
@@ -926,6 +959,33 @@ mod tests {
         assert_eq!(pieces.problems.len(), 2);
         assert_eq!(pieces.problems[1].line, text.lines().count());
         assert_eq!(pieces.by_sensor[3][5].pos, [0.055, -0.02, 0.03]);
+    }
+
+    /// The head of a file is its first frames as a whole read gives them, whole: the frame
+    /// the reading stops in is not cut; a file shorter than asked is all read, its cut last
+    /// frame dropped as a whole read drops it.
+    #[test]
+    fn the_head_of_a_take_is_its_first_whole_frames() {
+        let mut text = String::from("# mocap-csv v1 units=cm fps=120\n");
+        for n in 0..50 {
+            for s in 1..=7 {
+                text.push_str(&format!("{},{s},{}.5,-2,3,1,0,0,0\n", n * 8333, n));
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("take.csv");
+        std::fs::write(&path, &text).unwrap();
+        let whole = Recording::read(&path).unwrap();
+        let head = Recording::read_head(&path, 10).unwrap();
+        assert_eq!(head.frames, whole.frames[..10]);
+        assert_eq!(head.frames[9].samples.len(), 7);
+        assert_eq!(head.units, Units::Centimetres);
+        assert_eq!(head.fps(), Some(120.0));
+        let cut = &text[..text.len() - 40];
+        std::fs::write(&path, cut).unwrap();
+        let all = Recording::read_head(&path, 1000).unwrap();
+        assert_eq!(all.frames, Recording::read(&path).unwrap().frames);
+        assert_eq!(all.frames.len(), 49);
     }
 
     /// A file cut inside its last frame: that frame is dropped (not filled in), in words, by

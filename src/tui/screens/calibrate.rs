@@ -148,15 +148,15 @@ fn rank_by_take(
         maps,
         fits_cm: None,
     };
-    let Some(mut take) = s
+    // Its first minute only: an hour's take read whole held the screen a second or more.
+    let Some(take) = s
         .session
         .takes
         .first()
-        .and_then(|t| crate::pipeline::read_raw(t).ok())
+        .and_then(|t| crate::pipeline::read_head(t, RANK_FRAMES).ok())
     else {
         return unranked(maps);
     };
-    take.frames.truncate(RANK_FRAMES);
     let fit = |map: &SensorMap| -> Option<f64> {
         let cal = crate::calibrate::calibrate_with(
             standing,
