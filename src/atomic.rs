@@ -5,7 +5,7 @@
 //! beside it (the link stays a link); a FIFO or a character device (a pipe, a terminal) is
 //! written straight into, since it cannot be replaced, and `/dev/stdout` is septet's own
 //! standard output as the shell set it up (a pipe, `>`, or `>>` appending); a folder, a
-//! socket or a block device is refused. A new file gets the mode the umask gives (0666 less the umask); a
+//! socket or a block device is refused, and so is a read-only file. A new file gets the mode the umask gives (0666 less the umask); a
 //! replaced file keeps its mode.
 
 use crate::error::{Error, Result};
@@ -82,6 +82,15 @@ fn resolve(path: &Path) -> Result<Target> {
             continue;
         }
         if t.is_file() {
+            // A file locked against writing (0444) is a deliverable someone meant to keep:
+            // replaced by a rename, its lock would not have stopped septet.
+            if meta.permissions().readonly() {
+                return Err(Error::file(
+                    &path,
+                    "cannot replace it: it is read-only (chmod u+w it to let septet replace it, \
+                     or write elsewhere)",
+                ));
+            }
             return Ok(Target::File {
                 path,
                 keep: Some(meta.permissions()),
@@ -239,6 +248,21 @@ fn write_stream(
     let mut w = std::io::BufWriter::new(f);
     fill(&mut w).map_err(|e| Error::io(path, e))?;
     w.flush().map_err(|e| Error::io(path, e))
+}
+
+/// Whether `a` and `b` are one file (both exist, the same device and inode): a write to one
+/// replaces what the other reads.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        #[cfg(unix)]
+        (Ok(x), Ok(y)) => {
+            use std::os::unix::fs::MetadataExt;
+            x.dev() == y.dev() && x.ino() == y.ino()
+        }
+        #[cfg(not(unix))]
+        (Ok(_), Ok(_)) => a.canonicalize().ok() == b.canonicalize().ok(),
+        _ => false,
+    }
 }
 
 /// Writes `value` as JSON, atomically.

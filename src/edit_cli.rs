@@ -598,6 +598,15 @@ fn bvh_options(args: &ExportArgs, format: ExportFormat) -> Result<BvhOptions> {
 pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
     // Every option is checked before the (possibly long) work starts.
     let format = export_format(args.format, out)?;
+    if crate::atomic::same_file(input, out) {
+        // An export is baked: written over its clip, the solved frames and the edits would
+        // be gone for good.
+        return Err(Error::usage(format!(
+            "--out {} is the clip being exported: an export is baked (no edits, no solved \
+             frames to go back to), so it goes to a file of its own",
+            crate::error::path_words(out)
+        )));
+    }
     let opt = bvh_options(args, format)?;
     let range = args
         .range

@@ -147,6 +147,19 @@ pub fn count_words(n: usize, noun: &str) -> String {
     }
 }
 
+/// What kind of JSON value `v` is, in words ("an array", "a number", …).
+pub fn json_kind(v: &serde_json::Value) -> &'static str {
+    use serde_json::Value;
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a true/false",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
 /// A frame rate in words without float noise: "120", "29.97".
 pub fn fps_words(fps: f64) -> String {
     let r = (fps * 1000.0).round() / 1000.0;

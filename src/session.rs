@@ -35,7 +35,9 @@ pub struct Session {
     pub warnings: Vec<String>,
 }
 
-fn list(dir: &Path, ext: &str) -> Vec<PathBuf> {
+/// The files named `*.ext` in `dir`, sorted. One that is not a regular file (a FIFO, which
+/// an open would wait on for ever; a folder) is left out and named in `warnings`.
+fn list(dir: &Path, ext: &str, warnings: &mut Vec<String>) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .map(|rd| {
             rd.flatten()
@@ -44,8 +46,54 @@ fn list(dir: &Path, ext: &str) -> Vec<PathBuf> {
                 .collect()
         })
         .unwrap_or_default();
+    v.retain(|p| match not_regular(p) {
+        Some(what) => {
+            warnings.push(format!("{}: {what}; not opened", p.display()));
+            false
+        }
+        None => true,
+    });
     v.sort();
     v
+}
+
+/// What `path` is (symlinks followed) when it is there but not a regular file, in words.
+fn not_regular(path: &Path) -> Option<&'static str> {
+    let t = std::fs::metadata(path).ok()?.file_type();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return Some("is a FIFO (a named pipe), not a file");
+        }
+    }
+    if t.is_dir() {
+        Some("is a folder, not a file")
+    } else if !t.is_file() {
+        Some("is not a regular file")
+    } else {
+        None
+    }
+}
+
+/// session.json's text: None when there is none; Err in words when it is there but cannot be
+/// read (a folder, a FIFO, no permission), which the status line says.
+fn read_meta(path: &Path) -> std::result::Result<Option<String>, String> {
+    if let Some(what) = not_regular(path) {
+        return Err(format!(
+            "{}: {what}; its settings are not read",
+            path.display()
+        ));
+    }
+    match std::fs::read_to_string(path) {
+        Ok(t) => Ok(Some(t)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(format!(
+            "{}: cannot be read ({}); its settings are not read",
+            path.display(),
+            crate::error::describe_io(&e)
+        )),
+    }
 }
 
 impl Session {
@@ -55,8 +103,20 @@ impl Session {
         }
         let mut warnings = Vec::new();
         let meta_path = dir.join("session.json");
-        let name = match std::fs::read_to_string(&meta_path) {
-            Ok(text) => match serde_json::from_str::<Value>(&text) {
+        let meta_text = read_meta(&meta_path).unwrap_or_else(|e| {
+            warnings.push(e);
+            None
+        });
+        let name = match &meta_text {
+            Some(text) => match serde_json::from_str::<Value>(text) {
+                Ok(v) if !v.is_object() => {
+                    warnings.push(format!(
+                        "{}: must be a JSON object such as {{\"name\": \"…\"}}, not {}; its settings are not read",
+                        meta_path.display(),
+                        crate::error::json_kind(&v)
+                    ));
+                    dir_name(dir)
+                }
                 Ok(v) => v
                     .get("name")
                     .and_then(Value::as_str)
@@ -71,7 +131,7 @@ impl Session {
                     dir_name(dir)
                 }
             },
-            Err(_) => dir_name(dir),
+            None => dir_name(dir),
         };
         let calib_path = dir.join("calib.json");
         let mut unreadable_calibration = None;
@@ -87,12 +147,12 @@ impl Session {
         } else {
             None
         };
-        let mut takes = list(&dir.join("takes"), "csv");
+        let mut takes = list(&dir.join("takes"), "csv", &mut warnings);
         takes.extend(take_dirs(&dir.join("takes")));
         takes.sort();
-        let meta = std::fs::read_to_string(&meta_path)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+        let meta = meta_text
+            .as_deref()
+            .and_then(|t| serde_json::from_str::<Value>(t).ok());
         // A device the session names is checked now, not when R is first pressed.
         let device = match meta.as_ref().and_then(|v| v.get("device")) {
             None | Some(Value::Null) => None,
@@ -147,7 +207,7 @@ impl Session {
             calibration,
             unreadable_calibration,
             takes,
-            clips: list(&dir.join("clips"), "json"),
+            clips: list(&dir.join("clips"), "json", &mut warnings),
             device,
             sensor_map,
             transmitter,
@@ -337,6 +397,44 @@ mod tests {
         std::fs::write(d.path().join("session.json"), meta).unwrap();
         // Everything is read at open: the folder may go with `d`.
         Session::open(d.path()).unwrap()
+    }
+
+    /// A session.json that is JSON but no object, or a folder in its place, is named at
+    /// open (both were passed over in silence); a FIFO among the clips (an open of it waits
+    /// for a writer for ever, and the TUI hung on a blank screen) is left out and named.
+    #[test]
+    fn a_session_json_that_is_no_object_and_a_fifo_clip_are_named() {
+        let s = session_with("[1, 2]");
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains("session.json") && w.contains("not an array")),
+            "{:?}",
+            s.warnings
+        );
+        let d = tempfile::tempdir().unwrap();
+        std::fs::create_dir(d.path().join("session.json")).unwrap();
+        std::fs::create_dir(d.path().join("clips")).unwrap();
+        std::fs::write(d.path().join("clips/a.json"), "{}").unwrap();
+        let fifo = d.path().join("clips/walk.json");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo makes a FIFO");
+        let s = Session::open(d.path()).unwrap();
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains("session.json") && w.contains("is a folder")),
+            "{:?}",
+            s.warnings
+        );
+        assert_eq!(s.clips, vec![d.path().join("clips/a.json")]);
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains("walk.json") && w.contains("FIFO")),
+            "{:?}",
+            s.warnings
+        );
     }
 
     /// session.json's device and version are checked when the session opens (a bad device

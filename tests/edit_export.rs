@@ -529,6 +529,36 @@ fn an_export_to_dev_stdout_goes_down_a_pipe() {
     assert!(text.contains("Frames: 343"), "the whole clip");
 }
 
+/// An export never destroys what it cannot give back: onto the clip it exports (a symlink to
+/// it too), it is refused, since an export is baked (the clip's edits and solved frames were
+/// gone for good); onto a read-only file, refused as well (a rename replaced a deliverable
+/// someone locked). Neither file is touched.
+#[test]
+fn an_export_onto_its_own_clip_or_a_read_only_file_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo/clips/walk.json");
+    let clip = d.path().join("walk.json");
+    std::fs::copy(&demo, &clip).unwrap();
+    let before = std::fs::read(&clip).unwrap();
+    let e = fails(&septet(&["export", p(&clip), "--out", p(&clip)]), 2);
+    assert!(e.contains("is the clip being exported"), "{e}");
+    let link = d.path().join("link.json");
+    std::os::unix::fs::symlink(&clip, &link).unwrap();
+    let e = fails(&septet(&["export", p(&clip), "--out", p(&link)]), 2);
+    assert!(e.contains("is the clip being exported"), "{e}");
+    assert_eq!(std::fs::read(&clip).unwrap(), before);
+    let locked = d.path().join("delivered.bvh");
+    std::fs::write(&locked, "kept\n").unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o444)).unwrap();
+    let e = fails(&septet(&["export", p(&clip), "--out", p(&locked)]), 1);
+    assert!(
+        e.contains("delivered.bvh") && e.contains("read-only"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read_to_string(&locked).unwrap(), "kept\n");
+}
+
 /// A file name with a newline in it is named on one line when the export says where it
 /// wrote (a message read by a script, or a log, is a line per message).
 #[test]

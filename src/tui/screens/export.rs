@@ -338,10 +338,13 @@ impl ExportScreen {
             s.session_relative(&target),
             frames_words(n),
             fps_words(fps),
-            if target.exists() {
-                " (replacing the file there)"
-            } else {
-                ""
+            match std::fs::metadata(&target) {
+                Err(_) => "",
+                Ok(m) if m.is_dir() => " (a folder has that name: enter will be refused)",
+                Ok(m) if m.permissions().readonly() => {
+                    " (a read-only file has that name: enter will be refused)"
+                }
+                Ok(_) => " (replacing the file there)",
             }
         )
     }
