@@ -768,7 +768,39 @@ impl Edited {
         clip
     }
 
-    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.
+    /// [`Edited::excerpt`] where it plays frames `a..=b` as they play here (to a micrometre
+    /// and a microradian), else those frames as played, baked (`true`): a key outside the
+    /// marks shapes the cubic through the frames inside them, and a filter cut at a mark blends
+    /// there where the whole one did not, so the excerpt's edits alone would play otherwise.
+    pub fn excerpt_as_played(&self, a: usize, b: usize) -> (Clip, bool) {
+        let own = Edited::new(
+            Clip::new(
+                &self.base.name,
+                self.base.fps,
+                self.base.skeleton.clone(),
+                self.base.frames[a..=b].to_vec(),
+            ),
+            self.edits.excerpt(a, b),
+        );
+        let same = (a..=b).all(|k| same_pose(&own.pose(k - a), &self.pose(k)));
+        if same {
+            return (self.excerpt(a, b), false);
+        }
+        let mut baked = self.render_range(a, b, &mut |_| {});
+        if let Some(trim) = self.edits.excerpt(a, b).trim {
+            // The trim is the one edit that is no motion: kept, it plays the same.
+            let only_trim = Edits {
+                trim: Some(trim),
+                ..Edits::default()
+            };
+            baked
+                .extra
+                .insert("edits".into(), only_trim.to_json(baked.fps));
+        }
+        (baked, true)
+    }
+
+    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.
     fn mark_excerpt(&self, clip: &mut Clip, a: usize, b: usize) {
         use serde_json::{Value, json};
         let t = |k: usize| (k as f64 / self.base.fps * 1e9).round() / 1e9;
@@ -801,6 +833,15 @@ impl Edited {
             .insert("edits".into(), self.edits.to_json(self.base.fps));
         clip
     }
+}
+
+/// Whether two poses are the same to a micrometre at the root and a microradian per joint.
+fn same_pose(x: &Pose, y: &Pose) -> bool {
+    (x.root - y.root).length() < 1e-6
+        && x.rotations
+            .iter()
+            .zip(&y.rotations)
+            .all(|(p, q)| p.dot(*q).abs() > 1.0 - 1e-12)
 }
 
 /// Filters frames `from..=to` in place, blending over 0.1 s at both ends so nothing pops.
@@ -1037,6 +1078,42 @@ mod tests {
         );
         // Outside the keyed span the data stands.
         assert_eq!(e.pose(100), c.frames[100]);
+    }
+
+    /// A clip of marked frames plays as they played: with a key before the marks shaping
+    /// the cubic through them, its edits baked (the key was dropped, and frames 1–59 of a
+    /// helper's trial were 3.8° and 4.8 cm off); with every edit inside, the edits are kept.
+    #[test]
+    fn a_clip_of_marked_frames_plays_as_they_did() {
+        let c = clip(120);
+        let mut e = Edited::new(c.clone(), Edits::default());
+        e.apply(|ed| {
+            for frame in [0, 40, 80] {
+                ed.keys.push(Key {
+                    frame,
+                    interp: Interp::Cubic,
+                    group: Group::All,
+                });
+            }
+        });
+        let (cut, baked) = e.excerpt_as_played(20, 100);
+        assert!(baked, "the key at 0 shapes frames 20–40");
+        let replayed = Edited::new(cut.clone(), edits_of_clip(&cut));
+        for k in 20..=100 {
+            assert!(same_pose(&replayed.pose(k - 20), &e.pose(k)), "frame {k}");
+        }
+        // Keys all inside, the marks on the first and last: the edits travel, unbaked.
+        let (cut, baked) = e.excerpt_as_played(0, 80);
+        assert!(!baked);
+        assert_eq!(edits_of_clip(&cut).keys.len(), 3);
+        assert_eq!(cut.frames, c.frames[0..=80]);
+    }
+
+    fn edits_of_clip(c: &Clip) -> Edits {
+        c.extra
+            .get("edits")
+            .map(|v| Edits::from_json(v, c.fps, c.frames.len()).unwrap())
+            .unwrap_or_default()
     }
 
     #[test]

@@ -257,7 +257,7 @@ impl EditScreen {
             return;
         }
         let Some(l) = &s.loaded else { return };
-        let mut clip = l.edited.excerpt(a, b);
+        let (mut clip, baked) = l.edited.excerpt_as_played(a, b);
         // A name no clip has yet: the same marks made into a clip again (and edited since)
         // are never written over.
         let stem = format!("{}_{a}-{b}", l.edited.base.name);
@@ -277,8 +277,13 @@ impl EditScreen {
         match clip.write(&path, true) {
             Ok(()) => {
                 s.status = format!(
-                    "frames {a}–{b} made a clip of their own: {}",
-                    s.session_relative(&path)
+                    "frames {a}–{b} made a clip of their own: {}{}",
+                    s.session_relative(&path),
+                    if baked {
+                        " (the edits baked in: keys or filters beyond the marks shape these frames)"
+                    } else {
+                        ""
+                    }
                 );
                 if !s.session.clips.contains(&path) {
                     s.session.clips.push(path);
