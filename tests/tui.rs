@@ -894,6 +894,29 @@ fn switching_clips_keeps_unsaved_edits() {
     );
 }
 
+/// An in mark alone shows in the panel, and an out set before it says that it cleared it
+/// (the in mark went in silence, and the selection with it).
+#[test]
+fn a_mark_alone_shows_and_a_mark_set_past_the_other_says_it_cleared_it() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(240.0);
+    app.update(Action::MarkIn);
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("in at 240, no out yet"), "{text}");
+    app.shared.seek(120.0);
+    app.update(Action::MarkOut);
+    assert!(
+        app.shared
+            .status
+            .contains("the in mark at frame 240 was on the wrong side and is cleared"),
+        "{}",
+        app.shared.status
+    );
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("out at 120, no in yet"), "{text}");
+}
+
 #[test]
 fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
     let (d, mut app) = demo();

@@ -114,22 +114,32 @@ impl EditScreen {
         if !EditScreen::inside_trim(s, (cur, cur), "a mark here") {
             return;
         }
-        if out {
+        // A mark set past the other clears it, as editors' in and out points do; said, so
+        // the selection's going is no surprise.
+        let cleared = if out {
             s.marks.mark_out = Some(cur);
-            if s.marks.mark_in.is_some_and(|i| i >= cur) {
-                s.marks.mark_in = None;
-            }
+            s.marks.mark_in.filter(|&i| i >= cur).map(|i| ("in", i))
         } else {
             s.marks.mark_in = Some(cur);
-            if s.marks.mark_out.is_some_and(|o| o <= cur) {
+            s.marks.mark_out.filter(|&o| o <= cur).map(|o| ("out", o))
+        };
+        if let Some((which, _)) = cleared {
+            if which == "in" {
+                s.marks.mark_in = None;
+            } else {
                 s.marks.mark_out = None;
             }
         }
         s.dirty = true;
         s.status = format!(
-            "{} at frame {cur} ({})",
+            "{} at frame {cur} ({}){}",
             if out { "out" } else { "in" },
-            seconds_words(cur as f64 / s.fps())
+            seconds_words(cur as f64 / s.fps()),
+            match cleared {
+                Some((which, at)) =>
+                    format!("; the {which} mark at frame {at} was on the wrong side and is cleared"),
+                None => String::new(),
+            }
         );
     }
 
@@ -426,10 +436,14 @@ impl EditScreen {
         } else {
             "paused".to_string()
         }));
-        lines.push(Line::from(match s.marks.range() {
-            Some((a, b)) => format!("selection {a}–{b} ({})", frames_words(b - a + 1)),
-            None => "no selection (i, o)".into(),
-        }));
+        lines.push(Line::from(
+            match (s.marks.range(), s.marks.mark_in, s.marks.mark_out) {
+                (Some((a, b)), _, _) => format!("selection {a}–{b} ({})", frames_words(b - a + 1)),
+                (None, Some(a), None) => format!("in at {a}, no out yet (o)"),
+                (None, None, Some(b)) => format!("out at {b}, no in yet (i)"),
+                _ => "no selection (i, o)".into(),
+            },
+        ));
         if let Some((a, b)) = l.edited.edits.trim {
             lines.push(Line::styled(format!("trim keeps {a}–{b}"), st.warn));
         }
