@@ -87,6 +87,16 @@ fn a_bvh_imported_in_the_wrong_units_is_named() {
         "{e}"
     );
     assert!(!out.exists());
+    // Units too small: a walker a few centimetres tall was imported in silence.
+    let e = fails(
+        &septet(&["import", p(&bvh), "--units", "mm", "--out", p(&out)]),
+        1,
+    );
+    assert!(
+        e.contains("02_01.bvh") && e.contains("no body is that small"),
+        "{e}"
+    );
+    assert!(!out.exists());
 }
 
 /// A take folder that lost its samples.csv is refused, and the words say its raw.bin still

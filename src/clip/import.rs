@@ -12,6 +12,9 @@ use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
+/// The shortest figure an import takes (m): a small child is twice as tall.
+const LEAST_HEIGHT_M: f64 = 0.4;
+
 /// Bones aimed at their (single) child's true place on import.
 const AIMED: [(Joint, Joint); 10] = [
     (Joint::Spine, Joint::Chest),
@@ -138,6 +141,23 @@ pub fn import_bvh(path: &Path, opt: &ImportOptions) -> Result<Clip> {
                     src.unit_name
                 },
                 joint.name()
+            ),
+        ));
+    }
+    // A figure no taller than a cat: read in units too small (millimetres given for
+    // centimetres made a walker 2 cm tall, imported in silence).
+    if height_m.is_finite() && height_m < LEAST_HEIGHT_M {
+        return Err(crate::error::Error::file(
+            path,
+            format!(
+                "read at {} m a unit ({}), the figure stands {:.1} cm tall: no body is that small, so the file is in other units; give import --units (m, cm, mm, in, cmu or metres per unit)",
+                src.scale,
+                if src.unit_name == "given" {
+                    "--units"
+                } else {
+                    src.unit_name
+                },
+                height_m * 100.0
             ),
         ));
     }
