@@ -210,13 +210,6 @@ impl Bvh {
             if row.trim().is_empty() {
                 continue;
             }
-            if read == frames {
-                let extra = rows[k..].iter().filter(|r| !r.trim().is_empty()).count();
-                warnings.push(format!(
-                    "line {n}: the motion section has {extra} row(s) beyond the {frames} frames its header counts; they are ignored"
-                ));
-                break;
-            }
             let before = values.len();
             // A file cut short (a copy stopped, a full disk) ends in its broken row with no
             // newline after it, perhaps inside a number ("1.2e"): the whole frames before it
@@ -259,6 +252,13 @@ impl Bvh {
         } else if read < frames {
             warnings.push(format!(
                 "the motion section is truncated: the header counts {frames} frames (line {frames_line}), the file has {read}; the {read} are imported"
+            ));
+        } else if read > frames {
+            // The rows are the motion (docs/clip-format.md): a writer that stopped before it
+            // counted them all leaves a header short of its rows.
+            warnings.push(format!(
+                "the header counts {} (line {frames_line}) but the motion section has {read} rows: all {read} are imported",
+                crate::error::count_words(frames, "frame")
             ));
         }
         Ok(Bvh {
@@ -522,10 +522,15 @@ mod tests {
             "{:?}",
             b.warnings
         );
+        // A header short of its rows: the rows are the motion (docs/clip-format.md).
         let more = SMALL.replace("Frames: 2", "Frames: 1");
         let b = Bvh::parse(&more).unwrap();
-        assert_eq!(b.frame_count(), 1);
-        assert!(b.warnings[0].contains("beyond"), "{:?}", b.warnings);
+        assert_eq!(b.frame_count(), 2);
+        assert!(
+            b.warnings[0].contains("counts 1 frame (line 17) but the motion section has 2 rows"),
+            "{:?}",
+            b.warnings
+        );
         // A header that claims a billion frames costs nothing.
         let huge = SMALL.replace("Frames: 2", "Frames: 1000000000");
         let b = Bvh::parse(&huge).unwrap();
