@@ -1292,3 +1292,45 @@ fn the_calibrate_panel_at_80_by_24_leaves_out_what_does_not_fit() {
     let (wide, _) = render(&mut app, 120, 40);
     assert!(wide.contains("puts it next to."), "{wide}");
 }
+
+/// Ticks until the open clip's take is read and attached (or none is being read).
+fn wait_for_take(app: &mut App) {
+    let start = std::time::Instant::now();
+    while app.shared.loading.is_some() || app.shared.attaching.is_some() {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 60, "the take is attached");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+/// A plane edit made while calib.json cannot be read says that is why it is not re-solved
+/// (it blamed a missing take), and it is re-solved once the session opens with a calibration
+/// that reads: the clip's frames then carry it, as an export writes them.
+#[test]
+fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() {
+    let (d, _) = demo();
+    let calib = d.path().join("calib.json");
+    let good = std::fs::read(&calib).unwrap();
+    std::fs::write(&calib, &good[..good.len() / 3]).unwrap();
+    let mut app = app_on(d.path());
+    wait_for_take(&mut app);
+    app.update(Action::Stop);
+    let before = app.shared.positions_at(100).unwrap();
+    app.update(Action::CyclePlane);
+    assert!(
+        app.shared.status.contains("calib.json"),
+        "{}",
+        app.shared.status
+    );
+    app.update(Action::Save);
+    std::fs::write(&calib, &good).unwrap();
+    let mut app = app_on(d.path());
+    wait_for_take(&mut app);
+    let after = app.shared.positions_at(100).unwrap();
+    let moved = before
+        .iter()
+        .zip(&after)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, f64::max);
+    assert!(moved > 1e-3, "the plane edit is applied once the take can be read ({moved} m)");
+}

@@ -769,7 +769,8 @@ impl Edited {
     }
 
     /// [`Edited::excerpt`] where it plays frames `a..=b` as they play here (to a micrometre
-    /// and a microradian), else those frames as played, baked (`true`): a key outside the
+    /// and a microradian), else those frames as played, baked (`true`; no longer linked to
+    /// the take, so nothing re-solves over them): a key outside the
     /// marks shapes the cubic through the frames inside them, and a filter cut at a mark blends
     /// there where the whole one did not, so the excerpt's edits alone would play otherwise.
     pub fn excerpt_as_played(&self, a: usize, b: usize) -> (Clip, bool) {
@@ -787,6 +788,9 @@ impl Edited {
             return (self.excerpt(a, b), false);
         }
         let mut baked = self.render_range(a, b, &mut |_| {});
+        // Its frames are no solver's output now: a plane edit re-solved from the take would
+        // put the solve back over the baked keys, so the link to the take goes.
+        baked.extra.remove("solve");
         if let Some(trim) = self.edits.excerpt(a, b).trim {
             // The trim is the one edit that is no motion: kept, it plays the same.
             let only_trim = Edits {
@@ -1098,6 +1102,7 @@ mod tests {
         });
         let (cut, baked) = e.excerpt_as_played(20, 100);
         assert!(baked, "the key at 0 shapes frames 20–40");
+        assert!(cut.extra.get("solve").is_none(), "no re-solve over baked frames");
         let replayed = Edited::new(cut.clone(), edits_of_clip(&cut));
         for k in 20..=100 {
             assert!(same_pose(&replayed.pose(k - 20), &e.pose(k)), "frame {k}");

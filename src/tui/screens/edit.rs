@@ -238,18 +238,23 @@ impl EditScreen {
         let limb = self.limb;
         s.edit(|e| e.set_plane(limb, plane, from, to));
         let raw = s.loaded.as_ref().is_some_and(|l| !l.raw.is_empty());
+        let why = if raw {
+            String::new()
+        } else if s.attaching.is_some() {
+            " (re-solved once the clip's take is read)".into()
+        } else if let Some(e) = &s.session.unreadable_calibration {
+            // Without a calibration the take cannot be solved again: the real cause, said.
+            format!(
+                " (not re-solved: {e}; saved as an edit, re-solved when the session opens with a calibration that reads)"
+            )
+        } else {
+            " (no take in the session to re-solve from: saved as an edit only)".into()
+        };
         s.status = format!(
-            "{}: {} {:+.0}° on frames {from}–{to}{}",
+            "{}: {} {:+.0}° on frames {from}–{to}{why}",
             limb.name(),
             plane.mode.name(),
             plane.swivel_deg,
-            if raw {
-                ""
-            } else if s.attaching.is_some() {
-                " (re-solved once the clip's take is read)"
-            } else {
-                " (no take in the session to re-solve from: saved as an edit only)"
-            }
         );
     }
 
