@@ -1332,5 +1332,30 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
         .zip(&after)
         .map(|(a, b)| (*a - *b).length())
         .fold(0.0, f64::max);
-    assert!(moved > 1e-3, "the plane edit is applied once the take can be read ({moved} m)");
+    assert!(
+        moved > 1e-3,
+        "the plane edit is applied once the take can be read ({moved} m)"
+    );
+}
+
+/// Keys that need a clip say so when none is open (K, ctrl-s and T did nothing at all).
+#[test]
+fn keys_that_need_a_clip_say_so_when_none_is_open() {
+    let d = tempfile::tempdir().unwrap();
+    let mut app = app_on(d.path());
+    for (action, what) in [
+        (Action::AddKey, "keyframes"),
+        (Action::Save, "nothing to save"),
+        (Action::Trim, "a clip of the marked frames"),
+        (Action::CyclePlane, "a plane edit"),
+    ] {
+        app.shared.status.clear();
+        app.update(Action::ScreenEdit);
+        app.update(action);
+        assert!(
+            app.shared.status.starts_with(what) && app.shared.status.contains("no clip is open"),
+            "{action:?}: {}",
+            app.shared.status
+        );
+    }
 }

@@ -1102,7 +1102,10 @@ mod tests {
         });
         let (cut, baked) = e.excerpt_as_played(20, 100);
         assert!(baked, "the key at 0 shapes frames 20–40");
-        assert!(cut.extra.get("solve").is_none(), "no re-solve over baked frames");
+        assert!(
+            cut.extra.get("solve").is_none(),
+            "no re-solve over baked frames"
+        );
         let replayed = Edited::new(cut.clone(), edits_of_clip(&cut));
         for k in 20..=100 {
             assert!(same_pose(&replayed.pose(k - 20), &e.pose(k)), "frame {k}");

@@ -464,6 +464,9 @@ impl Shared {
     /// of writing) says "saving…" first and leaves the write to the event loop once that is
     /// on screen: the screen holds still meanwhile, and the operator knows why.
     pub fn save_announced(&mut self) {
+        if self.loaded.is_none() {
+            return self.no_clip("nothing to save");
+        }
         let big = self
             .loaded
             .as_ref()
@@ -479,6 +482,17 @@ impl Shared {
             );
         }
         self.save_after_drawing = true;
+    }
+
+    /// Says that `what` needs an open clip, and why there is none.
+    pub fn no_clip(&mut self, what: &str) {
+        self.status = if self.loading.is_some() {
+            format!("{what}: the clip is still opening")
+        } else if self.session.clips.is_empty() {
+            format!("{what}: no clip is open (the session's clips/ has none; solve a take first)")
+        } else {
+            format!("{what}: no clip is open (n opens the session's next one)")
+        };
     }
 
     /// Saves the clip: its solved frames untouched, the edits and the marks (a selection,

@@ -144,6 +144,9 @@ impl EditScreen {
     }
 
     fn key_action(&mut self, action: Action, s: &mut Shared) {
+        if s.loaded.is_none() {
+            return s.no_clip("keyframes");
+        }
         let cur = s.current();
         let has_key = s
             .edits()
@@ -209,7 +212,7 @@ impl EditScreen {
     fn edit_plane(&mut self, action: Action, s: &mut Shared) {
         let n = s.frame_count();
         if n == 0 {
-            return;
+            return s.no_clip("a plane edit");
         }
         let (from, to) = s.marks.range().unwrap_or(s.kept_range());
         if !EditScreen::inside_trim(s, (from, to), "a plane edit on the marked frames") {
@@ -262,7 +265,7 @@ impl EditScreen {
     /// edits re-solve, the ghost shows) and carrying the edits that touch it.
     fn clip_of_selection(&mut self, s: &mut Shared) {
         if s.loaded.is_none() {
-            return;
+            return s.no_clip("a clip of the marked frames");
         }
         let Some((a, b)) = s.marks.range() else {
             s.status = "set in (i) and out (o) marks first".into();
