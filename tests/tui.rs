@@ -631,12 +631,16 @@ fn the_export_screen_offers_every_choice_and_says_what_it_will_write() {
     use ratatui::crossterm::event::KeyCode;
     let (d, mut app) = demo();
     app.update(Action::ScreenExport);
-    // Walk up to the format row and make it BVH, then the frame rate to 24 fps.
+    // Walk up to the format row and make it BVH, then the frame rate to 24 fps (past NTSC
+    // film's 23.976).
     for _ in 0..6 {
         app.key(&key(KeyCode::Up));
     }
     app.key(&key(KeyCode::Right));
     app.key(&key(KeyCode::Down));
+    app.key(&key(KeyCode::Right));
+    let (text, _) = render(&mut app, 100, 30);
+    assert!(text.contains("23.976 fps (resampled)"), "{text}");
     app.key(&key(KeyCode::Right));
     // Units to metres, rotation order to ZYX.
     app.key(&key(KeyCode::Down));

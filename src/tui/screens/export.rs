@@ -51,7 +51,19 @@ const ROWS: [Row; 8] = [
 ];
 
 /// Frame rates offered besides the clip's own.
-const RATES: [f64; 8] = [24.0, 25.0, 30.0, 50.0, 60.0, 100.0, 120.0, 240.0];
+/// Film, PAL, NTSC (its 23.976 and 29.97 too), games and capture rates.
+const RATES: [f64; 10] = [
+    24000.0 / 1001.0,
+    24.0,
+    25.0,
+    30000.0 / 1001.0,
+    30.0,
+    50.0,
+    60.0,
+    100.0,
+    120.0,
+    240.0,
+];
 
 pub struct ExportScreen {
     cursor: usize,
@@ -191,8 +203,15 @@ impl ExportScreen {
                 }
             }
             Row::Fps => {
+                // The clip's own rate is the first choice, not offered again as a resample.
+                let own = s.fps();
                 let mut all: Vec<Option<f64>> = vec![None];
-                all.extend(RATES.iter().map(|r| Some(*r)));
+                all.extend(
+                    RATES
+                        .iter()
+                        .filter(|r| (**r - own).abs() > 1e-6)
+                        .map(|r| Some(*r)),
+                );
                 let i = all.iter().position(|r| *r == self.fps).unwrap_or(0);
                 let n = all.len();
                 self.fps = all[if forward {
