@@ -543,6 +543,16 @@ pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFo
         }
     });
     let named = crate::error::path_words(out);
+    if out.is_dir() {
+        // Whatever the format: a folder is no file name, said before any work.
+        return Err(Error::usage(format!(
+            "--out {named} is a folder: name a file in it, e.g. {}",
+            crate::error::path_words(&out.join(match given {
+                Some(ExportFormat::Json) => "walk.json",
+                _ => "walk.bvh",
+            }))
+        )));
+    }
     match (given, by_name) {
         (Some(f), Some(b)) if b != f => Err(Error::usage(format!(
             "--format {} but --out {named} is named as {}: make them agree",
@@ -550,10 +560,6 @@ pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFo
             format_name(b)
         ))),
         (Some(f), _) | (None, Some(f)) => Ok(f),
-        (None, None) if out.is_dir() => Err(Error::usage(format!(
-            "--out {named} is a folder: name a file in it, e.g. {}",
-            crate::error::path_words(&out.join("walk.bvh"))
-        ))),
         (None, None) => Err(Error::usage(format!(
             "--out {named}: name the file .json or .bvh, or give --format json|bvh"
         ))),
