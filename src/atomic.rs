@@ -260,7 +260,9 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
             x.dev() == y.dev() && x.ino() == y.ino()
         }
         #[cfg(not(unix))]
-        (Ok(_), Ok(_)) => a.canonicalize().ok() == b.canonicalize().ok(),
+        (Ok(_), Ok(_)) => {
+            matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+        }
         _ => false,
     }
 }

@@ -1,6 +1,7 @@
 //! Per-sensor health while recording, from the readings as they arrive: the rate over the last
 //! second, dropouts (frames that came without the sensor), hemisphere flips and spikes the live
-//! view repairs (with the offline filter's own tests, `filter::is_flip` and `is_spike`), and
+//! view repairs (with the offline filter's own tests, `filter::is_flip` and `is_spike`, the
+//! latter by position alone: the offline filter also lets a fast twist swing a strap), and
 //! when each sensor was last seen. The take itself keeps the samples as received.
 
 use crate::device::Reading;

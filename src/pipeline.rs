@@ -48,15 +48,19 @@ pub fn read_raw(path: &Path) -> Result<Recording> {
     Ok(rec)
 }
 
-/// [`read_raw`] of the first `max_frames` frames only.
-pub fn read_head(path: &Path, max_frames: usize) -> Result<Recording> {
-    check_take_folder(path)?;
-    let file = if crate::journal::is_take(path) {
+/// The mocap-csv file of a take: its folder's samples.csv, or the file itself.
+fn samples_file(path: &Path) -> std::path::PathBuf {
+    if crate::journal::is_take(path) {
         path.join("samples.csv")
     } else {
         path.to_path_buf()
-    };
-    let rec = Recording::read_head(&file, max_frames)?;
+    }
+}
+
+/// [`read_raw`] of the first `max_frames` frames only.
+pub fn read_head(path: &Path, max_frames: usize) -> Result<Recording> {
+    check_take_folder(path)?;
+    let rec = Recording::read_head(&samples_file(path), max_frames)?;
     if rec.frames.is_empty() {
         return Err(no_samples(path, &rec.problems, &rec.meta));
     }
@@ -66,12 +70,7 @@ pub fn read_head(path: &Path, max_frames: usize) -> Result<Recording> {
 /// [`read_raw`] into columns (an hour-long take is read this way: compact, per sensor).
 pub fn read_columns(path: &Path) -> Result<Columns> {
     check_take_folder(path)?;
-    let file = if crate::journal::is_take(path) {
-        path.join("samples.csv")
-    } else {
-        path.to_path_buf()
-    };
-    let cols = Columns::read(&file)?;
+    let cols = Columns::read(&samples_file(path))?;
     if cols.is_empty() {
         return Err(no_samples(path, &cols.problems, &cols.meta));
     }

@@ -373,6 +373,8 @@ pub fn demo_session() -> Result<PathBuf> {
 }
 
 /// Copies the folder tree `from` into `to` (files and folders; links as the files they name).
+/// Each copy is a new file with the mode the umask gives, not the original's: a demo
+/// installed read-only (a package's 0444 files) made a copy septet refuses to replace.
 pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     std::fs::create_dir_all(to).map_err(|e| Error::io(to, e))?;
     for e in std::fs::read_dir(from).map_err(|e| Error::io(from, e))? {
@@ -381,7 +383,9 @@ pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
         if src.is_dir() {
             copy_tree(&src, &dst)?;
         } else {
-            std::fs::copy(&src, &dst).map_err(|e| Error::io(&src, e))?;
+            let mut input = std::fs::File::open(&src).map_err(|e| Error::io(&src, e))?;
+            let mut output = std::fs::File::create(&dst).map_err(|e| Error::io(&dst, e))?;
+            std::io::copy(&mut input, &mut output).map_err(|e| Error::io(&dst, e))?;
         }
     }
     Ok(())
@@ -399,9 +403,29 @@ mod tests {
         Session::open(d.path()).unwrap()
     }
 
+    /// A tree installed read-only (a package's 0444 files) is copied into files septet can
+    /// save over: the copies have the umask's mode, not the originals'.
+    #[cfg(unix)]
+    #[test]
+    fn a_read_only_tree_is_copied_into_files_that_can_be_saved() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = tempfile::tempdir().unwrap();
+        let (from, to) = (d.path().join("installed"), d.path().join("copy"));
+        std::fs::create_dir_all(from.join("clips")).unwrap();
+        let clip = from.join("clips/walk.json");
+        std::fs::write(&clip, "{}").unwrap();
+        std::fs::set_permissions(&clip, std::fs::Permissions::from_mode(0o444)).unwrap();
+        copy_tree(&from, &to).unwrap();
+        let copied = to.join("clips/walk.json");
+        assert_eq!(std::fs::read_to_string(&copied).unwrap(), "{}");
+        assert!(!std::fs::metadata(&copied).unwrap().permissions().readonly());
+        crate::atomic::write_atomic(&copied, |w| w.write_all(b"[]")).unwrap();
+    }
+
     /// A session.json that is JSON but no object, or a folder in its place, is named at
     /// open (both were passed over in silence); a FIFO among the clips (an open of it waits
     /// for a writer for ever, and the TUI hung on a blank screen) is left out and named.
+    #[cfg(unix)]
     #[test]
     fn a_session_json_that_is_no_object_and_a_fifo_clip_are_named() {
         let s = session_with("[1, 2]");

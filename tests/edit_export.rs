@@ -533,6 +533,7 @@ fn an_export_to_dev_stdout_goes_down_a_pipe() {
 /// it too), it is refused, since an export is baked (the clip's edits and solved frames were
 /// gone for good); onto a read-only file, refused as well (a rename replaced a deliverable
 /// someone locked). Neither file is touched.
+#[cfg(unix)]
 #[test]
 fn an_export_onto_its_own_clip_or_a_read_only_file_is_refused() {
     let d = tempfile::tempdir().unwrap();

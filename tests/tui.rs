@@ -1340,6 +1340,19 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
         moved > 1e-3,
         "the plane edit is applied once the take can be read ({moved} m)"
     );
+    // The file's frames did not carry it: unsaved until saved, and said.
+    assert!(app.shared.dirty);
+    assert!(
+        app.shared.status.contains("re-solved now"),
+        "{}",
+        app.shared.status
+    );
+    app.update(Action::Save);
+    let mut app = app_on(d.path());
+    wait_for_take(&mut app);
+    assert!(!app.shared.dirty, "saved, the frames carry the plane edit");
+    let again = app.shared.positions_at(100).unwrap();
+    assert!((again[0] - after[0]).length() < 1e-9);
 }
 
 /// Keys that need a clip say so when none is open (K, ctrl-s and T did nothing at all).

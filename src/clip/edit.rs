@@ -770,41 +770,37 @@ impl Edited {
 
     /// [`Edited::excerpt`] where it plays frames `a..=b` as they play here (to a micrometre
     /// and a microradian), else those frames as played, baked (`true`; no longer linked to
-    /// the take, so nothing re-solves over them): a key outside the
-    /// marks shapes the cubic through the frames inside them, and a filter cut at a mark blends
-    /// there where the whole one did not, so the excerpt's edits alone would play otherwise.
+    /// the take, so nothing re-solves over them). A key outside the marks shapes the cubic
+    /// through the frames inside them, and a filter or plane edit cut at a mark eases in or
+    /// blends there where the whole one did not, so the excerpt's own edits would play
+    /// otherwise. One copy of the frames is made; they are compared pose by pose only where a
+    /// key lies outside the marks (a key far before may leave them as they were).
     pub fn excerpt_as_played(&self, a: usize, b: usize) -> (Clip, bool) {
-        let own = Edited::new(
-            Clip::new(
-                &self.base.name,
-                self.base.fps,
-                self.base.skeleton.clone(),
-                self.base.frames[a..=b].to_vec(),
-            ),
-            self.edits.excerpt(a, b),
-        );
-        let same = (a..=b).all(|k| same_pose(&own.pose(k - a), &self.pose(k)));
-        if same {
+        let crosses = |from: usize, to: usize| (from < a && a <= to) || (from <= b && b < to);
+        let cut_at_a_mark = self.edits.filters.iter().any(|f| crosses(f.from, f.to))
+            || self.edits.planes.iter().any(|p| crosses(p.from, p.to));
+        let keys_outside = self.edits.keys.iter().any(|k| !(a..=b).contains(&k.frame));
+        if !cut_at_a_mark && !keys_outside {
             return (self.excerpt(a, b), false);
+        }
+        if !cut_at_a_mark {
+            let mut cut = self.excerpt(a, b);
+            let extra = std::mem::take(&mut cut.extra);
+            let own = Edited::new(cut, self.edits.excerpt(a, b));
+            if (a..=b).all(|k| same_pose(&own.pose(k - a), &self.pose(k))) {
+                let mut cut = own.base;
+                cut.extra = extra;
+                return (cut, false);
+            }
         }
         let mut baked = self.render_range(a, b, &mut |_| {});
         // Its frames are no solver's output now: a plane edit re-solved from the take would
         // put the solve back over the baked keys, so the link to the take goes.
         baked.extra.remove("solve");
-        if let Some(trim) = self.edits.excerpt(a, b).trim {
-            // The trim is the one edit that is no motion: kept, it plays the same.
-            let only_trim = Edits {
-                trim: Some(trim),
-                ..Edits::default()
-            };
-            baked
-                .extra
-                .insert("edits".into(), only_trim.to_json(baked.fps));
-        }
         (baked, true)
     }
 
-    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.
+    /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.
     fn mark_excerpt(&self, clip: &mut Clip, a: usize, b: usize) {
         use serde_json::{Value, json};
         let t = |k: usize| (k as f64 / self.base.fps * 1e9).round() / 1e9;
@@ -1089,7 +1085,11 @@ mod tests {
     /// helper's trial were 3.8° and 4.8 cm off); with every edit inside, the edits are kept.
     #[test]
     fn a_clip_of_marked_frames_plays_as_they_did() {
-        let c = clip(120);
+        let mut c = clip(120);
+        c.extra.insert(
+            "solve".into(),
+            serde_json::json!({"first_frame": 0, "source": "take.csv"}),
+        );
         let mut e = Edited::new(c.clone(), Edits::default());
         e.apply(|ed| {
             for frame in [0, 40, 80] {
@@ -1110,11 +1110,27 @@ mod tests {
         for k in 20..=100 {
             assert!(same_pose(&replayed.pose(k - 20), &e.pose(k)), "frame {k}");
         }
-        // Keys all inside, the marks on the first and last: the edits travel, unbaked.
+        // Keys all inside, the marks on the first and last: the edits travel, unbaked, and
+        // the link to the take with them.
         let (cut, baked) = e.excerpt_as_played(0, 80);
         assert!(!baked);
         assert_eq!(edits_of_clip(&cut).keys.len(), 3);
         assert_eq!(cut.frames, c.frames[0..=80]);
+        assert_eq!(cut.extra["solve"]["first_frame"], 0);
+        // A filter across a mark blends where the whole did not: baked, and played the same.
+        let mut e = Edited::new(c.clone(), Edits::default());
+        e.apply(|ed| {
+            ed.filters.push(FilterEdit {
+                from: 10,
+                to: 110,
+                filter: FilterKind::Butterworth { cutoff_hz: 2.0 },
+            })
+        });
+        let (cut, baked) = e.excerpt_as_played(50, 90);
+        assert!(baked, "the filter crosses both marks");
+        for k in 50..=90 {
+            assert!(same_pose(&cut.frames[k - 50], &e.pose(k)), "frame {k}");
+        }
     }
 
     fn edits_of_clip(c: &Clip) -> Edits {

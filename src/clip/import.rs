@@ -12,6 +12,23 @@ use crate::skeleton::{JOINT_COUNT, Joint, PerJoint, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
+/// How a BVH's units were read, in words: "read at 0.01 m a unit (cm)".
+fn read_at(src: &BvhClip) -> String {
+    format!(
+        "read at {} m a unit ({})",
+        src.scale,
+        if src.unit_name == "given" {
+            "--units"
+        } else {
+            src.unit_name
+        }
+    )
+}
+
+/// The end of a units refusal: what to do.
+const OTHER_UNITS: &str =
+    "so the file is in other units; give import --units (m, cm, mm, in, cmu or metres per unit)";
+
 /// The shortest figure an import takes (m): a small child is twice as tall.
 const LEAST_HEIGHT_M: f64 = 0.4;
 
@@ -133,13 +150,8 @@ pub fn import_bvh(path: &Path, opt: &ImportOptions) -> Result<Clip> {
         return Err(crate::error::Error::file(
             path,
             format!(
-                "read at {} m a unit ({}), its {} joint lies {reach:.1} m from where it hangs: no body is that size, so the file is in other units; give import --units (m, cm, mm, in, cmu or metres per unit)",
-                src.scale,
-                if src.unit_name == "given" {
-                    "--units"
-                } else {
-                    src.unit_name
-                },
+                "{}, its {} joint lies {reach:.1} m from where it hangs: no body is that size, {OTHER_UNITS}",
+                read_at(&src),
                 joint.name()
             ),
         ));
@@ -150,13 +162,8 @@ pub fn import_bvh(path: &Path, opt: &ImportOptions) -> Result<Clip> {
         return Err(crate::error::Error::file(
             path,
             format!(
-                "read at {} m a unit ({}), the figure stands {:.1} cm tall: no body is that small, so the file is in other units; give import --units (m, cm, mm, in, cmu or metres per unit)",
-                src.scale,
-                if src.unit_name == "given" {
-                    "--units"
-                } else {
-                    src.unit_name
-                },
+                "{}, the figure stands {:.1} cm tall: no body is that small, {OTHER_UNITS}",
+                read_at(&src),
                 height_m * 100.0
             ),
         ));

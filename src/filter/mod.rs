@@ -576,10 +576,11 @@ pub fn is_spike(a: (f64, DVec3), i: (f64, DVec3), b: (f64, DVec3), period: f64) 
     is_spike_turning(a, i, b, period, 0.0)
 }
 
-/// [`is_spike`] of a sensor that turned from or to `i`'s neighbours by an angle whose half
-/// has the sine `sin_half_turn` (the larger turn): a sensor a few centimetres off the axis its
-/// segment turns about swings off the line between its neighbours as it turns, by up to its
-/// reach times the chord of the turn. CMU 05_06 turns a shin 100–180° between two samples ten times; a strap
+/// [`is_spike`] of a sensor that turned between `i`'s neighbours by an angle whose half has
+/// the sine `sin_half_turn`: a sensor a few centimetres off the axis its segment turns about
+/// swings off the line between its neighbours as it turns, by up to its reach times the
+/// chord of the turn. (The live view's health check, with positions alone, keeps to
+/// [`is_spike`]: a twist's swing shows there as a repaired spike, counted, not as a pop.) CMU 05_06 turns a shin 100–180° between two samples ten times; a strap
 /// 5 cm off the shin's axis went 3.1 cm off that line, was taken for a spike and put back on
 /// the line while its orientation turned, and the ankle popped 3.8 cm.
 fn is_spike_turning(
@@ -641,8 +642,9 @@ fn mark_spikes(raw: &mut [Raw], period: f64, rep: &mut SensorRepairs) {
     let good_pos: Vec<usize> = (0..n).filter(|&i| !raw[i].bad_pos).collect();
     for w in good_pos.windows(3) {
         let (a, i, b) = (raw[w[0]], raw[w[1]], raw[w[2]]);
-        // |q·r| = cos(half the turn); the larger turn is the smaller cosine.
-        let cos_half = a.rot.dot(i.rot).abs().min(i.rot.dot(b.rot).abs()).min(1.0);
+        // The turn across the sample, |q·r| = cos(half of it): between neighbours that a spike
+        // of the sample's own (position and orientation both wrong) cannot widen.
+        let cos_half = a.rot.dot(b.rot).abs().min(1.0);
         let sin_half = (1.0 - cos_half * cos_half).sqrt();
         if is_spike_turning((a.t, a.pos), (i.t, i.pos), (b.t, b.pos), period, sin_half) {
             raw[w[1]].bad_pos = true;
@@ -1104,7 +1106,8 @@ mod tests {
             "a sample that turned 160° on to the next swung there"
         );
         // A spike of 8 cm on a sensor turning 3° a sample is still one; so is one of 40 cm
-        // on a sensor that turned 160°.
+        // on a sensor that turned 160°. (A sample whose own orientation is wrong too does not
+        // widen the test: the turn is its neighbours'.)
         let off = |p: (f64, DVec3), d: DVec3| (p.0, p.1 + d);
         let line = (dt, cm(-41.05, 83.05, 3.95));
         assert!(is_spike_turning(

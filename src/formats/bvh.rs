@@ -218,6 +218,18 @@ impl Bvh {
             let cut_short =
                 !text.ends_with('\n') && rows[k + 1..].iter().all(|r| r.trim().is_empty());
             let tokens: Vec<&str> = row.split_whitespace().collect();
+            // Past the frames the header counts, a row that is no motion row ends the motion
+            // (a note, a ^Z, a second file run on): those rows are not read as motion, as
+            // they were not before the rows beyond the count were taken.
+            if read >= frames && !is_motion_row(&tokens, channel_count) {
+                let rest = rows[k..].iter().filter(|r| !r.trim().is_empty()).count();
+                warnings.push(format!(
+                    "line {n}: {} from here, past the {} the header counts, are not motion rows: ignored",
+                    crate::error::count_words(rest, "line"),
+                    crate::error::count_words(frames, "frame")
+                ));
+                break;
+            }
             let mut cut_in_number = false;
             for (i, tok) in tokens.iter().enumerate() {
                 match tok.parse::<f64>() {
@@ -457,6 +469,14 @@ fn parse_joint(
     Ok(())
 }
 
+/// Whether a row's words are `channels` finite numbers.
+fn is_motion_row(tokens: &[&str], channels: usize) -> bool {
+    tokens.len() == channels
+        && tokens
+            .iter()
+            .all(|t| t.parse::<f64>().is_ok_and(|v| v.is_finite()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -528,6 +548,16 @@ mod tests {
         assert_eq!(b.frame_count(), 2);
         assert!(
             b.warnings[0].contains("counts 1 frame (line 17) but the motion section has 2 rows"),
+            "{:?}",
+            b.warnings
+        );
+        // What follows the counted frames and is no motion row (a note, a ^Z) ends it.
+        let noted = SMALL.to_string() + "exported by some tool\n\u{1a}\n";
+        let b = Bvh::parse(&noted).unwrap();
+        assert_eq!(b.frame_count(), 2);
+        assert!(
+            b.warnings[0].contains("line 21: 2 lines from here")
+                && b.warnings[0].contains("ignored"),
             "{:?}",
             b.warnings
         );

@@ -39,7 +39,7 @@ actions! {
     MarkIn = "mark_in", "set the in mark here";
     MarkOut = "mark_out", "set the out mark here";
     ClearMarks = "clear_marks", "clear in and out marks";
-    Trim = "trim", "make a clip from in to out (saved in clips/)";
+    Trim = "trim", "make a clip from in to out that plays as they do (saved in clips/)";
     AddKey = "add_key", "add a keyframe here";
     DeleteKey = "delete_key", "delete the keyframe here";
     NextKey = "next_key", "next keyframe";

@@ -34,6 +34,23 @@ impl Marks {
     }
 }
 
+/// Said of a clip whose saved frames lacked its plane edits, once they are re-solved.
+const UNAPPLIED_PLANES: &str =
+    "; its plane edits were not in its frames and are re-solved now (ctrl-s saves them)";
+
+/// The longest span of frames a re-solve at open is compared over (about 70 MB kept).
+const COMPARED_FRAMES: usize = 100_000;
+
+/// Whether two poses agree as a saved clip keeps them: the file rounds every number (a
+/// re-solve of frames read back from one differs in the last digits, not more).
+fn near_pose(a: &crate::skeleton::Pose, b: &crate::skeleton::Pose) -> bool {
+    (a.root - b.root).length() < 1e-5
+        && a.rotations
+            .iter()
+            .zip(&b.rotations)
+            .all(|(p, q)| p.dot(*q).abs() > 1.0 - 1e-9)
+}
+
 /// Where the screen was drawn last, for the mouse.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct HitAreas {
@@ -220,27 +237,39 @@ impl Shared {
     }
 
     /// Re-solves the frames whose plane choice changed from `before`.
-    pub fn replan(&mut self, before: &[PlaneEdit]) {
+    /// Returns whether any frame changed by more than a saved clip's rounding (spans longer
+    /// than `COMPARED_FRAMES` are not compared, and count as unchanged).
+    pub fn replan(&mut self, before: &[PlaneEdit]) -> bool {
         let Some(l) = self.loaded.as_mut() else {
-            return;
+            return false;
         };
         let Some(cal) = l.calibration.clone() else {
-            return;
+            return false;
         };
         if l.raw.is_empty() || l.raw.len() != l.edited.len() {
-            return;
+            return false;
         }
-        if let Some((from, to)) = crate::solve::changed_span(before, &l.edited.edits.planes) {
-            let (skeleton, planes, fps) = (
-                l.edited.base.skeleton.clone(),
-                l.edited.edits.planes.clone(),
-                l.edited.base.fps,
-            );
-            let raw = &l.raw;
-            l.edited.update_base(|frames| {
-                crate::solve::resolve_range(&cal, &skeleton, raw, &planes, fps, frames, from, to)
+        let Some((from, to)) = crate::solve::changed_span(before, &l.edited.edits.planes) else {
+            return false;
+        };
+        let (skeleton, planes, fps) = (
+            l.edited.base.skeleton.clone(),
+            l.edited.edits.planes.clone(),
+            l.edited.base.fps,
+        );
+        let raw = &l.raw;
+        let mut changed = false;
+        l.edited.update_base(|frames| {
+            // Kept to compare with where that costs little (an hour's whole span is 300 MB).
+            let was = (to - from < COMPARED_FRAMES).then(|| frames[from..=to].to_vec());
+            crate::solve::resolve_range(&cal, &skeleton, raw, &planes, fps, frames, from, to);
+            changed = was.is_some_and(|was| {
+                was.iter()
+                    .zip(&frames[from..=to])
+                    .any(|(a, b)| !near_pose(a, b))
             });
-        }
+        });
+        changed
     }
 
     /// Opens the session's `k`-th clip: at once when it is small, on its own thread when it
@@ -367,11 +396,21 @@ impl Shared {
         self.clip_index = k;
         // The first frame the clip keeps.
         self.seek(0.0);
-        self.dirty = false;
-        // Re-solve where the saved plane edits apply (nothing if there are none).
-        self.replan(&[]);
+        // Re-solve where the saved plane edits apply (nothing if there are none); frames that
+        // did not carry them (saved with no take or calibration to re-solve from) are unsaved.
+        self.dirty = self.replan(&[]);
         if let Some(n) = note.or(saved) {
             self.status = n;
+        }
+        if self.dirty {
+            self.status = format!(
+                "{}{UNAPPLIED_PLANES}",
+                if self.status.is_empty() {
+                    "opened"
+                } else {
+                    self.status.as_str()
+                }
+            );
         }
     }
 
@@ -395,10 +434,20 @@ impl Shared {
                 parts.attach(l);
                 // Where the plane edits changed while the take was read (a deleted one's
                 // frames still hold its re-solve), and where they apply now.
-                self.replan(&planes_at_open);
-                self.replan(&[]);
-                if waiting {
-                    self.status = format!("opened {} with its take", self.session_relative(&path));
+                let moved = self.replan(&planes_at_open);
+                // A clip saved with plane edits its frames do not carry (no take or no
+                // calibration then) gets them now: unsaved until saved, or an export of the
+                // file would still write the frames without them.
+                let unsaved = self.replan(&[]) && !moved;
+                if unsaved {
+                    self.dirty = true;
+                }
+                if waiting || unsaved {
+                    self.status = format!(
+                        "opened {} with its take{}",
+                        self.session_relative(&path),
+                        if unsaved { UNAPPLIED_PLANES } else { "" }
+                    );
                 }
             }
             Err(e) if waiting => self.status = e,
@@ -486,7 +535,9 @@ impl Shared {
 
     /// Says that `what` needs an open clip, and why there is none.
     pub fn no_clip(&mut self, what: &str) {
-        self.status = if self.loading.is_some() {
+        self.status = if self.loaded.is_some() {
+            format!("{what}: the clip has no frames")
+        } else if self.loading.is_some() {
             format!("{what}: the clip is still opening")
         } else if self.session.clips.is_empty() {
             format!("{what}: no clip is open (the session's clips/ has none; solve a take first)")

@@ -96,7 +96,9 @@ pub fn copy_dir(from: &Path, to: &Path) {
         if p.is_dir() {
             copy_dir(&p, &to.join(e.file_name()));
         } else {
-            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+            // A new file (the umask's mode), not the checkout's mode: a read-only checkout
+            // would make a session septet refuses to save into.
+            std::fs::write(to.join(e.file_name()), std::fs::read(&p).unwrap()).unwrap();
         }
     }
 }

@@ -110,6 +110,9 @@ impl EditScreen {
     }
 
     fn mark(&mut self, s: &mut Shared, out: bool) {
+        if s.frame_count() == 0 {
+            return s.no_clip("a mark");
+        }
         let cur = s.current();
         if !EditScreen::inside_trim(s, (cur, cur), "a mark here") {
             return;
@@ -261,8 +264,9 @@ impl EditScreen {
         );
     }
 
-    /// `T`: the selection as a clip of its own in clips/, still linked to the take (plane
-    /// edits re-solve, the ghost shows) and carrying the edits that touch it.
+    /// `T`: the selection as a clip of its own in clips/ that plays as it does: linked to the
+    /// take (plane edits re-solve, the ghost shows) and carrying the edits that touch it, or,
+    /// where edits beyond the marks shape it, its frames baked as played.
     fn clip_of_selection(&mut self, s: &mut Shared) {
         if s.loaded.is_none() {
             return s.no_clip("a clip of the marked frames");
@@ -275,6 +279,22 @@ impl EditScreen {
             return;
         }
         let Some(l) = &s.loaded else { return };
+        // Plane edits the frames do not carry yet (the take still being read, or none to
+        // re-solve from) would be lost from a baked clip, and cut at a mark in a linked one.
+        let unapplied = l.raw.is_empty()
+            && l.edited
+                .edits
+                .planes
+                .iter()
+                .any(|p| p.from <= b && p.to >= a);
+        if unapplied {
+            s.status = if s.attaching.is_some() {
+                "a clip of the marked frames: wait until the take is read (its plane edits are not in the frames yet)".into()
+            } else {
+                "a clip of the marked frames: its plane edits are not in the frames (no take or calibration to re-solve from); export them instead, or open the session with its take".into()
+            };
+            return;
+        }
         let (mut clip, baked) = l.edited.excerpt_as_played(a, b);
         // A name no clip has yet: the same marks made into a clip again (and edited since)
         // are never written over.

@@ -209,7 +209,8 @@ impl ExportScreen {
                 all.extend(
                     RATES
                         .iter()
-                        .filter(|r| (**r - own).abs() > 1e-6)
+                        // Within 0.1 %, the nominal-rate rule: a BVH's 0.033367 s is 29.97.
+                        .filter(|r| (**r - own).abs() > 1e-3 * own)
                         .map(|r| Some(*r)),
                 );
                 let i = all.iter().position(|r| *r == self.fps).unwrap_or(0);
