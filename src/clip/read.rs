@@ -460,7 +460,7 @@ impl<'de> Visitor<'de> for Rotations {
             };
             let c = map.next_value::<[f64; 4]>().map_err(|_| {
                 de::Error::custom(format!(
-                    "frames[{i}].rotations.{} must be [w, x, y, z]",
+                    "frames[{i}].rotations.{} must be [w, x, y, z], four finite numbers (a NaN, written as null or a string, is none)",
                     joint.name()
                 ))
             })?;
