@@ -429,10 +429,14 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
             &edited.edits.planes,
             clip.fps,
         ));
+        // The whole clip is solved again here (the TUI re-solves only what an edit changes).
         notes.push(format!(
-            "re-solved {} with {} plane edit(s)",
+            "re-solved all {} for {}",
             frames_words(n),
-            edited.edits.planes.len()
+            match edited.edits.planes.len() {
+                0 => "no plane edits (each limb back on its sensor's plane)".to_string(),
+                k => crate::error::count_words(k, "plane edit"),
+            }
         ));
     }
     if let Some(tol) = &args.reduce {
@@ -443,11 +447,11 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
     crate::pipeline::relink(&mut saved, input, out);
     saved.write(out, args.positions)?;
     notes.push(format!(
-        "wrote {} (edits carried: {} keys, {} filters, {} plane edits{})",
+        "wrote {} (edits carried: {}, {}, {}{})",
         crate::error::path_words(out),
-        edited.edits.keys.len(),
-        edited.edits.filters.len(),
-        edited.edits.planes.len(),
+        crate::error::count_words(edited.edits.keys.len(), "key"),
+        crate::error::count_words(edited.edits.filters.len(), "filter"),
+        crate::error::count_words(edited.edits.planes.len(), "plane edit"),
         match edited.kept() {
             Some((a, b)) if edited.edits.trim.is_some() => format!(
                 ", trim {}..{}",

@@ -494,7 +494,7 @@ fn a_clip_finds_its_take_whatever_folder_it_was_solved_or_edited_from() {
             p(&edited),
         ],
     ));
-    assert!(said.contains("re-solved 343 frames"), "{said}");
+    assert!(said.contains("re-solved all 343 frames"), "{said}");
     let again = ok(&septet_in(
         Path::new("/"),
         &[
@@ -506,7 +506,7 @@ fn a_clip_finds_its_take_whatever_folder_it_was_solved_or_edited_from() {
             p(&root.join("x.json")),
         ],
     ));
-    assert!(again.contains("re-solved 343 frames"), "{again}");
+    assert!(again.contains("re-solved all 343 frames"), "{again}");
 }
 
 /// `septet export CLIP --out /dev/stdout --format bvh`.

@@ -230,7 +230,8 @@ pub struct EditArgs {
     /// Joints the new keys hold: all, trunk, left_arm, right_arm, left_leg, right_leg.
     #[arg(long)]
     pub group: Option<String>,
-    /// butterworth[:HZ], one-euro[:MIN_HZ:BETA] or spikes[:DEG], optionally @A..B seconds.
+    /// butterworth[:HZ] (6 Hz if not given), one-euro[:MIN_HZ:BETA] (2 Hz, 20) or
+    /// spikes[:DEG] (20°), optionally @A..B seconds.
     #[arg(long = "filter")]
     pub filters: Vec<String>,
     /// LIMB=MODE[:SWIVEL_DEG][@A..B]: re-solves from the take the clip came from.
@@ -292,7 +293,7 @@ pub struct ImportArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Which benchmark (README: Benchmarks).
+    /// Which benchmark (README: Accuracy, Speed, Trackers and recording, Editing on long takes).
     #[arg(value_enum)]
     pub what: BenchTarget,
     /// Folder of BVH clips (default ../shared/mocap).

@@ -218,7 +218,8 @@ fn parse_hemisphere(device: &str, h: &str) -> Result<(usize, bool), String> {
 }
 
 /// The hemisphere (axis, positive side, as device options hold it) that keeps the given
-/// positions (device frame) farthest on its side, and how far the nearest one is inside it
+/// positions (device frame) farthest on its side (where none keeps them all, the one the
+/// fewest lie across), and how far the nearest one is inside it
 /// (m; negative when some lie on the other side, where a Flock or a Polhemus reports them
 /// mirrored through the transmitter). None for no positions.
 pub fn hemisphere_holding(positions: &[glam::DVec3]) -> Option<((usize, bool), f64)> {
@@ -232,10 +233,24 @@ pub fn hemisphere_holding(positions: &[glam::DVec3]) -> Option<((usize, bool), f
             .map(|p| p[axis] * sign)
             .fold(f64::INFINITY, f64::min)
     };
+    // How many lie across its plane, and how deep the nearest of the rest is.
+    let split = |(axis, positive): (usize, bool)| {
+        let sign = if positive { 1.0 } else { -1.0 };
+        let side = positions.iter().map(|p| p[axis] * sign);
+        let held = side
+            .clone()
+            .filter(|d| *d >= 0.0)
+            .fold(f64::INFINITY, f64::min);
+        (side.filter(|d| *d < 0.0).count(), held)
+    };
+    // Where none holds every sample, the one the fewest lie across: judged by its worst
+    // sample alone, a take with a few hemisphere flips (mirrored readings) was told a
+    // hemisphere half of it lies across.
     (0..3)
         .flat_map(|axis| [(axis, true), (axis, false)])
-        .map(|h| (h, margin(h)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|h| (h, margin(h), split(h)))
+        .min_by(|a, b| (a.2).0.cmp(&(b.2).0).then((b.2).1.total_cmp(&(a.2).1)))
+        .map(|(h, m, _)| (h, m))
 }
 
 /// A hemisphere as device strings name it (`+x` … `-z`): what `hemisphere=` reads back.
@@ -250,6 +265,21 @@ pub fn hemisphere_name((axis, positive): (usize, bool)) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A take in the +x hemisphere with a few mirrored samples (hemisphere flips) is told
+    /// +x: judged by its worst sample alone it was told +z, which half the take lies across.
+    #[test]
+    fn a_few_mirrored_samples_do_not_choose_the_hemisphere() {
+        use glam::DVec3;
+        let mut positions: Vec<DVec3> = (0..100)
+            .map(|k| DVec3::new(0.5 + 0.01 * k as f64, 0.3, -0.4 + 0.008 * k as f64))
+            .collect();
+        assert_eq!(hemisphere_holding(&positions).unwrap().0, (0, true));
+        positions.extend([-positions[3], -positions[40]]);
+        let ((axis, positive), margin) = hemisphere_holding(&positions).unwrap();
+        assert_eq!((axis, positive), (0, true), "+x, two samples across");
+        assert!(margin < 0.0);
+    }
 
     #[test]
     fn hemisphere_bytes_follow_the_manuals_table() {

@@ -21,7 +21,7 @@ use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Borders, Gauge, Paragraph, Wrap};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub const COUNTDOWN_S: f64 = 3.0;
@@ -353,7 +353,8 @@ impl CalibrateScreen {
     /// What enter does now, in words.
     fn enter_does(&self, s: &Shared) -> &'static str {
         if self.offer.is_some() {
-            return "w or W: take one of the two maps that fit and calibrate again · enter: start again";
+            // Short enough for 80 columns with its frame (it was cut at "start aga").
+            return "w/W: take a map that fits, calibrate again · enter: start again";
         }
         match &self.phase {
             Phase::Idle if s.device.is_some() => {
@@ -635,6 +636,11 @@ impl Component for CalibrateScreen {
                 self.dir = Some(dir.clone());
                 s.start_recording_into(dir);
                 self.phase = if s.recording.is_some() {
+                    // The standing's own words: it is no take, and enter cancels it.
+                    s.status = format!(
+                        "standing still for the calibration: recording the standing to {} (enter cancels)",
+                        s.session_relative(self.dir.as_deref().unwrap_or(Path::new("calibration")))
+                    );
                     Phase::Capturing(now)
                 } else {
                     Phase::Idle

@@ -488,7 +488,8 @@ impl EditScreen {
             self.camera.zoom,
             if self.follow { " follow" } else { "" }
         )));
-        lines.push(Line::styled("planes (b limb, m mode, { } swivel)", st.dim));
+        // Within the 28 columns the panel has at 60 wide (`{ }` swivel, as the help says).
+        lines.push(Line::styled("planes (b limb, m mode, { })", st.dim));
         for limb in Limb::ALL {
             let p = EditScreen::plane_at(s, limb, k);
             let sel = limb == self.limb;
