@@ -100,11 +100,23 @@ fn check_standing(
     if !dir.join("samples.csv").exists() {
         return waiting();
     }
-    let rec = match crate::journal::open_take(dir) {
+    let mut rec = match crate::journal::open_take(dir) {
         Ok(rec) if rec.frames.is_empty() => return waiting(),
         Ok(rec) => rec,
         Err(e) => return (Err(e.to_string()), None),
     };
+    // The standing is the first CAPTURE_S of samples, however late the screen stopped the
+    // capture: on a loaded machine (a debug build under CI) the tick came seconds late, and
+    // the simulator's replay had walked on 1.7 m into its take.
+    let first = rec.frames[0].t_us;
+    let end = first + (CAPTURE_S * 1e6) as i64;
+    rec.frames.retain(|f| f.t_us <= end);
+    // By the device's own clock too: frames a stalled reader took in a burst have host
+    // times closer together than the device sent them.
+    if let Some(fps) = rec.fps() {
+        rec.frames
+            .truncate((CAPTURE_S * fps).round().max(1.0) as usize);
+    }
     match actor_source(s, height_m) {
         Ok(source) => calibrate_offering(s, &rec, &source, "the standing capture", rank),
         Err(e) => (Err(e.to_string()), None),
