@@ -157,6 +157,17 @@ pub struct WorldPose {
 }
 
 impl Pose {
+    /// Whether `other` is this pose to within `root_m` at the root and, per joint, a turn
+    /// whose |q·r| (the cosine of half of it) is above `1 − rotation_gap`.
+    pub fn agrees_with(&self, other: &Pose, root_m: f64, rotation_gap: f64) -> bool {
+        (self.root - other.root).length() < root_m
+            && self
+                .rotations
+                .iter()
+                .zip(&other.rotations)
+                .all(|(p, q)| p.dot(*q).abs() > 1.0 - rotation_gap)
+    }
+
     pub fn rest(skeleton: &Skeleton) -> Pose {
         Pose {
             root: skeleton.offset(Joint::Pelvis),

@@ -837,11 +837,7 @@ impl Edited {
 
 /// Whether two poses are the same to a micrometre at the root and a microradian per joint.
 fn same_pose(x: &Pose, y: &Pose) -> bool {
-    (x.root - y.root).length() < 1e-6
-        && x.rotations
-            .iter()
-            .zip(&y.rotations)
-            .all(|(p, q)| p.dot(*q).abs() > 1.0 - 1e-12)
+    x.agrees_with(y, 1e-6, 1e-12)
 }
 
 /// Filters frames `from..=to` in place, blending over 0.1 s at both ends so nothing pops.

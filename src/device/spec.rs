@@ -226,31 +226,29 @@ pub fn hemisphere_holding(positions: &[glam::DVec3]) -> Option<((usize, bool), f
     if positions.is_empty() {
         return None;
     }
-    let margin = |(axis, positive): (usize, bool)| {
-        let sign = if positive { 1.0 } else { -1.0 };
-        positions
-            .iter()
-            .map(|p| p[axis] * sign)
-            .fold(f64::INFINITY, f64::min)
-    };
-    // How many lie across its plane, and how deep the nearest of the rest is.
+    // One pass a hemisphere: the nearest sample's depth (negative across the plane), how
+    // many lie across, and how deep the nearest of the rest is.
     let split = |(axis, positive): (usize, bool)| {
         let sign = if positive { 1.0 } else { -1.0 };
-        let side = positions.iter().map(|p| p[axis] * sign);
-        let held = side
-            .clone()
-            .filter(|d| *d >= 0.0)
-            .fold(f64::INFINITY, f64::min);
-        (side.filter(|d| *d < 0.0).count(), held)
+        positions.iter().map(|p| p[axis] * sign).fold(
+            (f64::INFINITY, 0usize, f64::INFINITY),
+            |(margin, across, held), d| {
+                if d < 0.0 {
+                    (margin.min(d), across + 1, held)
+                } else {
+                    (margin.min(d), across, held.min(d))
+                }
+            },
+        )
     };
     // Where none holds every sample, the one the fewest lie across: judged by its worst
     // sample alone, a take with a few hemisphere flips (mirrored readings) was told a
     // hemisphere half of it lies across.
     (0..3)
         .flat_map(|axis| [(axis, true), (axis, false)])
-        .map(|h| (h, margin(h), split(h)))
-        .min_by(|a, b| (a.2).0.cmp(&(b.2).0).then((b.2).1.total_cmp(&(a.2).1)))
-        .map(|(h, m, _)| (h, m))
+        .map(|h| (h, split(h)))
+        .min_by(|(_, a), (_, b)| a.1.cmp(&b.1).then(b.2.total_cmp(&a.2)))
+        .map(|(h, (margin, _, _))| (h, margin))
 }
 
 /// A hemisphere as device strings name it (`+x` … `-z`): what `hemisphere=` reads back.

@@ -120,30 +120,15 @@ impl Recording {
     /// The first `max_frames` whole frames of a file, read no further: a look at an hour's
     /// take without reading the hour.
     pub fn read_head(path: &Path, max_frames: usize) -> Result<Recording> {
-        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        if file.metadata().is_ok_and(|m| m.is_dir()) {
-            return Err(Error::file(path, "is a folder, not a mocap-csv file"));
-        }
-        let mut r = std::io::BufReader::with_capacity(1 << 16, file);
-        let mut p = Parser::new(Recording::new(Vec::new()));
-        let mut buf = Vec::with_capacity(256);
-        let mut line_no = 0usize;
+        let r = open_buffered(path)?;
         // One frame more than asked: a frame is whole once the next has begun.
-        while p.sink.frames.len() <= max_frames {
-            buf.clear();
-            let (more, too_long) =
-                read_bounded_line(&mut r, &mut buf, MAX_LINE).map_err(|e| Error::io(path, e))?;
-            if !more {
-                p.drop_cut_frame();
-                break;
-            }
-            line_no += 1;
-            if too_long {
-                p.problem(line_no, format!("the line is longer than {MAX_LINE} bytes"));
-                continue;
-            }
-            p.raw_line(line_no, &buf)
-                .map_err(|e| Error::line(path, e.line, e.message))?;
+        let (mut p, _, stopped) =
+            read_lines_until(r, Parser::new(Recording::new(Vec::new())), |rec| {
+                rec.frames.len() > max_frames
+            })
+            .map_err(|e| read_error(path, e))?;
+        if !stopped {
+            p.drop_cut_frame();
         }
         let mut rec = p.finish();
         rec.frames.truncate(max_frames);
@@ -728,10 +713,7 @@ fn read_in_pieces(path: &Path, size: u64, pieces: usize) -> Result<Columns> {
         }))
     };
     let first = parse_piece(0, None).map_err(io)?;
-    let (first, first_lines) = first.map_err(|e| match e {
-        ReadError::Io(e) => Error::io(path, e),
-        ReadError::Line(p) => Error::line(path, p.line, p.message),
-    })?;
+    let (first, first_lines) = first.map_err(|e| read_error(path, e))?;
     debug_assert!(first_len > 0);
     let (meta, units) = (first.meta.clone(), first.units);
     let rest = crate::par::map((1..bounds.len() - 1).collect(), pieces, |k| {
@@ -766,14 +748,24 @@ fn read_in_pieces(path: &Path, size: u64, pieces: usize) -> Result<Columns> {
 
 /// Reads a file into a recording or columns, naming the file (and line) in errors.
 fn read_path<S: Sink>(path: &Path, sink: S) -> Result<S> {
+    read_into(open_buffered(path)?, sink).map_err(|e| read_error(path, e))
+}
+
+/// The file at `path`, buffered, or an error naming it (a folder said as one).
+fn open_buffered(path: &Path) -> Result<std::io::BufReader<std::fs::File>> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     if file.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(Error::file(path, "is a folder, not a mocap-csv file"));
     }
-    read_into(std::io::BufReader::with_capacity(1 << 16, file), sink).map_err(|e| match e {
+    Ok(std::io::BufReader::with_capacity(1 << 16, file))
+}
+
+/// Why reading `path` stopped, naming it (and the line).
+fn read_error(path: &Path, e: ReadError) -> Error {
+    match e {
         ReadError::Io(e) => Error::io(path, e),
         ReadError::Line(p) => Error::line(path, p.line, p.message),
-    })
+    }
 }
 
 /// Reads mocap-csv from a stream a line at a time (at most `MAX_LINE` bytes of a line are
@@ -790,12 +782,25 @@ fn read_into<S: Sink>(r: impl std::io::BufRead, sink: S) -> std::result::Result<
 
 /// Feeds every line of `r` to `p`; the parser and how many lines there were.
 fn read_lines<S: Sink>(
+    r: impl std::io::BufRead,
+    p: Parser<S>,
+) -> std::result::Result<(Parser<S>, usize), ReadError> {
+    read_lines_until(r, p, |_| false).map(|(p, n, _)| (p, n))
+}
+
+/// [`read_lines`] until `enough` says the sink has what it needs: the parser, how many lines
+/// were read, and whether it stopped before the end.
+fn read_lines_until<S: Sink>(
     mut r: impl std::io::BufRead,
     mut p: Parser<S>,
-) -> std::result::Result<(Parser<S>, usize), ReadError> {
+    enough: impl Fn(&S) -> bool,
+) -> std::result::Result<(Parser<S>, usize, bool), ReadError> {
     let mut buf = Vec::with_capacity(256);
     let mut line_no = 0usize;
     loop {
+        if enough(&p.sink) {
+            return Ok((p, line_no, true));
+        }
         buf.clear();
         let (more, too_long) =
             read_bounded_line(&mut r, &mut buf, MAX_LINE).map_err(ReadError::Io)?;
@@ -809,7 +814,7 @@ fn read_lines<S: Sink>(
         }
         p.raw_line(line_no, &buf).map_err(ReadError::Line)?;
     }
-    Ok((p, line_no))
+    Ok((p, line_no, false))
 }
 
 /// Reads one line (without its newline) into `buf`, keeping at most `max` bytes of it.

@@ -44,11 +44,7 @@ const COMPARED_FRAMES: usize = 100_000;
 /// Whether two poses agree as a saved clip keeps them: the file rounds every number (a
 /// re-solve of frames read back from one differs in the last digits, not more).
 fn near_pose(a: &crate::skeleton::Pose, b: &crate::skeleton::Pose) -> bool {
-    (a.root - b.root).length() < 1e-5
-        && a.rotations
-            .iter()
-            .zip(&b.rotations)
-            .all(|(p, q)| p.dot(*q).abs() > 1.0 - 1e-9)
+    a.agrees_with(b, 1e-5, 1e-9)
 }
 
 /// Where the screen was drawn last, for the mouse.
