@@ -503,17 +503,19 @@ fn every_record_the_flock_streamed_is_in_the_take() {
         (median - 8333.0).abs() < 250.0,
         "median frame interval {median} µs"
     );
-    // A loaded machine can hand a read over late, and every record in it is then stamped
-    // late by as much: one such read bunches one pair of frames (a single gap of 612 µs
-    // failed a full `cargo test` once). So the pace is held by its spread, which a late read
-    // or two does not move: stamping each record with its read's time spread the intervals
-    // over 6.3–10.4 ms (5th to 95th percentile), stamped as now 8.15–8.51.
+    // A loaded machine hands reads over late, and then one read brings two frames: stamped
+    // by the read alone they would share a time. Stamped back by the wire time of the bytes
+    // behind them, they stand at least one frame's wire time apart (7 records of 15 bytes at
+    // 230400 baud: 4.56 ms), however late the read. That is what the stamping promises; how
+    // many reads are late is the machine's load, not the recorder's doing (CI's loaded run
+    // had more than 5 % of its intervals at exactly 4557 µs, a quiet one 8.15–8.51 ms from
+    // the 5th to the 95th percentile), so the spread is not asserted.
+    let frame_wire_us = 7.0 * 15.0 * 10.0 * 1e6 / 230400.0;
     let at = |p: usize| gaps[(gaps.len() - 1) * p / 100];
     assert!(
-        at(5) > 7000 && at(95) < 9700,
-        "frame intervals {}–{} µs (5th–95th percentile)",
-        at(5),
-        at(95)
+        at(5) as f64 > 0.9 * frame_wire_us,
+        "frame intervals from {} µs (5th percentile), under one frame's wire time {frame_wire_us:.0} µs",
+        at(5)
     );
     let bunched = gaps.iter().filter(|&&g| g <= 2000).count();
     assert!(
