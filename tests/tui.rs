@@ -1155,6 +1155,144 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
 }
 
+/// X trims the clip itself to the marks as one undo step: the frames it keeps play as they
+/// did, the saved clip carries the trim and exports only those frames; X with no marks keeps
+/// every frame again, and a redo of the trim brings the playhead back inside it.
+#[test]
+fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.update(Action::TrimToMarks);
+    assert!(
+        app.shared.status.contains("marks first"),
+        "{}",
+        app.shared.status
+    );
+    app.shared.seek(100.0);
+    app.update(Action::AddKey);
+    let before: Vec<_> = (0..343)
+        .map(|k| app.shared.positions_at(k).unwrap())
+        .collect();
+    app.shared.seek(60.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(180.0);
+    app.update(Action::MarkOut);
+    app.update(Action::TrimToMarks);
+    assert!(
+        app.shared
+            .status
+            .contains("trimmed to 0.5..1.5 s (121 frames kept"),
+        "{}",
+        app.shared.status
+    );
+    assert_eq!(app.shared.kept_range(), (60, 180));
+    assert!(
+        app.shared.marks.range().is_none(),
+        "the marks became the trim"
+    );
+    // A trim never changes the frames it keeps (the key before it still shapes them).
+    for (k, was) in before.iter().enumerate().take(181).skip(60) {
+        let now = app.shared.positions_at(k).unwrap();
+        for (a, b) in now.iter().zip(was.iter()) {
+            assert!((*a - *b).length() < 1e-9, "frame {k} moved");
+        }
+    }
+    app.shared.seek(300.0);
+    assert_eq!(
+        app.shared.current(),
+        180,
+        "the playhead stays inside the trim"
+    );
+    app.update(Action::Save);
+    let path = d.path().join("clips/walk.json");
+    let saved = septet::clip::Clip::read(&path).unwrap();
+    assert_eq!(saved.extra["edits"]["trim"], serde_json::json!([0.5, 1.5]));
+    let x = d.path().join("x.json");
+    let said = common::ok(&common::sh(&format!(
+        "export {} --out {}",
+        common::p(&path),
+        common::p(&x)
+    )));
+    assert!(said.contains("exported 121 frames"), "{said}");
+    // Undo widens it again; redo narrows it and brings the playhead back inside.
+    app.update(Action::Undo);
+    assert!(app.shared.status.contains("trim"), "{}", app.shared.status);
+    assert_eq!(app.shared.kept_range(), (0, 342));
+    app.shared.seek(300.0);
+    app.update(Action::Redo);
+    assert_eq!(app.shared.kept_range(), (60, 180));
+    assert_eq!(app.shared.current(), 180);
+    // X with no marks clears the trim, as one more undo step.
+    app.update(Action::TrimToMarks);
+    assert!(
+        app.shared.status.contains("all 343 frames are kept"),
+        "{}",
+        app.shared.status
+    );
+    assert_eq!(app.shared.kept_range(), (0, 342));
+    app.update(Action::Undo);
+    assert_eq!(app.shared.kept_range(), (60, 180));
+}
+
+/// alt-→ / alt-← move the keyframe at the playhead a frame, keeping its interpolation, and
+/// take the playhead along; never onto another key, never out of the trim; undo puts it back.
+#[test]
+fn a_keyframe_moves_a_frame_at_a_time_and_keeps_its_interpolation() {
+    let (_d, mut app) = demo();
+    app.update(Action::Stop);
+    app.update(Action::MoveKeyLater);
+    assert!(
+        app.shared.status.contains("no keyframe here"),
+        "{}",
+        app.shared.status
+    );
+    for k in [100.0, 102.0] {
+        app.shared.seek(k);
+        app.update(Action::AddKey);
+    }
+    app.shared.seek(100.0);
+    app.update(Action::CycleInterp);
+    let interp = app.shared.edits().unwrap().keys[0].interp;
+    app.update(Action::MoveKeyLater);
+    assert_eq!(app.shared.current(), 101, "{}", app.shared.status);
+    let frames: Vec<usize> = app
+        .shared
+        .edits()
+        .unwrap()
+        .keys
+        .iter()
+        .map(|k| k.frame)
+        .collect();
+    assert_eq!(frames, vec![101, 102]);
+    assert_eq!(app.shared.edits().unwrap().keys[0].interp, interp);
+    app.update(Action::MoveKeyLater);
+    assert!(
+        app.shared.status.contains("frame 102 has a keyframe"),
+        "{}",
+        app.shared.status
+    );
+    assert_eq!(app.shared.edits().unwrap().keys.len(), 2);
+    app.update(Action::Undo);
+    let frames: Vec<usize> = app
+        .shared
+        .edits()
+        .unwrap()
+        .keys
+        .iter()
+        .map(|k| k.frame)
+        .collect();
+    assert_eq!(frames, vec![100, 102]);
+    // At the trim's edge the key stays.
+    app.shared.edit(|e| e.trim = Some((100, 200)));
+    app.shared.seek(100.0);
+    app.update(Action::MoveKeyEarlier);
+    assert!(
+        app.shared.status.contains("at the start"),
+        "{}",
+        app.shared.status
+    );
+}
+
 /// Sensor ids 4 and 5 swapped in a recording (the wrists' sensors strapped the other way).
 fn swap_wrist_ids(path: &std::path::Path) {
     let text = std::fs::read_to_string(path).unwrap();

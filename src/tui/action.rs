@@ -40,10 +40,13 @@ actions! {
     MarkOut = "mark_out", "set the out mark here";
     ClearMarks = "clear_marks", "clear in and out marks";
     Trim = "trim", "make a clip from in to out that plays as they do (saved in clips/)";
+    TrimToMarks = "trim_to_marks", "trim this clip to the marks (undoable); with no marks set, keep every frame again";
     AddKey = "add_key", "add a keyframe here";
     DeleteKey = "delete_key", "delete the keyframe here";
     NextKey = "next_key", "next keyframe";
     PrevKey = "prev_key", "previous keyframe";
+    MoveKeyLater = "move_key_later", "move the keyframe here one frame later (it holds the pose of the frame it moves to)";
+    MoveKeyEarlier = "move_key_earlier", "move the keyframe here one frame earlier";
     CycleInterp = "cycle_interp", "change the interpolation of the keyframe here";
     SelectLimb = "select_limb", "select the next limb (for plane edits)";
     CyclePlane = "cycle_plane", "change the selected limb's plane mode (sensor, pole, continuity)";

@@ -154,10 +154,14 @@ const DEFAULTS: &[(&str, Action)] = &[
     ("x", Action::ClearMarks),
     ("T", Action::Trim),
     ("ctrl-t", Action::Trim),
+    ("X", Action::TrimToMarks),
     ("K", Action::AddKey),
     ("delete", Action::DeleteKey),
     ("]", Action::NextKey),
     ("[", Action::PrevKey),
+    // As Blender's and Maya's graph editors nudge a key: a modifier on the frame step.
+    ("alt-right", Action::MoveKeyLater),
+    ("alt-left", Action::MoveKeyEarlier),
     // As in editors' timelines (Premiere, Final Cut): ↑ goes back to the edit before, ↓ on.
     ("up", Action::PrevKey),
     ("down", Action::NextKey),

@@ -152,7 +152,7 @@ impl Shared {
     }
 
     /// Moves the playhead to `frame`, within the frames the trim keeps (the others are out of
-    /// the clip as exported; only `septet edit --untrim` brings them back).
+    /// the clip as exported until the trim is cleared: X with no marks, or `septet edit --untrim`).
     pub fn seek(&mut self, frame: f64) {
         let (first, last) = self.kept_range();
         self.frame = frame.clamp(first as f64, last as f64);
@@ -229,7 +229,22 @@ impl Shared {
         };
         self.dirty = true;
         self.replan(&before.planes);
+        self.keep_inside_trim();
         Some(words)
+    }
+
+    /// After a trim came back (a redo): the playhead and any mark outside what it keeps move
+    /// in or go, as the Edit screen keeps them inside the trim everywhere else.
+    fn keep_inside_trim(&mut self) {
+        let (first, last) = self.kept_range();
+        let outside = |m: &mut Option<usize>| {
+            if m.is_some_and(|k| k < first || k > last) {
+                *m = None;
+            }
+        };
+        outside(&mut self.marks.mark_in);
+        outside(&mut self.marks.mark_out);
+        self.seek(self.frame);
     }
 
     /// Re-solves the frames whose plane choice changed from `before`.

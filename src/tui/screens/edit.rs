@@ -77,6 +77,93 @@ fn visible_range(s: &Shared) -> (usize, usize) {
     }
 }
 
+/// Trims the clip itself to the marks, as one undo step (`septet edit --trim` in the TUI); with
+/// no marks set, clears the trim. The marks lie inside the trim already (they are kept there),
+/// so a trim only ever narrows, as a second `--trim` must. Edits outside stay as they were:
+/// a trim never changes the frames it keeps (docs/clip-format.md).
+fn trim_to_marks(s: &mut Shared) {
+    if s.frame_count() == 0 {
+        return s.no_clip("a trim");
+    }
+    let fps = s.fps();
+    let trimmed = s.edits().and_then(|e| e.trim).is_some();
+    match s.marks.range() {
+        Some((a, b)) => {
+            s.edit(|e| e.trim = Some((a, b)));
+            s.marks = Default::default();
+            s.seek(s.frame);
+            s.status = format!(
+                "trimmed to {}..{} ({} kept; the marks became the trim): undo brings the rest back",
+                crate::error::fps_words(a as f64 / fps),
+                seconds_words(b as f64 / fps),
+                frames_words(b - a + 1)
+            );
+        }
+        None if trimmed => {
+            s.edit(|e| e.trim = None);
+            s.status = format!(
+                "trim cleared: all {} are kept again",
+                frames_words(s.frame_count())
+            );
+        }
+        None => {
+            s.status =
+                "set in (i) and out (o) marks first: the trim keeps the frames between them".into()
+        }
+    }
+}
+
+/// Moves the keyframes at the playhead one frame on or back, keeping their interpolation and
+/// group, and the playhead with them. A key anchors the pose of its frame, so a moved key holds
+/// the pose of the frame it lands on. Never onto another key of its group (the two would
+/// become one) nor out of what the trim keeps.
+fn move_key(s: &mut Shared, later: bool) {
+    if s.frame_count() == 0 {
+        return s.no_clip("keyframes");
+    }
+    let cur = s.current();
+    let here: Vec<Key> = s
+        .edits()
+        .map(|e| e.keys.iter().filter(|k| k.frame == cur).copied().collect())
+        .unwrap_or_default();
+    if here.is_empty() {
+        s.status = "no keyframe here to move: ] and [ go to the next and previous".into();
+        return;
+    }
+    let (first, last) = s.kept_range();
+    let to = match later {
+        true if cur < last => cur + 1,
+        false if cur > first => cur - 1,
+        _ => {
+            s.status = format!(
+                "the keyframe at frame {cur} is at the {} of the clip",
+                if later { "end" } else { "start" }
+            );
+            return;
+        }
+    };
+    let taken = s.edits().is_some_and(|e| {
+        e.keys
+            .iter()
+            .any(|k| k.frame == to && here.iter().any(|h| h.group == k.group))
+    });
+    if taken {
+        s.status = format!("frame {to} has a keyframe already: delete one first");
+        return;
+    }
+    s.edit(|e| {
+        for k in e.keys.iter_mut().filter(|k| k.frame == cur) {
+            k.frame = to;
+        }
+    });
+    s.playing = false;
+    s.seek(to as f64);
+    s.status = format!(
+        "keyframe moved to frame {to} ({}); it holds that frame's pose",
+        seconds_words(to as f64 / s.fps())
+    );
+}
+
 impl EditScreen {
     /// Where the preview camera looks this frame.
     pub fn camera_now(&self, s: &Shared) -> Camera {
@@ -99,9 +186,13 @@ impl EditScreen {
                 let fps = s.fps();
                 s.status = format!(
                     "{what} would be outside the kept range {}..{} (the clip is trimmed; \
-                     septet edit --untrim widens it)",
+                     {} with no marks set keeps every frame again)",
                     crate::error::fps_words(from as f64 / fps),
-                    seconds_words(to as f64 / fps)
+                    seconds_words(to as f64 / fps),
+                    s.keymap
+                        .keys_for(Action::TrimToMarks)
+                        .first()
+                        .map_or("septet edit --untrim", |k| k.as_str())
                 );
                 false
             }
@@ -615,6 +706,8 @@ impl Component for EditScreen {
             Action::HiRes,
             Action::MarkIn,
             Action::MarkOut,
+            Action::MoveKeyEarlier,
+            Action::MoveKeyLater,
             Action::NextJoint,
             Action::NextKey,
             Action::NextView,
@@ -628,6 +721,7 @@ impl Component for EditScreen {
             Action::ToggleGhost,
             Action::TogglePath,
             Action::Trim,
+            Action::TrimToMarks,
             Action::ZoomIn,
             Action::ZoomOut,
         ]
@@ -643,11 +737,15 @@ impl Component for EditScreen {
                 s.status = "selection cleared".into();
             }
             Action::Trim => self.clip_of_selection(s),
+            Action::TrimToMarks => trim_to_marks(s),
             Action::AddKey
             | Action::DeleteKey
             | Action::NextKey
             | Action::PrevKey
             | Action::CycleInterp => self.key_action(action, s),
+            Action::MoveKeyLater | Action::MoveKeyEarlier => {
+                move_key(s, action == Action::MoveKeyLater)
+            }
             Action::SelectLimb => {
                 self.limb = Limb::ALL[(self.limb.index() + 1) % 4];
                 s.status = format!("selected {}", self.limb.name());
@@ -778,6 +876,7 @@ impl Component for EditScreen {
             Hint::one(Action::Undo, ""),
             Hint::one(Action::Save, ""),
             Hint::one(Action::Quit, ""),
+            Hint::one(Action::TrimToMarks, ""),
             Hint::one(Action::NextView, ""),
         ]
     }

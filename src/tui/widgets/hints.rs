@@ -15,6 +15,7 @@ pub fn short(a: Action) -> &'static str {
         Action::MarkOut => "out",
         Action::ClearMarks => "clear marks",
         Action::Trim => "clip of selection",
+        Action::TrimToMarks => "trim",
         Action::AddKey => "key",
         Action::NextView => "view",
         Action::Help => "help",
