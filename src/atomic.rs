@@ -245,6 +245,8 @@ fn write_stream(
         .write(true)
         .open(path)
         .map_err(|e| Error::io(path, e))?;
+    // Named if a signal stops the job meanwhile: the reader got part of it.
+    let _streaming = crate::interrupt::Streaming::new(path);
     let mut w = std::io::BufWriter::new(f);
     fill(&mut w).map_err(|e| Error::io(path, e))?;
     w.flush().map_err(|e| Error::io(path, e))

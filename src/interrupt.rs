@@ -18,6 +18,14 @@ fn pending() -> std::sync::MutexGuard<'static, Vec<(PathBuf, PathBuf)>> {
     PENDING.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// The pipes and devices being written into now (there is no temporary file to take back:
+/// what was written is out), to be named when a signal stops the job.
+static STREAMS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn streams() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    STREAMS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// From now on, a SIGINT, SIGTERM or SIGHUP removes the pending temporary files, says what
 /// was not written and ends the process by that signal.
 pub fn clean_up_on_signal() {
@@ -34,7 +42,8 @@ pub fn clean_up_on_signal() {
             };
             let mut held = pending();
             let unwritten = remove_all(&mut held);
-            say_stopped(&stopped_words(name, &unwritten));
+            let cut = streams().clone();
+            say_stopped(&stopped_words(name, &unwritten, &cut));
             // Ended by the signal, as without this handler (held stays locked till then).
             let _ = signal_hook::low_level::emulate_default_handler(signal);
             std::process::exit(128 + signal);
@@ -63,18 +72,47 @@ fn remove_all(list: &mut Vec<(PathBuf, PathBuf)>) -> Vec<PathBuf> {
         .collect()
 }
 
-fn stopped_words(signal: &str, unwritten: &[PathBuf]) -> String {
-    if unwritten.is_empty() {
-        return format!("stopped by {signal}");
+fn stopped_words(signal: &str, unwritten: &[PathBuf], cut: &[PathBuf]) -> String {
+    let names = |list: &[PathBuf]| {
+        list.iter()
+            .map(|p| crate::error::path_words(p))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut words = format!("stopped by {signal}");
+    if !unwritten.is_empty() {
+        words += &format!(
+            ": {} not written (a file that was there is as it was)",
+            names(unwritten)
+        );
     }
-    let names: Vec<String> = unwritten
-        .iter()
-        .map(|p| crate::error::path_words(p))
-        .collect();
-    format!(
-        "stopped by {signal}: {} not written (a file that was there is as it was)",
-        names.join(", ")
-    )
+    if !cut.is_empty() {
+        words += &format!(
+            "{} {} got only the start of what was being written (a pipe or device is written straight into)",
+            if unwritten.is_empty() { ":" } else { ";" },
+            names(cut)
+        );
+    }
+    words
+}
+
+/// A pipe or device being written into, from its opening until the write ends (dropped).
+pub struct Streaming(PathBuf);
+
+impl Streaming {
+    pub fn new(target: &Path) -> Streaming {
+        streams().push(target.to_path_buf());
+        Streaming(target.to_path_buf())
+    }
+}
+
+impl Drop for Streaming {
+    fn drop(&mut self) {
+        let mut list = streams();
+        if let Some(i) = list.iter().position(|p| *p == self.0) {
+            list.remove(i);
+        }
+    }
 }
 
 /// A temporary file being written into, from its creation until it is renamed into place
@@ -121,8 +159,18 @@ mod tests {
         let left = remove_all(&mut list);
         assert!(!tmp.exists() && list.is_empty());
         assert_eq!(left, vec![target]);
-        assert!(stopped_words("SIGINT", &left).contains("clip.json not written"));
-        assert_eq!(stopped_words("SIGTERM", &[]), "stopped by SIGTERM");
+        assert!(stopped_words("SIGINT", &left, &[]).contains("clip.json not written"));
+        assert_eq!(stopped_words("SIGTERM", &[], &[]), "stopped by SIGTERM");
+        let fifo = dir.path().join("pipe");
+        let said = stopped_words("SIGINT", &[], &[fifo]);
+        assert!(
+            said.contains(": ") && said.contains("pipe got only the start"),
+            "{said}"
+        );
+        let _cut = Streaming::new(&dir.path().join("pipe2"));
+        assert!(streams().iter().any(|p| p.ends_with("pipe2")));
+        drop(_cut);
+        assert!(!streams().iter().any(|p| p.ends_with("pipe2")));
     }
 
     #[test]
