@@ -29,6 +29,12 @@ fn app_on(dir: &std::path::Path) -> App {
     )
 }
 
+/// Asserts that the status line says `words`.
+#[track_caller]
+fn says(app: &App, words: &str) {
+    assert!(app.shared.status.contains(words), "{}", app.shared.status);
+}
+
 fn render(app: &mut App, w: u16, h: u16) -> (String, ratatui::buffer::Buffer) {
     let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
     let mut canvas = septet::tui::widgets::scene::Canvas::default();
@@ -458,11 +464,7 @@ fn a_clip_whose_save_fails_is_not_left() {
     let (_d, mut app) = demo_with_a_key_it_cannot_save();
     app.update(Action::NextClip);
     assert!(app.shared.dirty, "{}", app.shared.status);
-    assert!(
-        app.shared.status.contains("stays open"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "stays open");
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
     // Told to stop now (SIGTERM), the TUI keeps the edits where a write still goes.
     let kept = app.shared.save_elsewhere().unwrap();
@@ -532,11 +534,7 @@ fn every_action_a_screen_takes_is_on_its_list() {
     let (_d, mut app) = demo();
     app.screen = Screen::Export;
     app.update(Action::CyclePlane);
-    assert!(
-        app.shared.status.contains("works on the Edit screen"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "works on the Edit screen");
 }
 
 /// A key for another screen says which screen it works on (it named the current one).
@@ -544,11 +542,7 @@ fn every_action_a_screen_takes_is_on_its_list() {
 fn a_key_for_another_screen_names_that_screen() {
     let (_d, mut app) = demo();
     app.update(Action::CycleFormat);
-    assert!(
-        app.shared.status.contains("works on the Export screen"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "works on the Export screen");
     // Enter runs the calibration, starts or stops a take, and exports.
     app.update(Action::Confirm);
     assert!(
@@ -685,11 +679,7 @@ fn the_export_name_is_a_file_name_with_its_extension_shown_as_typed() {
     for c in "../clips".chars() {
         app.key(&key(KeyCode::Char(c)));
     }
-    assert!(
-        app.shared.status.contains("a file name alone"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "a file name alone");
     // The preview follows the typing, before Enter.
     let (text, _) = render(&mut app, 100, 30);
     assert!(text.contains("will write exports/clips.json"), "{text}");
@@ -1001,11 +991,7 @@ fn plane_keys_change_the_marked_range_with_the_playhead_outside_it() {
     assert_eq!((planes[0].from, planes[0].to), (120, 240));
     assert_eq!(planes[0].plane.mode.name(), "pole", "{planes:?}");
     assert_eq!(planes[0].plane.swivel_deg, 10.0, "{planes:?}");
-    assert!(
-        app.shared.status.contains("pole +10°"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "pole +10°");
 }
 
 #[test]
@@ -1147,11 +1133,7 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
     app.shared.seek(150.0);
     app.update(Action::AddKey);
     app.update(Action::AddKey);
-    assert!(
-        app.shared.status.contains("already"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "already");
     assert_eq!(app.shared.edits().unwrap().keys.len(), 1);
 }
 
@@ -1163,11 +1145,7 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
     app.update(Action::TrimToMarks);
-    assert!(
-        app.shared.status.contains("marks first"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "marks first");
     app.shared.seek(100.0);
     app.update(Action::AddKey);
     let before: Vec<_> = (0..343)
@@ -1216,7 +1194,7 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     assert!(said.contains("exported 121 frames"), "{said}");
     // Undo widens it again; redo narrows it and brings the playhead back inside.
     app.update(Action::Undo);
-    assert!(app.shared.status.contains("trim"), "{}", app.shared.status);
+    says(&app, "trim");
     assert_eq!(app.shared.kept_range(), (0, 342));
     app.shared.seek(300.0);
     app.update(Action::Redo);
@@ -1224,14 +1202,15 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     assert_eq!(app.shared.current(), 180);
     // X with no marks clears the trim, as one more undo step.
     app.update(Action::TrimToMarks);
-    assert!(
-        app.shared.status.contains("all 343 frames are kept"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "all 343 frames are kept");
     assert_eq!(app.shared.kept_range(), (0, 342));
     app.update(Action::Undo);
     assert_eq!(app.shared.kept_range(), (60, 180));
+}
+
+fn key_frames(app: &App) -> Vec<usize> {
+    let keys = &app.shared.edits().unwrap().keys;
+    keys.iter().map(|k| k.frame).collect()
 }
 
 /// alt-→ / alt-← move the keyframe at the playhead a frame, keeping its interpolation, and
@@ -1241,11 +1220,7 @@ fn a_keyframe_moves_a_frame_at_a_time_and_keeps_its_interpolation() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
     app.update(Action::MoveKeyLater);
-    assert!(
-        app.shared.status.contains("no keyframe here"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "no keyframe here");
     for k in [100.0, 102.0] {
         app.shared.seek(k);
         app.update(Action::AddKey);
@@ -1255,42 +1230,18 @@ fn a_keyframe_moves_a_frame_at_a_time_and_keeps_its_interpolation() {
     let interp = app.shared.edits().unwrap().keys[0].interp;
     app.update(Action::MoveKeyLater);
     assert_eq!(app.shared.current(), 101, "{}", app.shared.status);
-    let frames: Vec<usize> = app
-        .shared
-        .edits()
-        .unwrap()
-        .keys
-        .iter()
-        .map(|k| k.frame)
-        .collect();
-    assert_eq!(frames, vec![101, 102]);
+    assert_eq!(key_frames(&app), vec![101, 102]);
     assert_eq!(app.shared.edits().unwrap().keys[0].interp, interp);
     app.update(Action::MoveKeyLater);
-    assert!(
-        app.shared.status.contains("frame 102 has a keyframe"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "frame 102 has a keyframe");
     assert_eq!(app.shared.edits().unwrap().keys.len(), 2);
     app.update(Action::Undo);
-    let frames: Vec<usize> = app
-        .shared
-        .edits()
-        .unwrap()
-        .keys
-        .iter()
-        .map(|k| k.frame)
-        .collect();
-    assert_eq!(frames, vec![100, 102]);
+    assert_eq!(key_frames(&app), vec![100, 102]);
     // At the trim's edge the key stays.
     app.shared.edit(|e| e.trim = Some((100, 200)));
     app.shared.seek(100.0);
     app.update(Action::MoveKeyEarlier);
-    assert!(
-        app.shared.status.contains("at the start"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "at the start");
 }
 
 /// Sensor ids 4 and 5 swapped in a recording (the wrists' sensors strapped the other way).
@@ -1327,11 +1278,7 @@ fn a_swap_found_at_calibration_is_offered_ranked_by_the_take_and_taken_with_a_ke
     app.screen = Screen::Calibrate;
     app.update(Action::Confirm);
     assert!(app.shared.session.calibration.is_none());
-    assert!(
-        app.shared.status.contains("w or W takes"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "w or W takes");
     let (shown, _) = render(&mut app, 120, 40);
     assert!(shown.contains("the sensors look swapped"), "{shown}");
     let flat = shown.split_whitespace().collect::<Vec<_>>().join(" ");
@@ -1354,11 +1301,7 @@ fn a_swap_found_at_calibration_is_offered_ranked_by_the_take_and_taken_with_a_ke
         "the right map finds the level transmitter: {}",
         app.shared.status
     );
-    assert!(
-        app.shared.status.contains("saved in session.json"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "saved in session.json");
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("session.json")).unwrap())
             .unwrap();
@@ -1459,11 +1402,7 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
     app.update(Action::Stop);
     let before = app.shared.positions_at(100).unwrap();
     app.update(Action::CyclePlane);
-    assert!(
-        app.shared.status.contains("calib.json"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "calib.json");
     app.update(Action::Save);
     std::fs::write(&calib, &good).unwrap();
     let mut app = app_on(d.path());
@@ -1480,11 +1419,7 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
     );
     // The file's frames did not carry it: unsaved until saved, and said.
     assert!(app.shared.dirty);
-    assert!(
-        app.shared.status.contains("re-solved now"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "re-solved now");
     app.update(Action::Save);
     let mut app = app_on(d.path());
     wait_for_take(&mut app);
