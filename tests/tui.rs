@@ -1244,6 +1244,52 @@ fn a_keyframe_moves_a_frame_at_a_time_and_keeps_its_interpolation() {
     says(&app, "at the start");
 }
 
+/// A continuity edit follows the frame before it: re-solving just its stretch gives what
+/// re-solving the whole clip gives, so a saved clip reopens (re-solved whole) as it was
+/// shown and saved. Solved cold at the stretch's start, the left hip and knee came back up
+/// to 0.98° off after an arm edit over the whole clip, and the clip reopened unsaved.
+#[test]
+fn a_continuity_edit_after_another_reopens_as_it_was_saved() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.update(Action::CyclePlane); // the left arm to the pole, over the whole clip
+    app.shared.seek(60.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(120.0);
+    app.update(Action::MarkOut);
+    for a in [
+        Action::SelectLimb,
+        Action::SelectLimb,
+        Action::CyclePlane,
+        Action::CyclePlane,
+    ] {
+        app.update(a);
+    }
+    says(&app, "left_leg: continuity");
+    let planes = &app.shared.edits().unwrap().planes;
+    assert_eq!(planes.len(), 2, "{planes:?}");
+    let shown: Vec<_> = (0..343)
+        .map(|k| app.shared.positions_at(k).unwrap())
+        .collect();
+    app.update(Action::Save);
+    let again = app_on(d.path());
+    assert!(
+        !again.shared.dirty,
+        "reopened unsaved: {}",
+        again.shared.status
+    );
+    for (k, was) in shown.iter().enumerate() {
+        let now = again.shared.positions_at(k).unwrap();
+        for (a, b) in now.iter().zip(was.iter()) {
+            assert!(
+                (*a - *b).length() < 1e-4,
+                "frame {k} moved {} m",
+                (*a - *b).length()
+            );
+        }
+    }
+}
+
 /// Sensor ids 4 and 5 swapped in a recording (the wrists' sensors strapped the other way).
 fn swap_wrist_ids(path: &std::path::Path) {
     let text = std::fs::read_to_string(path).unwrap();

@@ -746,6 +746,7 @@ pub fn resolve_range(
     to: usize,
 ) {
     let ramp = (0.2 * fps).max(1.0);
+    let (from, to) = with_continuity(edits, fps, raw.len().min(frames.len()), from, to);
     let new_solver = || {
         let mut s = Solver::new(calib, [LimbPlane::default(); 4]);
         s.skeleton = skeleton.clone();
@@ -791,6 +792,38 @@ pub fn resolve_range(
         }
         frames[k] = pose;
     }
+}
+
+/// `from..=to` widened so that solving it alone gives what solving the whole clip gives: a
+/// frame in continuity follows the frame before it, so a stretch starts where no limb is in
+/// continuity (that frame's solve needs nothing before it) and runs on while the frames after
+/// it follow it. Solved cold at a continuity frame, a stretch took the sensor's plane there
+/// where the whole clip carried the plane in, and a reopened clip (re-solved whole) came back
+/// up to a degree off what the session showed and saved.
+pub fn with_continuity(
+    edits: &[plane::PlaneEdit],
+    fps: f64,
+    frames: usize,
+    from: usize,
+    to: usize,
+) -> (usize, usize) {
+    let ramp = (0.2 * fps).max(1.0);
+    let follows = |k: usize| {
+        Limb::ALL.into_iter().any(|limb| {
+            layers(edits, limb, k, ramp)
+                .iter()
+                .any(|(p, _)| p.mode == PlaneMode::Continuity)
+        })
+    };
+    let last = frames.saturating_sub(1);
+    let (mut from, mut to) = (from.min(last), to.min(last));
+    while from > 0 && follows(from) {
+        from -= 1;
+    }
+    while to < last && follows(to + 1) {
+        to += 1;
+    }
+    (from, to)
 }
 
 /// The most layers of a limb's plane edits solved at one frame (the unedited plane and two

@@ -268,6 +268,8 @@ impl Shared {
             l.edited.edits.planes.clone(),
             l.edited.base.fps,
         );
+        // The stretch the re-solve really covers (continuity carries it on), compared whole.
+        let (from, to) = crate::solve::with_continuity(&planes, fps, l.raw.len(), from, to);
         let raw = &l.raw;
         let mut changed = false;
         l.edited.update_base(|frames| {
