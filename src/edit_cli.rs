@@ -378,6 +378,11 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
             .trim(parse_range(t, "--trim")?, &what)
             .map_err(Error::usage)?;
         edited.apply(|e| e.trim = Some(range));
+        let mut cleared = false;
+        edited.apply(|e| cleared = e.drop_marks_outside_trim());
+        if cleared {
+            notes.push("the TUI's marks lay outside the new trim and are cleared".into());
+        }
     }
     for t in &args.keys {
         let f = edited

@@ -1138,8 +1138,9 @@ fn a_trimmed_clip_takes_no_key_mark_or_plane_edit_outside_what_it_keeps() {
 }
 
 /// X trims the clip itself to the marks as one undo step: the frames it keeps play as they
-/// did, the saved clip carries the trim and exports only those frames; X with no marks keeps
-/// every frame again, and a redo of the trim brings the playhead back inside it.
+/// did, the saved clip carries the trim and exports only those frames; undo gives back the
+/// state before it (the marks stay), X again keeps every frame again, and a redo of the trim
+/// brings the playhead back inside it.
 #[test]
 fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     let (d, mut app) = demo();
@@ -1156,18 +1157,9 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     app.shared.seek(180.0);
     app.update(Action::MarkOut);
     app.update(Action::TrimToMarks);
-    assert!(
-        app.shared
-            .status
-            .contains("trimmed to 0.5..1.5 s (121 frames kept"),
-        "{}",
-        app.shared.status
-    );
+    says(&app, "trimmed to 0.5..1.5 s (121 frames kept");
     assert_eq!(app.shared.kept_range(), (60, 180));
-    assert!(
-        app.shared.marks.range().is_none(),
-        "the marks became the trim"
-    );
+    assert_eq!(app.shared.marks.range(), Some((60, 180)), "the marks stay");
     // A trim never changes the frames it keeps (the key before it still shapes them).
     for (k, was) in before.iter().enumerate().take(181).skip(60) {
         let now = app.shared.positions_at(k).unwrap();
@@ -1192,20 +1184,64 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
         common::p(&x)
     )));
     assert!(said.contains("exported 121 frames"), "{said}");
-    // Undo widens it again; redo narrows it and brings the playhead back inside.
+    // Undo widens it again, the marks as they were; a redo narrows it once more, and a mark
+    // set outside it meanwhile goes, the playhead comes back inside.
     app.update(Action::Undo);
     says(&app, "trim");
     assert_eq!(app.shared.kept_range(), (0, 342));
+    assert_eq!(app.shared.marks.range(), Some((60, 180)));
     app.shared.seek(300.0);
+    app.update(Action::MarkOut);
     app.update(Action::Redo);
     assert_eq!(app.shared.kept_range(), (60, 180));
     assert_eq!(app.shared.current(), 180);
-    // X with no marks clears the trim, as one more undo step.
+    assert_eq!(
+        app.shared.marks.mark_out, None,
+        "a mark outside the trim goes"
+    );
+    // Marks inside a trim narrow it; with the marks on the trim, X clears it.
+    app.shared.seek(90.0);
+    app.update(Action::MarkOut);
+    app.update(Action::TrimToMarks);
+    assert_eq!(app.shared.kept_range(), (60, 90));
     app.update(Action::TrimToMarks);
     says(&app, "all 343 frames are kept");
     assert_eq!(app.shared.kept_range(), (0, 342));
     app.update(Action::Undo);
-    assert_eq!(app.shared.kept_range(), (60, 180));
+    assert_eq!(app.shared.kept_range(), (60, 90));
+}
+
+/// Marks a file keeps outside its trim (a trim set by hand or with `septet edit --untrim
+/// --trim`) select nothing the clip keeps: they are dropped when it is read, and the command
+/// line says so when its trim leaves them out.
+#[test]
+fn marks_outside_the_trim_are_dropped_and_x_never_widens_the_trim() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.shared.seek(100.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(160.0);
+    app.update(Action::MarkOut);
+    app.update(Action::Save);
+    let path = d.path().join("clips/walk.json");
+    let said = common::ok(&common::sh(&format!(
+        "edit {} --untrim --trim 0..0.5 --out {}",
+        common::p(&path),
+        common::p(&path)
+    )));
+    assert!(said.contains("marks lay outside the new trim"), "{said}");
+    let saved = septet::clip::Clip::read(&path).unwrap();
+    assert!(saved.extra["edits"]["marks"].is_null(), "{said}");
+    // Written by hand outside the trim, they are not read as a selection either.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["edits"]["marks"] = serde_json::json!([0.8, 1.3]);
+    std::fs::write(&path, v.to_string()).unwrap();
+    let mut app = app_on(d.path());
+    assert_eq!(app.shared.marks.range(), None);
+    assert_eq!(app.shared.kept_range(), (0, 60));
+    app.update(Action::TrimToMarks);
+    says(&app, "trim cleared");
 }
 
 fn key_frames(app: &App) -> Vec<usize> {

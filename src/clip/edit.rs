@@ -392,7 +392,22 @@ impl Edits {
             });
         }
         e.keys.sort_by_key(|k| k.frame);
+        // A selection outside the trim (a file trimmed by hand, say) selects nothing the clip
+        // keeps: it is left behind, as the TUI keeps marks inside the trim everywhere else.
+        e.drop_marks_outside_trim();
         Ok(e)
+    }
+
+    /// Clears the marks when they do not lie inside the trim; whether it did.
+    pub fn drop_marks_outside_trim(&mut self) -> bool {
+        let outside = match (self.marks, self.trim) {
+            (Some((a, b)), Some((from, to))) => a < from || b > to,
+            _ => false,
+        };
+        if outside {
+            self.marks = None;
+        }
+        outside
     }
 
     /// Sets `limb`'s plane over `from..=to`. Earlier choices for the limb wholly inside the

@@ -40,7 +40,7 @@ actions! {
     MarkOut = "mark_out", "set the out mark here";
     ClearMarks = "clear_marks", "clear in and out marks";
     Trim = "trim", "make a clip from in to out that plays as they do (saved in clips/)";
-    TrimToMarks = "trim_to_marks", "trim this clip to the marks (undoable); with no marks set, keep every frame again";
+    TrimToMarks = "trim_to_marks", "trim this clip to the marks (undoable); again, or with no marks, keep every frame again";
     AddKey = "add_key", "add a keyframe here";
     DeleteKey = "delete_key", "delete the keyframe here";
     NextKey = "next_key", "next keyframe";

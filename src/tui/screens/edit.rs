@@ -77,36 +77,40 @@ fn visible_range(s: &Shared) -> (usize, usize) {
     }
 }
 
-/// Trims the clip itself to the marks, as one undo step (`septet edit --trim` in the TUI); with
-/// no marks set, clears the trim. The marks lie inside the trim already (they are kept there),
-/// so a trim only ever narrows, as a second `--trim` must. Edits outside stay as they were:
-/// a trim never changes the frames it keeps (docs/clip-format.md).
+/// Trims the clip itself to the marks, as one undo step (`septet edit --trim` in the TUI). The
+/// marks lie inside the trim (they are kept there), so a trim only ever narrows, as a second
+/// `--trim` must; they stay set, so an undo gives back the state before it. Pressed again
+/// with the marks on the trim, or with no marks, it clears the trim. Edits outside stay as
+/// they were: a trim never changes the frames it keeps (docs/clip-format.md).
 fn trim_to_marks(s: &mut Shared) {
     if s.frame_count() == 0 {
         return s.no_clip("a trim");
     }
     let fps = s.fps();
-    let trimmed = s.edits().and_then(|e| e.trim).is_some();
+    let trim = s.edits().and_then(|e| e.trim);
     match s.marks.range() {
-        Some((a, b)) => {
-            s.edit(|e| e.trim = Some((a, b)));
-            s.marks = Default::default();
+        Some(marks) if trim != Some(marks) => {
+            if !EditScreen::inside_trim(s, marks, "a trim to the marks") {
+                return;
+            }
+            let (a, b) = marks;
+            s.edit(|e| e.trim = Some(marks));
             s.seek(s.frame);
             s.status = format!(
-                "trimmed to {}..{} ({} kept; the marks became the trim): undo brings the rest back",
+                "trimmed to {}..{} ({} kept): undo, or X again, brings the rest back",
                 crate::error::fps_words(a as f64 / fps),
                 seconds_words(b as f64 / fps),
                 frames_words(b - a + 1)
             );
         }
-        None if trimmed => {
+        _ if trim.is_some() => {
             s.edit(|e| e.trim = None);
             s.status = format!(
                 "trim cleared: all {} are kept again",
                 frames_words(s.frame_count())
             );
         }
-        None => {
+        _ => {
             s.status =
                 "set in (i) and out (o) marks first: the trim keeps the frames between them".into()
         }
@@ -184,15 +188,15 @@ impl EditScreen {
         match s.kept_range() {
             (from, to) if a < from || b > to => {
                 let fps = s.fps();
+                let key = |a: Action| s.keymap.keys_for(a).first().cloned();
+                let widen = match (key(Action::ClearMarks), key(Action::TrimToMarks)) {
+                    (Some(x), Some(t)) => format!("{x} then {t} keep every frame again"),
+                    _ => "septet edit --untrim widens it".into(),
+                };
                 s.status = format!(
-                    "{what} would be outside the kept range {}..{} (the clip is trimmed; \
-                     {} with no marks set keeps every frame again)",
+                    "{what} would be outside the kept range {}..{} (the clip is trimmed; {widen})",
                     crate::error::fps_words(from as f64 / fps),
                     seconds_words(to as f64 / fps),
-                    s.keymap
-                        .keys_for(Action::TrimToMarks)
-                        .first()
-                        .map_or("septet edit --untrim", |k| k.as_str())
                 );
                 false
             }
