@@ -389,13 +389,42 @@ pub fn edit(input: &Path, args: &EditArgs, out: &Path) -> Result<Vec<String>> {
             .timeline()
             .frame(*t, &format!("--key {t}"))
             .map_err(Error::usage)?;
-        edited.apply(|e| {
-            e.keys.push(Key {
-                frame: f,
-                interp,
-                group,
-            })
-        });
+        // A key already there (of the group) is one key: given again, it is not added twice,
+        // and an --interp given that differs changes the one there (said either way).
+        let there = edited
+            .edits
+            .keys
+            .iter()
+            .find(|k| k.frame == f && k.group == group)
+            .map(|k| k.interp);
+        match there {
+            Some(was) if was == interp || args.interp.is_none() => notes.push(format!(
+                "--key {t}: the clip has that key already; not added again"
+            )),
+            Some(was) => {
+                edited.apply(|e| {
+                    for k in e
+                        .keys
+                        .iter_mut()
+                        .filter(|k| k.frame == f && k.group == group)
+                    {
+                        k.interp = interp;
+                    }
+                });
+                notes.push(format!(
+                    "--key {t}: the key there is {} now (it was {})",
+                    interp.name(),
+                    was.name()
+                ));
+            }
+            None => edited.apply(|e| {
+                e.keys.push(Key {
+                    frame: f,
+                    interp,
+                    group,
+                })
+            }),
+        }
     }
     for spec in &args.filters {
         let f = parse_filter(spec, &edited.timeline())?;

@@ -185,6 +185,25 @@ fn headless_edits_are_carried_applied_on_export_and_valid() {
     )));
     let again = Clip::read(&e2).unwrap();
     assert_eq!(again.extra["edits"]["keys"].as_array().unwrap().len(), 3);
+    // A key given again is one key: said, and an --interp that differs changes it.
+    let e3 = d.path().join("e3.json");
+    let said = ok(&sh(&format!("edit {} --key 4.0 --out {}", p(&e2), p(&e3))));
+    assert!(
+        said.contains("--key 4: the clip has that key already"),
+        "{said}"
+    );
+    let said = ok(&sh(&format!(
+        "edit {} --key 4.0 --interp linear --out {}",
+        p(&e2),
+        p(&e3)
+    )));
+    assert!(
+        said.contains("the key there is linear now (it was step)"),
+        "{said}"
+    );
+    let keys = Clip::read(&e3).unwrap().extra["edits"]["keys"].clone();
+    assert_eq!(keys.as_array().unwrap().len(), 3);
+    assert!(keys.to_string().contains("linear"), "{keys}");
     assert_eq!(again.extra["edits"]["filters"].as_array().unwrap().len(), 2);
     // Export applies them: trimmed to 4 s, resampled.
     let x = d.path().join("x.json");

@@ -688,15 +688,14 @@ fn the_export_name_is_a_file_name_with_its_extension_shown_as_typed() {
     }
     app.key(&key(KeyCode::Enter));
     let (text, _) = render(&mut app, 100, 30);
-    assert!(text.contains("will write exports/clips.json"), "{text}");
+    // The other format's extension typed asks for that format, and says so.
+    assert!(text.contains("will write exports/clips.bvh"), "{text}");
     // The name as it stands is said whole once typed: the refused `../` is not in it.
-    assert!(
-        app.shared
-            .status
-            .contains("the export is named exports/clips.json"),
-        "{}",
-        app.shared.status
+    says(
+        &app,
+        "the export is named exports/clips.bvh, so the format is BVH",
     );
+    app.update(Action::CycleFormat);
     // Typed again and emptied: the preview names the clip's own name, which Enter gives (it
     // went on naming clips.json, and walk.json was written).
     app.key(&key(KeyCode::Enter));
@@ -1242,6 +1241,30 @@ fn marks_outside_the_trim_are_dropped_and_x_never_widens_the_trim() {
     assert_eq!(app.shared.kept_range(), (0, 60));
     app.update(Action::TrimToMarks);
     says(&app, "trim cleared");
+}
+
+/// A clip of marked frames that a plane edit across the marks shapes is baked, and says that
+/// edit is why (it blamed keys or filters beyond the marks, with none there).
+#[test]
+fn a_clip_of_the_marks_says_which_edit_baked_it() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    app.update(Action::CyclePlane); // the left arm to the pole, over the whole clip
+    app.shared.seek(160.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(220.0);
+    app.update(Action::MarkOut);
+    app.update(Action::Trim);
+    says(
+        &app,
+        "(the edits baked in: a plane edit across a mark shapes these frames)",
+    );
+    let cut = septet::clip::Clip::read(&d.path().join("clips/walk_160-220.json")).unwrap();
+    assert_eq!(cut.frames.len(), 61);
+    assert!(
+        cut.extra.get("solve").is_none(),
+        "a baked clip is not linked"
+    );
 }
 
 fn key_frames(app: &App) -> Vec<usize> {

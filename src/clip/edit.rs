@@ -784,35 +784,38 @@ impl Edited {
     }
 
     /// [`Edited::excerpt`] where it plays frames `a..=b` as they play here (to a micrometre
-    /// and a microradian), else those frames as played, baked (`true`; no longer linked to
-    /// the take, so nothing re-solves over them). A key outside the marks shapes the cubic
-    /// through the frames inside them, and a filter or plane edit cut at a mark eases in or
-    /// blends there where the whole one did not, so the excerpt's own edits would play
+    /// and a microradian), else those frames as played, baked, with why in words (no longer
+    /// linked to the take, so nothing re-solves over them). A key outside the marks shapes the
+    /// cubic through the frames inside them, and a filter or plane edit cut at a mark eases in
+    /// or blends there where the whole one did not, so the excerpt's own edits would play
     /// otherwise. One copy of the frames is made; they are compared pose by pose only where a
     /// key lies outside the marks (a key far before may leave them as they were).
-    pub fn excerpt_as_played(&self, a: usize, b: usize) -> (Clip, bool) {
+    pub fn excerpt_as_played(&self, a: usize, b: usize) -> (Clip, Option<&'static str>) {
         let crosses = |from: usize, to: usize| (from < a && a <= to) || (from <= b && b < to);
-        let cut_at_a_mark = self.edits.filters.iter().any(|f| crosses(f.from, f.to))
-            || self.edits.planes.iter().any(|p| crosses(p.from, p.to));
+        let plane_cut = self.edits.planes.iter().any(|p| crosses(p.from, p.to));
+        let filter_cut = self.edits.filters.iter().any(|f| crosses(f.from, f.to));
         let keys_outside = self.edits.keys.iter().any(|k| !(a..=b).contains(&k.frame));
-        if !cut_at_a_mark && !keys_outside {
-            return (self.excerpt(a, b), false);
-        }
-        if !cut_at_a_mark {
+        let why = match (plane_cut, filter_cut, keys_outside) {
+            (true, _, _) => "a plane edit across a mark shapes these frames",
+            (_, true, _) => "a filter across a mark shapes these frames",
+            (_, _, true) => "a key beyond the marks shapes these frames",
+            _ => return (self.excerpt(a, b), None),
+        };
+        if !plane_cut && !filter_cut {
             let mut cut = self.excerpt(a, b);
             let extra = std::mem::take(&mut cut.extra);
             let own = Edited::new(cut, self.edits.excerpt(a, b));
             if (a..=b).all(|k| same_pose(&own.pose(k - a), &self.pose(k))) {
                 let mut cut = own.base;
                 cut.extra = extra;
-                return (cut, false);
+                return (cut, None);
             }
         }
         let mut baked = self.render_range(a, b, &mut |_| {});
         // Its frames are no solver's output now: a plane edit re-solved from the take would
         // put the solve back over the baked keys, so the link to the take goes.
         baked.extra.remove("solve");
-        (baked, true)
+        (baked, Some(why))
     }
 
     /// Moves what a clip of frames `a..=b` carries onto its own axis and says where it is from.
@@ -1112,7 +1115,11 @@ mod tests {
             }
         });
         let (cut, baked) = e.excerpt_as_played(20, 100);
-        assert!(baked, "the key at 0 shapes frames 20–40");
+        assert_eq!(
+            baked,
+            Some("a key beyond the marks shapes these frames"),
+            "the key at 0 shapes frames 20–40"
+        );
         assert!(
             cut.extra.get("solve").is_none(),
             "no re-solve over baked frames"
@@ -1124,7 +1131,7 @@ mod tests {
         // Keys all inside, the marks on the first and last: the edits travel, unbaked, and
         // the link to the take with them.
         let (cut, baked) = e.excerpt_as_played(0, 80);
-        assert!(!baked);
+        assert!(baked.is_none());
         assert_eq!(edits_of_clip(&cut).keys.len(), 3);
         assert_eq!(cut.frames, c.frames[0..=80]);
         assert_eq!(cut.extra["solve"]["first_frame"], 0);
@@ -1138,7 +1145,11 @@ mod tests {
             })
         });
         let (cut, baked) = e.excerpt_as_played(50, 90);
-        assert!(baked, "the filter crosses both marks");
+        assert_eq!(
+            baked,
+            Some("a filter across a mark shapes these frames"),
+            "the filter crosses both marks"
+        );
         for k in 50..=90 {
             assert!(same_pose(&cut.frames[k - 50], &e.pose(k)), "frame {k}");
         }

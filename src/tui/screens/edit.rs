@@ -139,9 +139,15 @@ fn move_key(s: &mut Shared, later: bool) {
         true if cur < last => cur + 1,
         false if cur > first => cur - 1,
         _ => {
+            let trimmed = s.edits().is_some_and(|e| e.trim.is_some());
             s.status = format!(
-                "the keyframe at frame {cur} is at the {} of the clip",
-                if later { "end" } else { "start" }
+                "the keyframe at frame {cur} is at the {} of {}",
+                if later { "end" } else { "start" },
+                if trimmed {
+                    "what the trim keeps"
+                } else {
+                    "the clip"
+                }
             );
             return;
         }
@@ -165,6 +171,19 @@ fn move_key(s: &mut Shared, later: bool) {
     s.status = format!(
         "keyframe moved to frame {to} ({}); it holds that frame's pose",
         seconds_words(to as f64 / s.fps())
+    );
+}
+
+/// What a mark dragged on the timeline now says, as the keys' marks do.
+fn dragged_words(s: &mut Shared, which: &str, at: usize, held_by_trim: bool) {
+    s.status = format!(
+        "{which} at frame {at} ({}){}",
+        seconds_words(at as f64 / s.fps()),
+        if held_by_trim {
+            ", held at the trim's edge"
+        } else {
+            ""
+        }
     );
 }
 
@@ -234,6 +253,8 @@ impl EditScreen {
             if out { "out" } else { "in" },
             seconds_words(cur as f64 / s.fps()),
             match cleared {
+                Some((which, at)) if at == cur =>
+                    format!("; the {which} mark was on this frame too and is cleared"),
                 Some((which, at)) =>
                     format!("; the {which} mark at frame {at} was on the wrong side and is cleared"),
                 None => String::new(),
@@ -285,7 +306,21 @@ impl EditScreen {
                     .edits()
                     .and_then(|e| e.keys.iter().find(|k| k.frame == cur))
                     .map_or("", |k| k.interp.name());
-                s.status = format!("keyframe {cur}: {name}");
+                // A key's interpolation shapes the segment it starts: the last key starts none.
+                let last = s.edits().is_some_and(|e| {
+                    e.keys
+                        .iter()
+                        .filter(|k| k.frame == cur)
+                        .all(|k| !e.keys.iter().any(|n| n.group == k.group && n.frame > cur))
+                });
+                s.status = format!(
+                    "keyframe {cur}: {name}{}",
+                    if last {
+                        " (it shows once a key follows: the last key starts no segment)"
+                    } else {
+                        ""
+                    }
+                );
             }
             Action::CycleInterp | Action::DeleteKey => {
                 s.status = "no keyframe here: K adds one".into()
@@ -412,10 +447,9 @@ impl EditScreen {
                 s.status = format!(
                     "frames {a}–{b} made a clip of their own: {}{}",
                     s.session_relative(&path),
-                    if baked {
-                        " (the edits baked in: keys or filters beyond the marks shape these frames)"
-                    } else {
-                        ""
+                    match baked {
+                        Some(why) => format!(" (the edits baked in: {why})"),
+                        None => String::new(),
                     }
                 );
                 if !s.session.clips.contains(&path) {
@@ -467,16 +501,20 @@ impl EditScreen {
             Dragging::In if s.marks.mark_out.is_none_or(|o| mark_at < o) => {
                 s.marks.mark_in = Some(mark_at);
                 s.dirty = true;
+                dragged_words(s, "in", mark_at, k != mark_at);
             }
             Dragging::Out if s.marks.mark_in.is_none_or(|i| mark_at > i) => {
                 s.marks.mark_out = Some(mark_at);
                 s.dirty = true;
+                dragged_words(s, "out", mark_at, k != mark_at);
+            }
+            Dragging::In | Dragging::Out => {
+                s.status = "the in mark stays before the out mark".into();
             }
             Dragging::Playhead => {
                 s.playing = false;
                 s.seek(k as f64);
             }
-            _ => {}
         }
     }
 
@@ -544,6 +582,7 @@ impl EditScreen {
             clip_title(&l.path, &l.edited.base.name),
             st.accent,
         ));
+        // The frame and the last one, as a timeline's end frame reads (frames count from 0).
         lines.push(Line::from(format!("frame {k}/{}", n.saturating_sub(1))));
         lines.push(Line::from(format!(
             "{} · {} fps",

@@ -299,7 +299,7 @@ impl ExportScreen {
                     (Some((a, b)), Some(_)) => format!("{all}, frames {a}–{b}"),
                     // ←/→ has nothing to choose between: say how to make a choice.
                     (Some((a, b)), None) => {
-                        format!("{all}, frames {a}–{b} (i and o on Edit mark a part to export)")
+                        format!("{all}, frames {a}–{b} (i, o on Edit mark a part)")
                     }
                     (None, _) => "no frames".into(),
                 }
@@ -399,12 +399,28 @@ impl Component for ExportScreen {
                 }
                 KeyCode::Enter => {
                     let t = text.trim().to_string();
+                    // A name typed with the other format's extension asks for that format
+                    // (the extension was otherwise rewritten without a word).
+                    let lower = t.to_ascii_lowercase();
+                    let asked = match self.format {
+                        Format::Json if lower.ends_with(".bvh") => Some(Format::Bvh),
+                        Format::Bvh if lower.ends_with(".json") => Some(Format::Json),
+                        _ => None,
+                    };
                     self.name = (!t.is_empty()).then_some(t);
                     self.editing = None;
+                    if let Some(f) = asked {
+                        self.format = f;
+                    }
                     // Said whole: a `/` or a leading dot typed was refused key by key.
                     s.status = format!(
-                        "the export is named {} (enter writes it)",
-                        s.session_relative(&self.target(s))
+                        "the export is named {}{} (enter writes it)",
+                        s.session_relative(&self.target(s)),
+                        if asked.is_some() {
+                            format!(", so the format is {}", self.ext().to_uppercase())
+                        } else {
+                            String::new()
+                        }
                     );
                 }
                 KeyCode::Esc => self.editing = None,
