@@ -1453,6 +1453,7 @@ fn save_and_quit_where_saving_fails_keeps_the_edits_elsewhere() {
     assert!(app.quit, "{}", app.shared.status);
     let words = app.shared.farewell.clone().expect("where the edits went");
     assert!(words.contains("edits NOT saved in place"), "{words}");
+    assert!(app.shared.farewell_failed, "the exit status says it too");
     let kept = words.rsplit("kept instead in ").next().unwrap();
     let back = septet::clip::Clip::read(std::path::Path::new(kept)).unwrap();
     let _ = std::fs::remove_file(kept);

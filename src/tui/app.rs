@@ -98,7 +98,10 @@ impl App {
                     match self.shared.save_or_keep() {
                         // Said once the terminal is back, as a signal's save is.
                         Ok(None) => self.shared.farewell = Some(self.shared.status.clone()),
-                        Ok(Some(kept)) => self.shared.farewell = Some(kept),
+                        Ok(Some(kept)) => {
+                            self.shared.farewell = Some(kept);
+                            self.shared.farewell_failed = true;
+                        }
                         Err(neither) => self.shared.status = neither,
                     }
                     self.quit = !self.shared.dirty;

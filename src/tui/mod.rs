@@ -299,6 +299,11 @@ pub fn run(session: Option<PathBuf>, theme: Option<String>, device: Option<Strin
             if let Some(words) = app.shared.farewell.take() {
                 // After the terminal is put back, where the operator will read it.
                 drop(_guard);
+                if app.shared.farewell_failed {
+                    // Exit status 1 (DESIGN.md's "any other failure"): asked to save, septet
+                    // could not write the clip where it was.
+                    return Err(Error::failed(words));
+                }
                 crate::say!("septet: {words}");
             }
             Ok(())

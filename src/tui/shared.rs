@@ -78,6 +78,9 @@ pub struct Shared {
     pub save_after_drawing: bool,
     /// Said on stderr once the terminal is restored after a quit (where edits went).
     pub farewell: Option<String>,
+    /// The quit's save did not write the clip in place (its edits went elsewhere): the exit
+    /// status says so to a script, as the farewell does to the operator.
+    pub farewell_failed: bool,
     pub status: String,
     /// The last status messages, oldest first, for the help to show whole (a status row
     /// holds three lines of one at most).
@@ -121,6 +124,7 @@ impl Shared {
             dirty: false,
             save_after_drawing: false,
             farewell: None,
+            farewell_failed: false,
             status: String::new(),
             said: Default::default(),
             keymap,
