@@ -419,7 +419,7 @@ fn a_big_first_clip_that_fails_in_the_background_gives_way_to_the_next() {
 /// Switching clips saves the one left and keeps its undo steps: back on it, `u` undoes what
 /// was done before the switch ("nothing to undo" before).
 #[test]
-fn a_clip_left_and_opened_again_keeps_its_undo_steps() {
+fn a_clip_left_and_opened_again_keeps_its_undo_steps_and_playhead() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
     app.shared.seek(60.0);
@@ -433,6 +433,7 @@ fn a_clip_left_and_opened_again_keeps_its_undo_steps() {
         1,
         "read back with its key"
     );
+    assert_eq!(app.shared.current(), 60, "the playhead where it was left");
     app.update(Action::Undo);
     assert!(
         app.shared.status.starts_with("undone: key at "),

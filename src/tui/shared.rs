@@ -47,6 +47,15 @@ fn near_pose(a: &crate::skeleton::Pose, b: &crate::skeleton::Pose) -> bool {
     a.agrees_with(b, 1e-5, 1e-9)
 }
 
+/// A clip left for another: its path, the edits it was left (and saved) with, its undo steps
+/// and where its playhead stood.
+struct LeftClip {
+    path: PathBuf,
+    edits: Edits,
+    history: History,
+    frame: f64,
+}
+
 /// Where the screen was drawn last, for the mouse.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct HitAreas {
@@ -99,9 +108,9 @@ pub struct Shared {
     pub recording: Option<LiveTake>,
     /// The built-in tracker simulator replaying this session's recordings, when started here.
     pub simulator: Option<std::process::Child>,
-    /// Each clip left for another: its path, the edits it was left (and saved) with, and its
-    /// undo steps, given back when it opens again with those edits.
-    histories: Vec<(PathBuf, Edits, History)>,
+    /// Each clip left for another, given back its undo steps and playhead when it opens
+    /// again with the edits it was left with.
+    histories: Vec<LeftClip>,
     /// What saving the clip left said, for the status line once the next one is open.
     left_saved: Option<String>,
     /// Opening the session's first readable clip, with a big one reading in the background:
@@ -391,19 +400,26 @@ impl Shared {
         let saved = self.left_saved.take();
         // The undo steps of the clip left stay with it (saved just above, so its edits are what
         // a reopen reads).
+        let frame = self.frame;
         if let Some(left) = self.loaded.as_mut() {
             let history = left.edited.take_history();
             let (path, edits) = (left.path.clone(), left.edited.edits.clone());
-            self.histories.retain(|(p, _, _)| *p != path);
-            self.histories.push((path, edits, history));
+            self.histories.retain(|h| h.path != path);
+            self.histories.push(LeftClip {
+                path,
+                edits,
+                history,
+                frame,
+            });
         }
-        if let Some(i) = self
+        let back = self
             .histories
             .iter()
-            .position(|(p, e, _)| *p == loaded.path && *e == loaded.edited.edits)
-        {
-            let (_, _, history) = self.histories.swap_remove(i);
-            loaded.edited.restore_history(history);
+            .position(|h| h.path == loaded.path && h.edits == loaded.edited.edits)
+            .map(|i| self.histories.swap_remove(i));
+        let playhead = back.as_ref().map_or(0.0, |h| h.frame);
+        if let Some(h) = back {
+            loaded.edited.restore_history(h.history);
         }
         self.marks = Marks {
             mark_in: loaded.edited.edits.marks.map(|t| t.0),
@@ -411,8 +427,8 @@ impl Shared {
         };
         self.loaded = Some(loaded);
         self.clip_index = k;
-        // The first frame the clip keeps.
-        self.seek(0.0);
+        // Where the playhead was left in this clip, else the first frame the clip keeps.
+        self.seek(playhead);
         // Re-solve where the saved plane edits apply (nothing if there are none); frames that
         // did not carry them (saved with no take or calibration to re-solve from) are unsaved.
         self.dirty = self.replan(&[]);
