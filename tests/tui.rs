@@ -7,6 +7,7 @@ use ratatui::backend::TestBackend;
 use ratatui::style::Color;
 use septet::render::cells::ColorDepth;
 use septet::session::Session;
+use septet::skeleton::Joint;
 use septet::tui::action::Action;
 use septet::tui::app::App;
 use septet::tui::keymap::KeyMap;
@@ -1304,10 +1305,36 @@ fn a_keyframe_moves_a_frame_at_a_time_and_keeps_its_interpolation() {
     says(&app, "at the start");
 }
 
+/// Saves the clip the app shows, reopens the session and checks it comes back as shown: the
+/// reopen re-solves every plane edit over the whole clip, so any stretch re-solved alone
+/// that came out otherwise shows here (and the reopened clip says it is unsaved).
+fn reopens_as_shown(d: &std::path::Path, app: &mut App) {
+    let shown: Vec<_> = (0..343)
+        .map(|k| app.shared.positions_at(k).unwrap())
+        .collect();
+    app.update(Action::Save);
+    let again = app_on(d);
+    assert!(
+        !again.shared.dirty,
+        "reopened unsaved: {}",
+        again.shared.status
+    );
+    for (k, was) in shown.iter().enumerate() {
+        let now = again.shared.positions_at(k).unwrap();
+        for (a, b) in now.iter().zip(was.iter()) {
+            assert!(
+                (*a - *b).length() < 1e-4,
+                "frame {k} moved {} m",
+                (*a - *b).length()
+            );
+        }
+    }
+}
+
 /// A continuity edit follows the frame before it: re-solving just its stretch gives what
-/// re-solving the whole clip gives, so a saved clip reopens (re-solved whole) as it was
-/// shown and saved. Solved cold at the stretch's start, the left hip and knee came back up
-/// to 0.98° off after an arm edit over the whole clip, and the clip reopened unsaved.
+/// re-solving the whole clip gives, so a saved clip reopens as it was shown and saved.
+/// Solved cold at the stretch's start, the left hip and knee came back up to 0.98° off
+/// after an arm edit over the whole clip, and the clip reopened unsaved.
 #[test]
 fn a_continuity_edit_after_another_reopens_as_it_was_saved() {
     let (d, mut app) = demo();
@@ -1326,28 +1353,42 @@ fn a_continuity_edit_after_another_reopens_as_it_was_saved() {
         app.update(a);
     }
     says(&app, "left_leg: continuity");
-    let planes = &app.shared.edits().unwrap().planes;
-    assert_eq!(planes.len(), 2, "{planes:?}");
-    let shown: Vec<_> = (0..343)
-        .map(|k| app.shared.positions_at(k).unwrap())
-        .collect();
-    app.update(Action::Save);
-    let again = app_on(d.path());
-    assert!(
-        !again.shared.dirty,
-        "reopened unsaved: {}",
-        again.shared.status
-    );
-    for (k, was) in shown.iter().enumerate() {
-        let now = again.shared.positions_at(k).unwrap();
-        for (a, b) in now.iter().zip(was.iter()) {
-            assert!(
-                (*a - *b).length() < 1e-4,
-                "frame {k} moved {} m",
-                (*a - *b).length()
-            );
-        }
+    assert_eq!(app.shared.edits().unwrap().planes.len(), 2);
+    reopens_as_shown(d.path(), &mut app);
+}
+
+/// An edit of one limb re-solves that limb only: another limb in continuity over the whole
+/// clip keeps its frames (solved from the stretch's start cold, it would not be what the
+/// whole clip's solve gave it), and the stretch is not widened to the whole clip for it.
+#[test]
+fn an_edit_of_one_limb_leaves_another_in_continuity_as_it_was() {
+    let (d, mut app) = demo();
+    app.update(Action::Stop);
+    for a in [
+        Action::SelectLimb,
+        Action::SelectLimb,
+        Action::CyclePlane,
+        Action::CyclePlane,
+    ] {
+        app.update(a);
     }
+    says(&app, "left_leg: continuity +0° on frames 0–342");
+    let leg: Vec<_> = (0..343)
+        .map(|k| app.shared.positions_at(k).unwrap()[Joint::LeftKnee.index()])
+        .collect();
+    app.shared.seek(100.0);
+    app.update(Action::MarkIn);
+    app.shared.seek(150.0);
+    app.update(Action::MarkOut);
+    app.update(Action::SelectLimb); // the right leg
+    app.update(Action::SelectLimb); // the left arm
+    app.update(Action::SwivelPlus);
+    says(&app, "left_arm");
+    for (k, was) in leg.iter().enumerate() {
+        let now = app.shared.positions_at(k).unwrap()[Joint::LeftKnee.index()];
+        assert!((now - *was).length() < 1e-12, "frame {k}'s left knee moved");
+    }
+    reopens_as_shown(d.path(), &mut app);
 }
 
 /// Sensor ids 4 and 5 swapped in a recording (the wrists' sensors strapped the other way).

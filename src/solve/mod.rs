@@ -714,39 +714,74 @@ pub fn resolve_with_planes(
     fps: f64,
 ) -> Vec<Pose> {
     let mut frames = vec![Pose::rest(skeleton); raw.len()];
-    resolve_range(
+    let last = raw.len().saturating_sub(1);
+    solve_with_planes(
         calib,
         skeleton,
         raw,
         edits,
         fps,
-        &mut frames,
-        0,
-        raw.len().saturating_sub(1),
+        (0, last),
+        &mut |k, pose| frames[k] = pose,
     );
     frames
 }
 
-/// The same for frames `from..=to` only, in place: an edit on a stretch of an hour-long take
-/// re-solves that stretch. A swivel eases in and out by itself; a change of mode cannot be
-/// taken a fraction of the way, so where one eases in the limb is the solve of what lies
-/// beneath turned toward the edited one (each of its joints slerped), which means solving
-/// those frames once more for each layer beneath (`layers`: the edits under it, each with
-/// its own ease). Each layer has its own solver, for its continuity, which picks up the top
-/// solver's where its ease starts (until then that layer was the top).
-#[allow(clippy::too_many_arguments)]
-pub fn resolve_range(
+/// The same in place for each limb over its own stretch (`spans`, in `Limb::ALL` order; None:
+/// the limb is left as it is): an edit on a stretch of an hour-long take re-solves that limb
+/// there. Each stretch is first widened by [`with_continuity`], so what it gives is what the
+/// whole clip's solve gives. The trunk does not depend on the planes and is left as it is.
+/// Returns the frames the pass went over (None: none).
+pub fn resolve_limbs(
     calib: &Calibration,
     skeleton: &Skeleton,
     raw: &[[SensorPose; SITE_COUNT]],
     edits: &[plane::PlaneEdit],
     fps: f64,
     frames: &mut [Pose],
-    from: usize,
-    to: usize,
+    spans: [Option<(usize, usize)>; 4],
+) -> Option<(usize, usize)> {
+    let n = raw.len().min(frames.len());
+    let spans: [Option<(usize, usize)>; 4] = std::array::from_fn(|i| {
+        spans[i].map(|span| with_continuity(edits, fps, n, span, Limb::ALL[i]))
+    });
+    let union = spans
+        .iter()
+        .flatten()
+        .fold(None, |acc: Option<(usize, usize)>, &(a, b)| {
+            Some(acc.map_or((a, b), |(x, y)| (x.min(a), y.max(b))))
+        })?;
+    // One pass over all the stretches: a limb solved from before its own stretch starts is
+    // exact again from there, where it follows no frame before it (`with_continuity`).
+    solve_with_planes(calib, skeleton, raw, edits, fps, union, &mut |k, pose| {
+        for limb in Limb::ALL {
+            if spans[limb.index()].is_some_and(|(a, b)| (a..=b).contains(&k)) {
+                for j in limb_joints(limb) {
+                    frames[k].rotations[j.index()] = pose.rotations[j.index()];
+                }
+            }
+        }
+    });
+    Some(union)
+}
+
+/// Solves frames `from..=to` with the plane edits, handing each to `write`. A swivel eases in
+/// and out by itself; a change of mode cannot be taken a fraction of the way, so where one
+/// eases in the limb is the solve of what lies beneath turned toward the edited one (each of
+/// its joints slerped), which means solving those frames once more for each layer beneath
+/// (`layers`: the edits under it, each with its own ease). Each layer has its own solver, for
+/// its continuity, which picks up the top solver's where its ease starts (until then that
+/// layer was the top).
+fn solve_with_planes(
+    calib: &Calibration,
+    skeleton: &Skeleton,
+    raw: &[[SensorPose; SITE_COUNT]],
+    edits: &[plane::PlaneEdit],
+    fps: f64,
+    (from, to): (usize, usize),
+    write: &mut dyn FnMut(usize, Pose),
 ) {
     let ramp = (0.2 * fps).max(1.0);
-    let (from, to) = with_continuity(edits, fps, raw.len().min(frames.len()), from, to);
     let new_solver = || {
         let mut s = Solver::new(calib, [LimbPlane::default(); 4]);
         s.skeleton = skeleton.clone();
@@ -755,8 +790,11 @@ pub fn resolve_range(
     // The top layer's solver, then one per layer beneath, with the frame each last solved.
     let mut solvers: Vec<(Solver, Option<usize>)> =
         (0..MAX_LAYERS).map(|_| (new_solver(), None)).collect();
-    let to = to.min(raw.len().min(frames.len()).saturating_sub(1));
-    for k in from..=to {
+    if raw.is_empty() {
+        return;
+    }
+    let to = to.min(raw.len() - 1);
+    for (k, sensors) in raw.iter().enumerate().take(to + 1).skip(from) {
         let stages: [Vec<(LimbPlane, f64)>; 4] = Limb::ALL.map(|l| layers(edits, l, k, ramp));
         let depth = stages.iter().map(Vec::len).max().unwrap_or(1);
         let carried = solvers[0].0.previous_bend;
@@ -770,7 +808,7 @@ pub fn resolve_range(
                 let st = &stages[i];
                 st[st.len().saturating_sub(1 + d)].0
             });
-            poses.push(solver.solve(&raw[k]).0);
+            poses.push(solver.solve(sensors).0);
             *last = Some(k);
         }
         // Each limb from its lowest stage up, each eased toward the one above it.
@@ -790,30 +828,28 @@ pub fn resolve_range(
                 pose.rotations[j.index()] = eased.rotations[j.index()];
             }
         }
-        frames[k] = pose;
+        write(k, pose);
     }
 }
 
-/// `from..=to` widened so that solving it alone gives what solving the whole clip gives: a
-/// frame in continuity follows the frame before it, so a stretch starts where no limb is in
-/// continuity (that frame's solve needs nothing before it) and runs on while the frames after
-/// it follow it. Solved cold at a continuity frame, a stretch took the sensor's plane there
-/// where the whole clip carried the plane in, and a reopened clip (re-solved whole) came back
-/// up to a degree off what the session showed and saved.
+/// `from..=to` widened so that solving it alone gives `limb` what solving the whole clip
+/// gives it: a frame in continuity follows the frame before it, so the stretch starts where
+/// the limb is not in continuity (that frame's solve needs nothing before it) and runs on
+/// while the frames after it follow it. Solved cold at a continuity frame, a stretch took the
+/// sensor's plane there where the whole clip carried the plane in, and a reopened clip
+/// (re-solved whole) came back up to a degree off what the session showed and saved.
 pub fn with_continuity(
     edits: &[plane::PlaneEdit],
     fps: f64,
     frames: usize,
-    from: usize,
-    to: usize,
+    (from, to): (usize, usize),
+    limb: Limb,
 ) -> (usize, usize) {
     let ramp = (0.2 * fps).max(1.0);
     let follows = |k: usize| {
-        Limb::ALL.into_iter().any(|limb| {
-            layers(edits, limb, k, ramp)
-                .iter()
-                .any(|(p, _)| p.mode == PlaneMode::Continuity)
-        })
+        layers(edits, limb, k, ramp)
+            .iter()
+            .any(|(p, _)| p.mode == PlaneMode::Continuity)
     };
     let last = frames.saturating_sub(1);
     let (mut from, mut to) = (from.min(last), to.min(last));
@@ -886,15 +922,34 @@ fn ease_limb(pose: &mut Pose, before: &Pose, limb: Limb, w: f64) {
 
 /// The frames whose plane choice differs between two edit lists (None if none).
 pub fn changed_span(a: &[plane::PlaneEdit], b: &[plane::PlaneEdit]) -> Option<(usize, usize)> {
-    let changed = a
-        .iter()
-        .filter(|e| !b.contains(e))
-        .chain(b.iter().filter(|e| !a.contains(e)));
-    changed.fold(None, |acc, e| {
+    changed(a, b).fold(None, |acc, e| {
         Some(acc.map_or((e.from, e.to), |(x, y): (usize, usize)| {
             (x.min(e.from), y.max(e.to))
         }))
     })
+}
+
+/// For each limb (`Limb::ALL` order), the frames whose plane choice for it differs between
+/// two edit lists (None where none does).
+pub fn changed_spans(
+    a: &[plane::PlaneEdit],
+    b: &[plane::PlaneEdit],
+) -> [Option<(usize, usize)>; 4] {
+    let mut spans: [Option<(usize, usize)>; 4] = [None; 4];
+    for e in changed(a, b) {
+        let s = &mut spans[e.limb.index()];
+        *s = Some(s.map_or((e.from, e.to), |(x, y)| (x.min(e.from), y.max(e.to))));
+    }
+    spans
+}
+
+fn changed<'a>(
+    a: &'a [plane::PlaneEdit],
+    b: &'a [plane::PlaneEdit],
+) -> impl Iterator<Item = &'a plane::PlaneEdit> {
+    a.iter()
+        .filter(|e| !b.contains(e))
+        .chain(b.iter().filter(|e| !a.contains(e)))
 }
 
 #[cfg(test)]

@@ -218,7 +218,7 @@ impl Shared {
         let before = l.edited.edits.planes.clone();
         l.edited.apply(change);
         self.dirty = true;
-        self.replan(&before);
+        self.replan(&before, false);
     }
 
     /// Undoes or redoes one step; what it undid or redid in words (None: nothing to).
@@ -241,7 +241,7 @@ impl Shared {
             crate::clip::edit::Edits::change_words(&before, &l.edited.edits, fps)
         };
         self.dirty = true;
-        self.replan(&before.planes);
+        self.replan(&before.planes, false);
         self.keep_inside_trim();
         Some(words)
     }
@@ -260,10 +260,10 @@ impl Shared {
         self.seek(self.frame);
     }
 
-    /// Re-solves the frames whose plane choice changed from `before`.
-    /// Returns whether any frame changed by more than a saved clip's rounding (spans longer
-    /// than `COMPARED_FRAMES` are not compared, and count as unchanged).
-    pub fn replan(&mut self, before: &[PlaneEdit]) -> bool {
+    /// Re-solves each limb over the frames whose plane choice for it changed from `before`.
+    /// With `compare`, returns whether any frame changed by more than a saved clip's rounding
+    /// (spans longer than `COMPARED_FRAMES` are not compared, and count as unchanged).
+    pub fn replan(&mut self, before: &[PlaneEdit], compare: bool) -> bool {
         let Some(l) = self.loaded.as_mut() else {
             return false;
         };
@@ -276,19 +276,19 @@ impl Shared {
         let Some((from, to)) = crate::solve::changed_span(before, &l.edited.edits.planes) else {
             return false;
         };
+        let spans = crate::solve::changed_spans(before, &l.edited.edits.planes);
         let (skeleton, planes, fps) = (
             l.edited.base.skeleton.clone(),
             l.edited.edits.planes.clone(),
             l.edited.base.fps,
         );
-        // The stretch the re-solve really covers (continuity carries it on), compared whole.
-        let (from, to) = crate::solve::with_continuity(&planes, fps, l.raw.len(), from, to);
         let raw = &l.raw;
         let mut changed = false;
         l.edited.update_base(|frames| {
-            // Kept to compare with where that costs little (an hour's whole span is 300 MB).
-            let was = (to - from < COMPARED_FRAMES).then(|| frames[from..=to].to_vec());
-            crate::solve::resolve_range(&cal, &skeleton, raw, &planes, fps, frames, from, to);
+            // Kept to compare with where that costs little (an hour's whole span is 300 MB);
+            // what a continuity edit carries on past the span is not compared.
+            let was = (compare && to - from < COMPARED_FRAMES).then(|| frames[from..=to].to_vec());
+            crate::solve::resolve_limbs(&cal, &skeleton, raw, &planes, fps, frames, spans);
             changed = was.is_some_and(|was| {
                 was.iter()
                     .zip(&frames[from..=to])
@@ -431,7 +431,7 @@ impl Shared {
         self.seek(playhead);
         // Re-solve where the saved plane edits apply (nothing if there are none); frames that
         // did not carry them (saved with no take or calibration to re-solve from) are unsaved.
-        self.dirty = self.replan(&[]);
+        self.dirty = self.replan(&[], true);
         if let Some(n) = note.or(saved) {
             self.status = n;
         }
@@ -467,11 +467,11 @@ impl Shared {
                 parts.attach(l);
                 // Where the plane edits changed while the take was read (a deleted one's
                 // frames still hold its re-solve), and where they apply now.
-                let moved = self.replan(&planes_at_open);
+                let moved = self.replan(&planes_at_open, true);
                 // A clip saved with plane edits its frames do not carry (no take or no
                 // calibration then) gets them now: unsaved until saved, or an export of the
                 // file would still write the frames without them.
-                let unsaved = self.replan(&[]) && !moved;
+                let unsaved = self.replan(&[], true) && !moved;
                 if unsaved {
                     self.dirty = true;
                 }
