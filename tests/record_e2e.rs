@@ -517,6 +517,15 @@ fn every_record_the_flock_streamed_is_in_the_take() {
         "frame intervals from {} µs (5th percentile), under one frame's wire time {frame_wire_us:.0} µs",
         at(5)
     );
+    // The middle half keeps the pace: a few late reads do not reach it, and stamping by the
+    // read's time alone, which spread the intervals, does (a quiet run: 8.15–8.51 ms from the
+    // 5th to the 95th percentile).
+    assert!(
+        (at(25) as f64 - 8333.0).abs() < 700.0 && (at(75) as f64 - 8333.0).abs() < 700.0,
+        "frame intervals {}–{} µs (25th–75th percentile)",
+        at(25),
+        at(75)
+    );
     let bunched = gaps.iter().filter(|&&g| g <= 2000).count();
     assert!(
         bunched * 100 <= gaps.len(),

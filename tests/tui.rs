@@ -1161,13 +1161,6 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     says(&app, "trimmed to 0.5..1.5 s (121 frames kept");
     assert_eq!(app.shared.kept_range(), (60, 180));
     assert_eq!(app.shared.marks.range(), Some((60, 180)), "the marks stay");
-    // A trim never changes the frames it keeps (the key before it still shapes them).
-    for (k, was) in before.iter().enumerate().take(181).skip(60) {
-        let now = app.shared.positions_at(k).unwrap();
-        for (a, b) in now.iter().zip(was.iter()) {
-            assert!((*a - *b).length() < 1e-9, "frame {k} moved");
-        }
-    }
     app.shared.seek(300.0);
     assert_eq!(
         app.shared.current(),
@@ -1185,6 +1178,15 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
         common::p(&x)
     )));
     assert!(said.contains("exported 121 frames"), "{said}");
+    // A trim never changes the frames it keeps (the key before it still shapes them): the
+    // export holds frames 60–180 as they played untrimmed.
+    let out = septet::clip::Clip::read(&x).unwrap();
+    for (i, pose) in out.frames.iter().enumerate() {
+        let now = pose.forward(&out.skeleton).positions;
+        for (a, b) in now.iter().zip(before[60 + i].iter()) {
+            assert!((*a - *b).length() < 1e-4, "frame {} moved", 60 + i);
+        }
+    }
     // Undo widens it again, the marks as they were; a redo narrows it once more, and a mark
     // set outside it meanwhile goes, the playhead comes back inside.
     app.update(Action::Undo);
@@ -1194,6 +1196,7 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     app.shared.seek(300.0);
     app.update(Action::MarkOut);
     app.update(Action::Redo);
+    says(&app, "the marks outside the trim are cleared");
     assert_eq!(app.shared.kept_range(), (60, 180));
     assert_eq!(app.shared.current(), 180);
     assert_eq!(

@@ -242,22 +242,28 @@ impl Shared {
         };
         self.dirty = true;
         self.replan(&before.planes, false);
-        self.keep_inside_trim();
-        Some(words)
+        let cleared = self.keep_inside_trim();
+        Some(if cleared {
+            format!("{words}; the marks outside the trim are cleared")
+        } else {
+            words
+        })
     }
 
-    /// After a trim came back (a redo): the playhead and any mark outside what it keeps move
-    /// in or go, as the Edit screen keeps them inside the trim everywhere else.
-    fn keep_inside_trim(&mut self) {
+    /// After a trim came back (an undo or redo): the playhead and any mark outside what it
+    /// keeps move in or go, as the Edit screen keeps them inside the trim everywhere else
+    /// (marks are no undo step: they are not brought back). Whether a mark went.
+    fn keep_inside_trim(&mut self) -> bool {
         let (first, last) = self.kept_range();
-        let outside = |m: &mut Option<usize>| {
+        let mut cleared = false;
+        for m in [&mut self.marks.mark_in, &mut self.marks.mark_out] {
             if m.is_some_and(|k| k < first || k > last) {
                 *m = None;
+                cleared = true;
             }
-        };
-        outside(&mut self.marks.mark_in);
-        outside(&mut self.marks.mark_out);
+        }
         self.seek(self.frame);
+        cleared
     }
 
     /// Re-solves each limb over the frames whose plane choice for it changed from `before`.

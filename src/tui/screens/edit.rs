@@ -79,7 +79,7 @@ fn visible_range(s: &Shared) -> (usize, usize) {
 
 /// Trims the clip itself to the marks, as one undo step (`septet edit --trim` in the TUI). The
 /// marks lie inside the trim (they are kept there), so a trim only ever narrows, as a second
-/// `--trim` must; they stay set, so an undo gives back the state before it. Pressed again
+/// `--trim` must; they stay set, so an undo gives back the edits and marks before it. Pressed again
 /// with the marks on the trim, or with no marks, it clears the trim. Edits outside stay as
 /// they were: a trim never changes the frames it keeps (docs/clip-format.md).
 fn trim_to_marks(s: &mut Shared) {
@@ -119,8 +119,7 @@ fn trim_to_marks(s: &mut Shared) {
 
 /// Moves the keyframes at the playhead one frame on or back, keeping their interpolation and
 /// group, and the playhead with them. A key anchors the pose of its frame, so a moved key holds
-/// the pose of the frame it lands on. Never onto another key of its group (the two would
-/// become one) nor out of what the trim keeps.
+/// the pose of the frame it lands on. Never onto another key nor out of what the trim keeps.
 fn move_key(s: &mut Shared, later: bool) {
     if s.frame_count() == 0 {
         return s.no_clip("keyframes");
@@ -152,11 +151,11 @@ fn move_key(s: &mut Shared, later: bool) {
             return;
         }
     };
-    let taken = s.edits().is_some_and(|e| {
-        e.keys
-            .iter()
-            .any(|k| k.frame == to && here.iter().any(|h| h.group == k.group))
-    });
+    // Any key there: the TUI keeps one frame's keys together (a key of another group there,
+    // made on the command line, would be moved, deleted and changed with these ever after).
+    let taken = s
+        .edits()
+        .is_some_and(|e| e.keys.iter().any(|k| k.frame == to));
     if taken {
         s.status = format!("frame {to} has a keyframe already: delete one first");
         return;
