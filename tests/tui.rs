@@ -30,6 +30,14 @@ fn app_on(dir: &std::path::Path) -> App {
     )
 }
 
+/// Sets the in mark at frame `a` and the out mark at `b`, as i and o there do.
+fn select(app: &mut App, a: f64, b: f64) {
+    app.shared.seek(a);
+    app.update(Action::MarkIn);
+    app.shared.seek(b);
+    app.update(Action::MarkOut);
+}
+
 /// Asserts that the status line says `words`.
 #[track_caller]
 fn says(app: &App, words: &str) {
@@ -287,10 +295,7 @@ fn ctrl_c_at_the_quit_prompt_saves_and_quits() {
 fn without_colour_the_figure_reads_by_shape_and_the_selection_by_reverse_video() {
     let (_dir, mut app) = common::demo_app(ColorDepth::Mono);
     app.update(Action::Stop);
-    app.shared.seek(60.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(180.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 60.0, 180.0);
     let (text, buf) = render(&mut app, 100, 30);
     let cells: Vec<&ratatui::buffer::Cell> = buf.content().iter().collect();
     assert!(
@@ -570,10 +575,7 @@ fn finish_export(app: &mut App) {
 fn marks_trim_into_a_clip_and_export_writes_files() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.shared.seek(10.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(130.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 10.0, 130.0);
     app.update(Action::Trim);
     let trimmed = d.path().join("clips/walk_10-130.json");
     assert!(trimmed.exists(), "{}", app.shared.status);
@@ -763,10 +765,7 @@ fn a_swivel_edit_moves_the_elbow_over_the_marked_range_only() {
             .collect::<Vec<_>>()
     };
     let before = all(&app);
-    app.shared.seek(100.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(250.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 100.0, 250.0);
     for _ in 0..8 {
         app.update(Action::SwivelPlus);
     }
@@ -916,10 +915,7 @@ fn a_mark_alone_shows_and_a_mark_set_past_the_other_says_it_cleared_it() {
 fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.shared.seek(60.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(180.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 60.0, 180.0);
     app.update(Action::SwivelPlus);
     app.update(Action::Save);
     let path = d.path().join("clips/walk.json");
@@ -947,10 +943,7 @@ fn marks_are_a_selection_saved_as_marks_never_as_a_trim() {
 fn repeated_plane_changes_over_a_range_replace_each_other() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
-    app.shared.seek(60.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(180.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 60.0, 180.0);
     for a in [
         Action::CyclePlane,
         Action::CyclePlane,
@@ -979,10 +972,7 @@ fn repeated_plane_changes_over_a_range_replace_each_other() {
 fn plane_keys_change_the_marked_range_with_the_playhead_outside_it() {
     let (_d, mut app) = demo();
     app.update(Action::Stop);
-    app.shared.seek(120.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(240.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 120.0, 240.0);
     app.shared.seek(268.0);
     for a in [Action::CyclePlane, Action::SwivelPlus, Action::SwivelPlus] {
         app.update(a);
@@ -999,10 +989,7 @@ fn plane_keys_change_the_marked_range_with_the_playhead_outside_it() {
 fn a_clip_made_with_t_keeps_its_link_to_the_take() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.shared.seek(100.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(250.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 100.0, 250.0);
     app.update(Action::Trim);
     let made = d.path().join("clips/walk_100-250.json");
     let c = septet::clip::Clip::read(&made).unwrap();
@@ -1153,10 +1140,7 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
     let before: Vec<_> = (0..343)
         .map(|k| app.shared.positions_at(k).unwrap())
         .collect();
-    app.shared.seek(60.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(180.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 60.0, 180.0);
     app.update(Action::TrimToMarks);
     says(&app, "trimmed to 0.5..1.5 s (121 frames kept");
     assert_eq!(app.shared.kept_range(), (60, 180));
@@ -1222,10 +1206,7 @@ fn x_trims_the_clip_to_the_marks_and_undo_or_x_again_keeps_every_frame() {
 fn marks_outside_the_trim_are_dropped_and_x_never_widens_the_trim() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
-    app.shared.seek(100.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(160.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 100.0, 160.0);
     app.update(Action::Save);
     let path = d.path().join("clips/walk.json");
     let said = common::ok(&common::sh(&format!(
@@ -1255,10 +1236,7 @@ fn a_clip_of_the_marks_says_which_edit_baked_it() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
     app.update(Action::CyclePlane); // the left arm to the pole, over the whole clip
-    app.shared.seek(160.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(220.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 160.0, 220.0);
     app.update(Action::Trim);
     says(
         &app,
@@ -1343,10 +1321,7 @@ fn a_continuity_edit_after_another_reopens_as_it_was_saved() {
     let (d, mut app) = demo();
     app.update(Action::Stop);
     app.update(Action::CyclePlane); // the left arm to the pole, over the whole clip
-    app.shared.seek(60.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(120.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 60.0, 120.0);
     for a in [
         Action::SelectLimb,
         Action::SelectLimb,
@@ -1379,10 +1354,7 @@ fn an_edit_of_one_limb_leaves_another_in_continuity_as_it_was() {
     let leg: Vec<_> = (0..343)
         .map(|k| app.shared.positions_at(k).unwrap()[Joint::LeftKnee.index()])
         .collect();
-    app.shared.seek(100.0);
-    app.update(Action::MarkIn);
-    app.shared.seek(150.0);
-    app.update(Action::MarkOut);
+    select(&mut app, 100.0, 150.0);
     app.update(Action::SelectLimb); // the right leg
     app.update(Action::SelectLimb); // the left arm
     app.update(Action::SwivelPlus);
