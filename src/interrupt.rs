@@ -18,6 +18,18 @@ fn pending() -> std::sync::MutexGuard<'static, Vec<(PathBuf, PathBuf)>> {
     PENDING.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// The outputs renamed into place since the job began, to be named when a signal ends it
+/// after they were written (the job had finished them: they are whole).
+static WRITTEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The signal received, once the signal thread has it (0: none): a job that ends while the
+/// thread waits for the clean-up lock still ends by it (`finish`).
+static SIGNALLED: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
+
+fn written() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    WRITTEN.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The pipes and devices being written into now (there is no temporary file to take back:
 /// what was written is out), to be named when a signal stops the job.
 static STREAMS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
@@ -35,20 +47,51 @@ pub fn clean_up_on_signal() {
     };
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
-            let name = match signal {
-                SIGINT => "SIGINT",
-                SIGTERM => "SIGTERM",
-                _ => "SIGHUP",
-            };
+            SIGNALLED.store(signal, std::sync::atomic::Ordering::SeqCst);
             let mut held = pending();
-            let unwritten = remove_all(&mut held);
-            let cut = streams().clone();
-            say_stopped(&stopped_words(name, &unwritten, &cut));
-            // Ended by the signal, as without this handler (held stays locked till then).
-            let _ = signal_hook::low_level::emulate_default_handler(signal);
-            std::process::exit(128 + signal);
+            end_by(signal, &mut held);
         }
     });
+}
+
+/// Removes what is pending, says what became of the outputs and ends the process by
+/// `signal`, as without a handler (`held` stays locked till then, so nothing is renamed into
+/// place meanwhile).
+fn end_by(signal: i32, held: &mut Vec<(PathBuf, PathBuf)>) -> ! {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let name = match signal {
+        SIGINT => "SIGINT",
+        SIGTERM => "SIGTERM",
+        _ => "SIGHUP",
+    };
+    let unwritten = remove_all(held);
+    let cut = streams().clone();
+    let whole = written().clone();
+    let mut words = stopped_words(name, &unwritten, &cut);
+    if !whole.is_empty() {
+        let names: Vec<String> = whole.iter().map(|p| crate::error::path_words(p)).collect();
+        words += &format!(
+            "{} {} written whole before it",
+            if words.contains(':') { ";" } else { ":" },
+            names.join(", ")
+        );
+    }
+    say_stopped(&words);
+    let _ = signal_hook::low_level::emulate_default_handler(signal);
+    std::process::exit(128 + signal);
+}
+
+/// Called as a job ends: a signal that came while it was finishing (the signal thread still
+/// waiting for the clean-up lock) ends the process by that signal now, as it would have a
+/// moment earlier, instead of being lost in an exit status 0.
+pub fn finish() {
+    let signal = SIGNALLED.load(std::sync::atomic::Ordering::SeqCst);
+    if signal == 0 {
+        return;
+    }
+    // Blocks while the signal thread cleans up (it then ends the process); else this does.
+    let mut held = pending();
+    end_by(signal, &mut held);
 }
 
 /// The last words, over a progress line drawn in place if there is one; a terminal gone
@@ -131,6 +174,9 @@ impl Pending {
     pub fn persist<T>(self, rename: impl FnOnce() -> T) -> T {
         let mut held = pending();
         let done = rename();
+        if let Some((_, target)) = held.iter().find(|(tmp, _)| *tmp == self.0) {
+            written().push(target.clone());
+        }
         held.retain(|(tmp, _)| *tmp != self.0);
         drop(held);
         std::mem::forget(self);

@@ -353,7 +353,7 @@ pub fn run(cli: Cli) -> Result<()> {
     if !matches!(cmd, Command::Simulate(_) | Command::Record(_)) {
         crate::interrupt::clean_up_on_signal();
     }
-    match cmd {
+    let done = match cmd {
         Command::Simulate(a) => capture::simulate(a),
         Command::Record(a) => capture::record(a),
         Command::ExportRaw(a) => capture::export_raw(a),
@@ -363,7 +363,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Export(a) => process::export(a),
         Command::Import(a) => process::import(a),
         Command::Bench(a) => process::bench(a),
-    }
+    };
+    // A signal that came as the job finished still ends it by that signal.
+    crate::interrupt::finish();
+    done
 }
 
 /// A first word that is neither a folder nor a command, with the commands there are.
