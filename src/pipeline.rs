@@ -630,6 +630,10 @@ pub fn refine_summary(calib: &Calibration) -> String {
     calib.grade_text()
 }
 
+/// A gap longer than this (seconds) is filled with motion no sensor saw: a step or a turn
+/// fits in it, so the solve says so in words, not as a repair like any other.
+const LONG_GAP_S: f64 = 0.5;
+
 /// Words for stderr about what the solve repaired.
 pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
     let mut parts = Vec::new();
@@ -653,8 +657,14 @@ pub fn repairs_summary(tracks: &Tracks, map: &SensorMap) -> String {
         }
         if r.filled > 0 {
             bits.push(format!(
-                "{} frame(s) filled in (longest gap {:.2} s)",
-                r.filled, r.longest_gap_s
+                "{} frame(s) filled in (longest gap {:.2} s{})",
+                r.filled,
+                r.longest_gap_s,
+                if r.longest_gap_s > LONG_GAP_S {
+                    ": motion made up over the gap, not captured; the frames are flagged (trim them out, or record again)"
+                } else {
+                    ""
+                }
             ));
         }
         if !bits.is_empty() {

@@ -298,6 +298,38 @@ fn accuracy_holds_over_clips_and_draws() {
     assert!(worst < 2.5, "worst draw {worst} cm");
 }
 
+/// A sensor missing for a second is filled with motion no sensor saw: the solve says so in
+/// words (it called three seconds of a device-lost gap "repaired" like a dropped sample).
+#[test]
+fn a_long_gap_is_said_to_be_made_up_not_repaired() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::simulated(d, "cmu_mb/12_01.bvh", &["--seed", "5"]);
+    let calib = common::calibrated(d, "c.json");
+    let take = d.join("take.csv");
+    let text = std::fs::read_to_string(&take).unwrap();
+    let mut t0 = None;
+    let kept: String = text
+        .lines()
+        .filter(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let Some(t) = f.first().and_then(|t| t.parse::<i64>().ok()) else {
+                return true;
+            };
+            let t0 = *t0.get_or_insert(t);
+            // The left wrist's sensor (id 4) silent from 1 s to 2 s into the take.
+            !(f.get(1) == Some(&"4") && (1_000_000..2_000_000).contains(&(t - t0)))
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&take, kept).unwrap();
+    let stderr = common::solved(d, &calib, &d.join("o.json"), &[]);
+    assert!(
+        stderr.contains("motion made up over the gap, not captured"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn solve_reports_repairs_of_a_spiky_take() {
     let dir = tempfile::tempdir().unwrap();
