@@ -177,6 +177,29 @@ impl Actor {
         })
     }
 
+    /// Names in an actor file septet does not read: top-level keys and joints it does not
+    /// know (a misspelt optional joint or `height_m` is otherwise dropped without a word, and
+    /// the calibration comes out different), as "standing_joints.chset".
+    pub fn unknown_names(v: &Value) -> Vec<String> {
+        const KEYS: [&str; 5] = ["format", "version", "name", "height_m", "standing_joints"];
+        let mut names: Vec<String> = v
+            .as_object()
+            .into_iter()
+            .flat_map(|o| o.keys())
+            .filter(|k| !KEYS.contains(&k.as_str()))
+            .cloned()
+            .collect();
+        if let Some(joints) = v.get("standing_joints").and_then(Value::as_object) {
+            names.extend(
+                joints
+                    .keys()
+                    .filter(|n| Joint::from_name(n).is_none())
+                    .map(|n| format!("standing_joints.{n}")),
+            );
+        }
+        names
+    }
+
     pub fn to_json(&self) -> Value {
         let joints: serde_json::Map<String, Value> = Joint::ALL
             .iter()
@@ -319,6 +342,20 @@ pub fn complete_standing(given: &PerJoint<Option<DVec3>>, height_m: f64) -> PerJ
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A misspelt optional joint or height is named, so it is not dropped without a word.
+    #[test]
+    fn names_it_does_not_read_are_listed() {
+        let v = json!({"format": "septet-actor", "version": 1, "hieght_m": 1.7,
+            "standing_joints": {"pelvis": [0, 1, 0], "chset": [0, 1.3, 0]}});
+        assert_eq!(
+            Actor::unknown_names(&v),
+            vec!["hieght_m".to_string(), "standing_joints.chset".to_string()]
+        );
+        let text = include_str!("../sessions/demo/actor.json");
+        let demo: Value = serde_json::from_str(text).unwrap();
+        assert!(Actor::unknown_names(&demo).is_empty());
+    }
 
     #[test]
     fn height_actor_has_human_proportions() {

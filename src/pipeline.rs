@@ -298,7 +298,24 @@ pub fn calibrate_file(
 
 pub fn read_actor_source(actor: Option<&Path>, height: Option<f64>) -> Result<ActorSource> {
     match (actor, height) {
-        (Some(p), None) => Ok(ActorSource::File(Box::new(Actor::read(p)?))),
+        (Some(p), None) => {
+            let actor = Actor::read(p)?;
+            // Read again as JSON (it read whole just now) for what it holds that septet does not.
+            let unknown = std::fs::read_to_string(p)
+                .ok()
+                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+                .map(|v| Actor::unknown_names(&v))
+                .unwrap_or_default();
+            if !unknown.is_empty() {
+                crate::say!(
+                    "septet: warning: {}: {} {} not read (septet knows no such name: a misspelling?)",
+                    crate::error::path_words(p),
+                    unknown.join(", "),
+                    if unknown.len() == 1 { "is" } else { "are" }
+                );
+            }
+            Ok(ActorSource::File(Box::new(actor)))
+        }
         (None, Some(h)) if (0.5..=2.6).contains(&h) => Ok(ActorSource::Height(h)),
         (None, Some(h)) => Err(Error::usage(format!(
             "--height {h}: give the actor's height in metres, e.g. 1.74"
