@@ -83,6 +83,8 @@ fn no_samples(
     problems: &[LineProblem],
     meta: &std::collections::BTreeMap<String, String>,
 ) -> Error {
+    let file = samples_file(path);
+    let path = file.as_path();
     let empty = std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0);
     let why = match problems.first() {
         Some(p) => format!(
@@ -105,6 +107,9 @@ pub fn problems_summary(path: &Path, problems: &[LineProblem]) -> Option<String>
     if problems.is_empty() {
         return None;
     }
+    // A take's lines are its samples.csv's: named so, not the folder's.
+    let file = samples_file(path);
+    let path = file.as_path();
     let mut s = format!(
         "{}: {} problem(s) in its lines, each line or frame skipped",
         crate::error::path_words(path),
