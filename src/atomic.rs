@@ -206,6 +206,20 @@ pub fn write_atomic(
     Ok(())
 }
 
+/// `--out` naming a folder is a usage error (exit 2), said before any work, with a file name
+/// in it as an example (`example`, e.g. "clip.json"); a write would refuse it only later, as
+/// a failure (exit 1).
+pub fn not_a_folder(out: &Path, example: &str) -> Result<()> {
+    if !out.is_dir() {
+        return Ok(());
+    }
+    Err(Error::usage(format!(
+        "--out {} is a folder: name a file in it, e.g. {}",
+        crate::error::path_words(out),
+        crate::error::path_words(&out.join(example))
+    )))
+}
+
 /// Whether [`write_atomic`] could write `path`, checked before long work so a folder that
 /// refuses new files is said at once, not after minutes of solving: a file is made in its
 /// folder and removed again.

@@ -581,16 +581,14 @@ pub fn export_format(given: Option<ExportFormat>, out: &Path) -> Result<ExportFo
         }
     });
     let named = crate::error::path_words(out);
-    if out.is_dir() {
-        // Whatever the format: a folder is no file name, said before any work.
-        return Err(Error::usage(format!(
-            "--out {named} is a folder: name a file in it, e.g. {}",
-            crate::error::path_words(&out.join(match given {
-                Some(ExportFormat::Json) => "walk.json",
-                _ => "walk.bvh",
-            }))
-        )));
-    }
+    // Whatever the format: a folder is no file name, said before any work.
+    crate::atomic::not_a_folder(
+        out,
+        match given {
+            Some(ExportFormat::Json) => "walk.json",
+            _ => "walk.bvh",
+        },
+    )?;
     match (given, by_name) {
         (Some(f), Some(b)) if b != f => Err(Error::usage(format!(
             "--format {} but --out {named} is named as {}: make them agree",

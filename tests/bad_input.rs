@@ -426,6 +426,39 @@ fn a_clip_edited_into_nonsense_names_the_field() {
     }
 }
 
+/// `--out` naming a folder is a usage error (exit 2) for every command that writes a file,
+/// said before any work, as `export` said it (the others failed later, with exit 1).
+#[test]
+fn an_output_that_is_a_folder_is_a_usage_error_everywhere() {
+    let d = tempfile::tempdir().unwrap();
+    let s = d.path().to_path_buf();
+    common::copy_dir(
+        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("sessions/demo"),
+        &s,
+    );
+    let folder = s.join("clips");
+    let out = folder.to_str().unwrap();
+    let take = s.join("takes/walk.csv");
+    let (take, clip) = (take.to_str().unwrap(), s.join("clips/walk.json"));
+    let clip = clip.to_str().unwrap();
+    let calib = s.join("calib.json");
+    let calib = calib.to_str().unwrap();
+    let bvh = mocap("cmu_mb/12_01.bvh");
+    for args in [
+        vec!["solve", "--raw", take, "--calibration", calib, "--out", out],
+        vec!["edit", clip, "--key", "1", "--out", out],
+        vec!["import", bvh.to_str().unwrap(), "--out", out],
+        vec!["export-raw", take, "--out", out],
+        vec!["export", clip, "--out", out],
+    ] {
+        let said = fails(&septet(&args), 2);
+        assert!(
+            said.contains("is a folder: name a file in it"),
+            "{args:?}: {said}"
+        );
+    }
+}
+
 #[test]
 fn bad_usage_exits_2() {
     fails(

@@ -10,6 +10,7 @@ use crate::solve::plane::{LimbPlane, parse_plane_arg};
 use std::path::PathBuf;
 
 pub fn calibrate(a: CalibrateArgs) -> Result<()> {
+    crate::atomic::not_a_folder(&a.out, "calib.json")?;
     let source = pipeline::read_actor_source(a.actor.as_deref(), a.height)?;
     crate::atomic::check_writable(&a.out)?;
     let (map, map_note) = pipeline::calibration_map(&a.raw, a.sensors)?;
@@ -30,6 +31,7 @@ pub fn solve(a: SolveArgs) -> Result<()> {
         planes[limb.index()] = plane;
     }
     // Before minutes of work, not after: the usage is checked first (exit 2 stays 2).
+    crate::atomic::not_a_folder(&a.out, "clip.json")?;
     crate::atomic::check_writable(&a.out)?;
     let filter = FilterOptions {
         smooth: a.smooth,
@@ -82,6 +84,7 @@ pub fn solve(a: SolveArgs) -> Result<()> {
 }
 
 pub fn edit(a: EditArgs) -> Result<()> {
+    crate::atomic::not_a_folder(&a.out, "clip.json")?;
     let args = crate::edit_cli::EditArgs {
         trim: a.trim,
         untrim: a.untrim,
@@ -121,6 +124,7 @@ pub fn export(a: ExportArgs) -> Result<()> {
 }
 
 pub fn import(a: ImportArgs) -> Result<()> {
+    crate::atomic::not_a_folder(&a.out, "clip.json")?;
     let metres_per_unit = a
         .units
         .map(|u| {
