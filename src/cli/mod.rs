@@ -108,7 +108,8 @@ pub struct SimulateArgs {
     /// With --pty: probability per record that it is lost.
     #[arg(long, default_value_t = 0.0, value_parser = probability)]
     pub drop_rate: f64,
-    /// With --pty: unplug after S seconds of streaming, come back on a new pty 2 s later.
+    /// With --pty: unplug after S seconds of frames streamed (the take's seconds at its rate:
+    /// later by the clock at a rate the baud rate slows), come back on a new pty 2 s later.
     #[arg(long, value_parser = seconds)]
     pub unplug_after: Option<f64>,
     /// With --pty: keep a symlink at PATH pointing at the current pty.
@@ -121,8 +122,9 @@ pub struct SimulateArgs {
     /// a live calibration), then moves.
     #[arg(long, value_parser = at_seconds)]
     pub standing: Option<f64>,
-    /// With --pty: stream S seconds of the clip's frames, then stop (also with --loop); what
-    /// was sent is printed on stderr at the end. A baud rate too low for the rate sends them
+    /// With --pty: stream S seconds of frames, then stop (also with --loop); the --standing
+    /// seconds count among them, and seconds are the take's, at its rate. What was sent is
+    /// printed on stderr at the end. A baud rate too low for the rate sends them
     /// slower (it says so), so they take longer than S seconds.
     #[arg(long, value_parser = seconds)]
     pub duration: Option<f64>,
