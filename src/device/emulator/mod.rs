@@ -389,7 +389,12 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
             // Never faster than the wire could carry: 10 bits a byte at 8N1. The frame's size
             // depends on what the host asked for (output list, ASCII or binary).
             let wire = Duration::from_secs_f64(bytes.len() as f64 * 10.0 / opts.baud as f64);
-            if wire > period && bytes.len().abs_diff(warned_wire) * 20 > warned_wire {
+            // Said when the stream starts to lag and when it fits again (with a tenth to
+            // spare, so garbage bursts that change every frame's size do not flood stderr),
+            // and again only if the frames change by a fifth (the host asked for other items).
+            if wire > period
+                && (warned_wire == 0 || bytes.len().abs_diff(warned_wire) * 5 > warned_wire)
+            {
                 warned_wire = bytes.len();
                 crate::say!(
                     "septet simulate: frames of {} bytes need {:.1} ms at {} baud; streaming at {:.1} Hz instead of {:.0}",
@@ -400,7 +405,7 @@ pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std
                     rate
                 );
             }
-            if wire <= period && warned_wire > 0 {
+            if wire.as_secs_f64() <= 0.9 * period.as_secs_f64() && warned_wire > 0 {
                 warned_wire = 0;
                 crate::say!(
                     "septet simulate: frames of {} bytes fit the wire again; streaming at {:.0} Hz",
