@@ -202,6 +202,13 @@ impl SensorMap {
                 .ok()
                 .filter(|i| (1..=16).contains(i))
                 .ok_or(format!("'{rest}': a sensor id is 1 to 16"))?;
+            if named[site.index()] {
+                // Said as it is, not as the clash the second id makes with the default map.
+                return Err(format!(
+                    "{} is given twice: give each site once",
+                    site.key()
+                ));
+            }
             map.ids[site.index()] = id;
             named[site.index()] = true;
             if let Some(on) = on {
@@ -317,6 +324,10 @@ mod tests {
             SensorMap::parse("left_wrist=5")
                 .unwrap_err()
                 .contains("both")
+        );
+        assert_eq!(
+            SensorMap::parse("hip=1,hip=2").unwrap_err(),
+            "hip is given twice: give each site once"
         );
         assert!(
             SensorMap::parse("hip=1@hand")
