@@ -133,6 +133,9 @@ pub struct Sent {
 
 impl Sent {
     pub fn line(&self) -> String {
+        if self.frames == 0 && self.single == 0 {
+            return "septet simulate: streamed nothing (no host started the stream)".into();
+        }
         let per: Vec<String> = self
             .per_sensor
             .iter()
