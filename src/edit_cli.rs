@@ -655,6 +655,8 @@ pub fn export(input: &Path, args: &ExportArgs, out: &Path) -> Result<String> {
         .as_deref()
         .map(|r| parse_range(r, "--range").map(|x| (r, x)))
         .transpose()?;
+    // A folder that takes no new file is said now, not after the reading and the edits.
+    crate::atomic::check_writable(out)?;
     // Reading is 40 % of the work, applying the edits 20 %, writing 40 %.
     let mut progress =
         crate::progress::Progress::new(&format!("exporting {}", crate::error::path_words(out)));

@@ -226,6 +226,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
 
 pub fn export_raw(a: ExportRawArgs) -> Result<()> {
     crate::atomic::not_a_folder(&a.out, "take.csv")?;
+    crate::atomic::check_writable(&a.out)?;
     let rec = pipeline::read_raw(&a.take)?;
     rec.write(&a.out, crate::formats::mocap_csv::Units::Metres)?;
     crate::say!(

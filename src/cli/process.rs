@@ -85,6 +85,7 @@ pub fn solve(a: SolveArgs) -> Result<()> {
 
 pub fn edit(a: EditArgs) -> Result<()> {
     crate::atomic::not_a_folder(&a.out, "clip.json")?;
+    crate::atomic::check_writable(&a.out)?;
     let args = crate::edit_cli::EditArgs {
         trim: a.trim,
         untrim: a.untrim,
@@ -125,6 +126,7 @@ pub fn export(a: ExportArgs) -> Result<()> {
 
 pub fn import(a: ImportArgs) -> Result<()> {
     crate::atomic::not_a_folder(&a.out, "clip.json")?;
+    crate::atomic::check_writable(&a.out)?;
     let metres_per_unit = a
         .units
         .map(|u| {
