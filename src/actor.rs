@@ -104,6 +104,13 @@ impl Actor {
         crate::formats::json::read_document(path, Actor::from_json)
     }
 
+    /// [`Actor::read`], with the names in the file it does not read ([`Actor::unknown_names`]).
+    pub fn read_noting_unknown(path: &Path) -> Result<(Actor, Vec<String>)> {
+        crate::formats::json::read_document(path, |v| {
+            Actor::from_json(v).map(|a| (a, Actor::unknown_names(v)))
+        })
+    }
+
     pub fn from_json(v: &Value) -> std::result::Result<Actor, String> {
         if v.get("format").and_then(Value::as_str) != Some("septet-actor") {
             return Err("not a septet-actor file (\"format\" must be \"septet-actor\")".into());

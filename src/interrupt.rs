@@ -65,18 +65,8 @@ fn end_by(signal: i32, held: &mut Vec<(PathBuf, PathBuf)>) -> ! {
         _ => "SIGHUP",
     };
     let unwritten = remove_all(held);
-    let cut = streams().clone();
-    let whole = written().clone();
-    let mut words = stopped_words(name, &unwritten, &cut);
-    if !whole.is_empty() {
-        let names: Vec<String> = whole.iter().map(|p| crate::error::path_words(p)).collect();
-        words += &format!(
-            "{} {} written whole before it",
-            if words.contains(':') { ";" } else { ":" },
-            names.join(", ")
-        );
-    }
-    say_stopped(&words);
+    let (cut, whole) = (streams().clone(), written().clone());
+    say_stopped(&stopped_words(name, &unwritten, &cut, &whole));
     let _ = signal_hook::low_level::emulate_default_handler(signal);
     std::process::exit(128 + signal);
 }
@@ -115,28 +105,34 @@ fn remove_all(list: &mut Vec<(PathBuf, PathBuf)>) -> Vec<PathBuf> {
         .collect()
 }
 
-fn stopped_words(signal: &str, unwritten: &[PathBuf], cut: &[PathBuf]) -> String {
-    let names = |list: &[PathBuf]| {
-        list.iter()
-            .map(|p| crate::error::path_words(p))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let mut words = format!("stopped by {signal}");
-    if !unwritten.is_empty() {
-        words += &format!(
-            ": {} not written (a file that was there is as it was)",
-            names(unwritten)
-        );
+/// What a signal left: the outputs not written, those cut short (pipes, devices) and those
+/// written whole before it, each named.
+fn stopped_words(
+    signal: &str,
+    unwritten: &[PathBuf],
+    cut: &[PathBuf],
+    whole: &[PathBuf],
+) -> String {
+    let parts: Vec<String> = [
+        (unwritten, "not written (a file that was there is as it was)"),
+        (
+            cut,
+            "got only the start of what was being written (a pipe or device is written straight into)",
+        ),
+        (whole, "written whole before it"),
+    ]
+    .into_iter()
+    .filter(|(list, _)| !list.is_empty())
+    .map(|(list, what)| {
+        let names: Vec<String> = list.iter().map(|p| crate::error::path_words(p)).collect();
+        format!("{} {what}", names.join(", "))
+    })
+    .collect();
+    if parts.is_empty() {
+        format!("stopped by {signal}")
+    } else {
+        format!("stopped by {signal}: {}", parts.join("; "))
     }
-    if !cut.is_empty() {
-        words += &format!(
-            "{} {} got only the start of what was being written (a pipe or device is written straight into)",
-            if unwritten.is_empty() { ":" } else { ";" },
-            names(cut)
-        );
-    }
-    words
 }
 
 /// A pipe or device being written into, from its opening until the write ends (dropped).
@@ -205,10 +201,13 @@ mod tests {
         let left = remove_all(&mut list);
         assert!(!tmp.exists() && list.is_empty());
         assert_eq!(left, vec![target]);
-        assert!(stopped_words("SIGINT", &left, &[]).contains("clip.json not written"));
-        assert_eq!(stopped_words("SIGTERM", &[], &[]), "stopped by SIGTERM");
+        assert!(stopped_words("SIGINT", &left, &[], &[]).contains("clip.json not written"));
+        assert_eq!(
+            stopped_words("SIGTERM", &[], &[], &[]),
+            "stopped by SIGTERM"
+        );
         let fifo = dir.path().join("pipe");
-        let said = stopped_words("SIGINT", &[], &[fifo]);
+        let said = stopped_words("SIGINT", &[], &[fifo], &[]);
         assert!(
             said.contains(": ") && said.contains("pipe got only the start"),
             "{said}"

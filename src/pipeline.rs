@@ -304,13 +304,7 @@ pub fn calibrate_file(
 pub fn read_actor_source(actor: Option<&Path>, height: Option<f64>) -> Result<ActorSource> {
     match (actor, height) {
         (Some(p), None) => {
-            let actor = Actor::read(p)?;
-            // Read again as JSON (it read whole just now) for what it holds that septet does not.
-            let unknown = std::fs::read_to_string(p)
-                .ok()
-                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-                .map(|v| Actor::unknown_names(&v))
-                .unwrap_or_default();
+            let (actor, unknown) = Actor::read_noting_unknown(p)?;
             if !unknown.is_empty() {
                 crate::say!(
                     "septet: warning: {}: {} {} not read (septet knows no such name: a misspelling?)",

@@ -731,7 +731,6 @@ pub fn resolve_with_planes(
 /// the limb is left as it is): an edit on a stretch of an hour-long take re-solves that limb
 /// there. Each stretch is first widened by [`with_continuity`], so what it gives is what the
 /// whole clip's solve gives. The trunk does not depend on the planes and is left as it is.
-/// Returns the frames the pass went over (None: none).
 pub fn resolve_limbs(
     calib: &Calibration,
     skeleton: &Skeleton,
@@ -740,17 +739,14 @@ pub fn resolve_limbs(
     fps: f64,
     frames: &mut [Pose],
     spans: [Option<(usize, usize)>; 4],
-) -> Option<(usize, usize)> {
+) {
     let n = raw.len().min(frames.len());
     let spans: [Option<(usize, usize)>; 4] = std::array::from_fn(|i| {
         spans[i].map(|span| with_continuity(edits, fps, n, span, Limb::ALL[i]))
     });
-    let union = spans
-        .iter()
-        .flatten()
-        .fold(None, |acc: Option<(usize, usize)>, &(a, b)| {
-            Some(acc.map_or((a, b), |(x, y)| (x.min(a), y.max(b))))
-        })?;
+    let Some(union) = span_of(&spans) else {
+        return;
+    };
     // One pass over all the stretches: a limb solved from before its own stretch starts is
     // exact again from there, where it follows no frame before it (`with_continuity`).
     solve_with_planes(calib, skeleton, raw, edits, fps, union, &mut |k, pose| {
@@ -762,7 +758,6 @@ pub fn resolve_limbs(
             }
         }
     });
-    Some(union)
 }
 
 /// Solves frames `from..=to` with the plane edits, handing each to `write`. A swivel eases in
@@ -920,15 +915,6 @@ fn ease_limb(pose: &mut Pose, before: &Pose, limb: Limb, w: f64) {
     }
 }
 
-/// The frames whose plane choice differs between two edit lists (None if none).
-pub fn changed_span(a: &[plane::PlaneEdit], b: &[plane::PlaneEdit]) -> Option<(usize, usize)> {
-    changed(a, b).fold(None, |acc, e| {
-        Some(acc.map_or((e.from, e.to), |(x, y): (usize, usize)| {
-            (x.min(e.from), y.max(e.to))
-        }))
-    })
-}
-
 /// For each limb (`Limb::ALL` order), the frames whose plane choice for it differs between
 /// two edit lists (None where none does).
 pub fn changed_spans(
@@ -936,20 +922,22 @@ pub fn changed_spans(
     b: &[plane::PlaneEdit],
 ) -> [Option<(usize, usize)>; 4] {
     let mut spans: [Option<(usize, usize)>; 4] = [None; 4];
-    for e in changed(a, b) {
+    let changed = a
+        .iter()
+        .filter(|e| !b.contains(e))
+        .chain(b.iter().filter(|e| !a.contains(e)));
+    for e in changed {
         let s = &mut spans[e.limb.index()];
-        *s = Some(s.map_or((e.from, e.to), |(x, y)| (x.min(e.from), y.max(e.to))));
+        *s = span_of(&[*s, Some((e.from, e.to))]);
     }
     spans
 }
 
-fn changed<'a>(
-    a: &'a [plane::PlaneEdit],
-    b: &'a [plane::PlaneEdit],
-) -> impl Iterator<Item = &'a plane::PlaneEdit> {
-    a.iter()
-        .filter(|e| !b.contains(e))
-        .chain(b.iter().filter(|e| !a.contains(e)))
+/// The frames from the first span's start to the last one's end (None if there is none).
+pub fn span_of(spans: &[Option<(usize, usize)>]) -> Option<(usize, usize)> {
+    spans.iter().flatten().fold(None, |acc, &(a, b)| {
+        Some(acc.map_or((a, b), |(x, y): (usize, usize)| (x.min(a), y.max(b))))
+    })
 }
 
 #[cfg(test)]

@@ -279,10 +279,10 @@ impl Shared {
         if l.raw.is_empty() || l.raw.len() != l.edited.len() {
             return false;
         }
-        let Some((from, to)) = crate::solve::changed_span(before, &l.edited.edits.planes) else {
+        let spans = crate::solve::changed_spans(before, &l.edited.edits.planes);
+        let Some((from, to)) = crate::solve::span_of(&spans) else {
             return false;
         };
-        let spans = crate::solve::changed_spans(before, &l.edited.edits.planes);
         let (skeleton, planes, fps) = (
             l.edited.base.skeleton.clone(),
             l.edited.edits.planes.clone(),

@@ -97,9 +97,8 @@ fn trim_to_marks(s: &mut Shared) {
             s.edit(|e| e.trim = Some(marks));
             s.seek(s.frame);
             s.status = format!(
-                "trimmed to {}..{} ({} kept): undo, or X again, brings the rest back",
-                crate::error::fps_words(a as f64 / fps),
-                seconds_words(b as f64 / fps),
+                "trimmed to {} ({} kept): undo, or X again, brings the rest back",
+                span_words(a, b, fps),
                 frames_words(b - a + 1)
             );
         }
@@ -125,11 +124,10 @@ fn move_key(s: &mut Shared, later: bool) {
         return s.no_clip("keyframes");
     }
     let cur = s.current();
-    let here: Vec<Key> = s
+    if !s
         .edits()
-        .map(|e| e.keys.iter().filter(|k| k.frame == cur).copied().collect())
-        .unwrap_or_default();
-    if here.is_empty() {
+        .is_some_and(|e| e.keys.iter().any(|k| k.frame == cur))
+    {
         s.status = "no keyframe here to move: ] and [ go to the next and previous".into();
         return;
     }
@@ -173,11 +171,25 @@ fn move_key(s: &mut Shared, later: bool) {
     );
 }
 
+/// Where a mark is, in words ("in at frame 60 (0.5 s)").
+fn mark_words(which: &str, at: usize, fps: f64) -> String {
+    format!("{which} at frame {at} ({})", seconds_words(at as f64 / fps))
+}
+
+/// Frames `a..=b` as seconds ("0.5..1.5 s").
+fn span_words(a: usize, b: usize, fps: f64) -> String {
+    format!(
+        "{}..{}",
+        crate::error::fps_words(a as f64 / fps),
+        seconds_words(b as f64 / fps)
+    )
+}
+
 /// What a mark dragged on the timeline now says, as the keys' marks do.
 fn dragged_words(s: &mut Shared, which: &str, at: usize, held_by_trim: bool) {
     s.status = format!(
-        "{which} at frame {at} ({}){}",
-        seconds_words(at as f64 / s.fps()),
+        "{}{}",
+        mark_words(which, at, s.fps()),
         if held_by_trim {
             ", held at the trim's edge"
         } else {
@@ -212,9 +224,8 @@ impl EditScreen {
                     _ => "septet edit --untrim widens it".into(),
                 };
                 s.status = format!(
-                    "{what} would be outside the kept range {}..{} (the clip is trimmed; {widen})",
-                    crate::error::fps_words(from as f64 / fps),
-                    seconds_words(to as f64 / fps),
+                    "{what} would be outside the kept range {} (the clip is trimmed; {widen})",
+                    span_words(from, to, fps)
                 );
                 false
             }
@@ -248,9 +259,8 @@ impl EditScreen {
         }
         s.dirty = true;
         s.status = format!(
-            "{} at frame {cur} ({}){}",
-            if out { "out" } else { "in" },
-            seconds_words(cur as f64 / s.fps()),
+            "{}{}",
+            mark_words(if out { "out" } else { "in" }, cur, s.fps()),
             match cleared {
                 Some((which, at)) if at == cur =>
                     format!("; the {which} mark was on this frame too and is cleared"),
