@@ -166,44 +166,87 @@ pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
+    stage(path, fill)?.commit()
+}
+
+/// A file written whole under a temporary name in its destination's folder and not yet in
+/// place: [`Staged::commit`] renames it there; dropped, it is removed. Files staged first and
+/// committed together give a set (a take and its standing posture) that a full disk leaves
+/// all new or all as it was, never half of each.
+pub struct Staged(Option<StagedFile>);
+
+struct StagedFile {
+    tmp: tempfile::NamedTempFile,
+    pending: crate::interrupt::Pending,
+    path: PathBuf,
+    dir: PathBuf,
+}
+
+/// Writes what `fill` writes for `path` into a temporary file beside it (standard output or
+/// a stream are written at once: there is nothing to put in place).
+pub fn stage(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<Staged> {
     let (path, keep, dir) = match destination(path)? {
         // What the shell made of it (`>` truncated, `>>` appends, `|` a pipe): written into
         // as it is, never reopened or replaced.
         Destination::Stdout => {
             let mut w = std::io::BufWriter::new(std::io::stdout().lock());
             fill(&mut w).map_err(|e| Error::io(path, e))?;
-            return w.flush().map_err(|e| Error::io(path, e));
+            w.flush().map_err(|e| Error::io(path, e))?;
+            return Ok(Staged(None));
         }
-        Destination::Stream(p) => return write_stream(&p, fill),
+        Destination::Stream(p) => return write_stream(&p, fill).map(|()| Staged(None)),
         Destination::File { path, keep, dir } => (path, keep, dir),
     };
-    let path = path.as_path();
     let name = path.file_name().unwrap_or_default().to_string_lossy();
     let prefix = format!(".{name}.");
     let mut builder = new_file_builder();
     builder.prefix(&prefix).suffix(".tmp");
-    let tmp = builder.tempfile_in(&dir).map_err(|e| Error::io(path, e))?;
+    let tmp = builder.tempfile_in(&dir).map_err(|e| Error::io(&path, e))?;
     // A signal while this is written removes the file (`interrupt`). Dropped on an error
     // below before `tmp` is (which removes the file): a signal just then can leave it.
-    let pending = crate::interrupt::Pending::new(tmp.path(), path);
+    let pending = crate::interrupt::Pending::new(tmp.path(), &path);
     if let Some(p) = keep {
         tmp.as_file()
             .set_permissions(p)
-            .map_err(|e| Error::io(path, e))?;
+            .map_err(|e| Error::io(&path, e))?;
     }
     {
         let mut w = std::io::BufWriter::new(tmp.as_file());
-        fill(&mut w).map_err(|e| Error::io(path, e))?;
-        w.flush().map_err(|e| Error::io(path, e))?;
+        fill(&mut w).map_err(|e| Error::io(&path, e))?;
+        w.flush().map_err(|e| Error::io(&path, e))?;
     }
-    tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
-    pending
-        .persist(|| tmp.persist(path))
-        .map_err(|e| Error::io(path, e.error))?;
-    if let Ok(d) = std::fs::File::open(&dir) {
-        let _ = d.sync_all();
+    tmp.as_file().sync_all().map_err(|e| Error::io(&path, e))?;
+    Ok(Staged(Some(StagedFile {
+        tmp,
+        pending,
+        path,
+        dir,
+    })))
+}
+
+impl Staged {
+    /// Renames the file into place (a rename in one folder: no space is needed for it).
+    pub fn commit(self) -> Result<()> {
+        let Some(StagedFile {
+            tmp,
+            pending,
+            path,
+            dir,
+        }) = self.0
+        else {
+            return Ok(());
+        };
+        pending
+            .persist(|| tmp.persist(&path))
+            .map_err(|e| Error::io(&path, e.error))?;
+        if let Ok(d) = std::fs::File::open(&dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// `--out` naming a folder is a usage error (exit 2), said before any work, with a file name
@@ -285,10 +328,13 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 
 /// Writes `value` as JSON, atomically.
 pub fn write_json_atomic(path: &Path, value: &serde_json::Value) -> Result<()> {
-    write_atomic(path, |w| {
-        serde_json::to_writer(&mut *w, value).map_err(std::io::Error::other)?;
-        w.write_all(b"\n")
-    })
+    write_atomic(path, |w| write_json(w, value))
+}
+
+/// `value` as JSON and a newline, as septet's JSON files are written.
+pub fn write_json(w: &mut dyn Write, value: &serde_json::Value) -> std::io::Result<()> {
+    serde_json::to_writer(&mut *w, value).map_err(std::io::Error::other)?;
+    w.write_all(b"\n")
 }
 
 #[cfg(test)]

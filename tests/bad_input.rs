@@ -488,6 +488,96 @@ fn bad_usage_exits_2() {
     fails(&septet(&["frobnicate"]), 2);
 }
 
+/// The simulator's fault options were accepted and ignored where they do nothing (a garbage
+/// rate for files, an ERT or a failing bird on a FASTRAK), leaving a test that believed it
+/// exercised a fault.
+#[test]
+fn simulator_options_that_would_do_nothing_are_refused() {
+    let clip = mocap("bandai_namco/dataset-1_walk-back_normal_001.bvh");
+    let clip = p(&clip);
+    let dir = tempfile::tempdir().unwrap();
+    let out = p(dir.path());
+    for extra in [
+        "--garbage-rate 0.1",
+        "--loop",
+        "--unplug-after 2",
+        "--duration 3",
+        "--bird-error 2@1",
+    ] {
+        let e = fails(&sh(&format!("simulate --clip {clip} --out {out} {extra}")), 2);
+        assert!(e.contains("--pty"), "{extra}: {e}");
+    }
+    assert!(!dir.path().join("take.csv").exists());
+    for extra in ["--ert", "--bird-error 2@1"] {
+        let e = fails(
+            &sh(&format!(
+                "simulate --clip {clip} --pty --protocol fastrak {extra}"
+            )),
+            2,
+        );
+        assert!(e.contains("protocol flock"), "{extra}: {e}");
+    }
+    let e = fails(
+        &sh(&format!(
+            "simulate --clip {clip} --pty --protocol flock --bird-error 9@1"
+        )),
+        2,
+    );
+    assert!(e.contains("7 bird(s)"), "{e}");
+}
+
+/// A disk that fills while the simulator writes its files leaves the folder as it was: the
+/// new standing posture was put beside the old take (or alone) before the take failed. On a
+/// 300 KiB tmpfs in a private mount namespace (`unshare -rm`), else under a 300 KiB file-size
+/// limit, which fails the same write.
+#[test]
+fn a_full_disk_leaves_the_simulator_folder_as_it_was() {
+    let clip = mocap("cmu_mb/01_01.bvh");
+    let clip = p(&clip);
+    let exe = env!("CARGO_BIN_EXE_septet");
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("small-disk");
+    std::fs::create_dir_all(&m).unwrap();
+    let kept = dir.path().join("kept");
+    let unshare = std::process::Command::new("unshare")
+        .args(["-rm", "true"])
+        .status()
+        .is_ok_and(|s| s.success());
+    let script = if unshare {
+        format!(
+            "mount -t tmpfs -o size=300k tmpfs '{m}' || exit 99; echo old > '{m}/standing.csv'; \
+             '{exe}' simulate --clip '{clip}' --out '{m}'; rc=$?; cp -r '{m}' '{k}'; exit $rc",
+            m = p(&m),
+            k = p(&kept),
+        )
+    } else {
+        format!(
+            "echo old > '{m}/standing.csv'; trap '' XFSZ; ulimit -f 600; \
+             '{exe}' simulate --clip '{clip}' --out '{m}'; rc=$?; cp -r '{m}' '{k}'; exit $rc",
+            m = p(&m),
+            k = p(&kept),
+        )
+    };
+    let mut cmd = std::process::Command::new(if unshare { "unshare" } else { "sh" });
+    if unshare {
+        cmd.args(["-rm", "sh", "-c", &script]);
+    } else {
+        cmd.args(["-c", &script]);
+    }
+    let out = cmd.output().unwrap();
+    let e = fails(&out, 1);
+    assert!(e.contains("take.csv"), "{e}");
+    let left: Vec<String> = std::fs::read_dir(&kept)
+        .unwrap()
+        .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["standing.csv"], "{e}");
+    assert_eq!(
+        std::fs::read_to_string(kept.join("standing.csv")).unwrap(),
+        "old\n"
+    );
+}
+
 /// Ctrl-C (SIGINT) in the middle of writing a clip removes the half-written temporary file,
 /// leaves the clip that was there as it was, names what was not written and ends by the
 /// signal (as without a handler: a shell's loop stops). It left `.clip.json.XXXX.tmp` files of hundreds

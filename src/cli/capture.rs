@@ -38,6 +38,15 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
 
 /// A tracker on a pseudo-terminal, playing a simulated clip or recorded samples.
 fn simulate_pty(a: SimulateArgs) -> Result<()> {
+    if a.protocol != Protocol::Flock {
+        // Accepted and ignored, these would leave a test believing it exercised a fault.
+        let flock_only = [(a.ert, "--ert"), (a.bird_error.is_some(), "--bird-error")];
+        if let Some((_, name)) = flock_only.iter().find(|(given, _)| *given) {
+            return Err(Error::usage(format!(
+                "{name}: only a Flock of Birds has it (give --protocol flock)"
+            )));
+        }
+    }
     let (frames, fps) = if !a.raw.is_empty() {
         if a.out.is_some() {
             return Err(Error::usage(
@@ -82,6 +91,14 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
         append_bridged(&mut frames, take.frames, (1e6 / fps) as i64);
         (frames, fps)
     };
+    if let Some((bird, _)) = a.bird_error {
+        let sensors = frames.iter().map(|f| f.samples.len()).max().unwrap_or(0);
+        if usize::from(bird) > sensors {
+            return Err(Error::usage(format!(
+                "--bird-error {bird}@…: the flock has {sensors} bird(s) with sensors, 1–{sensors}"
+            )));
+        }
+    }
     let opts = crate::device::emulator::EmulatorOptions {
         kind: a.protocol.kind(),
         rate_hz: fps,

@@ -97,40 +97,40 @@ pub struct SimulateArgs {
     pub pty: bool,
     /// With --pty: play on without end, back from the end of the clip to its start and on again
     /// (no jump from where it ends to where it began).
-    #[arg(long = "loop")]
+    #[arg(long = "loop", requires = "pty")]
     pub looping: bool,
     /// With --pty: the baud rate the stream must fit.
-    #[arg(long, default_value_t = 115_200)]
+    #[arg(long, default_value_t = 115_200, requires = "pty")]
     pub baud: u32,
     /// With --pty: probability per record of a burst of garbage bytes.
-    #[arg(long, default_value_t = 0.0, value_parser = probability)]
+    #[arg(long, default_value_t = 0.0, value_parser = probability, requires = "pty")]
     pub garbage_rate: f64,
     /// With --pty: probability per record that it is lost.
-    #[arg(long, default_value_t = 0.0, value_parser = probability)]
+    #[arg(long, default_value_t = 0.0, value_parser = probability, requires = "pty")]
     pub drop_rate: f64,
     /// With --pty: unplug after S seconds of frames streamed (the take's seconds at its rate:
     /// later by the clock at a rate the baud rate slows), come back on a new pty 2 s later.
-    #[arg(long, value_parser = seconds)]
+    #[arg(long, value_parser = seconds, requires = "pty")]
     pub unplug_after: Option<f64>,
     /// With --pty: keep a symlink at PATH pointing at the current pty.
-    #[arg(long)]
+    #[arg(long, requires = "pty")]
     pub link: Option<PathBuf>,
     /// With --pty and flock: an Extended Range Transmitter (controller at address 1).
-    #[arg(long)]
+    #[arg(long, requires = "pty")]
     pub ert: bool,
     /// With --pty: the actor first stands still in the standing posture for S seconds (for
     /// a live calibration), then moves.
-    #[arg(long, value_parser = at_seconds)]
+    #[arg(long, value_parser = at_seconds, requires = "pty")]
     pub standing: Option<f64>,
     /// With --pty: stream S seconds of frames, then stop (also with --loop); the --standing
     /// seconds count among them, and seconds are the take's, at its rate. What was sent is
     /// printed on stderr at the end. A baud rate too low for the rate sends them
     /// slower (it says so), so they take longer than S seconds.
-    #[arg(long, value_parser = seconds)]
+    #[arg(long, value_parser = seconds, requires = "pty")]
     pub duration: Option<f64>,
     /// With --pty and flock: sensor N's bird fails after S seconds (given as N@S) and
     /// reports expanded error code 32 (receiver saturated) until the host reads it.
-    #[arg(long, value_name = "N@S", value_parser = bird_error)]
+    #[arg(long, value_name = "N@S", value_parser = bird_error, requires = "pty")]
     pub bird_error: Option<(u8, f64)>,
 }
 

@@ -26,12 +26,24 @@ pub fn simulate_to_dir(
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let sim = Simulation::new(src, options);
-    sim.standing_recording(5_000_000)
-        .write(&dir.join("standing.csv"), units)?;
+    let standing = sim.standing_recording(5_000_000);
     let (take, truth) = sim.take(20_000_000);
-    take.write(&dir.join("take.csv"), units)?;
-    sim.actor().write(&dir.join("actor.json"))?;
-    write_truth(&dir.join("truth.json"), &truth, clip)?;
+    // All four written before any is put in place: a disk that fills on the take leaves the
+    // folder as it was, not a new standing posture beside an old take.
+    use crate::atomic::{stage, write_json};
+    let staged = [
+        stage(&dir.join("standing.csv"), |w| standing.write_to(w, units))?,
+        stage(&dir.join("take.csv"), |w| take.write_to(w, units))?,
+        stage(&dir.join("actor.json"), |w| {
+            write_json(w, &sim.actor().to_json())
+        })?,
+        stage(&dir.join("truth.json"), |w| {
+            write_json(w, &truth_json(&truth, clip))
+        })?,
+    ];
+    for file in staged {
+        file.commit()?;
+    }
     // mocap-csv carries no sensor map: a calibration of these files needs to be told it.
     let map = sim.sensor_map();
     let told = if *map == crate::sensors::SensorMap::default() {
@@ -55,7 +67,7 @@ pub fn simulate_to_dir(
     ))
 }
 
-fn write_truth(path: &Path, truth: &Truth, clip: &Path) -> Result<()> {
+fn truth_json(truth: &Truth, clip: &Path) -> Value {
     let frames: Vec<Value> = truth
         .frames
         .iter()
@@ -74,12 +86,11 @@ fn write_truth(path: &Path, truth: &Truth, clip: &Path) -> Result<()> {
             json!({ "t": k as f64 / truth.fps, "positions": pos })
         })
         .collect();
-    let v = json!({
+    json!({
         "format": "septet-truth", "version": 1, "source": clip.display().to_string(), "fps": truth.fps,
         "device_to_world_rotation": crate::math::quat_to_wxyz(truth.device_rotation),
         "joints": truth.mapped.iter().map(|j| j.name()).collect::<Vec<_>>(), "frames": frames,
-    });
-    crate::atomic::write_json_atomic(path, &v)
+    })
 }
 
 /// Reads a truth.json back into per-frame canonical positions (missing joints at zero).
