@@ -265,11 +265,18 @@ pub fn not_a_folder(out: &Path, example: &str) -> Result<()> {
 
 /// Whether [`write_atomic`] could write `path`, checked before long work so a folder that
 /// refuses new files is said at once, not after minutes of solving: a file is made in its
-/// folder and removed again.
+/// folder and removed again. From then on the output is the job's: a signal that stops the
+/// job before it is begun names it as not written.
 pub fn check_writable(path: &Path) -> Result<()> {
-    let Destination::File { path, dir, .. } = destination(path)? else {
-        return Ok(());
+    let (path, dir) = match destination(path)? {
+        Destination::Stdout => return Ok(()),
+        Destination::Stream(p) => {
+            crate::interrupt::will_write(&p);
+            return Ok(());
+        }
+        Destination::File { path, dir, .. } => (path, dir),
     };
+    crate::interrupt::will_write(&path);
     new_file_builder()
         .prefix(".septet-check.")
         .tempfile_in(&dir)

@@ -22,6 +22,18 @@ fn pending() -> std::sync::MutexGuard<'static, Vec<(PathBuf, PathBuf)>> {
 /// after they were written (the job had finished them: they are whole).
 static WRITTEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+/// The outputs the job is to write (`will_write`): one a signal comes before is begun is
+/// named as not written too.
+static OUTPUTS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Marks `target` as an output of this job.
+pub fn will_write(target: &Path) {
+    let mut list = OUTPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    if !list.iter().any(|p| p == target) {
+        list.push(target.to_path_buf());
+    }
+}
+
 /// The signal received, once the signal thread has it (0: none): a job that ends while the
 /// thread waits for the clean-up lock still ends by it (`finish`).
 static SIGNALLED: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
@@ -64,8 +76,14 @@ fn end_by(signal: i32, held: &mut Vec<(PathBuf, PathBuf)>) -> ! {
         SIGTERM => "SIGTERM",
         _ => "SIGHUP",
     };
-    let unwritten = remove_all(held);
+    let mut unwritten = remove_all(held);
     let (cut, whole) = (streams().clone(), written().clone());
+    let outputs = OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    for out in outputs {
+        if ![&unwritten, &cut, &whole].iter().any(|l| l.contains(&out)) {
+            unwritten.push(out);
+        }
+    }
     say_stopped(&stopped_words(name, &unwritten, &cut, &whole));
     let _ = signal_hook::low_level::emulate_default_handler(signal);
     std::process::exit(128 + signal);

@@ -609,19 +609,49 @@ fn a_job_stopped_while_writing_leaves_no_temporary_file() {
     drop(w);
     let out = d.path().join("clip.json");
     std::fs::write(&out, b"the clip that was there\n").unwrap();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_septet"))
-        .args(["solve", "--raw", p(&take), "--calibration"])
-        .arg(demo.join("calib.json"))
-        .args(["--out", p(&out), "--positions"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let solve = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_septet"))
+            .args(["solve", "--raw", p(&take), "--calibration"])
+            .arg(demo.join("calib.json"))
+            .args(["--out", p(&out), "--positions"])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
     let temporary = || {
         std::fs::read_dir(d.path())
             .unwrap()
             .filter_map(|e| e.ok())
             .any(|e| e.file_name().to_string_lossy().starts_with(".clip.json."))
     };
+    // Stopped while it still reads the take, before the clip is begun: it said only "stopped
+    // by SIGINT", leaving the operator to find out whether clip.json was written.
+    let early = solve();
+    let catches_sigint = || {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", early.id()));
+        status.is_ok_and(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("SigCgt:"))
+                .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+                .is_some_and(|m| m & 2 != 0)
+        })
+    };
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !catches_sigint() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    std::thread::sleep(Duration::from_millis(20));
+    assert!(!temporary(), "the write began before the signal could come early");
+    let pid = early.id().to_string();
+    std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap();
+    let done = early.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&done.stderr);
+    assert!(said.contains("clip.json not written"), "{said}");
+    assert_eq!(std::fs::read(&out).unwrap(), b"the clip that was there\n");
+    let mut child = solve();
     let deadline = Instant::now() + Duration::from_secs(120);
     while !temporary() && Instant::now() < deadline && child.try_wait().unwrap().is_none() {
         std::thread::sleep(Duration::from_millis(2));
