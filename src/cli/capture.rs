@@ -22,7 +22,9 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         .ok_or_else(|| Error::usage("--out DIR is needed to write the simulated files"))?;
     let clip = a
         .clip
-        .ok_or_else(|| Error::usage("--clip FILE.bvh is needed"))?;
+        .ok_or_else(|| {
+            Error::usage("--clip FILE.bvh is needed (or --pty with --raw TAKE to replay a take)")
+        })?;
     let options = SimOptions {
         rate: a.rate,
         noise: a.noise.into(),

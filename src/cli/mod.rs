@@ -56,8 +56,8 @@ pub enum Command {
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
-    /// The BVH clip the actor performs.
-    #[arg(long, required_unless_present = "raw")]
+    /// The BVH clip the actor performs (with --pty, or --raw: recorded samples).
+    #[arg(long)]
     pub clip: Option<PathBuf>,
     /// With --pty: replay recorded samples (mocap-csv or take folders, one after another)
     /// instead of simulating a clip.

@@ -141,12 +141,20 @@ impl Sent {
             .iter()
             .map(|(s, n)| format!("{s}:{n}"))
             .collect();
+        // A single-record answer is one of the clip's frames, as on a device whose clock runs
+        // on whatever the host asks: a replay of N frames whose host asked for one streams
+        // N − 1, which looked like a frame lost.
+        let single = match self.single {
+            0 => String::new(),
+            n => format!(
+                "; {n} frame(s) sent as single-record answers to the host, not in the stream"
+            ),
+        };
         format!(
-            "septet simulate: streamed {} frames, {} records (per sensor {}); {} single-record answers",
+            "septet simulate: streamed {} frames, {} records (per sensor {}){single}",
             self.frames,
             self.records,
             per.join(" "),
-            self.single
         )
     }
 }
