@@ -488,6 +488,47 @@ fn bad_usage_exits_2() {
     fails(&septet(&["frobnicate"]), 2);
 }
 
+/// A take whose every position the device clipped at its range (a Flock of Birds at its
+/// 36-inch scale, the transmitter too far) solved "fair — 10.4 cm RMS": the grade said
+/// nothing the operator could act on. Past what a real actor strays, it is poor, and says
+/// what gives it; the same session unclipped is not.
+#[test]
+fn a_take_clipped_at_the_device_range_grades_poor() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::simulated(
+        d,
+        "cmu_mb/02_01.bvh",
+        &["--conditions", "real", "--noise", "fob"],
+    );
+    let clamp = |n: usize, l: &str| {
+        if n <= 2 {
+            return Some(l.to_string());
+        }
+        let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+        for c in &mut f[2..5] {
+            *c = format!("{:.6}", c.parse::<f64>().unwrap().clamp(-0.9144, 0.9144));
+        }
+        Some(f.join(","))
+    };
+    let clipped = d.join("clipped");
+    std::fs::create_dir_all(&clipped).unwrap();
+    for name in ["standing.csv", "take.csv"] {
+        edit_lines(&d.join(name), &clipped.join(name), clamp);
+    }
+    std::fs::copy(d.join("actor.json"), clipped.join("actor.json")).unwrap();
+    for (folder, poor) in [(d, false), (clipped.as_path(), true)] {
+        let calib = common::calibrated(folder, "calib.json");
+        let said = common::solved(folder, &calib, &folder.join("clip.json"), &[]);
+        let refined = said
+            .lines()
+            .find(|l| l.contains("fitted again with the take"))
+            .unwrap_or_else(|| panic!("{said}"));
+        assert_eq!(refined.contains("quality: poor"), poor, "{said}");
+        assert_eq!(said.contains("more than a real actor strays"), poor, "{said}");
+    }
+}
+
 /// The simulator's fault options were accepted and ignored where they do nothing (a garbage
 /// rate for files, an ERT or a failing bird on a FASTRAK), leaving a test that believed it
 /// exercised a fault.

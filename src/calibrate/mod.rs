@@ -878,6 +878,7 @@ fn build(
     let take_bones = (take_frames > 0).then_some(&fit.bone_rms_each_m);
     let quality = report::assess(
         &basis.given,
+        basis.measured,
         &world,
         stillness,
         sensor_map,
