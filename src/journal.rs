@@ -51,7 +51,7 @@ fn open_append(path: &Path) -> Result<File> {
 
 impl TakeWriter {
     /// A new take in `dir`; `map` (which sensor id is on which site) goes into its header
-    /// when the recording side knows it (a session does; `septet record` does not).
+    /// when the recording side knows it (a session, `septet record --sensors`).
     pub fn create(dir: &Path, device: &str, map: Option<&SensorMap>) -> Result<TakeWriter> {
         if dir.join("samples.csv").exists() {
             return Err(Error::file(

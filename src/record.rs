@@ -80,7 +80,7 @@ pub static HANGUP: AtomicBool = AtomicBool::new(false);
 pub type Live = std::sync::Arc<std::sync::Mutex<[Option<Reading>; 17]>>;
 
 /// Where a recording goes: the take's folder, and which sensor id is on which site when the
-/// recording side knows it (a session does; `septet record` does not), for its header.
+/// recording side knows it (a session, `septet record --sensors`), for its header.
 pub struct Destination<'a> {
     pub dir: &'a Path,
     pub map: Option<&'a crate::sensors::SensorMap>,

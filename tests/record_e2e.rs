@@ -259,6 +259,49 @@ fn csv_line_protocol_rejects_corrupt_lines_by_checksum() {
     assert_eq!(m.matched, m.recorded);
 }
 
+/// A take recorded on the command line into a session's takes/ carries the session's sensor
+/// map in its header, as one the TUI records does (it carried none, and a calibration of it
+/// took the default ids); `--sensors` gives one outside a session.
+#[test]
+fn a_take_recorded_into_a_session_carries_its_sensor_map() {
+    let d = tempfile::tempdir().unwrap();
+    let session = d.path().join("s");
+    std::fs::create_dir_all(session.join("takes")).unwrap();
+    std::fs::write(
+        session.join("session.json"),
+        r#"{"format": "septet-session", "version": 1, "sensors": {"left_wrist": 5, "right_wrist": 4}}"#,
+    )
+    .unwrap();
+    let map_of = |take: &Path| {
+        let h: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(take.join("header.json")).unwrap())
+                .unwrap();
+        h.get("sensor_map").cloned()
+    };
+    let (dev, pty) = Device::start(&["--protocol", "csv"]);
+    let take = session.join("takes/t1");
+    record(&format!("csv:{pty}@115200"), &take, 0.5);
+    let map = map_of(&take).expect("the session's map in the take");
+    // Ids in site order: hip, chest, head, left wrist, right wrist, left ankle, right ankle.
+    assert_eq!(map["ids"], serde_json::json!([1, 2, 3, 5, 4, 6, 7]), "{map}");
+    drop(dev);
+    let (_dev, pty) = Device::start(&["--protocol", "csv"]);
+    let loose = d.path().join("loose");
+    ok(&septet(&[
+        "record",
+        "--device",
+        &format!("csv:{pty}@115200"),
+        "--out",
+        p(&loose),
+        "--duration",
+        "0.5",
+        "--sensors",
+        "hip=2,chest=1",
+    ]));
+    let map = map_of(&loose).expect("the map given");
+    assert_eq!(map["ids"], serde_json::json!([2, 1, 3, 4, 5, 6, 7]), "{map}");
+}
+
 /// Protocol, device string, and how close a decoded position must be (mm): FASTRAK ASCII
 /// prints 0.01 in (Sxxx.xx), so up to 0.22 mm off in 3-D; the others carry more digits.
 const POLHEMUS_DEVICES: [(&str, &str, f64); 4] = [

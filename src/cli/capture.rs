@@ -207,6 +207,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
     }
     // Each new word from the device (a gap, a bird's error code) once, on its own line; the
     // status line redrawn in place on a terminal, every 10 s into a log.
+    let map = a.sensors.clone().or_else(|| session_map(&a.out));
     let mut line = crate::progress::Progress::new("recording");
     let mut said = String::new();
     let mut logged: Option<std::time::Instant> = None;
@@ -215,7 +216,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
         &a.device,
         crate::record::Destination {
             dir: &a.out,
-            map: None,
+            map: map.as_ref(),
         },
         a.duration,
         &stop,
@@ -241,6 +242,35 @@ pub fn record(a: RecordArgs) -> Result<()> {
         crate::clip::timeline::frames_words(status.frames)
     );
     Ok(())
+}
+
+/// The sensor map of the session a take folder `SESSION/takes/NAME` is in (the default one
+/// where session.json names none), as the TUI's recorder writes it into the take; None
+/// outside a session. What is wrong with the session's map is said.
+fn session_map(take: &std::path::Path) -> Option<crate::sensors::SensorMap> {
+    let takes = take.parent().filter(|t| t.file_name() == Some("takes".as_ref()))?;
+    let dir = takes.parent().map(|d| {
+        if d.as_os_str().is_empty() {
+            std::path::Path::new(".")
+        } else {
+            d
+        }
+    })?;
+    let meta = dir.join("session.json");
+    if !meta.is_file() {
+        return None;
+    }
+    let session = match crate::session::Session::open(dir) {
+        Ok(s) => s,
+        Err(e) => {
+            crate::say!("septet: warning: {e}; the take gets no sensor map");
+            return None;
+        }
+    };
+    for w in session.warnings.iter().filter(|w| w.contains("\"sensors\"")) {
+        crate::say!("septet: warning: {w}");
+    }
+    Some(session.sensor_map)
 }
 
 pub fn export_raw(a: ExportRawArgs) -> Result<()> {

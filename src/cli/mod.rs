@@ -147,6 +147,11 @@ pub struct RecordArgs {
     /// Stop after S seconds (default: until SIGTERM/SIGINT/SIGHUP).
     #[arg(long, value_parser = seconds)]
     pub duration: Option<f64>,
+    /// Which sensor id is on which site, written into the take for calibrate and solve, as
+    /// `septet calibrate --sensors` takes it (default: the map in SESSION_DIR/session.json
+    /// when --out is SESSION_DIR/takes/NAME, else none).
+    #[arg(long, value_parser = sensor_map)]
+    pub sensors: Option<crate::sensors::SensorMap>,
 }
 
 #[derive(Args, Debug)]
