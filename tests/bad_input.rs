@@ -525,7 +525,11 @@ fn a_take_clipped_at_the_device_range_grades_poor() {
             .find(|l| l.contains("fitted again with the take"))
             .unwrap_or_else(|| panic!("{said}"));
         assert_eq!(refined.contains("quality: poor"), poor, "{said}");
-        assert_eq!(said.contains("more than a real actor strays"), poor, "{said}");
+        assert_eq!(
+            said.contains("more than a real actor strays"),
+            poor,
+            "{said}"
+        );
     }
 }
 
@@ -545,7 +549,10 @@ fn simulator_options_that_would_do_nothing_are_refused() {
         "--duration 3",
         "--bird-error 2@1",
     ] {
-        let e = fails(&sh(&format!("simulate --clip {clip} --out {out} {extra}")), 2);
+        let e = fails(
+            &sh(&format!("simulate --clip {clip} --out {out} {extra}")),
+            2,
+        );
         assert!(e.contains("--pty"), "{extra}: {e}");
     }
     assert!(!dir.path().join("take.csv").exists());
@@ -682,7 +689,10 @@ fn a_job_stopped_while_writing_leaves_no_temporary_file() {
         std::thread::sleep(Duration::from_millis(1));
     }
     std::thread::sleep(Duration::from_millis(20));
-    assert!(!temporary(), "the write began before the signal could come early");
+    assert!(
+        !temporary(),
+        "the write began before the signal could come early"
+    );
     let pid = early.id().to_string();
     std::process::Command::new("kill")
         .args(["-INT", &pid])

@@ -283,7 +283,11 @@ fn a_take_recorded_into_a_session_carries_its_sensor_map() {
     record(&format!("csv:{pty}@115200"), &take, 0.5);
     let map = map_of(&take).expect("the session's map in the take");
     // Ids in site order: hip, chest, head, left wrist, right wrist, left ankle, right ankle.
-    assert_eq!(map["ids"], serde_json::json!([1, 2, 3, 5, 4, 6, 7]), "{map}");
+    assert_eq!(
+        map["ids"],
+        serde_json::json!([1, 2, 3, 5, 4, 6, 7]),
+        "{map}"
+    );
     drop(dev);
     let (_dev, pty) = Device::start(&["--protocol", "csv"]);
     let loose = d.path().join("loose");
@@ -299,7 +303,11 @@ fn a_take_recorded_into_a_session_carries_its_sensor_map() {
         "hip=2,chest=1",
     ]));
     let map = map_of(&loose).expect("the map given");
-    assert_eq!(map["ids"], serde_json::json!([2, 1, 3, 4, 5, 6, 7]), "{map}");
+    assert_eq!(
+        map["ids"],
+        serde_json::json!([2, 1, 3, 4, 5, 6, 7]),
+        "{map}"
+    );
 }
 
 /// Protocol, device string, and how close a decoded position must be (mm): FASTRAK ASCII

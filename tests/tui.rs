@@ -1501,6 +1501,30 @@ fn the_calibrate_panel_at_80_by_24_leaves_out_what_does_not_fit() {
     assert!(wide.contains("puts it next to."), "{wide}");
 }
 
+/// At 80×24 the Record panel's device string wraps between its parts, never inside one: a
+/// string with no spaces was cut mid-word ("…/flock-of-bir" / "ds@230400").
+#[test]
+fn the_record_panel_at_80_by_24_wraps_the_device_between_its_parts() {
+    let (_d, mut app) = demo();
+    let device = "flock:/tmp/capture-pc/trackers/flock-of-birds@230400,birds=7,ert,hemisphere=-x";
+    app.shared.device = Some(device.into());
+    app.screen = Screen::Record;
+    let (shown, _) = render(&mut app, 80, 24);
+    let panel: Vec<&str> = shown
+        .lines()
+        .filter_map(|l| l.split('│').nth(1).map(str::trim))
+        .collect();
+    let first = panel
+        .iter()
+        .position(|l| l.starts_with("device "))
+        .unwrap_or_else(|| panic!("{shown}"));
+    let wrapped = &panel[first..first + 3];
+    assert_eq!(wrapped.concat(), format!("device {device}"), "{shown}");
+    for part in ["flock-of-birds@", "hemisphere=-x"] {
+        assert!(wrapped.iter().any(|l| l.contains(part)), "{part}: {shown}");
+    }
+}
+
 /// Ticks until the open clip's take is read and attached (or none is being read).
 fn wait_for_take(app: &mut App) {
     let start = std::time::Instant::now();

@@ -20,11 +20,9 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let out = a
         .out
         .ok_or_else(|| Error::usage("--out DIR is needed to write the simulated files"))?;
-    let clip = a
-        .clip
-        .ok_or_else(|| {
-            Error::usage("--clip FILE.bvh is needed (or --pty with --raw TAKE to replay a take)")
-        })?;
+    let clip = a.clip.ok_or_else(|| {
+        Error::usage("--clip FILE.bvh is needed (or --pty with --raw TAKE to replay a take)")
+    })?;
     let options = SimOptions {
         rate: a.rate,
         noise: a.noise.into(),
@@ -248,7 +246,9 @@ pub fn record(a: RecordArgs) -> Result<()> {
 /// where session.json names none), as the TUI's recorder writes it into the take; None
 /// outside a session. What is wrong with the session's map is said.
 fn session_map(take: &std::path::Path) -> Option<crate::sensors::SensorMap> {
-    let takes = take.parent().filter(|t| t.file_name() == Some("takes".as_ref()))?;
+    let takes = take
+        .parent()
+        .filter(|t| t.file_name() == Some("takes".as_ref()))?;
     let dir = takes.parent().map(|d| {
         if d.as_os_str().is_empty() {
             std::path::Path::new(".")
@@ -267,7 +267,11 @@ fn session_map(take: &std::path::Path) -> Option<crate::sensors::SensorMap> {
             return None;
         }
     };
-    for w in session.warnings.iter().filter(|w| w.contains("\"sensors\"")) {
+    for w in session
+        .warnings
+        .iter()
+        .filter(|w| w.contains("\"sensors\""))
+    {
         crate::say!("septet: warning: {w}");
     }
     Some(session.sensor_map)

@@ -96,7 +96,7 @@ impl RecordScreen {
         lines
     }
 
-    fn idle_lines(s: &Shared, st: &Styles) -> Vec<Line<'static>> {
+    fn idle_lines(s: &Shared, st: &Styles, width: usize) -> Vec<Line<'static>> {
         let mut lines = vec![Line::styled("Sensors in this clip's take", st.accent)];
         match &s.loaded {
             Some(l) if !l.health.is_empty() => {
@@ -126,15 +126,41 @@ impl RecordScreen {
             _ => lines.push(Line::styled("no raw take for this clip", st.dim)),
         }
         lines.push(Line::from(""));
-        lines.push(match &s.device {
-            Some(d) => Line::from(format!("device {d}")),
-            None => Line::styled(
+        match &s.device {
+            Some(d) => lines.extend(device_lines(d, width)),
+            None => lines.push(Line::styled(
                 "no device: S starts the built-in simulator, or start with --device DEV",
                 st.warn,
-            ),
-        });
+            )),
+        }
         lines
     }
+}
+
+/// A device string as lines of at most `width` columns broken between its parts: after a
+/// path's `/`, `@` or an option's `,` (a string with no spaces,
+/// `flock:/dev/serial/by-id/…@115200,birds=7`, was broken mid-word at 80 columns). Only a
+/// part wider than the panel is still cut.
+fn device_lines(device: &str, width: usize) -> Vec<Line<'static>> {
+    let mut parts = Vec::new();
+    let mut part = String::from("device ");
+    for c in device.chars() {
+        part.push(c);
+        if matches!(c, '/' | '@' | ',') {
+            parts.push(std::mem::take(&mut part));
+        }
+    }
+    parts.push(part);
+    let mut lines: Vec<String> = vec![String::new()];
+    for p in parts {
+        let last = lines.last_mut().expect("one line at least");
+        if !last.trim().is_empty() && last.chars().count() + p.chars().count() > width {
+            lines.push(format!("  {p}"));
+        } else {
+            last.push_str(&p);
+        }
+    }
+    lines.into_iter().map(Line::from).collect()
 }
 
 impl Component for RecordScreen {
@@ -184,7 +210,8 @@ impl Component for RecordScreen {
         let mut lines = if s.recording.is_some() {
             RecordScreen::recording_lines(s, st, live.is_some())
         } else {
-            RecordScreen::idle_lines(s, st)
+            // Inside the panel's left border.
+            RecordScreen::idle_lines(s, st, usize::from(right.width.saturating_sub(1)))
         };
         lines.push(Line::from(""));
         lines.push(Line::styled(
