@@ -383,9 +383,15 @@ fn not_a_session(s: &std::path::Path) -> Error {
         .get_subcommands()
         .map(|c| c.get_name().to_string())
         .collect();
+    let shown = crate::error::quote(&s.display().to_string(), 60);
+    // A path, not a misspelt command: say how a session is begun.
+    let new_session = if s.components().count() > 1 && !s.exists() {
+        format!("; a new session is an empty folder: mkdir -p '{shown}' && septet '{shown}'")
+    } else {
+        String::new()
+    };
     Error::usage(format!(
-        "'{}' is neither a session folder nor a command (commands: {}; see --help)",
-        crate::error::quote(&s.display().to_string(), 60),
+        "'{shown}' is neither a session folder nor a command (commands: {}; see --help){new_session}",
         commands.join(", ")
     ))
 }
