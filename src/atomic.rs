@@ -173,6 +173,7 @@ pub fn write_atomic(
 /// place: [`Staged::commit`] renames it there; dropped, it is removed. Files staged first and
 /// committed together give a set (a take and its standing posture) that a full disk leaves
 /// all new or all as it was, never half of each.
+#[must_use = "a staged file is removed unless committed"]
 pub struct Staged(Option<StagedFile>);
 
 struct StagedFile {
@@ -310,10 +311,12 @@ fn write_stream(
         .open(path)
         .map_err(|e| Error::io(path, e))?;
     // Named if a signal stops the job meanwhile: the reader got part of it.
-    let _streaming = crate::interrupt::Streaming::new(path);
+    let streaming = crate::interrupt::Streaming::new(path);
     let mut w = std::io::BufWriter::new(f);
     fill(&mut w).map_err(|e| Error::io(path, e))?;
-    w.flush().map_err(|e| Error::io(path, e))
+    w.flush().map_err(|e| Error::io(path, e))?;
+    streaming.done();
+    Ok(())
 }
 
 /// Whether `a` and `b` are one file (both exist, the same device and inode): a write to one

@@ -161,6 +161,15 @@ impl Streaming {
         streams().push(target.to_path_buf());
         Streaming(target.to_path_buf())
     }
+
+    /// Everything was written into it: a signal from now on names it as written whole.
+    pub fn done(self) {
+        let mut cut = streams();
+        cut.retain(|p| *p != self.0);
+        written().push(self.0.clone());
+        drop(cut);
+        std::mem::forget(self);
+    }
 }
 
 impl Drop for Streaming {

@@ -193,7 +193,7 @@ pub fn is_take(path: &Path) -> bool {
 }
 
 /// The sensor map a take was recorded with, from its `header.json` (None when the header
-/// has none: `septet record` knows no map). A header that cannot be read, or a map that does
+/// has none: `septet record` outside a session, without `--sensors`). A header that cannot be read, or a map that does
 /// not parse, is an error naming the file: solving with a guessed map gives 15 cm limbs.
 pub fn recorded_map(dir: &Path) -> Result<Option<SensorMap>> {
     let path = dir.join("header.json");

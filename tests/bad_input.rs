@@ -587,32 +587,23 @@ fn a_full_disk_leaves_the_simulator_folder_as_it_was() {
     let m = dir.path().join("small-disk");
     std::fs::create_dir_all(&m).unwrap();
     let kept = dir.path().join("kept");
-    let unshare = std::process::Command::new("unshare")
-        .args(["-rm", "true"])
-        .status()
-        .is_ok_and(|s| s.success());
-    let script = if unshare {
-        format!(
-            "mount -t tmpfs -o size=300k tmpfs '{m}' || exit 99; echo old > '{m}/standing.csv'; \
-             '{exe}' simulate --clip '{clip}' --out '{m}'; rc=$?; cp -r '{m}' '{k}'; exit $rc",
-            m = p(&m),
-            k = p(&kept),
-        )
-    } else {
-        format!(
-            "echo old > '{m}/standing.csv'; trap '' XFSZ; ulimit -f 600; \
-             '{exe}' simulate --clip '{clip}' --out '{m}'; rc=$?; cp -r '{m}' '{k}'; exit $rc",
-            m = p(&m),
-            k = p(&kept),
-        )
-    };
-    let mut cmd = std::process::Command::new(if unshare { "unshare" } else { "sh" });
-    if unshare {
-        cmd.args(["-rm", "sh", "-c", &script]);
-    } else {
-        cmd.args(["-c", &script]);
+    let simulate = format!(
+        "echo old > '{m}/standing.csv'; '{exe}' simulate --clip '{clip}' --out '{m}'; \
+         rc=$?; cp -r '{m}' '{k}'; exit $rc",
+        m = p(&m),
+        k = p(&kept),
+    );
+    let tmpfs = format!("mount -t tmpfs -o size=300k tmpfs '{}' || exit 99; ", p(&m));
+    let mut out = std::process::Command::new("unshare")
+        .args(["-rm", "sh", "-c", &(tmpfs + &simulate)])
+        .output();
+    // No unshare, or no mount allowed in it (exit 99): the limit fails the same write.
+    if out.as_ref().map_or(true, |o| o.status.code() == Some(99)) {
+        out = std::process::Command::new("sh")
+            .args(["-c", &format!("trap '' XFSZ; ulimit -f 600; {simulate}")])
+            .output();
     }
-    let out = cmd.output().unwrap();
+    let out = out.unwrap();
     let e = fails(&out, 1);
     assert!(e.contains("take.csv"), "{e}");
     let left: Vec<String> = std::fs::read_dir(&kept)
@@ -684,11 +675,18 @@ fn a_job_stopped_while_writing_leaves_no_temporary_file() {
                 .is_some_and(|m| m & 2 != 0)
         })
     };
+    // The take open for reading: its output was checked (and marked) before.
+    let reads_take = || {
+        std::fs::read_dir(format!("/proc/{}/fd", early.id())).is_ok_and(|fds| {
+            fds.filter_map(|f| f.ok())
+                .filter_map(|f| std::fs::read_link(f.path()).ok())
+                .any(|l| l == take)
+        })
+    };
     let deadline = Instant::now() + Duration::from_secs(30);
-    while !catches_sigint() && Instant::now() < deadline {
+    while !(catches_sigint() && reads_take()) && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(1));
     }
-    std::thread::sleep(Duration::from_millis(20));
     assert!(
         !temporary(),
         "the write began before the signal could come early"

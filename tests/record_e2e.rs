@@ -308,6 +308,21 @@ fn a_take_recorded_into_a_session_carries_its_sensor_map() {
         serde_json::json!([2, 1, 3, 4, 5, 6, 7]),
         "{map}"
     );
+    // A session.json that does not parse gives no map (its default ids would have been
+    // claimed as recorded), and says so.
+    std::fs::write(
+        session.join("session.json"),
+        r#"{"sensors": {"left_wrist": 5,"#,
+    )
+    .unwrap();
+    let (_dev, pty) = Device::start(&["--protocol", "csv"]);
+    let take = session.join("takes/t2");
+    let said = record(&format!("csv:{pty}@115200"), &take, 0.5);
+    assert_eq!(map_of(&take), None, "{said}");
+    assert!(
+        said.contains("not valid JSON") && said.contains("the take gets no sensor map"),
+        "{said}"
+    );
 }
 
 /// Protocol, device string, and how close a decoded position must be (mm): FASTRAK ASCII

@@ -47,7 +47,7 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
             )));
         }
     }
-    let (frames, fps) = if !a.raw.is_empty() {
+    let (frames, fps, actor) = if !a.raw.is_empty() {
         if a.out.is_some() {
             return Err(Error::usage(
                 "--out with --pty writes the simulated actor's actor.json, which --raw replays have none of",
@@ -55,7 +55,7 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
         }
         let frames = replay_frames(&a.raw)?;
         let fps = a.rate.unwrap_or_else(|| median_fps(&frames));
-        (frames, fps)
+        (frames, fps, None)
     } else {
         let clip = a
             .clip
@@ -75,29 +75,29 @@ fn simulate_pty(a: SimulateArgs) -> Result<()> {
                 ..SimOptions::default()
             },
         );
-        // The actor the device plays, as an operator's actor file, for calibrating what a
-        // recorder takes from the pty.
-        if let Some(dir) = &a.out {
-            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-            let path = dir.join("actor.json");
-            sim.actor().write(&path)?;
-            crate::say!("septet simulate: wrote {}", crate::error::path_words(&path));
-        }
         let (take, _) = sim.take(1_000_000);
         let mut frames = Vec::new();
         if a.standing.is_some_and(|s| s > 0.0) {
             frames = sim.standing_recording(0).frames;
         }
         append_bridged(&mut frames, take.frames, (1e6 / fps) as i64);
-        (frames, fps)
+        (frames, fps, Some(sim.actor()))
     };
     if let Some((bird, _)) = a.bird_error {
-        let sensors = frames.iter().map(|f| f.samples.len()).max().unwrap_or(0);
-        if usize::from(bird) > sensors {
+        let birds = crate::device::emulator::bird_count(&frames);
+        if usize::from(bird) > birds {
             return Err(Error::usage(format!(
-                "--bird-error {bird}@…: the flock has {sensors} bird(s) with sensors, 1–{sensors}"
+                "--bird-error {bird}@…: the flock has {birds} bird(s) with sensors, 1–{birds}"
             )));
         }
+    }
+    // The actor the device plays, as an operator's actor file, for calibrating what a
+    // recorder takes from the pty.
+    if let (Some(dir), Some(actor)) = (&a.out, actor) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let path = dir.join("actor.json");
+        actor.write(&path)?;
+        crate::say!("septet simulate: wrote {}", crate::error::path_words(&path));
     }
     let opts = crate::device::emulator::EmulatorOptions {
         kind: a.protocol.kind(),
@@ -205,7 +205,17 @@ pub fn record(a: RecordArgs) -> Result<()> {
     }
     // Each new word from the device (a gap, a bird's error code) once, on its own line; the
     // status line redrawn in place on a terminal, every 10 s into a log.
-    let map = a.sensors.clone().or_else(|| session_map(&a.out));
+    let session = session_map(&a.out);
+    if let (Some(given), Some(session)) = (&a.sensors, &session)
+        && given != session
+    {
+        crate::say!(
+            "septet: the take carries --sensors {}, not session.json's map {}",
+            given.spec(),
+            session.spec()
+        );
+    }
+    let map = a.sensors.clone().or(session);
     let mut line = crate::progress::Progress::new("recording");
     let mut said = String::new();
     let mut logged: Option<std::time::Instant> = None;
@@ -246,33 +256,36 @@ pub fn record(a: RecordArgs) -> Result<()> {
 /// where session.json names none), as the TUI's recorder writes it into the take; None
 /// outside a session. What is wrong with the session's map is said.
 fn session_map(take: &std::path::Path) -> Option<crate::sensors::SensorMap> {
+    // As an absolute path, so `--out .` inside takes/NAME, or `--out NAME` from takes/, find
+    // their session too.
+    let take = take.canonicalize().ok().or_else(|| {
+        let parent = match take.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => std::path::Path::new("."),
+        };
+        Some(parent.canonicalize().ok()?.join(take.file_name()?))
+    })?;
     let takes = take
         .parent()
         .filter(|t| t.file_name() == Some("takes".as_ref()))?;
-    let dir = takes.parent().map(|d| {
-        if d.as_os_str().is_empty() {
-            std::path::Path::new(".")
-        } else {
-            d
-        }
-    })?;
+    let dir = takes.parent()?;
     let meta = dir.join("session.json");
     if !meta.is_file() {
         return None;
     }
-    let session = match crate::session::Session::open(dir) {
-        Ok(s) => s,
-        Err(e) => {
-            crate::say!("septet: warning: {e}; the take gets no sensor map");
-            return None;
-        }
+    let session = crate::session::Session::open(dir).ok()?;
+    // A session.json that does not read (not JSON, not an object) or whose map does not
+    // parse gives no map: the take would claim the default ids as recorded, and a
+    // calibration of it would trust them after the file was mended.
+    let about_map = |w: &&String| {
+        w.starts_with(&meta.display().to_string())
+            && ["\"sensors\"", "its settings are not read", "not valid JSON"]
+                .iter()
+                .any(|about| w.contains(about))
     };
-    for w in session
-        .warnings
-        .iter()
-        .filter(|w| w.contains("\"sensors\""))
-    {
-        crate::say!("septet: warning: {w}");
+    if let Some(w) = session.warnings.iter().find(about_map) {
+        crate::say!("septet: warning: {w}; the take gets no sensor map (give --sensors)");
+        return None;
     }
     Some(session.sensor_map)
 }

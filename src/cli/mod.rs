@@ -356,8 +356,13 @@ pub fn run(cli: Cli) -> Result<()> {
         return crate::tui::run(cli.session, cli.theme, cli.device);
     };
     // Jobs that write files leave nothing half-written when stopped; the TUI, `record` and
-    // `simulate` handle their own signals.
-    if !matches!(cmd, Command::Simulate(_) | Command::Record(_)) {
+    // `simulate --pty` handle their own signals.
+    let own_signals = match &cmd {
+        Command::Simulate(a) => a.pty,
+        Command::Record(_) => true,
+        _ => false,
+    };
+    if !own_signals {
         crate::interrupt::clean_up_on_signal();
     }
     let done = match cmd {

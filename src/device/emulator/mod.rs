@@ -299,13 +299,19 @@ fn replay_next(k: usize, backward: bool, len: usize) -> (usize, bool) {
     }
 }
 
+/// How many birds (or stations) a device playing `frames` has: one per sensor of its
+/// fullest frame.
+pub fn bird_count(frames: &[Frame]) -> usize {
+    frames.iter().map(|f| f.samples.len()).max().unwrap_or(0)
+}
+
 /// Runs the device until the take ends (or forever with `looping`, or until SIGTERM, SIGINT
 /// or SIGHUP), then prints what it sent on stderr and removes its `--link`.
 pub fn run(frames: &[Frame], opts: &EmulatorOptions, out: &mut dyn Write) -> std::io::Result<()> {
     if frames.is_empty() {
         return Err(std::io::Error::other("the clip gave no samples"));
     }
-    let birds = frames.iter().map(|f| f.samples.len()).max().unwrap_or(7) as u8;
+    let birds = bird_count(frames) as u8;
     let rate = opts.rate_hz;
     // The frame size the wire's rate was last said for: it changes with what the host asks
     // for (output list, ASCII or binary), and the rate said must be the rate streamed.
