@@ -186,13 +186,14 @@ fn frame_words(f: &FitSummary) -> String {
 /// Past this RMS (cm) of the fitted joints from the actor file's, the grade is poor: real
 /// actors stray far less. Measured (`bench accuracy --no-sweeps --draws 3`, 60 calibrations
 /// refined with their takes): real-world conditions median 1.55 cm, 95th percentile 2.78,
-/// worst 3.93; ideal worst 1.46. Every position clipped at a Flock's range made 10.4 and
+/// worst 3.93; ideal worst 1.46; standing alone (`--standing-only`), worst 1.86. Every
+/// position clipped at a Flock's range made 10.4 and
 /// 13.8 cm. A mirrored take (a tracker in the wrong hemisphere) made 4.3–5.4 cm, too near
 /// the worst real actor to call poor by this alone: its arms and wrists are warned of.
 /// Set at 1.5 times the worst real actor, for bodies and straps stranger than the bench's.
 const FAR_FROM_FILE_CM: f64 = 6.0;
 /// The same from where a height's proportions put the joints, which real bodies stray from
-/// further: real-world median 2.62 cm, 95th percentile 4.57, worst 6.19.
+/// further: real-world median 2.62 cm, 95th percentile 4.57, worst 6.19 (standing alone 2.60).
 const FAR_FROM_HEIGHT_CM: f64 = 9.0;
 
 /// The checks on a fitted standing posture (`world`: each fitted joint's world place).
