@@ -112,6 +112,18 @@ impl Actor {
     }
 
     pub fn from_json(v: &Value) -> std::result::Result<Actor, String> {
+        Actor::parse(v, true)
+    }
+
+    /// An actor a calibration carries: the skeleton a fit made, read back as it was written.
+    /// Not held to an actor file's standing posture (a fit of a poor standing can give one
+    /// thigh 0.38 m and the other 0.52): a clip solved with it must re-solve with it, and a
+    /// calibration file septet wrote must read.
+    pub fn from_calibration_json(v: &Value) -> std::result::Result<Actor, String> {
+        Actor::parse(v, false)
+    }
+
+    fn parse(v: &Value, as_designed: bool) -> std::result::Result<Actor, String> {
         if v.get("format").and_then(Value::as_str) != Some("septet-actor") {
             return Err("not a septet-actor file (\"format\" must be \"septet-actor\")".into());
         }
@@ -171,7 +183,9 @@ impl Actor {
             ));
         }
         let required = |j: Joint| given[j.index()].expect("required joints are there");
-        standing_as_designed(&required, height_m)?;
+        if as_designed {
+            standing_as_designed(&required, height_m)?;
+        }
         let name = v
             .get("name")
             .and_then(Value::as_str)

@@ -211,7 +211,12 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
             )
         })
     };
-    let calib = Calibration::read(&find("calibration", "")?)?;
+    // The calibration the clip was solved with, when it carries it: the session's file may
+    // have been calibrated again (or broken) since.
+    let calib = match crate::pipeline::carried_calibration(clip) {
+        Some(carried) => carried.map_err(|e| Error::file(input, e))?,
+        None => Calibration::read(&find("calibration", "")?)?,
+    };
     let raw_path = find("source", "takes")?;
     let rec = crate::pipeline::read_raw(&raw_path)?;
     let tracks = clean(
@@ -223,7 +228,8 @@ fn raw_for(clip: &Clip, input: &Path) -> Result<(Calibration, Vec<[SensorPose; 7
         },
     )
     .map_err(|m| Error::file(&raw_path, m))?;
-    let calib = crate::pipeline::calibration_for(clip, &calib, &tracks);
+    let calib = crate::pipeline::calibration_for(clip, &calib, &tracks)
+        .map_err(|e| Error::file(input, e))?;
     let raw = crate::pipeline::raw_for_clip(clip, &calib, &tracks).ok_or_else(|| {
         Error::file(
             input,

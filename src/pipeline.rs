@@ -593,12 +593,25 @@ pub fn solve_recording(
 
 /// The calibration a clip was solved with: the one it carries (`solve.calibration_used`),
 /// else `calib` fitted again with the take's `tracks`, as `septet solve` would.
-pub fn calibration_for(clip: &Clip, calib: &Calibration, tracks: &Tracks) -> Calibration {
-    clip.extra
-        .get("solve")
-        .and_then(|s| s.get("calibration_used"))
-        .and_then(|v| Calibration::from_json(v).ok())
-        .unwrap_or_else(|| calib.refine(tracks))
+pub fn calibration_for(
+    clip: &Clip,
+    calib: &Calibration,
+    tracks: &Tracks,
+) -> std::result::Result<Calibration, String> {
+    carried_calibration(clip).unwrap_or_else(|| Ok(calib.refine(tracks)))
+}
+
+/// The calibration a clip carries (`solve.calibration_used`), or why it does not read; None
+/// for a clip that carries none. Another calibration would re-solve the limbs of another
+/// body: an arm moved 0.9 m for a 5° swivel when an unreadable one fell back to the
+/// session's newer calib.json.
+pub fn carried_calibration(clip: &Clip) -> Option<std::result::Result<Calibration, String>> {
+    let v = clip.extra.get("solve")?.get("calibration_used")?;
+    Some(Calibration::from_json(v).map_err(|e| {
+        format!(
+            "the clip's own calibration (solve.calibration_used) does not read: {e}; a re-solve needs the calibration the clip was solved with (solve the take again)"
+        )
+    }))
 }
 
 /// The world sensor poses of each of the clip's frames, from the take it was solved from

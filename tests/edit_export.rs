@@ -528,6 +528,72 @@ fn a_clip_finds_its_take_whatever_folder_it_was_solved_or_edited_from() {
     assert!(again.contains("re-solved all 343 frames"), "{again}");
 }
 
+/// A plane edit re-solves with the calibration the clip was solved with, whatever the
+/// session's calib.json is now. A clip solved with a poor calibration (one thigh 14 cm
+/// shorter than the other) carried it in `solve.calibration_used`, which did not read back as
+/// an actor file; the edit then silently re-solved with the newer calib.json and moved an arm
+/// 0.9 m for a 5° swivel. One that does not read at all is refused, naming it.
+#[test]
+fn a_plane_edit_re_solves_with_the_clip_s_own_calibration() {
+    let t = tempfile::tempdir().unwrap();
+    let demo = t.path().join("demo");
+    copy_dir(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo"),
+        &demo,
+    );
+    let clip = demo.join("clips/odd.json");
+    ok(&septet(&[
+        "solve",
+        "--raw",
+        p(&demo.join("takes/walk.csv")),
+        "--calibration",
+        p(&demo.join("calib.json")),
+        "--out",
+        p(&clip),
+    ]));
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&clip).unwrap()).unwrap();
+    let used = &mut v["solve"]["calibration_used"];
+    used["actor"]["standing_joints"]["left_knee"][1] =
+        (used["actor"]["standing_joints"]["left_knee"][1]
+            .as_f64()
+            .unwrap()
+            + 0.14)
+            .into();
+    let odd_actor = used["actor"].clone();
+    std::fs::write(&clip, v.to_string()).unwrap();
+    let plane = |from: &Path, out: &Path| {
+        septet(&[
+            "edit",
+            p(from),
+            "--plane",
+            "left_leg=pole:10@0..1",
+            "--out",
+            p(out),
+        ])
+    };
+    // The session's calibration gone bad since: not what re-solves, nor needed.
+    std::fs::write(
+        demo.join("calib.json"),
+        b"{\"format\": \"septet-calibration\"}",
+    )
+    .unwrap();
+    let edited = t.path().join("e.json");
+    let said = ok(&plane(&clip, &edited));
+    assert!(said.contains("re-solved"), "{said}");
+    let e: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&edited).unwrap()).unwrap();
+    assert_eq!(e["solve"]["calibration_used"]["actor"], odd_actor);
+    // A calibration_used that does not read is refused, not replaced.
+    v["solve"]["calibration_used"]["format"] = "something else".into();
+    std::fs::write(&clip, v.to_string()).unwrap();
+    let e = fails(&plane(&clip, &t.path().join("f.json")), 1);
+    assert!(
+        e.contains("solve.calibration_used") && e.contains("does not read"),
+        "{e}"
+    );
+}
+
 /// `septet export CLIP --out /dev/stdout --format bvh`.
 fn bvh_to_stdout(clip: &Path) -> [&str; 6] {
     ["export", p(clip), "--out", "/dev/stdout", "--format", "bvh"]

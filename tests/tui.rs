@@ -1535,15 +1535,40 @@ fn wait_for_take(app: &mut App) {
     }
 }
 
-/// A plane edit made while calib.json cannot be read says that is why it is not re-solved
-/// (it blamed a missing take), and it is re-solved once the session opens with a calibration
-/// that reads: the clip's frames then carry it, as an export writes them.
+/// A plane edit made while calib.json cannot be read re-solves with the calibration the clip
+/// carries; a clip that carries none says that is why it is not re-solved (it blamed a
+/// missing take), and it is re-solved once the session opens with a calibration that reads:
+/// the clip's frames then carry it, as an export writes them.
 #[test]
 fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() {
     let (d, _) = demo();
     let calib = d.path().join("calib.json");
     let good = std::fs::read(&calib).unwrap();
     std::fs::write(&calib, &good[..good.len() / 3]).unwrap();
+    let mut app = app_on(d.path());
+    wait_for_take(&mut app);
+    app.update(Action::Stop);
+    let before = app.shared.positions_at(100).unwrap();
+    app.update(Action::CyclePlane);
+    let moved = before
+        .iter()
+        .zip(&app.shared.positions_at(100).unwrap())
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 1e-3,
+        "re-solved with the clip's own calibration: {}",
+        app.shared.status
+    );
+    // A clip that carries no calibration of its own.
+    let clip = d.path().join("clips/walk.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&clip).unwrap()).unwrap();
+    v["solve"]
+        .as_object_mut()
+        .unwrap()
+        .remove("calibration_used");
+    std::fs::write(&clip, v.to_string()).unwrap();
     let mut app = app_on(d.path());
     wait_for_take(&mut app);
     app.update(Action::Stop);

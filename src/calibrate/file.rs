@@ -79,7 +79,7 @@ impl Calibration {
             );
         }
         crate::formats::json::version_one(v, "septet-calibration")?;
-        let actor = Actor::from_json(v.get("actor").ok_or("no actor")?)
+        let actor = Actor::from_calibration_json(v.get("actor").ok_or("no actor")?)
             .map_err(|e| format!("actor: {e}"))?;
         let d = v.get("device_to_world").ok_or("no device_to_world")?;
         let device_rotation = unit_quat(d.get("rotation"), "device_to_world.rotation")?;
@@ -177,7 +177,7 @@ impl Calibration {
 }
 
 fn basis_from_json(b: &Value) -> Result<Basis, String> {
-    let given = Actor::from_json(b.get("actor_given").ok_or("no actor_given")?)
+    let given = Actor::from_calibration_json(b.get("actor_given").ok_or("no actor_given")?)
         .map_err(|e| format!("actor_given: {e}"))?;
     let list = b
         .get("standing_readings")

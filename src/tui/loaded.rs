@@ -31,6 +31,8 @@ pub struct Loaded {
     pub(super) calibration: Option<Calibration>,
     /// What the take's cleaning repaired, per site (empty without the take).
     pub health: Vec<SiteHealth>,
+    /// Why the clip's take could not be attached (no plane edit re-solves without it).
+    pub take_problem: Option<String>,
 }
 
 /// One sensor of the clip's take: its id, site and what cleaning found.
@@ -59,7 +61,10 @@ pub fn load(
             &|| true,
         ) {
             Ok(parts) => parts.attach(&mut loaded),
-            Err(e) => note = Some(e),
+            Err(e) => {
+                loaded.take_problem = Some(e.clone());
+                note = Some(e);
+            }
         }
     }
     progress(1.0);
@@ -81,7 +86,13 @@ fn load_clip(
             .map_err(|e| format!("{}: {e}", path.display()))?,
         None => Edits::default(),
     };
-    let take = session.take_for(&clip).zip(session.calibration.clone());
+    // The calibration the clip carries serves where the session's does not read (or is
+    // gone); one it carries that does not read is said when the take is attached.
+    let calibration = match crate::pipeline::carried_calibration(&clip) {
+        Some(Ok(c)) => Some(c),
+        _ => session.calibration.clone(),
+    };
+    let take = session.take_for(&clip).zip(calibration);
     let loaded = Loaded {
         path,
         edited: Edited::new(clip, edits),
@@ -89,6 +100,7 @@ fn load_clip(
         raw: vec![],
         calibration: None,
         health: vec![],
+        take_problem: None,
     };
     Ok((loaded, take))
 }
@@ -123,7 +135,7 @@ impl TakeParts {
         };
         let tracks = clean_columns(rec, &cal.sensor_map, &options)
             .map_err(|e| format!("{}: {e}", take.display()))?;
-        let cal = crate::pipeline::calibration_for(clip, cal, &tracks);
+        let cal = crate::pipeline::calibration_for(clip, cal, &tracks)?;
         // A take that does not hold the clip's frames (resampled since): no ghost, no re-solve.
         let raw = crate::pipeline::raw_for_frames(clip, frames, &cal, &tracks).unwrap_or_default();
         let health = Site::ALL

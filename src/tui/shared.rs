@@ -489,8 +489,14 @@ impl Shared {
                     );
                 }
             }
-            Err(e) if waiting => self.status = e,
-            Err(e) => self.status = format!("{} · the take: {e}", self.status),
+            Err(e) => {
+                l.take_problem = Some(e.clone());
+                self.status = if waiting {
+                    e
+                } else {
+                    format!("{} · the take: {e}", self.status)
+                };
+            }
         }
     }
 

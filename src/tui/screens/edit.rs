@@ -387,6 +387,8 @@ impl EditScreen {
             String::new()
         } else if s.attaching.is_some() {
             " (re-solved once the clip's take is read)".into()
+        } else if let Some(e) = s.loaded.as_ref().and_then(|l| l.take_problem.as_ref()) {
+            format!(" (not re-solved: {e}; saved as an edit only)")
         } else if let Some(e) = &s.session.unreadable_calibration {
             // Without a calibration the take cannot be solved again: the real cause, said.
             format!(
