@@ -1600,6 +1600,48 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
     assert!((again[0] - after[0]).length() < 1e-9);
 }
 
+/// `q` while a take just recorded is being solved asks first (it quit at once and left the
+/// take without its clip, which nothing in the TUI makes later); `y` quits once the clip is
+/// written and says what became of it. A signal meanwhile says the take is not solved, and
+/// how to solve it (it said "solving it into …" and exited).
+#[test]
+fn quitting_while_a_take_is_solved_waits_for_its_clip_or_says_how_to_make_it() {
+    use ratatui::crossterm::event::KeyCode;
+    let (d, mut app) = demo();
+    let solving = |app: &mut App, name: &str| {
+        let cal = app.shared.session.calibration.clone().unwrap();
+        app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+            d.path().join("takes/walk.csv"),
+            d.path().join(format!("clips/{name}.json")),
+            cal,
+            "take saved: takes/walk.csv (343 frames, 0 gaps)".into(),
+        ));
+    };
+    solving(&mut app, "w1");
+    app.update(Action::Quit);
+    assert!(!app.quit, "asked first");
+    says(&app, "being solved");
+    app.key(&key(KeyCode::Char('y')));
+    let start = std::time::Instant::now();
+    while !app.quit {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 60, "{}", app.shared.status);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    assert!(d.path().join("clips/w1.json").is_file());
+    let words = app.shared.farewell.clone().unwrap_or_default();
+    assert!(words.contains("opened as clips/w1.json"), "{words}");
+    // The take and clip of the first session: what is said is what matters here.
+    let (_other, mut app) = demo();
+    solving(&mut app, "w2");
+    app.shared.stop_for_signal();
+    let said = app.shared.status.clone();
+    assert!(
+        said.contains("not solved") && said.contains("septet solve --raw"),
+        "{said}"
+    );
+}
+
 /// Keys that need a clip say so when none is open (K, ctrl-s and T did nothing at all).
 #[test]
 fn keys_that_need_a_clip_say_so_when_none_is_open() {

@@ -29,6 +29,8 @@ pub struct App {
     pub help: Help,
     pub prompt: Option<QuitPrompt>,
     pub quit: bool,
+    /// Asked to quit while a take was being solved: quits once it is.
+    pub quit_when_solved: bool,
 }
 
 impl App {
@@ -44,6 +46,7 @@ impl App {
             help: Help::default(),
             prompt: None,
             quit: false,
+            quit_when_solved: false,
         };
         let s = &mut app.shared;
         let opened = s.open_first_readable();
@@ -108,6 +111,11 @@ impl App {
                     self.prompt = None;
                 }
                 Answer::Quit => self.quit = true,
+                Answer::QuitWhenSolved => {
+                    self.prompt = None;
+                    self.quit_when_solved = true;
+                    self.shared.status = "quitting once the take is solved into its clip…".into();
+                }
                 Answer::Stay => {
                     self.prompt = None;
                     self.shared.status = "still here".into();
@@ -256,7 +264,11 @@ impl App {
     /// Quits at once when nothing would be lost; else asks.
     fn ask_to_quit(&mut self) {
         self.shared.stop_recording();
-        if self.export.job.is_some() {
+        if self.shared.solving.is_some() {
+            // Quitting now would leave the take without its clip, and nothing in the TUI
+            // solves a take later.
+            self.prompt = Some(QuitPrompt::Solving);
+        } else if self.export.job.is_some() {
             self.prompt = Some(QuitPrompt::Exporting);
         } else if self.shared.dirty {
             self.prompt = Some(QuitPrompt::Unsaved);
@@ -276,6 +288,15 @@ impl App {
         s.load_tick();
         if s.solve_tick() && s.recording.is_none() {
             self.screen = Screen::Edit;
+        }
+        if self.quit_when_solved && self.shared.solving.is_none() {
+            // Solved (or failed, which the status says): the quit goes on as q would.
+            self.quit_when_solved = false;
+            let said = self.shared.status.clone();
+            self.ask_to_quit();
+            if self.quit {
+                self.shared.farewell = Some(said);
+            }
         }
         self.calibrate.tick(&mut self.shared, dt);
         self.export.tick(&mut self.shared, dt);

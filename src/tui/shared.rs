@@ -648,7 +648,17 @@ impl Shared {
     pub fn stop_for_signal(&mut self) {
         let recording = self.recording.is_some();
         self.stop_recording();
-        let take = recording.then(|| self.status.clone());
+        // The process ends now: a solve begun is not finished, and the words say how to.
+        let unsolved = self.solving.take().map(|job| {
+            format!(
+                "{}; not solved (stopped): septet solve --raw {} --calibration {} --out {} makes its clip",
+                job.saved,
+                crate::error::path_words(&job.take),
+                crate::error::path_words(&self.session.dir.join("calib.json")),
+                crate::error::path_words(&job.clip)
+            )
+        });
+        let take = unsolved.or_else(|| recording.then(|| self.status.clone()));
         let edits = if !self.dirty {
             "nothing was unsaved".to_string()
         } else {

@@ -18,12 +18,17 @@ pub enum QuitPrompt {
     /// An export is running: y abandons it (the file it would replace stays) and quits,
     /// saving unsaved edits.
     Exporting,
+    /// A take just recorded is being solved into its clip: y quits once it is, d quits now
+    /// (the take is kept).
+    Solving,
 }
 
 /// What the answer asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Answer {
     SaveAndQuit,
+    /// Quit once the take being solved is a clip.
+    QuitWhenSolved,
     Quit,
     Stay,
     /// Not an answer: the prompt stays.
@@ -39,6 +44,9 @@ impl QuitPrompt {
             QuitPrompt::Exporting => {
                 "An export is running. y: abandon it and quit (the file it would replace stays as it was; unsaved edits are saved) · n or esc: stay"
             }
+            QuitPrompt::Solving => {
+                "The take just recorded is being solved into its clip. y: quit once it is · d: quit now (the take is kept in takes/; septet solve makes its clip) · n or esc: stay"
+            }
         }
     }
 
@@ -50,6 +58,8 @@ impl QuitPrompt {
             (QuitPrompt::Unsaved, KeyCode::Char('y' | 'Y')) => Answer::SaveAndQuit,
             (QuitPrompt::Unsaved, KeyCode::Char('d' | 'D')) => Answer::Quit,
             (QuitPrompt::Exporting, KeyCode::Char('y' | 'Y')) => Answer::SaveAndQuit,
+            (QuitPrompt::Solving, KeyCode::Char('y' | 'Y')) => Answer::QuitWhenSolved,
+            (QuitPrompt::Solving, KeyCode::Char('d' | 'D')) => Answer::SaveAndQuit,
             (_, KeyCode::Char('n' | 'N') | KeyCode::Esc) => Answer::Stay,
             _ => Answer::Ignored,
         }
