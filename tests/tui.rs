@@ -1642,6 +1642,25 @@ fn quitting_while_a_take_is_solved_waits_for_its_clip_or_says_how_to_make_it() {
     );
 }
 
+/// A standing captured from a device that cannot be opened says why and stops: it waited
+/// for ever on "waiting for the first samples…".
+#[test]
+fn a_calibration_from_a_device_that_cannot_be_opened_says_why() {
+    let (d, mut app) = demo();
+    let missing = d.path().join("no-such.pty");
+    app.shared.device = Some(format!("flock:{}@115200,birds=7", missing.display()));
+    app.update(Action::ScreenCalibrate);
+    app.update(Action::Confirm);
+    let start = std::time::Instant::now();
+    while !app.shared.status.contains("nothing was calibrated") {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 30, "{}", app.shared.status);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    says(&app, "cannot open");
+    assert!(app.shared.recording.is_none());
+}
+
 /// Keys that need a clip say so when none is open (K, ctrl-s and T did nothing at all).
 #[test]
 fn keys_that_need_a_clip_say_so_when_none_is_open() {

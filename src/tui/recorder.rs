@@ -27,6 +27,12 @@ pub struct LiveTake {
 }
 
 impl LiveTake {
+    /// Whether the recorder's thread has ended (the device could not be opened, the disk
+    /// filled): `stop_recording` then says why.
+    pub fn ended(&self) -> bool {
+        self.handle.as_ref().is_none_or(|h| h.is_finished())
+    }
+
     /// What the recorder says now (frames, bytes, gaps, each sensor's health).
     pub fn status(&self) -> Status {
         self.status.lock().map(|s| s.clone()).unwrap_or_default()
@@ -150,7 +156,7 @@ impl Shared {
         let cal = self.session.calibration.clone()?;
         let rec = self.recording.as_mut()?;
         // A recorder thread that stopped (device gone for good, disk full) says why.
-        if rec.handle.as_ref().is_some_and(|h| h.is_finished()) {
+        if rec.ended() {
             self.stop_recording();
             return None;
         }

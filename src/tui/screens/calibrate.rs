@@ -45,7 +45,14 @@ pub struct CalibrateScreen {
     dir: Option<PathBuf>,
     /// The maps a calibration refused as swapped found to fit, for `w` / `W` to take.
     offer: Option<Offer>,
+    /// Since when the capture has waited for its first samples.
+    waiting_since: Option<Instant>,
 }
+
+/// How long (s) the capture waits for a device's first samples before it gives up and says
+/// why: a Flock takes a second and a half to start streaming; a port that cannot be opened
+/// waited for ever, saying only "waiting for the first samples…".
+const NO_SAMPLES_S: f64 = 10.0;
 
 impl Default for CalibrateScreen {
     fn default() -> Self {
@@ -56,6 +63,7 @@ impl Default for CalibrateScreen {
             last_check: Instant::now(),
             dir: None,
             offer: None,
+            waiting_since: None,
         }
     }
 }
@@ -242,6 +250,42 @@ fn found_sensors(c: &Calibration) -> Option<[DVec3; SITE_COUNT]> {
 }
 
 impl CalibrateScreen {
+    /// No samples yet: what the recorder says of the device on the status line, and after
+    /// `NO_SAMPLES_S` the capture stopped with why.
+    fn wait_for_samples(&mut self, s: &mut Shared, now: Instant) {
+        let since = *self.waiting_since.get_or_insert(now);
+        if s.recording.as_ref().is_some_and(|r| r.ended()) {
+            // The recorder gave up (a port that cannot be opened): its words.
+            s.stop_recording();
+            self.waiting_since = None;
+            self.phase = Phase::Idle;
+            s.status = format!("{}; nothing was calibrated", s.status);
+            return;
+        }
+        let status = s.recording.as_ref().map(|r| r.status());
+        let message = status
+            .filter(|st| !st.connected)
+            .map(|st| st.message)
+            .unwrap_or_default();
+        let why = if message.is_empty() {
+            String::new()
+        } else {
+            format!(": {message}")
+        };
+        if now.duration_since(since).as_secs_f64() < NO_SAMPLES_S {
+            if !message.is_empty() {
+                s.status = format!("waiting for the device{why} (enter cancels)");
+            }
+            return;
+        }
+        s.stop_recording();
+        self.waiting_since = None;
+        self.phase = Phase::Idle;
+        s.status = format!(
+            "no samples from the device in {NO_SAMPLES_S:.0} s{why}; nothing was calibrated (check the device, then enter)"
+        );
+    }
+
     /// Enter: start, cancel, save, or (no device) calibrate again from standing.csv.
     fn step(&mut self, s: &mut Shared) {
         self.offer = None;
@@ -646,6 +690,7 @@ impl Component for CalibrateScreen {
                     .join("calibration")
                     .join(name.file_name().unwrap_or_default());
                 self.dir = Some(dir.clone());
+                self.waiting_since = None;
                 s.start_recording_into(dir);
                 self.phase = if s.recording.is_some() {
                     // The standing's own words: it is no take, and enter cancels it.
@@ -667,8 +712,10 @@ impl Component for CalibrateScreen {
                 let arrived = s.recording.as_ref().is_some_and(|r| r.status().frames > 0);
                 if !arrived {
                     self.phase = Phase::Capturing(now);
+                    self.wait_for_samples(s, now);
                     return;
                 }
+                self.waiting_since = None;
                 if now.duration_since(t0).as_secs_f64() >= CAPTURE_S {
                     s.stop_recording();
                     let (result, offer) = check_standing(s, &dir, self.height_m, true);
