@@ -38,4 +38,5 @@ pub mod session;
 pub mod sim;
 pub mod skeleton;
 pub mod solve;
+pub mod suggest;
 pub mod tui;

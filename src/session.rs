@@ -96,6 +96,16 @@ fn read_meta(path: &Path) -> std::result::Result<Option<String>, String> {
     }
 }
 
+/// The keys of session.json septet reads (DESIGN.md's, and the TUI's own `transmitter`).
+const SESSION_KEYS: [&str; 6] = [
+    "format",
+    "version",
+    "name",
+    "device",
+    "sensors",
+    "transmitter",
+];
+
 impl Session {
     pub fn open(dir: &Path) -> Result<Session> {
         if !dir.is_dir() {
@@ -177,6 +187,22 @@ impl Session {
                 "{}: \"version\" {v}: this septet reads session version 1; read as that",
                 meta_path.display()
             ));
+        }
+        // A misspelt key ("devcie") was dropped without a word: the session ran with no
+        // device or the default map, which looked like a bug elsewhere.
+        for key in meta
+            .iter()
+            .filter_map(Value::as_object)
+            .flat_map(|o| o.keys())
+        {
+            if !SESSION_KEYS.contains(&key.as_str()) {
+                warnings.push(format!(
+                    "{}: \"{key}\" is not a setting septet reads{}; it is left as it is (settings: {})",
+                    meta_path.display(),
+                    crate::suggest::did_you_mean(key, SESSION_KEYS),
+                    SESSION_KEYS.join(", ")
+                ));
+            }
         }
         let sensor_map = match meta.as_ref().and_then(|v| v.get("sensors")) {
             None => crate::sensors::SensorMap::default(),
@@ -401,6 +427,25 @@ mod tests {
         std::fs::write(d.path().join("session.json"), meta).unwrap();
         // Everything is read at open: the folder may go with `d`.
         Session::open(d.path()).unwrap()
+    }
+
+    /// A misspelt setting is named with the one it was likely meant to be (it was dropped
+    /// without a word: no device, the default map); the settings septet reads are not.
+    #[test]
+    fn misspelt_settings_are_named() {
+        let s = session_with(
+            r#"{"format": "septet-session", "version": 1, "devcie": "flock:/dev/null@9600", "sensros": "left_wrist=5", "sensors": "left_wrist=5,right_wrist=4"}"#,
+        );
+        let about = |key: &str| {
+            s.warnings
+                .iter()
+                .find(|w| w.contains(&format!("\"{key}\"")))
+        };
+        let w = about("devcie").expect("devcie named");
+        assert!(w.contains("did you mean device?"), "{w}");
+        assert!(about("sensros").unwrap().contains("did you mean sensors?"));
+        assert_eq!(s.warnings.len(), 2, "{:?}", s.warnings);
+        assert_eq!(s.sensor_map.id(crate::sensors::Site::LeftWrist), 5);
     }
 
     /// A tree installed read-only (a package's 0444 files) is copied into files septet can

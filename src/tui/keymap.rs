@@ -236,7 +236,7 @@ impl KeyMap {
                     }
                     None => warnings.push(format!(
                         "[keys] \"{k}\" = \"{name}\": no such action{}",
-                        super::suggest::did_you_mean(name, Action::ALL.iter().map(|a| a.name()))
+                        crate::suggest::did_you_mean(name, Action::ALL.iter().map(|a| a.name()))
                     )),
                 },
                 None => warnings.push(format!("[keys] \"{k}\": the action must be a string")),

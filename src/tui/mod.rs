@@ -16,7 +16,7 @@ pub mod screens;
 pub mod shared;
 pub mod solve_job;
 pub mod style;
-pub mod suggest;
+
 pub mod theme;
 pub mod ui;
 pub mod widgets;
@@ -82,7 +82,7 @@ pub fn load_config_from(
                     warnings.push(format!(
                         "{}: {key} is not a setting (there are theme and [keys]){}",
                         path.display(),
-                        suggest::did_you_mean(key, SETTINGS)
+                        crate::suggest::did_you_mean(key, SETTINGS)
                     ));
                 }
                 if let Some(k) = t.get("keys").and_then(|v| v.as_table()) {

@@ -1,9 +1,9 @@
 //! Colour themes from `themes/*.toml`. The three bundled themes are compiled in, so the
 //! binary works from any folder; `--theme NAME` picks one, `--theme PATH.toml` loads a file.
 
-use super::suggest::did_you_mean;
 use crate::error::{Error, Result};
 use crate::render::figure::FigureColours;
+use crate::suggest::did_you_mean;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,5 @@
 //! The name a misspelt one was likely meant to be, for messages about a theme, a config
-//! file or a key map.
+//! file, a key map or a session's settings.
 
 /// " (did you mean x?)" for the known name nearest a misspelt one, when one is near; empty
 /// when none is.
