@@ -504,11 +504,16 @@ impl CalibrateScreen {
         rows
     }
 
-    fn phase_lines(&self, s: &Shared, st: &Styles) -> Vec<Line<'static>> {
+    fn phase_lines(&self, s: &Shared, st: &Styles, width: u16) -> Vec<Line<'static>> {
         let mut lines = Vec::new();
         match &self.phase {
             Phase::Idle => match &s.device {
-                Some(d) => lines.push(Line::from(format!("device: {d}"))),
+                // Broken between its parts: the paragraph broke it anywhere ("birds=" / "7").
+                Some(d) => lines.extend(
+                    crate::tui::widgets::wrap(&format!("device: {d}"), usize::from(width))
+                        .into_iter()
+                        .map(Line::from),
+                ),
                 None => lines.push(Line::styled("no device connected", st.dim)),
             },
             Phase::Countdown(_) => lines.push(Line::styled(
@@ -619,14 +624,14 @@ impl CalibrateScreen {
                 let left = (COUNTDOWN_S - t0.elapsed().as_secs_f64()).max(0.0);
                 (
                     1.0 - left / COUNTDOWN_S,
-                    format!("get ready: {:.0}", left.ceil()),
+                    format!(" get ready: {:.0} ", left.ceil()),
                 )
             }
             Phase::Capturing(t0) => {
                 let t = t0.elapsed().as_secs_f64().min(CAPTURE_S);
                 (
                     t / CAPTURE_S,
-                    format!("capturing {t:.1} of {CAPTURE_S:.0} s"),
+                    format!(" capturing {t:.1} of {CAPTURE_S:.0} s "),
                 )
             }
             _ => return,
@@ -770,7 +775,7 @@ impl Component for CalibrateScreen {
         self.draw_gauge(f, gauge, st);
         // What the phase says first, then the session's, then how to stand: as much of it as
         // the panel holds, whole lines only (at 80×24 the last sentence was cut mid-way).
-        let mut lines = self.phase_lines(s, st);
+        let mut lines = self.phase_lines(s, st, rest.width);
         lines.push(Line::from(""));
         if !busy {
             let mut left = (rest.height as usize).saturating_sub(rows_of(&lines, rest.width));

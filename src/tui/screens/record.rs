@@ -53,13 +53,16 @@ impl RecordScreen {
         if status.connected && !status.message.is_empty() {
             lines.push(Line::styled(status.message.clone(), st.warn));
         }
-        lines.push(Line::from(format!(
-            "{} · {} bytes · {} unusable · {}",
+        // Each count kept with its noun when the line wraps ("0" / "gaps" was split).
+        let counts = [
             crate::clip::timeline::frames_words(status.frames),
-            status.bytes,
-            status.discarded,
-            crate::error::count_words(status.gaps, "gap")
-        )));
+            format!("{} bytes", status.bytes),
+            format!("{} unusable", status.discarded),
+            crate::error::count_words(status.gaps, "gap"),
+        ];
+        lines.push(Line::from(
+            counts.map(|c| c.replace(' ', "\u{a0}")).join(" · "),
+        ));
         lines.push(Line::styled(
             "id site         rate  last seen  trouble",
             st.dim,
@@ -137,30 +140,12 @@ impl RecordScreen {
     }
 }
 
-/// A device string as lines of at most `width` columns broken between its parts: after a
-/// path's `/`, `@` or an option's `,` (a string with no spaces,
-/// `flock:/dev/serial/by-id/…@115200,birds=7`, was broken mid-word at 80 columns). Only a
-/// part wider than the panel is still cut.
+/// A device string as lines of at most `width` columns, broken between its parts.
 fn device_lines(device: &str, width: usize) -> Vec<Line<'static>> {
-    let mut parts = Vec::new();
-    let mut part = String::from("device ");
-    for c in device.chars() {
-        part.push(c);
-        if matches!(c, '/' | '@' | ',') {
-            parts.push(std::mem::take(&mut part));
-        }
-    }
-    parts.push(part);
-    let mut lines: Vec<String> = vec![String::new()];
-    for p in parts {
-        let last = lines.last_mut().expect("one line at least");
-        if !last.trim().is_empty() && last.chars().count() + p.chars().count() > width {
-            lines.push(format!("  {p}"));
-        } else {
-            last.push_str(&p);
-        }
-    }
-    lines.into_iter().map(Line::from).collect()
+    crate::tui::widgets::wrap(&format!("device {device}"), width)
+        .into_iter()
+        .map(Line::from)
+        .collect()
 }
 
 impl Component for RecordScreen {
