@@ -442,7 +442,7 @@ fn a_clip_left_and_opened_again_keeps_its_undo_steps_and_playhead() {
     assert_eq!(app.shared.current(), 60, "the playhead where it was left");
     app.update(Action::Undo);
     assert!(
-        app.shared.status.starts_with("undone: key at "),
+        app.shared.status.starts_with("undid \"key at "),
         "{}",
         app.shared.status
     );
@@ -728,20 +728,20 @@ fn undo_redo_and_the_quit_prompt() {
     app.update(Action::Undo);
     // Each step says which edit it took back or brought back.
     assert!(
-        app.shared.status.starts_with("undone: key at ") && app.shared.status.contains(" → "),
+        app.shared.status.starts_with("undid \"key at ") && app.shared.status.contains(" → "),
         "{}",
         app.shared.status
     );
     app.update(Action::Undo);
     assert!(
-        app.shared.status.starts_with("undone: key at ") && app.shared.status.ends_with(" added"),
+        app.shared.status.starts_with("undid \"key at ") && app.shared.status.ends_with(" added\""),
         "{}",
         app.shared.status
     );
     assert!(app.shared.edits().unwrap().keys.is_empty());
     app.update(Action::Redo);
     assert!(
-        app.shared.status.starts_with("redone: key at ") && app.shared.status.ends_with(" added"),
+        app.shared.status.starts_with("redid \"key at ") && app.shared.status.ends_with(" added\""),
         "{}",
         app.shared.status
     );

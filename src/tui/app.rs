@@ -218,10 +218,15 @@ impl App {
             }
             Action::Undo | Action::Redo => {
                 let undo = action == Action::Undo;
-                let verb = if undo { "undone" } else { "redone" };
+                // The edit named in quotes, as it was made: `undone: key at 1.1 s removed`
+                // read as if the undo had removed the key it brought back.
+                let verb = if undo { "undid" } else { "redid" };
                 s.status = match s.undo_redo(undo) {
                     Some(w) if w.is_empty() => verb.into(),
-                    Some(w) => format!("{verb}: {w}"),
+                    Some(w) => match w.split_once("; ") {
+                        Some((edit, more)) => format!("{verb} \"{edit}\"; {more}"),
+                        None => format!("{verb} \"{w}\""),
+                    },
                     None => format!("nothing to {}", if undo { "undo" } else { "redo" }),
                 };
             }
@@ -289,9 +294,12 @@ impl App {
         if s.solve_tick() && s.recording.is_none() {
             self.screen = Screen::Edit;
         }
-        if self.quit_when_solved && self.shared.solving.is_none() {
-            // Solved (or failed, which the status says): the quit goes on as q would.
+        let asked = self.prompt == Some(QuitPrompt::Solving);
+        if (self.quit_when_solved || asked) && self.shared.solving.is_none() {
+            // Solved (or failed, which the status says): the quit goes on as q would, the
+            // question of waiting for it moot.
             self.quit_when_solved = false;
+            self.prompt = None;
             let said = self.shared.status.clone();
             self.ask_to_quit();
             if self.quit {

@@ -438,9 +438,19 @@ impl Shared {
         // Re-solve where the saved plane edits apply (nothing if there are none); frames that
         // did not carry them (saved with no take or calibration to re-solve from) are unsaved.
         self.dirty = self.replan(&[], true);
-        if let Some(n) = note.or(saved) {
-            self.status = n;
-        }
+        // Which clip is open now, after what leaving the last one said (`n` changed clips with
+        // no word, the old clip's last message standing).
+        let opened = format!(
+            "opened {} (clip {} of {})",
+            self.session_relative(&self.session.clips[k]),
+            k + 1,
+            self.session.clips.len()
+        );
+        self.status = match (saved, note) {
+            (_, Some(n)) => n,
+            (Some(s), None) => format!("{s}; {opened}"),
+            (None, None) => opened,
+        };
         if self.dirty {
             self.status = format!(
                 "{}{UNAPPLIED_PLANES}",

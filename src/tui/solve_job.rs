@@ -47,15 +47,11 @@ fn verdict(prepared: &crate::pipeline::Prepared, held: &[String]) -> String {
             prepared.tracks.len()
         ));
     }
-    let warnings: Vec<&String> = q.warnings.iter().chain(held).collect();
-    match warnings.as_slice() {
-        [] => {}
-        [one] => s.push_str(&format!("; {}", one.trim_start_matches("warning: "))),
-        [first, rest @ ..] => s.push_str(&format!(
-            "; {} (and {} more warning(s), which septet solve prints)",
-            first.trim_start_matches("warning: "),
-            rest.len()
-        )),
+    // Every warning on a line of its own: the status line shows the first rows and points to
+    // the help, which shows the message whole (it said "and 3 more warning(s), which septet
+    // solve prints", and the TUI had no way to read them).
+    for w in q.warnings.iter().chain(held) {
+        s.push_str(&format!("\nwarning: {}", w.trim_start_matches("warning: ")));
     }
     s
 }

@@ -342,9 +342,27 @@ impl EditScreen {
                         e.keys.iter().rev().find(|k| k.frame < cur).map(|k| k.frame)
                     }
                 });
-                if let Some(k) = next {
-                    s.playing = false;
-                    s.seek(k as f64);
+                let keys = s.edits().map_or(0, |e| e.keys.len());
+                match next {
+                    Some(k) => {
+                        s.playing = false;
+                        s.seek(k as f64);
+                        if let Some(e) = s.edits() {
+                            let nth = e.keys.iter().filter(|x| x.frame <= k).count();
+                            let interp = e.keys.iter().find(|x| x.frame == k).map(|x| x.interp);
+                            s.status = format!(
+                                "keyframe {nth} of {keys}, at frame {k}: {}",
+                                interp.map_or("", |i| i.name())
+                            );
+                        }
+                    }
+                    // Nothing moved: said, or the last status (another key's) stayed as if
+                    // it were about this one.
+                    None if keys == 0 => s.status = "no keyframes yet: K adds one".into(),
+                    None if action == Action::NextKey => {
+                        s.status = "no keyframe after this one ([ goes back)".into()
+                    }
+                    None => s.status = "no keyframe before this one (] goes on)".into(),
                 }
             }
             _ => {}
