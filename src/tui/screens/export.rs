@@ -309,6 +309,7 @@ impl ExportScreen {
                 Format::Bvh => "BVH".into(),
             },
             Row::Fps => match self.fps {
+                None if s.loaded.is_none() => "the clip's (no clip is open)".into(),
                 None => format!("the clip's, {} fps", fps_words(s.fps())),
                 Some(f) => format!("{} fps (resampled)", fps_words(f)),
             },
@@ -319,6 +320,10 @@ impl ExportScreen {
             }
             .into(),
             Row::Order => self.order.label().into(),
+            // ←/→ has nothing to choose between without a map: say how to make one.
+            Row::Bones if bone_maps(s).is_empty() => {
+                "canonical names (pelvis, left_elbow…); a .toml with [bones] in the session folder offers its names here".into()
+            }
             Row::Bones => match &self.bones {
                 None => "canonical names (pelvis, left_elbow…)".into(),
                 Some(p) => s.session_relative(p),

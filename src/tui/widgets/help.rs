@@ -159,6 +159,16 @@ impl Help {
             }
             lines.push(Line::from(""));
         }
+        if rows.is_empty() {
+            // A search that matched nothing said nothing (the mouse line alone showed).
+            lines.push(Line::styled(
+                format!(
+                    "no key's description holds \"{}\" (backspace or esc widens the search)",
+                    self.filter
+                ),
+                st.warn,
+            ));
+        }
         for (k, h) in &rows {
             for (i, part) in wrap(h, text_w).into_iter().enumerate() {
                 let key = if i == 0 { k.as_str() } else { "" };
@@ -187,7 +197,17 @@ impl Help {
         let body = Rect::new(inner.x, inner.y, inner.width, visible as u16);
         f.render_widget(Paragraph::new(shown).style(st.base), body);
         let status = if self.typing || !self.filter.is_empty() {
-            format!("/{}{}", self.filter, if self.typing { "▏" } else { "" })
+            format!(
+                "/{}{} · {} key(s) match · esc {}",
+                self.filter,
+                if self.typing { "▏" } else { "" },
+                rows.len(),
+                if self.typing {
+                    "ends the search"
+                } else {
+                    "clears it"
+                }
+            )
         } else {
             format!(
                 "{}–{} of {}",
