@@ -1661,6 +1661,40 @@ fn a_calibration_from_a_device_that_cannot_be_opened_says_why() {
     assert!(app.shared.recording.is_none());
 }
 
+/// A take recorded before the session had a calibration gets its clip once one is saved:
+/// the TUI listed it under Takes but had no way to solve it.
+#[test]
+fn a_take_without_a_clip_is_solved_once_a_calibration_is_saved() {
+    let (d, _) = demo();
+    std::fs::copy(
+        d.path().join("takes/walk.csv"),
+        d.path().join("takes/later.csv"),
+    )
+    .unwrap();
+    let mut app = app_on(d.path());
+    wait_for_take(&mut app);
+    app.update(Action::ScreenCalibrate);
+    app.update(Action::Confirm);
+    says(&app, "takes/later.csv had no clip");
+    let start = std::time::Instant::now();
+    while app.shared.solving.is_some() {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 60, "{}", app.shared.status);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    app.tick(1.0 / 60.0);
+    assert!(
+        d.path().join("clips/later.json").is_file(),
+        "{}",
+        app.shared.status
+    );
+    says(&app, "opened as clips/later.json");
+    // Every take has its clip now: a calibration saved again solves nothing.
+    app.update(Action::ScreenCalibrate);
+    app.update(Action::Confirm);
+    assert!(app.shared.solving.is_none(), "{}", app.shared.status);
+}
+
 /// Keys that need a clip say so when none is open (K, ctrl-s and T did nothing at all).
 #[test]
 fn keys_that_need_a_clip_say_so_when_none_is_open() {

@@ -787,6 +787,43 @@ impl Shared {
         self.solving = Some(SolveJob::start(take, clip, cal, saved));
     }
 
+    /// The session's first take that no clip is named after (recorded before there was a
+    /// calibration to solve it with), solved into its clip: the TUI had no way to solve it
+    /// later. False when there is none, no calibration, or a solve already running.
+    pub fn solve_a_take_without_clip(&mut self) -> bool {
+        if self.solving.is_some() || self.recording.is_some() {
+            return false;
+        }
+        let Some(cal) = self.session.calibration.clone() else {
+            return false;
+        };
+        let stem = |p: &std::path::Path| p.file_stem().map(|s| s.to_os_string());
+        let clipped: Vec<_> = self.session.clips.iter().filter_map(|c| stem(c)).collect();
+        let unclipped: Vec<PathBuf> = self
+            .session
+            .takes
+            .iter()
+            .filter(|t| stem(t).is_some_and(|n| !clipped.contains(&n)))
+            .cloned()
+            .collect();
+        let Some(take) = unclipped.first().cloned() else {
+            return false;
+        };
+        let clip = clip_path_for(&self.session.dir.join("clips"), &take);
+        let more = match unclipped.len() - 1 {
+            0 => String::new(),
+            n => format!(" ({n} more take(s) without one: each calibration saved solves the next)"),
+        };
+        let saved = format!(
+            "{}; {} had no clip{more}",
+            self.status,
+            self.session_relative(&take)
+        );
+        self.status = format!("{saved}; solving it into {}…", self.session_relative(&clip));
+        self.solving = Some(SolveJob::start(take, clip, cal, saved));
+        true
+    }
+
     /// A take being solved: its progress, then the new clip opened (called every tick). True
     /// when a new clip was opened.
     pub fn solve_tick(&mut self) -> bool {

@@ -314,6 +314,8 @@ impl CalibrateScreen {
                             );
                             s.session.calibration = Some(cal);
                             s.session.unreadable_calibration = None;
+                            // A take recorded before this calibration gets its clip now.
+                            s.solve_a_take_without_clip();
                         }
                         Err(e) => s.status = format!("cannot save: {e}"),
                     }
@@ -358,6 +360,7 @@ impl CalibrateScreen {
                 );
                 s.session.calibration = Some(cal);
                 s.session.unreadable_calibration = None;
+                s.solve_a_take_without_clip();
             }
             Err(e) => s.status = self.failure_words(&e),
         }
