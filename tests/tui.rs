@@ -1631,15 +1631,42 @@ fn quitting_while_a_take_is_solved_waits_for_its_clip_or_says_how_to_make_it() {
     assert!(d.path().join("clips/w1.json").is_file());
     let words = app.shared.farewell.clone().unwrap_or_default();
     assert!(words.contains("opened as clips/w1.json"), "{words}");
-    // The take and clip of the first session: what is said is what matters here.
-    let (_other, mut app) = demo();
-    solving(&mut app, "w2");
+    // A take that is not there: the job ends at once and writes nothing after the test.
+    let (other, mut app) = demo();
+    let cal = app.shared.session.calibration.clone().unwrap();
+    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+        other.path().join("takes/none.csv"),
+        other.path().join("clips/none.json"),
+        cal,
+        "take saved: takes/none.csv (343 frames, 0 gaps)".into(),
+    ));
     app.shared.stop_for_signal();
     let said = app.shared.status.clone();
     assert!(
         said.contains("not solved") && said.contains("septet solve --raw"),
         "{said}"
     );
+    // A solve that fails while the quit waits for it: the app stays and says so (it quit
+    // with only the failure said).
+    let (other, mut app) = demo();
+    let cal = app.shared.session.calibration.clone().unwrap();
+    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+        other.path().join("takes/none.csv"),
+        other.path().join("clips/none.json"),
+        cal,
+        "take saved: takes/none.csv".into(),
+    ));
+    app.update(Action::Quit);
+    app.key(&key(KeyCode::Char('y')));
+    let start = std::time::Instant::now();
+    while app.shared.solving.is_some() || app.shared.status.contains("quitting once") {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 30, "{}", app.shared.status);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    assert!(!app.quit, "{}", app.shared.status);
+    says(&app, "solving it failed");
+    says(&app, "not quitting");
 }
 
 /// A standing captured from a device that cannot be opened says why and stops: it waited

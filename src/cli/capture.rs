@@ -279,14 +279,12 @@ fn session_map(take: &std::path::Path) -> Option<crate::sensors::SensorMap> {
     // calibration of it would trust them after the file was mended.
     let about_map = |w: &&String| {
         w.starts_with(&meta.display().to_string())
-            && [
-                "\"sensors\"",
-                "its settings are not read",
-                "not valid JSON",
-                "did you mean sensors?",
-            ]
-            .iter()
-            .any(|about| w.contains(about))
+            && (["\"sensors\"", "its settings are not read", "not valid JSON"]
+                .iter()
+                .any(|about| w.contains(about))
+                // A misspelt "sensors" beside no real one: the map meant is not known.
+                || (w.contains("did you mean sensors?")
+                    && session.sensor_map == crate::sensors::SensorMap::default()))
     };
     if let Some(w) = session.warnings.iter().find(about_map) {
         crate::say!("septet: warning: {w}; the take gets no sensor map (give --sensors)");

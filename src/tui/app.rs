@@ -118,6 +118,7 @@ impl App {
                 }
                 Answer::Stay => {
                     self.prompt = None;
+                    self.quit_when_solved = false;
                     self.shared.status = "still here".into();
                 }
                 Answer::Ignored => {}
@@ -239,8 +240,21 @@ impl App {
             Action::PrevScreen => self.screen = Screen::ALL[(self.screen.index() + 3) % 4],
             Action::NextClip if !s.session.clips.is_empty() => {
                 let k = (s.clip_index + 1) % s.session.clips.len();
-                if let Err(e) = s.open_clip(k) {
-                    s.status = e;
+                let before = s.status.clone();
+                match s.open_clip(k) {
+                    Err(e) => s.status = e,
+                    // Opened at once with nothing to say: which clip it is (`n` changed clips
+                    // with no word, the last clip's message standing).
+                    Ok(()) if s.loading.is_none() && s.status == before => {
+                        let n = s.session.clips.len();
+                        let name = s
+                            .loaded
+                            .as_ref()
+                            .map(|l| s.session_relative(&l.path))
+                            .unwrap_or_default();
+                        s.status = format!("opened {name} (clip {} of {n})", s.clip_index + 1);
+                    }
+                    Ok(()) => {}
                 }
             }
             Action::Record => {
@@ -296,14 +310,19 @@ impl App {
         }
         let asked = self.prompt == Some(QuitPrompt::Solving);
         if (self.quit_when_solved || asked) && self.shared.solving.is_none() {
-            // Solved (or failed, which the status says): the quit goes on as q would, the
-            // question of waiting for it moot.
+            // Solved: the quit goes on as q would, the question of waiting for it moot.
+            // Failed: the app stays, saying so (quitting left only the failure, with no
+            // way to make the clip).
             self.quit_when_solved = false;
             self.prompt = None;
-            let said = self.shared.status.clone();
-            self.ask_to_quit();
-            if self.quit {
-                self.shared.farewell = Some(said);
+            if self.shared.solve_failed {
+                self.shared.status = format!("{}; not quitting: q quits", self.shared.status);
+            } else {
+                let said = self.shared.status.clone();
+                self.ask_to_quit();
+                if self.quit {
+                    self.shared.farewell = Some(said);
+                }
             }
         }
         self.calibrate.tick(&mut self.shared, dt);

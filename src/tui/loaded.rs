@@ -88,11 +88,15 @@ fn load_clip(
     };
     // The calibration the clip carries serves where the session's does not read (or is
     // gone); one it carries that does not read is said when the take is attached.
-    let calibration = match crate::pipeline::carried_calibration(&clip) {
-        Some(Ok(c)) => Some(c),
-        _ => session.calibration.clone(),
+    let (calibration, carried_problem) = match crate::pipeline::carried_calibration(&clip) {
+        Some(Ok(c)) => (Some(c), None),
+        Some(Err(e)) => (session.calibration.clone(), Some(e)),
+        None => (session.calibration.clone(), None),
     };
     let take = session.take_for(&clip).zip(calibration);
+    // With no calibration to attach the take with, the clip's own that does not read is
+    // still the reason a plane edit is not re-solved (attaching would have said it).
+    let take_problem = carried_problem.filter(|_| take.is_none());
     let loaded = Loaded {
         path,
         edited: Edited::new(clip, edits),
@@ -100,7 +104,7 @@ fn load_clip(
         raw: vec![],
         calibration: None,
         health: vec![],
-        take_problem: None,
+        take_problem,
     };
     Ok((loaded, take))
 }

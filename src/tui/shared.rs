@@ -104,6 +104,10 @@ pub struct Shared {
     pub attaching: Option<TakeJob>,
     /// A take just recorded, being solved into a clip.
     pub solving: Option<SolveJob>,
+    /// Takes whose solve failed in this run (not solved again on their own).
+    unsolvable: Vec<PathBuf>,
+    /// Set when the last solve to end failed (a quit waiting for it then stays).
+    pub solve_failed: bool,
     /// A take being recorded from the device.
     pub recording: Option<LiveTake>,
     /// The built-in tracker simulator replaying this session's recordings, when started here.
@@ -143,6 +147,8 @@ impl Shared {
             loading: None,
             attaching: None,
             solving: None,
+            unsolvable: Vec::new(),
+            solve_failed: false,
             recording: None,
             simulator: None,
             histories: Vec::new(),
@@ -438,19 +444,9 @@ impl Shared {
         // Re-solve where the saved plane edits apply (nothing if there are none); frames that
         // did not carry them (saved with no take or calibration to re-solve from) are unsaved.
         self.dirty = self.replan(&[], true);
-        // Which clip is open now, after what leaving the last one said (`n` changed clips with
-        // no word, the old clip's last message standing).
-        let opened = format!(
-            "opened {} (clip {} of {})",
-            self.session_relative(&self.session.clips[k]),
-            k + 1,
-            self.session.clips.len()
-        );
-        self.status = match (saved, note) {
-            (_, Some(n)) => n,
-            (Some(s), None) => format!("{s}; {opened}"),
-            (None, None) => opened,
-        };
+        if let Some(n) = note.or(saved) {
+            self.status = n;
+        }
         if self.dirty {
             self.status = format!(
                 "{}{UNAPPLIED_PLANES}",
@@ -661,7 +657,7 @@ impl Shared {
         // The process ends now: a solve begun is not finished, and the words say how to.
         let unsolved = self.solving.take().map(|job| {
             format!(
-                "{}; not solved (stopped): septet solve --raw {} --calibration {} --out {} makes its clip",
+                "{}; not solved (stopped): septet solve --raw {} --calibration {} --out {} --positions makes its clip",
                 job.saved,
                 crate::error::path_words(&job.take),
                 crate::error::path_words(&self.session.dir.join("calib.json")),
@@ -804,6 +800,7 @@ impl Shared {
             .takes
             .iter()
             .filter(|t| stem(t).is_some_and(|n| !clipped.contains(&n)))
+            .filter(|t| !self.unsolvable.contains(t))
             .cloned()
             .collect();
         let Some(take) = unclipped.first().cloned() else {
@@ -839,12 +836,16 @@ impl Shared {
             );
             return false;
         };
-        let (clip, saved) = (job.clip.clone(), job.saved.clone());
+        let (clip, saved, take) = (job.clip.clone(), job.saved.clone(), job.take.clone());
         self.solving = None;
+        self.solve_failed = false;
         let verdict = match outcome {
             Ok(v) => v,
             Err(e) => {
                 self.status = format!("{saved}; solving it failed: {e}");
+                // Not tried again when a calibration is saved: the takes after it would wait.
+                self.unsolvable.push(take);
+                self.solve_failed = true;
                 return false;
             }
         };

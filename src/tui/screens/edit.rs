@@ -335,11 +335,23 @@ impl EditScreen {
                 s.status = "no keyframe here: K adds one".into()
             }
             Action::NextKey | Action::PrevKey => {
+                // Only keys the trim keeps: one outside it is where the playhead cannot go.
+                let (first, last) = s.kept_range();
+                let kept = |k: &&Key| (first..=last).contains(&k.frame);
                 let next = s.edits().and_then(|e| {
                     if action == Action::NextKey {
-                        e.keys.iter().find(|k| k.frame > cur).map(|k| k.frame)
+                        e.keys
+                            .iter()
+                            .filter(kept)
+                            .find(|k| k.frame > cur)
+                            .map(|k| k.frame)
                     } else {
-                        e.keys.iter().rev().find(|k| k.frame < cur).map(|k| k.frame)
+                        e.keys
+                            .iter()
+                            .filter(kept)
+                            .rev()
+                            .find(|k| k.frame < cur)
+                            .map(|k| k.frame)
                     }
                 });
                 let keys = s.edits().map_or(0, |e| e.keys.len());

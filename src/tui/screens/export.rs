@@ -321,7 +321,7 @@ impl ExportScreen {
             .into(),
             Row::Order => self.order.label().into(),
             // ←/→ has nothing to choose between without a map: say how to make one.
-            Row::Bones if bone_maps(s).is_empty() => {
+            Row::Bones if self.bones.is_none() && bone_maps(s).is_empty() => {
                 "canonical names (pelvis, left_elbow…); a .toml with [bones] in the session folder offers its names here".into()
             }
             Row::Bones => match &self.bones {

@@ -18,6 +18,11 @@ pub fn wrap(text: &str, width: usize) -> Vec<String> {
     let mut lines = vec![String::new()];
     for word in text.split(' ') {
         let last = lines.last_mut().expect("one line at least");
+        if word.is_empty() && !last.is_empty() {
+            // Two spaces in a row: one is enough between words (a full line grew past the
+            // width by the second).
+            continue;
+        }
         let room = width.saturating_sub(len(last) + usize::from(!last.is_empty()));
         if len(word) <= room || (last.is_empty() && len(word) <= width) {
             if !last.is_empty() {
@@ -85,6 +90,7 @@ mod tests {
                 "it)"
             ]
         );
+        assert_eq!(wrap("abcde  x", 5), ["abcde", "x"]);
         // A part wider than the line is cut into pieces of the width.
         let rows = wrap("x /aaaaaaaaaaaaaaaaaaaaaaaaa/b", 10);
         assert!(rows.iter().all(|r| r.chars().count() <= 10), "{rows:?}");

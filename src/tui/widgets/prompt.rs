@@ -45,7 +45,7 @@ impl QuitPrompt {
                 "An export is running. y: abandon it and quit (the file it would replace stays as it was; unsaved edits are saved) · n or esc: stay"
             }
             QuitPrompt::Solving => {
-                "The take just recorded is being solved into its clip. y: quit once it is · d: quit now (the take is kept in takes/; septet solve makes its clip) · n or esc: stay"
+                "A take is being solved into its clip. y: quit once it is · d: quit now (the take is kept in takes/; septet solve makes its clip) · n or esc: stay"
             }
         }
     }
