@@ -1722,6 +1722,36 @@ fn a_take_without_a_clip_is_solved_once_a_calibration_is_saved() {
     assert!(app.shared.solving.is_none(), "{}", app.shared.status);
 }
 
+/// A take solved in the TUI whose recorded sensor map is not the calibration's says so, as
+/// `septet solve` does (the TUI's solve said nothing of it).
+#[test]
+fn a_take_recorded_with_another_map_is_warned_of_when_solved_in_the_tui() {
+    let (d, mut app) = demo();
+    let take = d.path().join("takes/swapped");
+    std::fs::create_dir_all(&take).unwrap();
+    std::fs::copy(d.path().join("takes/walk.csv"), take.join("samples.csv")).unwrap();
+    std::fs::write(take.join("raw.bin"), b"").unwrap();
+    std::fs::write(
+        take.join("header.json"),
+        r#"{"format": "septet-take", "version": 1, "device": "sim", "sensor_map": {"ids": [1, 2, 3, 5, 4, 6, 7], "mounts": ["proximal", "proximal", "proximal", "proximal", "proximal", "proximal", "proximal"]}}"#,
+    )
+    .unwrap();
+    let cal = app.shared.session.calibration.clone().unwrap();
+    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+        take,
+        d.path().join("clips/swapped.json"),
+        cal,
+        "take saved: takes/swapped".into(),
+    ));
+    let start = std::time::Instant::now();
+    while app.shared.solving.is_some() {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < 60, "{}", app.shared.status);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    says(&app, "was recorded with the sensor map");
+}
+
 /// Keys that need a clip say so when none is open (K, ctrl-s and T did nothing at all).
 #[test]
 fn keys_that_need_a_clip_say_so_when_none_is_open() {

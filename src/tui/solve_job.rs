@@ -67,7 +67,10 @@ impl SolveJob {
         let job = Job::spawn(move |set| {
             let rec = crate::pipeline::read_columns(&t)?;
             set(0.3);
-            let held = crate::pipeline::held_axes(&rec, &calibration.sensor_map);
+            let mut held = crate::pipeline::held_axes(&rec, &calibration.sensor_map);
+            // As `septet solve` warns: a take recorded with another map than the calibration's
+            // (an old take solved after a calibration mended the map).
+            held.extend(crate::pipeline::map_mismatch(&t, &calibration));
             let prepared = crate::pipeline::prepare(
                 rec,
                 &t.display().to_string(),
