@@ -26,9 +26,13 @@ static WRITTEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// named as not written too.
 static OUTPUTS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+fn outputs() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    OUTPUTS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Marks `target` as an output of this job.
 pub fn will_write(target: &Path) {
-    let mut list = OUTPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    let mut list = outputs();
     if !list.iter().any(|p| p == target) {
         list.push(target.to_path_buf());
     }
@@ -78,7 +82,7 @@ fn end_by(signal: i32, held: &mut Vec<(PathBuf, PathBuf)>) -> ! {
     };
     let mut unwritten = remove_all(held);
     let (cut, whole) = (streams().clone(), written().clone());
-    let outputs = OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let outputs = outputs().clone();
     for out in outputs {
         if ![&unwritten, &cut, &whole].iter().any(|l| l.contains(&out)) {
             unwritten.push(out);

@@ -28,6 +28,9 @@ pub struct Session {
     /// Which sensor id is on which site (`"sensors"` in session.json; the default map
     /// without it).
     pub sensor_map: crate::sensors::SensorMap,
+    /// Why `sensor_map` may not be the one session.json means (its warning): the file was
+    /// not read, its map did not parse, or a misspelt key stands where the map would.
+    pub sensor_map_doubt: Option<String>,
     /// Whether the transmitter stands level (`"transmitter"` in session.json: auto, level or
     /// tilted; auto without it), for the calibrations the TUI makes.
     pub transmitter: crate::calibrate::TransmitterMode,
@@ -117,6 +120,9 @@ impl Session {
             warnings.push(e);
             None
         });
+        // Settings that were not read (the file unreadable, not JSON, not an object) leave
+        // the default map standing in for one that may be there.
+        let mut map_doubt = warnings.last().cloned();
         let name = match &meta_text {
             Some(text) => match serde_json::from_str::<Value>(text) {
                 Ok(v) if !v.is_object() => {
@@ -125,6 +131,7 @@ impl Session {
                         meta_path.display(),
                         crate::error::json_kind(&v)
                     ));
+                    map_doubt = warnings.last().cloned();
                     dir_name(dir)
                 }
                 Ok(v) => v
@@ -138,6 +145,7 @@ impl Session {
                         meta_path.display(),
                         e.line()
                     ));
+                    map_doubt = warnings.last().cloned();
                     dir_name(dir)
                 }
             },
@@ -196,12 +204,17 @@ impl Session {
             .flat_map(|o| o.keys())
         {
             if !SESSION_KEYS.contains(&key.as_str()) {
+                let meant = crate::suggest::did_you_mean(key, SESSION_KEYS);
                 warnings.push(format!(
-                    "{}: \"{key}\" is not a setting septet reads{}; it is left as it is (settings: {})",
+                    "{}: \"{key}\" is not a setting septet reads{meant}; it is left as it is (settings: {})",
                     meta_path.display(),
-                    crate::suggest::did_you_mean(key, SESSION_KEYS),
                     SESSION_KEYS.join(", ")
                 ));
+                // A misspelt map beside no real one: the map meant is not known.
+                let no_map = meta.as_ref().is_some_and(|v| v.get("sensors").is_none());
+                if no_map && meant == crate::suggest::did_you_mean("sensors", ["sensors"]) {
+                    map_doubt = warnings.last().cloned();
+                }
             }
         }
         let sensor_map = match meta.as_ref().and_then(|v| v.get("sensors")) {
@@ -211,6 +224,7 @@ impl Session {
                     "{}: \"sensors\": {e}; using the default map",
                     meta_path.display()
                 ));
+                map_doubt = warnings.last().cloned();
                 crate::sensors::SensorMap::default()
             }),
         };
@@ -236,6 +250,7 @@ impl Session {
             clips: list(&dir.join("clips"), "json", &mut warnings),
             device,
             sensor_map,
+            sensor_map_doubt: map_doubt,
             transmitter,
             warnings,
         })
@@ -446,6 +461,18 @@ mod tests {
         assert!(about("sensros").unwrap().contains("did you mean sensors?"));
         assert_eq!(s.warnings.len(), 2, "{:?}", s.warnings);
         assert_eq!(s.sensor_map.id(crate::sensors::Site::LeftWrist), 5);
+        // The real map beside the misspelt one is what counts; alone, the map is in doubt.
+        assert_eq!(s.sensor_map_doubt, None);
+        let alone = session_with(r#"{"sensros": "left_wrist=5"}"#);
+        assert!(
+            alone
+                .sensor_map_doubt
+                .unwrap()
+                .contains("did you mean sensors?")
+        );
+        let broken = session_with(r#"{"sensors": "left_wrist=5","#);
+        assert!(broken.sensor_map_doubt.unwrap().contains("not valid JSON"));
+        assert_eq!(session_with(r#"{"name": "x"}"#).sensor_map_doubt, None);
     }
 
     /// A tree installed read-only (a package's 0444 files) is copied into files septet can

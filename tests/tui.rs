@@ -1527,12 +1527,9 @@ fn the_record_panel_at_80_by_24_wraps_the_device_between_its_parts() {
 
 /// Ticks until the open clip's take is read and attached (or none is being read).
 fn wait_for_take(app: &mut App) {
-    let start = std::time::Instant::now();
-    while app.shared.loading.is_some() || app.shared.attaching.is_some() {
-        app.tick(1.0 / 60.0);
-        assert!(start.elapsed().as_secs() < 60, "the take is attached");
-        std::thread::sleep(std::time::Duration::from_millis(1));
-    }
+    tick_while(app, 60, |app| {
+        app.shared.loading.is_some() || app.shared.attaching.is_some()
+    });
 }
 
 /// A plane edit made while calib.json cannot be read re-solves with the calibration the clip
@@ -1600,6 +1597,27 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
     assert!((again[0] - after[0]).length() < 1e-9);
 }
 
+/// A solve of `take` into `clip` started as the TUI starts one when a take closes.
+fn start_solve(app: &mut App, take: std::path::PathBuf, clip: std::path::PathBuf, saved: &str) {
+    let cal = app.shared.session.calibration.clone().unwrap();
+    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+        take,
+        clip,
+        cal,
+        saved.into(),
+    ));
+}
+
+/// Ticks while `busy` holds (at most `secs` seconds).
+fn tick_while(app: &mut App, secs: u64, busy: impl Fn(&App) -> bool) {
+    let start = std::time::Instant::now();
+    while busy(app) {
+        app.tick(1.0 / 60.0);
+        assert!(start.elapsed().as_secs() < secs, "{}", app.shared.status);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
 /// `q` while a take just recorded is being solved asks first (it quit at once and left the
 /// take without its clip, which nothing in the TUI makes later); `y` quits once the clip is
 /// written and says what became of it. A signal meanwhile says the take is not solved, and
@@ -1608,38 +1626,28 @@ fn a_plane_edit_made_without_a_readable_calibration_is_said_and_applied_later() 
 fn quitting_while_a_take_is_solved_waits_for_its_clip_or_says_how_to_make_it() {
     use ratatui::crossterm::event::KeyCode;
     let (d, mut app) = demo();
-    let solving = |app: &mut App, name: &str| {
-        let cal = app.shared.session.calibration.clone().unwrap();
-        app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
-            d.path().join("takes/walk.csv"),
-            d.path().join(format!("clips/{name}.json")),
-            cal,
-            "take saved: takes/walk.csv (343 frames, 0 gaps)".into(),
-        ));
-    };
-    solving(&mut app, "w1");
+    start_solve(
+        &mut app,
+        d.path().join("takes/walk.csv"),
+        d.path().join("clips/w1.json"),
+        "take saved: takes/walk.csv (343 frames, 0 gaps)",
+    );
     app.update(Action::Quit);
     assert!(!app.quit, "asked first");
     says(&app, "being solved");
     app.key(&key(KeyCode::Char('y')));
-    let start = std::time::Instant::now();
-    while !app.quit {
-        app.tick(1.0 / 60.0);
-        assert!(start.elapsed().as_secs() < 60, "{}", app.shared.status);
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
+    tick_while(&mut app, 60, |app| !app.quit);
     assert!(d.path().join("clips/w1.json").is_file());
     let words = app.shared.farewell.clone().unwrap_or_default();
     assert!(words.contains("opened as clips/w1.json"), "{words}");
     // A take that is not there: the job ends at once and writes nothing after the test.
     let (other, mut app) = demo();
-    let cal = app.shared.session.calibration.clone().unwrap();
-    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+    start_solve(
+        &mut app,
         other.path().join("takes/none.csv"),
         other.path().join("clips/none.json"),
-        cal,
-        "take saved: takes/none.csv (343 frames, 0 gaps)".into(),
-    ));
+        "take saved: takes/none.csv (343 frames, 0 gaps)",
+    );
     app.shared.stop_for_signal();
     let said = app.shared.status.clone();
     assert!(
@@ -1649,21 +1657,17 @@ fn quitting_while_a_take_is_solved_waits_for_its_clip_or_says_how_to_make_it() {
     // A solve that fails while the quit waits for it: the app stays and says so (it quit
     // with only the failure said).
     let (other, mut app) = demo();
-    let cal = app.shared.session.calibration.clone().unwrap();
-    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+    start_solve(
+        &mut app,
         other.path().join("takes/none.csv"),
         other.path().join("clips/none.json"),
-        cal,
-        "take saved: takes/none.csv".into(),
-    ));
+        "take saved: takes/none.csv",
+    );
     app.update(Action::Quit);
     app.key(&key(KeyCode::Char('y')));
-    let start = std::time::Instant::now();
-    while app.shared.solving.is_some() || app.shared.status.contains("quitting once") {
-        app.tick(1.0 / 60.0);
-        assert!(start.elapsed().as_secs() < 30, "{}", app.shared.status);
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
+    tick_while(&mut app, 30, |app| {
+        app.shared.solving.is_some() || app.shared.status.contains("quitting once")
+    });
     assert!(!app.quit, "{}", app.shared.status);
     says(&app, "solving it failed");
     says(&app, "not quitting");
@@ -1678,12 +1682,9 @@ fn a_calibration_from_a_device_that_cannot_be_opened_says_why() {
     app.shared.device = Some(format!("flock:{}@115200,birds=7", missing.display()));
     app.update(Action::ScreenCalibrate);
     app.update(Action::Confirm);
-    let start = std::time::Instant::now();
-    while !app.shared.status.contains("nothing was calibrated") {
-        app.tick(1.0 / 60.0);
-        assert!(start.elapsed().as_secs() < 30, "{}", app.shared.status);
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    tick_while(&mut app, 30, |app| {
+        !app.shared.status.contains("nothing was calibrated")
+    });
     says(&app, "cannot open");
     assert!(app.shared.recording.is_none());
 }
@@ -1703,12 +1704,7 @@ fn a_take_without_a_clip_is_solved_once_a_calibration_is_saved() {
     app.update(Action::ScreenCalibrate);
     app.update(Action::Confirm);
     says(&app, "takes/later.csv had no clip");
-    let start = std::time::Instant::now();
-    while app.shared.solving.is_some() {
-        app.tick(1.0 / 60.0);
-        assert!(start.elapsed().as_secs() < 60, "{}", app.shared.status);
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
+    tick_while(&mut app, 60, |app| app.shared.solving.is_some());
     app.tick(1.0 / 60.0);
     assert!(
         d.path().join("clips/later.json").is_file(),
@@ -1736,19 +1732,13 @@ fn a_take_recorded_with_another_map_is_warned_of_when_solved_in_the_tui() {
         r#"{"format": "septet-take", "version": 1, "device": "sim", "sensor_map": {"ids": [1, 2, 3, 5, 4, 6, 7], "mounts": ["proximal", "proximal", "proximal", "proximal", "proximal", "proximal", "proximal"]}}"#,
     )
     .unwrap();
-    let cal = app.shared.session.calibration.clone().unwrap();
-    app.shared.solving = Some(septet::tui::solve_job::SolveJob::start(
+    start_solve(
+        &mut app,
         take,
         d.path().join("clips/swapped.json"),
-        cal,
-        "take saved: takes/swapped".into(),
-    ));
-    let start = std::time::Instant::now();
-    while app.shared.solving.is_some() {
-        app.tick(1.0 / 60.0);
-        assert!(start.elapsed().as_secs() < 60, "{}", app.shared.status);
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
+        "take saved: takes/swapped",
+    );
+    tick_while(&mut app, 60, |app| app.shared.solving.is_some());
     says(&app, "was recorded with the sensor map");
 }
 

@@ -274,19 +274,9 @@ fn session_map(take: &std::path::Path) -> Option<crate::sensors::SensorMap> {
         return None;
     }
     let session = crate::session::Session::open(dir).ok()?;
-    // A session.json that does not read (not JSON, not an object) or whose map does not
-    // parse gives no map: the take would claim the default ids as recorded, and a
-    // calibration of it would trust them after the file was mended.
-    let about_map = |w: &&String| {
-        w.starts_with(&meta.display().to_string())
-            && (["\"sensors\"", "its settings are not read", "not valid JSON"]
-                .iter()
-                .any(|about| w.contains(about))
-                // A misspelt "sensors" beside no real one: the map meant is not known.
-                || (w.contains("did you mean sensors?")
-                    && session.sensor_map == crate::sensors::SensorMap::default()))
-    };
-    if let Some(w) = session.warnings.iter().find(about_map) {
+    // The take would claim the default ids as recorded, and a calibration of it would trust
+    // them after the file was mended.
+    if let Some(w) = &session.sensor_map_doubt {
         crate::say!("septet: warning: {w}; the take gets no sensor map (give --sensors)");
         return None;
     }

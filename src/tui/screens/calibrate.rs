@@ -512,11 +512,10 @@ impl CalibrateScreen {
         match &self.phase {
             Phase::Idle => match &s.device {
                 // Broken between its parts: the paragraph broke it anywhere ("birds=" / "7").
-                Some(d) => lines.extend(
-                    crate::tui::widgets::wrap(&format!("device: {d}"), usize::from(width))
-                        .into_iter()
-                        .map(Line::from),
-                ),
+                Some(d) => lines.extend(crate::tui::widgets::wrapped_lines(
+                    &format!("device: {d}"),
+                    usize::from(width),
+                )),
                 None => lines.push(Line::styled("no device connected", st.dim)),
             },
             Phase::Countdown(_) => lines.push(Line::styled(

@@ -12,6 +12,7 @@ use crate::tui::shared::Shared;
 use crate::tui::style::Styles;
 use crate::tui::widgets::hints::Hint;
 use crate::tui::widgets::scene::{Canvas, following};
+use crate::tui::widgets::wrapped_lines;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::Line;
@@ -130,7 +131,7 @@ impl RecordScreen {
         }
         lines.push(Line::from(""));
         match &s.device {
-            Some(d) => lines.extend(device_lines(d, width)),
+            Some(d) => lines.extend(wrapped_lines(&format!("device {d}"), width)),
             None => lines.push(Line::styled(
                 "no device: S starts the built-in simulator, or start with --device DEV",
                 st.warn,
@@ -138,14 +139,6 @@ impl RecordScreen {
         }
         lines
     }
-}
-
-/// A device string as lines of at most `width` columns, broken between its parts.
-fn device_lines(device: &str, width: usize) -> Vec<Line<'static>> {
-    crate::tui::widgets::wrap(&format!("device {device}"), width)
-        .into_iter()
-        .map(Line::from)
-        .collect()
 }
 
 impl Component for RecordScreen {

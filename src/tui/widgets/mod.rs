@@ -51,6 +51,14 @@ pub fn wrap(text: &str, width: usize) -> Vec<String> {
     lines
 }
 
+/// [`wrap`]'s lines as ratatui lines, for a paragraph that must not break them again.
+pub fn wrapped_lines(text: &str, width: usize) -> Vec<ratatui::text::Line<'static>> {
+    wrap(text, width)
+        .into_iter()
+        .map(ratatui::text::Line::from)
+        .collect()
+}
+
 /// A word cut after each `/`, `@` or `,`, and any part still wider than `width` cut into
 /// pieces of `width`.
 fn word_parts(word: &str, width: usize) -> Vec<String> {
